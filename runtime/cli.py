@@ -1,0 +1,62 @@
+"""The `motorik` command line.
+
+Each subcommand lives in its own module under `motorik.runtime.commands` with two
+functions: ``add_arguments(parser)`` and ``run(args) -> int`` (the exit code). The
+registry below names them; a module is imported only when its subcommand runs, so
+`motorik check` does not pay for importing DART.
+
+Errors that carry a location (``SkillError``, ``RobotError``, ``PrimitiveError``, ...)
+are printed as one line, ``motorik: <message>``, and exit with status 2: never a
+Python traceback for bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# subcommand -> (module under motorik.runtime.commands, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("demo", "run the flagship demo on the embedded defaults"),
+    "figure-eight": ("figure_eight", "the Table 4.1 study: figure-eight tracking with three Gauss metrics"),
+}
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="motorik", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        # argument definitions are cheap to import lazily only when this command is chosen
+        if len(sys.argv) > 1 and sys.argv[1] == name:
+            importlib.import_module(f"motorik.runtime.commands.{module}").add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `motorik` console script; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    saved, sys.argv = sys.argv, ["motorik", *argv]
+    try:
+        parser = _build_parser()
+    finally:
+        sys.argv = saved
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    module = importlib.import_module(f"motorik.runtime.commands.{args._module}")
+    try:
+        return int(module.run(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # noqa: BLE001 - only our located errors are turned into one line
+        if getattr(exc, "motorik_error", False):
+            print(f"motorik: {exc}", file=sys.stderr)
+            return 2
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per `motorik` subcommand: add_arguments(parser), run(args) -> int."""

@@ -1,0 +1,1 @@
+"""Constraint builders: each returns (A, b) for A qdd = b."""
