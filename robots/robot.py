@@ -1,0 +1,71 @@
+"""``load_robot``: a catalogue name or URDF path -> model + simulation from one URDF."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pinocchio as pin
+
+from .catalogue import CATALOGUE, CatalogueEntry
+from .errors import RobotError
+from .model import RobotModel
+from .simulation import Simulation
+from .urdf_source import UrdfSource, read_urdf
+
+
+class Robot:
+    """A robot: its Pinocchio ``model`` and a factory for DART ``simulation`` worlds.
+
+    Attributes
+    ----------
+    name : str
+    urdf_path : str
+    model : RobotModel
+    end_effector : str
+        The catalogue's end-effector frame (the last link for an arbitrary URDF).
+    """
+
+    def __init__(self, name: str, source: UrdfSource, q_rest=None, end_effector: str = ""):
+        self.name = name
+        self.urdf_path = source.path
+        self.source = source
+        try:
+            pin_model = pin.buildModelFromXML(source.xml)
+        except (RuntimeError, ValueError) as exc:
+            raise RobotError(f"{source.path}: Pinocchio cannot build a model from this URDF: {exc}") from None
+        self.model = RobotModel(pin_model, name)
+        if q_rest is not None:
+            self.model.q_rest = np.array(q_rest, dtype=float)
+        self.end_effector = end_effector or self.model.frame_names[-1]
+
+    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False) -> Simulation:
+        """A new DART world with this robot at ``q_rest``, at rest. See ``Simulation``."""
+        sim = Simulation(self.source, self.model.joint_names, self.model.tau_max, dt, joint_damping=joint_damping)
+        sim.set_state(self.model.q_rest, np.zeros(self.model.nv))
+        return sim
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, urdf={self.urdf_path!r}, nv={self.model.nv})"
+
+
+def load_robot(name_or_urdf: str) -> Robot:
+    """Load a catalogue robot (``panda``, ``planar2``, ``planar3``) or any fixed-base URDF file.
+
+    Raises
+    ------
+    RobotError
+        Unknown name (the message lists the catalogue), unreadable or malformed URDF
+        (the message names the file and, for XML errors, line and column).
+    """
+    if not isinstance(name_or_urdf, (str, os.PathLike)):
+        raise RobotError(f"robot must be a catalogue name or a URDF path, got {type(name_or_urdf).__name__}")
+    key = os.fspath(name_or_urdf)
+    entry: CatalogueEntry | None = CATALOGUE.get(key)
+    if entry is not None:
+        source = read_urdf(entry.urdf(), lock_joints=entry.lock_joints,
+                           package_dirs=entry.package_dirs() if entry.package_dirs else None)
+        return Robot(key, source, q_rest=entry.q_rest, end_effector=entry.end_effector)
+    if key.lower().endswith(".urdf") or os.path.sep in key:
+        source = read_urdf(key)
+        return Robot(os.path.splitext(os.path.basename(key))[0], source)
+    raise RobotError(f"unknown robot {key!r}; the catalogue has: {', '.join(sorted(CATALOGUE))} (or give a path to a .urdf file)")
