@@ -1,0 +1,184 @@
+"""Benchmark: motorik.primitives.DiscreteDMP vs movement_primitives.dmp.DMP.
+
+Same demonstrations (minimum-jerk reaches, 1000 samples at 1 ms, 1-DOF and 7-DOF), 50 basis
+functions per dimension. Measures fit time, rollout time per step, step() time, reproduction
+RMSE (rollout at the demo's 1 ms step vs. the demo), and a batch of 100 rollouts vs. 100
+single ones. Prints medians (and min..max) of several runs and the ratio motorik / peer.
+
+    .venv/bin/python bench/dmp.py [--repeats 7] [--no-plot]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+
+from motorik.primitives import DiscreteDMP
+
+N_SAMPLES, DT, N_BASIS, BATCH = 1000, 1e-3, 50, 100
+
+
+def demo(n_dims: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(-1, 1, n_dims), rng.uniform(-1, 1, n_dims)
+    t = np.arange(N_SAMPLES) * DT
+    x = t / t[-1]
+    return t, a + (b - a) * (10 * x**3 - 15 * x**4 + 6 * x**5)[:, None]
+
+
+def timed(fn, repeats: int, inner: int = 1):
+    """Median, min, max [s] per call of ``fn`` over ``repeats`` runs of ``inner`` calls."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            res = fn()
+        out.append((time.perf_counter() - t0) / inner)
+    return float(np.median(out)), float(np.min(out)), float(np.max(out)), res
+
+
+def peer_fit(t, y):
+    from movement_primitives.dmp import DMP
+
+    d = DMP(y.shape[1], execution_time=float(t[-1]), dt=DT, n_weights_per_dim=N_BASIS)
+    d.imitate(t, y)
+    d.configure(start_y=y[0], goal_y=y[-1])
+    return d
+
+
+def peer_steps(d, y, n):
+    d.reset()
+    yy, yd = y[0].copy(), np.zeros(y.shape[1])
+    for _ in range(n):
+        yy, yd = d.step(yy, yd)
+    return yy
+
+
+def own_steps(d, n):
+    d.reset()
+    for _ in range(n):
+        out = d.step(DT)
+    return out
+
+
+def rmse(a, b):
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def fmt(x, unit):
+    scale = {"ms": 1e3, "us": 1e6}[unit]
+    return f"{x[0] * scale:9.3f} ({x[1] * scale:.3g}..{x[2] * scale:.3g})"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--no-plot", action="store_true")
+    args = ap.parse_args(argv)
+    R = args.repeats
+    print("bench/dmp.py: DiscreteDMP vs movement_primitives DMP")
+    print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {version('scipy')}, "
+          f"motorik {version('motorik')}, movement-primitives {version('movement-primitives')}")
+    print(f"{platform.machine()}, {platform.processor() or 'cpu'}; demo: minimum jerk, {N_SAMPLES} samples at {DT * 1e3:g} ms, "
+          f"{N_BASIS} basis functions, medians (min..max) of {R} runs; peer rollout = open_loop "
+          f"(its default rk4-cython step), peer step = DMP.step\n")
+    rows = []
+    plots = {}
+    for n in (1, 7):
+        t, y = demo(n)
+        f_own = timed(lambda: DiscreteDMP.fit(t, y, n_basis=N_BASIS), R, 5)
+        f_own_d = timed(lambda: DiscreteDMP.fit(t, y, n_basis=N_BASIS, method="derivatives"), R, 5)
+        f_peer = timed(lambda: peer_fit(t, y), R, 5)
+        own, peer = f_own[3], f_peer[3]
+        r_own = timed(lambda: own.rollout(dt=DT, duration=float(t[-1])), R, 20)
+        r_peer = timed(lambda: peer.open_loop(), R, 2)
+        T_own = len(r_own[3].t)
+        T_peer = len(r_peer[3][0])
+        per_own = tuple(v / T_own for v in r_own[:3])
+        per_peer = tuple(v / T_peer for v in r_peer[:3])
+        s_own = timed(lambda: own_steps(own, 1000), R)
+        s_peer = timed(lambda: peer_steps(peer, y, 1000), max(3, R // 2))
+        s_own = tuple(v / 1000 for v in s_own[:3])
+        s_peer = tuple(v / 1000 for v in s_peer[:3])
+        e_own = rmse(r_own[3].y, y)
+        e_own_d = rmse(f_own_d[3].rollout(dt=DT, duration=float(t[-1])).y, y)
+        e_peer = rmse(r_peer[3][1][: len(y)], y)
+        plots[n] = (t, y, r_own[3].y, r_peer[3][1][: len(y)])
+        rows += [
+            (f"{n}-DOF fit [ms]", fmt(f_own, "ms"), fmt(f_peer, "ms"), f_own[0] / f_peer[0]),
+            (f"{n}-DOF fit, method=derivatives [ms]", fmt(f_own_d, "ms"), fmt(f_peer, "ms"), f_own_d[0] / f_peer[0]),
+            (f"{n}-DOF rollout per step [us]", fmt(per_own, "us"), fmt(per_peer, "us"), per_own[0] / per_peer[0]),
+            (f"{n}-DOF step() per call [us]", fmt(s_own, "us"), fmt(s_peer, "us"), s_own[0] / s_peer[0]),
+            (f"{n}-DOF reproduction RMSE", f"{e_own:9.3g}", f"{e_peer:9.3g}", e_own / e_peer),
+            (f"{n}-DOF RMSE, method=derivatives", f"{e_own_d:9.3g}", f"{e_peer:9.3g}", e_own_d / e_peer),
+        ]
+        if n == 7:
+            rng = np.random.default_rng(1)
+            thetas = own.theta + rng.normal(scale=0.05, size=(BATCH, own.n_params))
+            b = timed(lambda: own.rollout_batch(thetas=thetas, dt=DT, duration=float(t[-1])), R)
+
+            def singles():
+                d = own.copy()
+                for th in thetas:
+                    d.theta = th
+                    d.rollout(dt=DT, duration=float(t[-1]))
+
+            def singles_step():
+                d = own.copy()
+                for th in thetas:
+                    d.theta = th
+                    own_steps(d, T_own - 1)
+
+            def singles_peer():
+                for th in thetas:
+                    peer.set_weights(th)
+                    peer.open_loop()
+
+            s1 = timed(singles, max(3, R // 2))
+            s2 = timed(singles_step, 3)
+            s3 = timed(singles_peer, 3)
+            rows += [
+                (f"7-DOF batch of {BATCH} rollouts [ms]", fmt(b, "ms"), "", None),
+                (f"  vs {BATCH} single rollout() [ms]", fmt(s1, "ms"), "", s1[0] / b[0]),
+                (f"  vs {BATCH} step()-loop rollouts [ms]", fmt(s2, "ms"), "", s2[0] / b[0]),
+                (f"  vs {BATCH} peer open_loop() [ms]", "", fmt(s3, "ms"), s3[0] / b[0]),
+            ]
+    w = max(len(r[0]) for r in rows)
+    print(f"{'quantity':<{w}}  {'motorik':>26}  {'movement_primitives':>26}  ratio")
+    for name, a, b_, ratio in rows:
+        rs = "" if ratio is None else (f"{ratio:.3g}" if not name.startswith("  vs") else f"batch {ratio:.3g}x faster")
+        print(f"{name:<{w}}  {a:>26}  {b_:>26}  {rs}")
+    print("\nratio = motorik / peer (lower is better for times and RMSE); batch rows: speed-up of the batch.")
+    print("targets (issue 3): RMSE ratio <= 1, fit ratio <= 0.2, rollout step ratio <= 0.33, batch >= 30x.")
+    if not args.no_plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        t, y, yo, yp = plots[7]
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        ax[0].plot(t, y, "k", lw=2, alpha=0.3)
+        ax[0].plot(t, yo, "--")
+        ax[0].set(xlabel="t [s]", ylabel="y", title="7-DOF demo (grey) and motorik rollout")
+        ax[1].semilogy(t, np.abs(yo - y).max(1) + 1e-16, label="motorik")
+        ax[1].semilogy(t, np.abs(yp - y).max(1) + 1e-16, label="movement_primitives")
+        ax[1].set(xlabel="t [s]", ylabel="max |error| over DOFs", title="reproduction error")
+        ax[1].legend()
+        fig.suptitle("python bench/dmp.py " + " ".join(argv if argv is not None else sys.argv[1:]))
+        fig.tight_layout()
+        out = Path("runs") / "bench_dmp.png"
+        out.parent.mkdir(exist_ok=True)
+        fig.savefig(out, dpi=100)
+        print(f"plot: {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
