@@ -1,1 +1,24 @@
-"""motorik.tasks"""
+"""motorik.tasks: the discrete layer of a skill.
+
+Hybrid automata and Petri nets whose modes/places hold motor primitives, a guard/reset
+expression language, the YAML skill format (FORMAT.md) and a Python builder, and `check`.
+Imports only `motorik.primitives`, networkx and pyyaml: a task graph is stepped with a
+plain `Snapshot` and answers a `Step`.
+"""
+from .analysis import check
+from .automaton import Edge, HybridAutomaton, Mode
+from .builder import SkillBuilder
+from .errors import InvariantViolation, Loc, Problem, SkillError
+from .expr import Expr
+from .loader import load_skill, loads_skill
+from .petri import PetriNet, Place, Transition
+from .render import to_dot, to_mermaid, to_networkx
+from .skill import Skill
+from .snapshot import Snapshot, Step
+from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec
+
+__all__ = [
+    "check", "load_skill", "loads_skill", "Skill", "SkillBuilder", "SkillError", "InvariantViolation",
+    "HybridAutomaton", "PetriNet", "Snapshot", "Step", "PrimitiveSpec", "JointSpace", "FrameSpace",
+    "Gains", "Mode", "Edge", "Place", "Transition", "Expr", "Loc", "Problem", "to_dot", "to_mermaid", "to_networkx",
+]

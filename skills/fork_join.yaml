@@ -1,0 +1,47 @@
+# Fork/join: the hand reaches a point (priority 0, task space) while the arm moves to a
+# comfortable posture (priority 1, joint space, acting only in the reach's null space).
+# Both start in the same tick (fork) and the skill goes on only when both are done (join).
+skill: fork_join
+robot: panda
+description: Reach with the hand while settling the arm's posture in the null space; join, then hold.
+
+constants:
+  target: [0.55, 0.10, 0.45]                       # [m] base frame
+  rest: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]  # [rad] a comfortable Panda posture
+
+primitives:
+  reach:
+    frame: panda_hand
+    discrete: {goal: target, duration: 2.5}
+    gains: {kp: 150}
+    priority: 0
+    done_when: {all: [{phase: 0.99}, {error: 0.01}]}
+  posture:
+    joints: [0, 1, 2, 3, 4, 5, 6]
+    discrete: {goal: rest, duration: 2.5}
+    gains: {kp: 25}
+    priority: 1
+    done_when: {phase: 0.99}
+  hold:
+    frame: panda_hand
+    discrete: {duration: 0.5}        # its goal is the hand position at the join
+    gains: {kp: 150}
+    done_when: {timeout: 1.0}
+
+petri:
+  places:
+    ready:                            # no primitive: the token waits here for the fork
+    reaching: {active: reach}
+    posing: {active: posture}
+    holding: {active: [hold, posture]}   # posture stays active across the join: not restarted
+    finished: {active: [hold, posture]}
+  marking: [ready]
+  transitions:
+    fork: {in: ready, out: [reaching, posing]}
+    join:
+      in: [reaching, posing]
+      out: holding
+      when: {all: [{done: reach}, {done: posture}]}
+      reset: {hold: {g: "pos('panda_hand')"}}
+    settle: {in: holding, out: finished, when: {done: hold}}
+  final: [finished]

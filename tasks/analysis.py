@@ -1,0 +1,260 @@
+"""`check`: structural analysis of a skill's graph (networkx), every finding located.
+
+Automaton: modes unreachable from the start, reachable non-final modes without exits
+(the skill would stop there for ever), modes from which no final mode is reachable, edges
+that can never fire (constant-false guard, or shadowed by an earlier unconditional edge).
+
+Petri net: the reachability graph of the bounded net, built with guards ignored (every
+token-enabled transition may fire; the runtime's steps fire transitions one after another
+within a tick, so every marking it can reach is in this graph). From it: deadlocks
+(reachable non-final markings with no enabled transition), unbounded places (Karp–Miller
+test: a marking that strictly covers one of its ancestors), dead transitions (never
+enabled), places never marked, final markings never reached.
+
+Primitives: never active anywhere; discrete primitives whose goal nothing sets.
+Learnable parameters that nothing uses.
+"""
+from __future__ import annotations
+
+import os
+from collections import deque
+from typing import Any
+
+import networkx as nx
+
+from .errors import Loc, Problem
+
+MAX_MARKINGS = 20000
+
+
+def _err(msg: str, loc: Loc | None) -> Problem:
+    return Problem("error", msg, loc)
+
+
+def _warn(msg: str, loc: Loc | None) -> Problem:
+    return Problem("warning", msg, loc)
+
+
+def mode_graph(graph: Any) -> nx.DiGraph:
+    """The automaton as a networkx DiGraph (nodes: modes; edge attribute 'edges': list of Edge)."""
+    G = nx.DiGraph()
+    for m in graph.modes.values():
+        G.add_node(m.name, final=m.final)
+    for m in graph.modes.values():
+        targets = []
+        for e in m.exits:
+            if e.guard.const is not None and not e.guard.const:
+                continue  # never fires
+            targets.append((e.target, e))
+            if e.guard.const is not None:
+                break  # unconditional: the later edges are shadowed
+        if m.on_violation is not None:
+            targets.append((m.on_violation, None))
+        for t, e in targets:
+            if G.has_edge(m.name, t):
+                G[m.name][t]["edges"].append(e)
+            else:
+                G.add_edge(m.name, t, edges=[e])
+    return G
+
+
+def _automaton(skill: Any) -> list[Problem]:
+    g = skill.graph
+    out: list[Problem] = []
+    G = mode_graph(g)
+    reach = nx.descendants(G, g.start) | {g.start}
+    finals = {m.name for m in g.modes.values() if m.final}
+    can_finish = set(finals)
+    for f in finals:
+        can_finish |= nx.ancestors(G, f)
+    for m in g.modes.values():
+        if m.name not in reach:
+            out.append(_warn(f"mode '{m.name}' is unreachable from the start mode '{g.start}'", m.loc))
+        if not m.final and not m.exits and m.on_violation is None:
+            sev = _err if m.name in reach else _warn
+            out.append(sev(f"mode '{m.name}' has no exits and is not final: the skill would stop there", m.loc))
+        elif m.name in reach and m.name not in can_finish:
+            out.append(_warn(f"no final mode is reachable from mode '{m.name}'", m.loc))
+        unconditional = None
+        for e in m.exits:
+            if unconditional is not None:
+                out.append(_warn(f"edge {m.name} -> {e.target} can never fire: the earlier edge "
+                                 f"{m.name} -> {unconditional.target} is unconditional", e.loc))
+            elif e.guard.const is False or (e.guard.const is not None and not e.guard.const):
+                out.append(_warn(f"edge {m.name} -> {e.target} can never fire: its guard is always false", e.loc))
+            elif e.guard.const is not None and e.guard.const:
+                unconditional = e
+    if g.start not in can_finish:
+        out.append(_err(f"no final mode is reachable from the start mode '{g.start}'", g.modes[g.start].loc))
+    return out
+
+
+def reachability(net: Any, limit: int = MAX_MARKINGS) -> tuple[nx.DiGraph, set[int], bool]:
+    """Reachability graph of a Petri net with guards ignored.
+
+    Returns
+    -------
+    G : nx.DiGraph
+        Nodes are marking tuples (attribute 'path': transition names from the initial
+        marking); edges carry the transition name as 'label'.
+    unbounded : set of int
+        Indices of places shown unbounded (a marking strictly covering an ancestor).
+    complete : bool
+        False when `limit` markings were explored without exhausting the graph.
+    """
+    G = nx.DiGraph()
+    m0 = net.initial
+    G.add_node(m0, path=())
+    parent: dict[tuple, tuple | None] = {m0: None}
+    queue = deque([m0])
+    unbounded: set[int] = set()
+    complete = True
+    fallbacks = [p for p in net._plist if p._fb >= 0]
+    while queue:
+        m = queue.popleft()
+        moves = []
+        for tr in net.transitions:
+            if tr.guard.const is not None and not tr.guard.const:
+                continue
+            if not net.enabled(m, tr):
+                continue
+            nm = list(m)
+            for i, w in tr._in:
+                nm[i] -= w
+            for i, w in tr._out:
+                nm[i] += w
+            moves.append((tuple(nm), tr.name))
+        for p in fallbacks:  # a violated place invariant moves its tokens to the fallback
+            if m[p._i]:
+                nm = list(m)
+                nm[p._fb] += nm[p._i]
+                nm[p._i] = 0
+                moves.append((tuple(nm), p.name + ".violated"))
+        for nt, label in moves:
+            G.add_edge(m, nt, label=label)
+            if nt in parent:
+                continue
+            # Karp-Miller: strictly covering an ancestor means the difference can be pumped
+            a = m
+            pumped = False
+            while a is not None:
+                # a place with a capacity behaves like one with a complement place: it must
+                # be equal, not larger, for the covering to be pumpable
+                if nt != a and all(x >= y if c is None else x == y for x, y, c in zip(nt, a, net._cap)):
+                    unbounded |= {i for i, (x, y) in enumerate(zip(nt, a)) if x > y}
+                    pumped = True
+                    break
+                a = parent[a]
+            parent[nt] = m
+            G.nodes[nt]["path"] = (*G.nodes[m]["path"], label)
+            if pumped:
+                continue  # do not explore an unbounded branch further
+            if len(parent) >= limit:
+                complete = False
+                queue.clear()
+                break
+            queue.append(nt)
+    return G, unbounded, complete
+
+
+def _petri(skill: Any) -> list[Problem]:
+    net = skill.graph
+    out: list[Problem] = []
+    G, unbounded, complete = reachability(net)
+    plist = net._plist
+    for i in sorted(unbounded):
+        p = plist[i]
+        out.append(_err(f"place '{p.name}' is unbounded: its tokens can grow without limit "
+                        "(give it a capacity or consume what the transitions produce)", p.loc))
+    if not complete:
+        out.append(_warn(f"more than {MAX_MARKINGS} reachable markings: deadlock analysis is incomplete",
+                         plist[0].loc))
+    finals = net.finals
+    enabled_somewhere: set[str] = set()
+    marked_somewhere: set[int] = set()
+    for m in G.nodes:
+        marked_somewhere |= {i for i, k in enumerate(m) if k}
+    for _, _, d in G.edges(data=True):
+        enabled_somewhere.add(d["label"])
+    if not unbounded:
+        for m in G.nodes:
+            if G.out_degree(m) == 0 and m not in finals:
+                path = " -> ".join(G.nodes[m].get("path", ())) or "the initial marking"
+                out.append(_err(f"deadlock: marking {net.marking_label(m)} (after {path}) enables no transition "
+                                "and is not final", plist[next((i for i, k in enumerate(m) if k), 0)].loc))
+    for tr in net.transitions:
+        if tr.guard.const is not None and not tr.guard.const:
+            out.append(_warn(f"transition '{tr.name}' can never fire: its guard is always false", tr.loc))
+        elif tr.name not in enabled_somewhere and complete and not unbounded:
+            out.append(_warn(f"transition '{tr.name}' is dead: no reachable marking enables it", tr.loc))
+    if complete and not unbounded:
+        for i, p in enumerate(plist):
+            if i not in marked_somewhere:
+                out.append(_warn(f"place '{p.name}' is never marked (unreachable)", p.loc))
+        reached = [f for f in finals if f in G]
+        if not reached:
+            out.append(_err("no final marking is reachable from the initial marking", plist[0].loc))
+        else:
+            can_finish = set(reached)
+            for f in reached:
+                can_finish |= nx.ancestors(G, f)
+            for m in G.nodes:
+                if m not in can_finish and G.out_degree(m) > 0:
+                    out.append(_warn(f"no final marking is reachable from marking {net.marking_label(m)}",
+                                     plist[next((i for i, k in enumerate(m) if k), 0)].loc))
+                    break
+    return out
+
+
+def _primitives(skill: Any) -> list[Problem]:
+    out: list[Problem] = []
+    g = skill.graph
+    holders = g.modes.values() if g.kind == "automaton" else g.places.values()
+    used = {p for h in holders for p in h.active}
+    for name, spec in skill.primitives.items():
+        if name not in used:
+            out.append(_warn(f"primitive '{name}' is never active (no mode/place lists it)", spec.loc))
+        elif spec.kind == "discrete" and not getattr(skill, "_goal_set", {}).get(name, True):
+            out.append(_warn(f"primitive '{name}' has no goal and no reset sets its 'g': it would move to zeros",
+                             spec.loc))
+    return out
+
+
+def _parameters(skill: Any) -> list[Problem]:
+    env = skill._env
+    return [_warn(f"learnable '{n}' is declared but no guard or reset uses it", i["loc"])
+            for n, i in env.param_info.items() if n not in env.params_used]
+
+
+def analyse(skill: Any) -> list[Problem]:
+    """Structural problems of a built skill (errors and warnings, each located)."""
+    g = skill.graph
+    probs = _automaton(skill) if g.kind == "automaton" else _petri(skill)
+    return probs + _primitives(skill) + _parameters(skill)
+
+
+def check(target: Any) -> list[Problem]:
+    """All problems of a skill: a `Skill`, a path to a YAML file, or YAML text.
+
+    A path or text goes through the loader first, so schema and expression errors are
+    included (as many as the loader could find); a `Skill` was validated when it was
+    built and gets the structural analysis only.
+
+    Returns
+    -------
+    list of Problem
+        Errors first, then warnings, each in source order.
+    """
+    from .loader import load_with_problems, loads_with_problems
+    from .skill import Skill
+
+    if isinstance(target, Skill):
+        probs = analyse(target)
+    elif isinstance(target, os.PathLike) or (isinstance(target, str) and "\n" not in target
+                                               and (os.path.exists(target) or target.endswith((".yaml", ".yml")))):
+        probs = load_with_problems(target)[1].items
+    else:
+        probs = loads_with_problems(str(target))[1].items
+    key = lambda p: (p.severity != "error", p.loc.file if p.loc else "", p.loc.line if p.loc else 0,
+                     p.loc.col if p.loc else 0)
+    return sorted(probs, key=key)

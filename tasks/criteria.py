@@ -1,0 +1,114 @@
+"""Composable completion criteria and guards: ``{all: [...]}`` / ``{any: [...]}`` of leaves.
+
+A criterion is an expression string, ``true``/``false``, or a mapping with one key:
+
+=================  ===========================================  ==========================
+key                in ``done_when`` of primitive p               in an edge/transition ``when``
+=================  ===========================================  ==========================
+``all: [c, ...]``  every c holds                                 same
+``any: [c, ...]``  at least one holds                            same
+``not: c``         c does not hold                               same
+``expr: "..."``    the expression                                same
+``phase: x``       ``phase('p') >= x``                           ``phase: {prim: x, ...}``
+``error: e``       ``error('p') < e``                            ``error: {prim: e, ...}``
+``speed: s``       ``speed() < s`` (joint speed norm)            same
+``timeout: T``     ``time_active('p') >= T``                     ``time_in_mode >= T``
+``event: name``    ``event('name')``                             same
+``done: q``        ``done('q')`` (another primitive, or a list)  same
+=================  ===========================================  ==========================
+
+Thresholds (x, e, s, T) are numbers or expressions, e.g. ``phase: "learn(switch_1, 0.9)"``.
+Each becomes one expression text; the leaves are returned too so that an error inside a
+leaf can be located at the leaf.
+"""
+from __future__ import annotations
+
+import re
+
+from .errors import Loc, SkillError, did_you_mean
+from .schema import CRITERIA_KEYS, KINDS
+from .yamlsrc import Y
+
+
+_ATOM = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*(\([^()]*\))?|[-+]?[0-9.eE+-]+)\s*$")
+
+
+def _wrap(text: str) -> str:
+    """Parenthesize unless the text is a name, a number or a simple call."""
+    return text.strip() if _ATOM.match(text) else f"({text.strip()})"
+
+
+def _thr(node: Y, what: str, leaves: list[tuple[str, Loc, bool]]) -> str:
+    if isinstance(node.v, bool) or not (KINDS["num"][0](node) or isinstance(node.v, str)):
+        raise SkillError(f"'{what}' threshold must be a number or an expression, got {node.kind}", node.loc)
+    if isinstance(node.v, str):
+        leaves.append((node.v, node.loc, node.quoted))
+        return _wrap(node.v)
+    return repr(float(node.v))
+
+
+def criteria_text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]] | None = None) -> str:
+    """The expression text of a criterion (see the module table).
+
+    Parameters
+    ----------
+    node : Y
+        The criterion as written.
+    self_prim : str or None
+        The primitive whose ``done_when`` this is, or None in a guard.
+    leaves : list, optional
+        Receives ``(text, loc, quoted)`` of every expression leaf.
+    """
+    leaves = [] if leaves is None else leaves
+    return _text(node, self_prim, leaves)
+
+
+def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]]) -> str:
+    # children are wrapped by their parent (_wrap) so the top level has no outer parens
+    v = node.v
+    if isinstance(v, bool):
+        return "True" if v else "False"
+    if isinstance(v, str):
+        leaves.append((v, node.loc, node.quoted))
+        return v.strip()
+    if not isinstance(v, dict):
+        raise SkillError(f"a criterion must be an expression or a mapping like {{all: [...]}}, got {node.kind}", node.loc)
+    if len(v) != 1:
+        keys = ", ".join(v) or "nothing"
+        raise SkillError(f"a criterion mapping has exactly one key ({', '.join(CRITERIA_KEYS)}), got {keys}; "
+                         "combine several with all: [...]", node.loc)
+    (key, arg), = v.items()
+    kl = node.kloc.get(key, node.loc)
+    if key not in CRITERIA_KEYS:
+        raise SkillError(f"unknown criterion '{key}'{did_you_mean(key, CRITERIA_KEYS)}; "
+                         f"allowed: {', '.join(CRITERIA_KEYS)}", kl)
+    if key in ("all", "any"):
+        if not isinstance(arg.v, list) or not arg.v:
+            raise SkillError(f"'{key}' needs a non-empty list of criteria", arg.loc)
+        joiner = " and " if key == "all" else " or "
+        return joiner.join(_wrap(_text(c, self_prim, leaves)) for c in arg.v)
+    if key == "not":
+        return f"not {_wrap(_text(arg, self_prim, leaves))}"
+    if key == "expr":
+        if not isinstance(arg.v, str):
+            raise SkillError(f"'expr' needs an expression string, got {arg.kind}", arg.loc)
+        leaves.append((arg.v, arg.loc, arg.quoted))
+        return arg.v.strip()
+    if key == "event" or key == "done":
+        names = arg.v if isinstance(arg.v, list) else [arg]
+        if not names or not all(isinstance(n.v, str) and n.v for n in names):
+            raise SkillError(f"'{key}' needs a name or a list of names", arg.loc)
+        return " and ".join(f"{key}({n.v!r})" for n in names)
+    if key == "speed":
+        return f"speed() < {_thr(arg, key, leaves)}"
+    if key == "timeout":
+        lhs = f"time_active({self_prim!r})" if self_prim is not None else "time_in_mode"
+        return f"{lhs} >= {_thr(arg, key, leaves)}"
+    # phase / error
+    op, fn = (">=", "phase") if key == "phase" else ("<", "error")
+    if self_prim is not None and not isinstance(arg.v, dict):
+        return f"{fn}({self_prim!r}) {op} {_thr(arg, key, leaves)}"
+    if not isinstance(arg.v, dict) or not arg.v:
+        raise SkillError(f"in a guard, '{key}' names its primitive: {{{key}: {{reach: 0.9}}}}", arg.loc)
+    parts = [f"{fn}({p!r}) {op} {_thr(t, key, leaves)}" for p, t in arg.v.items()]
+    return " and ".join(parts)

@@ -1,0 +1,102 @@
+"""The one error family of `motorik.tasks`, and source locations.
+
+Every problem with a skill (malformed YAML, a wrong type, an unknown key, a bad guard
+expression, a structural defect found by `check`, a frame the robot does not have) is a
+`SkillError` whose message starts with ``file:line:col:``. The CLI prints it as one line.
+"""
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+from typing import Iterable
+
+
+@dataclass(frozen=True, slots=True)
+class Loc:
+    """A place in a skill source: file name, 1-based line and column."""
+
+    file: str = "<string>"
+    line: int = 1
+    col: int = 1
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}"
+
+    def shifted(self, dcol: int) -> "Loc":
+        """The location `dcol` characters to the right (inside an expression)."""
+        return Loc(self.file, self.line, self.col + dcol)
+
+
+class SkillError(ValueError):
+    """A problem with a skill, located in its source.
+
+    Attributes
+    ----------
+    loc : Loc or None
+        Where the (first) problem is.
+    reason : str
+        The message without the location prefix.
+    problems : list of Problem
+        All problems found when the loader could go on after the first one
+        (at least the first one itself).
+    """
+
+    motorik_error = True
+
+    def __init__(self, reason: str, loc: Loc | None = None, problems: list["Problem"] | None = None):
+        self.loc = loc
+        self.reason = reason
+        self.problems = problems if problems is not None else [Problem("error", reason, loc)]
+        text = f"{loc}: {reason}" if loc is not None else reason
+        extra = sum(1 for p in self.problems if p.severity == "error") - 1
+        if extra > 0:
+            text += f" (and {extra} more error{'s' if extra > 1 else ''}; `motorik check` lists all)"
+        super().__init__(text)
+
+
+class InvariantViolation(SkillError):
+    """A mode or place invariant failed and no fallback (``on_violation``) was declared."""
+
+
+@dataclass(frozen=True, slots=True)
+class Problem:
+    """One finding of the loader or of `check`: severity is "error" or "warning"."""
+
+    severity: str
+    message: str
+    loc: Loc | None = None
+
+    def __str__(self) -> str:
+        where = f"{self.loc}: " if self.loc is not None else ""
+        return f"{where}{self.severity}: {self.message}"
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """A `` (did you mean 'x'?)`` suffix when a close candidate exists, else ``""``."""
+    close = difflib.get_close_matches(str(word), [str(c) for c in candidates], n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+class Problems:
+    """Collects problems while loading so that one run reports as many as it can."""
+
+    def __init__(self) -> None:
+        self.items: list[Problem] = []
+
+    def error(self, message: str, loc: Loc | None) -> None:
+        self.items.append(Problem("error", message, loc))
+
+    def warning(self, message: str, loc: Loc | None) -> None:
+        self.items.append(Problem("warning", message, loc))
+
+    def add(self, exc: SkillError) -> None:
+        self.items.extend(exc.problems)
+
+    @property
+    def errors(self) -> list[Problem]:
+        return [p for p in self.items if p.severity == "error"]
+
+    def raise_if_errors(self) -> None:
+        errs = self.errors
+        if errs:
+            raise SkillError(errs[0].message, errs[0].loc, problems=list(self.items))

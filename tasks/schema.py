@@ -1,0 +1,196 @@
+"""The skill file schema: which keys each section allows, their types, and the checks.
+
+The schema is data (`SECTIONS`) so that FORMAT.md, the error messages and the validator
+cannot drift apart. Checking is shallow (type of each value, unknown and missing keys,
+with a did-you-mean); the loader checks meaning (names, expressions, shapes) afterwards.
+Nothing is ever dropped: every problem is an error with file:line:col.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+from .errors import Problems, did_you_mean
+from .yamlsrc import Y, type_name
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _names(n: Y) -> bool:
+    return isinstance(n.v, str) or (isinstance(n.v, list) and all(isinstance(i.v, str) for i in n.v))
+
+
+def _vec(n: Y) -> bool:
+    return isinstance(n.v, list) and len(n.v) > 0 and all(_is_num(i.v) for i in n.v)
+
+
+# kind -> (test, what the message says was expected)
+KINDS: dict[str, tuple[Callable[[Y], bool], str]] = {
+    "str": (lambda n: isinstance(n.v, str) and n.v.strip() != "", "a non-empty string"),
+    "bool": (lambda n: isinstance(n.v, bool), "true or false"),
+    "num": (lambda n: _is_num(n.v), "a finite number"),
+    "pos": (lambda n: _is_num(n.v) and n.v > 0, "a positive number"),
+    "nonneg": (lambda n: _is_num(n.v) and n.v >= 0, "a number >= 0"),
+    "int": (lambda n: type(n.v) is int and n.v >= 0, "an integer >= 0"),
+    "count": (lambda n: type(n.v) is int and n.v >= 1, "an integer >= 1"),
+    "map": (lambda n: isinstance(n.v, dict), "a mapping"),
+    "list": (lambda n: isinstance(n.v, list), "a list"),
+    "names": (_names, "a name or a list of names"),
+    "vec": (_vec, "a non-empty list of numbers"),
+    "vec_or_name": (lambda n: _vec(n) or (isinstance(n.v, str) and n.v.isidentifier()),
+                    "a list of numbers or the name of a constant"),
+    "gain": (lambda n: (_is_num(n.v) and n.v >= 0) or (_vec(n) and all(i.v >= 0 for i in n.v)),
+             "a number >= 0 or a list of them (one per dimension)"),
+    "expr": (lambda n: isinstance(n.v, (str, bool)) or _is_num(n.v), "an expression (text, number or true/false)"),
+    "criteria": (lambda n: isinstance(n.v, (str, bool, dict)), "a criterion: an expression or {all: [...]}, {any: [...]}, {phase: 0.99} ..."),
+    "base": (lambda n: _names(n), "the name (or list of names) of entries to extend"),
+    "arcs": (lambda n: _names(n) or (isinstance(n.v, dict) and all(type(i.v) is int and i.v >= 1 for i in n.v.values())),
+             "a place, a list of places, or {place: tokens}"),
+    "marking": (lambda n: _names(n) or (isinstance(n.v, dict) and all(type(i.v) is int and i.v >= 0 for i in n.v.values())),
+                "a list of places (repeat a name for more tokens) or {place: tokens}"),
+    "any": (lambda n: True, "anything"),
+    "weights": (lambda n: _vec(n) or (isinstance(n.v, list) and len(n.v) > 0 and all(_vec(i) for i in n.v)),
+                "a list of numbers (flat theta) or one list per dimension"),
+    "null_or_map": (lambda n: n.v is None or isinstance(n.v, dict), "a mapping (or nothing)"),
+}
+
+# section -> {key: (kind, required, one-line doc)}
+SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
+    "skill": {
+        "skill": ("str", True, "the skill's name"),
+        "robot": ("str", True, "robot name (checked by the runtime against its catalogue)"),
+        "description": ("str", False, "free text"),
+        "constants": ("map", False, "name -> number or list of numbers, usable in expressions and goals"),
+        "learnable": ("map", False, "name -> initial value or {init, low, high}: parameters a learner may tune"),
+        "primitives": ("map", True, "name -> primitive"),
+        "automaton": ("map", False, "the graph as a hybrid automaton (exactly one of automaton / petri)"),
+        "petri": ("map", False, "the graph as a Petri net"),
+    },
+    "learnable": {
+        "init": ("num", True, "initial value"),
+        "low": ("num", False, "lower bound (default -inf)"),
+        "high": ("num", False, "upper bound (default +inf)"),
+    },
+    "primitive": {
+        "base": ("base", False, "extend these primitives (merge rule in FORMAT.md)"),
+        "abstract": ("bool", False, "a template only: not part of the skill"),
+        "discrete": ("null_or_map", False, "inline discrete DMP {goal, duration, n_basis, weights}"),
+        "rhythmic": ("null_or_map", False, "inline rhythmic DMP {period, amplitude, anchor, n_basis, weights}"),
+        "file": ("str", False, "a saved primitive (path relative to the skill file)"),
+        "library": ("str", False, "a primitive library directory (relative to the skill file), with 'name'"),
+        "name": ("str", False, "the primitive's name in 'library'"),
+        "dmp": ("any", False, "a DMP instance (the Python builder only)"),
+        "goal": ("vec_or_name", False, "override the goal of a 'file'/'library' primitive"),
+        "duration": ("pos", False, "override tau [s] of a 'file'/'library' primitive"),
+        "joints": ("any", False, "joint indices the primitive drives (model q order)"),
+        "frame": ("str", False, "frame the primitive drives (with position/orientation)"),
+        "position": ("bool", False, "drive the frame position (default true)"),
+        "orientation": ("bool", False, "drive the frame orientation (default false)"),
+        "gains": ("map", False, "{kp, kd} of the attractor (default kp 100, kd = 2 sqrt(kp))"),
+        "priority": ("int", False, "0 = highest (default 0); larger = lower, in the null space of higher"),
+        "weight": ("pos", False, "weight within its priority level (default 1)"),
+        "done_when": ("criteria", False, "completion criterion (default {phase: 1.0})"),
+    },
+    "discrete": {
+        "goal": ("vec_or_name", False, "goal in the primitive's space (default zeros; often set by a reset)"),
+        "duration": ("pos", False, "tau [s], the nominal duration (default 1)"),
+        "n_basis": ("count", False, "number of basis functions (default 10)"),
+        "weights": ("weights", False, "forcing weights; omitted = zero forcing (a smooth point-to-point move)"),
+    },
+    "rhythmic": {
+        "period": ("pos", False, "period [s] (default 1)"),
+        "amplitude": ("pos", False, "amplitude scale (default 1)"),
+        "anchor": ("vec_or_name", False, "the offset the oscillation is about (default zeros)"),
+        "n_basis": ("count", False, "number of basis functions (default 10)"),
+        "weights": ("weights", False, "forcing weights (required for a non-trivial rhythm)"),
+    },
+    "gains": {
+        "kp": ("gain", False, "stiffness [1/s²] (default 100)"),
+        "kd": ("gain", False, "damping [1/s] (default 2 sqrt(kp): critically damped)"),
+    },
+    "automaton": {
+        "start": ("str", False, "start mode (default: the first one)"),
+        "modes": ("map", True, "name -> mode"),
+    },
+    "mode": {
+        "base": ("base", False, "extend these modes (merge rule in FORMAT.md)"),
+        "abstract": ("bool", False, "a template only: not part of the graph"),
+        "active": ("names", False, "primitives active in this mode (default none)"),
+        "invariant": ("expr", False, "must hold while in this mode"),
+        "on_violation": ("str", False, "mode to switch to when the invariant fails (else: error)"),
+        "reset": ("map", False, "entry resets {primitive: {param: expression}}"),
+        "final": ("bool", False, "reaching this mode completes the skill"),
+        "exits": ("list", False, "outgoing edges, tried in order"),
+    },
+    "edge": {
+        "to": ("str", True, "target mode"),
+        "when": ("criteria", False, "guard (default true: switch at once)"),
+        "reset": ("map", False, "resets {primitive: {param: expression}} applied on the switch"),
+        "restart": ("names", False, "primitives to restart even if they stay active"),
+        "name": ("str", False, "a name for messages and drawings"),
+    },
+    "petri": {
+        "places": ("map", True, "name -> place"),
+        "transitions": ("map", True, "name -> transition"),
+        "marking": ("marking", True, "initial marking"),
+        "final": ("list", True, "final markings: each a place name, a list of places or {place: tokens}"),
+    },
+    "place": {
+        "base": ("base", False, "extend these places"),
+        "abstract": ("bool", False, "a template only"),
+        "active": ("names", False, "primitives active while the place is marked"),
+        "invariant": ("expr", False, "must hold while marked"),
+        "on_violation": ("str", False, "place that receives the tokens when the invariant fails"),
+        "reset": ("map", False, "entry resets {primitive: {param: expression}}"),
+        "capacity": ("count", False, "at most this many tokens (a transition that would exceed it is not enabled)"),
+    },
+    "transition": {
+        "base": ("base", False, "extend these transitions"),
+        "abstract": ("bool", False, "a template only"),
+        "in": ("arcs", False, "input places (consumed tokens)"),
+        "out": ("arcs", False, "output places (produced tokens)"),
+        "when": ("criteria", False, "guard (default true)"),
+        "reset": ("map", False, "resets applied when it fires"),
+        "restart": ("names", False, "primitives to restart even if they stay active"),
+    },
+}
+
+RESET_PARAMS = {
+    "discrete": {"g": "vec", "tau": "num"},
+    "rhythmic": {"g": "vec", "tau": "num", "period": "num", "amplitude": "num"},
+}
+
+CRITERIA_KEYS = ("all", "any", "not", "expr", "phase", "error", "speed", "timeout", "event", "done")
+
+
+def check_map(node: Y, section: str, what: str, P: Problems) -> bool:
+    """Check a mapping against `SECTIONS[section]`; report problems; True if it is a mapping.
+
+    Values whose type is wrong are reported and removed from `node` so that later stages
+    never see them (the load fails anyway: nothing runs with a partly valid file).
+    """
+    spec = SECTIONS[section]
+    bad: set[str] = set()
+    if not isinstance(node.v, dict):
+        P.error(f"{what}: expected a mapping, got {type_name(node.v)}", node.loc)
+        return False
+    for key in list(node.v):
+        if key not in spec:
+            allowed = ", ".join(spec)
+            P.error(f"{what}: unknown key '{key}'{did_you_mean(key, spec)}; allowed: {allowed}", node.kloc.get(key, node.loc))
+            del node.v[key]
+            continue
+        kind = spec[key][0]
+        test, expected = KINDS[kind]
+        val = node.v[key]
+        if not test(val):
+            P.error(f"{what}: '{key}' must be {expected}, got {type_name(val.v)}"
+                    + (f" {val.v!r}" if not isinstance(val.v, (dict, list)) else ""), val.loc)
+            del node.v[key]
+            bad.add(key)
+    for key, (_, required, doc) in spec.items():
+        if required and key not in node.v and key not in bad and not node.v.get("abstract", Y(False, node.loc)).v:
+            P.error(f"{what}: missing required key '{key}' ({doc})", node.loc)
+    return True

@@ -1,0 +1,129 @@
+"""`Skill`: a validated task graph with its primitives, parameters and source."""
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable
+
+from .errors import Loc, Problem, Problems, SkillError, did_you_mean
+from .expr import Env
+from .spec import PrimitiveSpec
+
+
+class Skill:
+    """A loaded skill (from `load_skill`, `loads_skill` or `SkillBuilder.build`).
+
+    Attributes
+    ----------
+    name, robot : str
+    source : str
+        The YAML text (for a built skill: a YAML rendering of the builder's spec).
+    path : str or None
+    primitives : dict str -> PrimitiveSpec
+        In declaration order.
+    graph : HybridAutomaton | PetriNet
+    constants : dict str -> float | (n,) array
+    warnings : list of Problem
+        Non-fatal findings of `check` at load time.
+    """
+
+    def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
+                 primitives: dict[str, PrimitiveSpec], graph: Any, env: Env, constants: dict[str, Any],
+                 warnings: list[Problem], file: str):
+        self.name, self.robot, self.source, self.path = name, robot, source, path
+        self.description = description
+        self.primitives = primitives
+        self.graph = graph
+        self.constants = constants
+        self.warnings = warnings
+        self.file = file
+        self._env = env
+        self._params = env.params  # shared with every compiled expression
+
+    # -- learnable parameters ----------------------------------------------------------
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Learnable parameters, name -> current value (a copy; change with `set_parameter`)."""
+        return dict(self._params)
+
+    @property
+    def parameter_bounds(self) -> dict[str, tuple[float, float]]:
+        """name -> (low, high); infinite when not declared."""
+        return {k: (i["low"], i["high"]) for k, i in self._env.param_info.items()}
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Change a learnable parameter for all subsequent steps (not inside a tick).
+
+        Raises
+        ------
+        SkillError
+            Unknown name, non-finite value, or outside the declared bounds.
+        """
+        info = self._env.param_info.get(name)
+        if info is None:
+            raise SkillError(f"skill '{self.name}' has no learnable parameter '{name}'"
+                             f"{did_you_mean(name, self._params)}; it has: {', '.join(self._params) or 'none'}",
+                             Loc(self.file, 1, 1))
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise SkillError(f"parameter '{name}': expected a number, got {value!r}", info["loc"]) from None
+        if not math.isfinite(v) or not info["low"] <= v <= info["high"]:
+            raise SkillError(f"parameter '{name}' = {v} outside [{info['low']}, {info['high']}]", info["loc"])
+        self._params[name] = v
+
+    def set_parameters(self, values: dict[str, float]) -> None:
+        """`set_parameter` for several names (all checked before any is changed)."""
+        saved = dict(self._params)
+        try:
+            for k, v in values.items():
+                self.set_parameter(k, v)
+        except SkillError:
+            self._params.clear()
+            self._params.update(saved)
+            raise
+
+    # -- what the runtime must provide -----------------------------------------------------
+    @property
+    def frames_used(self) -> frozenset[str]:
+        """Frame names used by primitive spaces and expressions (the runtime computes these)."""
+        return frozenset(self._env.frames_used)
+
+    @property
+    def joints_used(self) -> frozenset[int]:
+        """Joint indices used by joint-space primitives and ``q[i]``/``qd[i]``."""
+        return frozenset(i for i, _ in self._env.joints_used)
+
+    @property
+    def events_used(self) -> frozenset[str]:
+        """Event names guards listen to (external ones come from the daemon)."""
+        return frozenset(self._env.events_used)
+
+    def validate_against(self, joint_count: int, frame_names: Iterable[str]) -> None:
+        """Check joint indices and frame names against a robot.
+
+        Parameters
+        ----------
+        joint_count : int
+            Length of the robot's q.
+        frame_names : iterable of str
+            Frames the robot model has.
+
+        Raises
+        ------
+        SkillError
+            At the first offending use (all are listed in ``problems``).
+        """
+        frames = set(frame_names)
+        P = Problems()
+        for i, loc in self._env.joints_used:
+            if not 0 <= i < joint_count:
+                P.error(f"joint index {i} out of range: robot '{self.robot}' has {joint_count} joints "
+                        f"(0..{joint_count - 1})", loc)
+        for f, loc in self._env.frames_used.items():
+            if f not in frames:
+                P.error(f"robot '{self.robot}' has no frame '{f}'{did_you_mean(f, frames)}", loc)
+        P.raise_if_errors()
+
+    def __repr__(self) -> str:
+        return (f"Skill({self.name!r}, robot={self.robot!r}, {self.graph.kind}, "
+                f"primitives={list(self.primitives)})")

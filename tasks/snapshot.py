@@ -1,0 +1,88 @@
+"""The plain data a task graph reads (`Snapshot`) and answers (`Step`) once per tick."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping, NamedTuple
+
+import numpy as np
+
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)
+NO_RESETS: Mapping[str, Mapping[str, Any]] = MappingProxyType({})
+
+
+@dataclass(slots=True)
+class Snapshot:
+    """The continuous state of one tick, as the runtime sees it.
+
+    Mutable on purpose: the runtime may keep one instance and overwrite its fields every
+    tick (no allocation). The graph never keeps a reference to it or its arrays across
+    ticks (vector resets are copied).
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    q, qd : (n,) arrays
+        Joint positions [rad] and velocities [rad/s] in the model's order.
+    phase : dict str -> float
+        Phase in [0, 1] of each primitive (every primitive of the skill, not only the
+        active ones; one that never ran has phase 0). Missing entries read as 0.
+    done : dict str -> bool
+        Each primitive's own end flag (phase >= 1); used by ``done('p')`` for a
+        primitive without ``done_when``. Missing entries read as False.
+    frames : dict str -> (3,) array
+        Positions [m] in the base frame of at least ``Skill.frames_used``.
+    errors : dict str -> float
+        Tracking error of each active primitive in its space ([m] or [rad]); missing
+        entries read as +inf (never "converged").
+    events : frozenset of str
+        External events that arrived since the previous tick.
+    """
+
+    t: float = 0.0
+    q: np.ndarray = field(default_factory=lambda: _EMPTY)
+    qd: np.ndarray = field(default_factory=lambda: _EMPTY)
+    phase: dict[str, float] = field(default_factory=dict)
+    done: dict[str, bool] = field(default_factory=dict)
+    frames: dict[str, np.ndarray] = field(default_factory=dict)
+    errors: dict[str, float] = field(default_factory=dict)
+    events: frozenset[str] = frozenset()
+
+
+class Step(NamedTuple):
+    """What a task graph answers for one tick.
+
+    Attributes
+    ----------
+    active : tuple of str
+        Active primitives, highest priority first (stable: declaration order within a
+        priority level).
+    started : tuple of str
+        Primitives that (re)started this tick: the runtime resets each from the current
+        state in its space (continuous start) and then applies ``resets[name]``.
+    stopped : tuple of str
+        Primitives that stopped being active this tick.
+    events : tuple of str
+        Events of this tick: the external ones from the snapshot, then internal ones
+        (``'<primitive>.done'`` when a completion criterion becomes true,
+        ``'<mode>.violated'`` when an invariant fails with a fallback).
+    done : bool
+        A final mode / final marking has been reached.
+    label : str
+        The mode name, or the marking as ``"reach_a+reach_b"`` (``"p*2"`` for two tokens).
+    resets : mapping str -> mapping str -> float or (n,) array
+        Parameter updates evaluated from the reset expressions, e.g.
+        ``{"reach": {"g": array([...]), "tau": 1.5}}``. For a started primitive apply them
+        after the continuous start; for one that stays active (an edge that only moves
+        a goal) apply them directly.
+    """
+
+    active: tuple[str, ...]
+    started: tuple[str, ...]
+    stopped: tuple[str, ...]
+    events: tuple[str, ...]
+    done: bool
+    label: str
+    resets: Mapping[str, Mapping[str, Any]] = NO_RESETS

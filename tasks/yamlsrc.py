@@ -1,0 +1,161 @@
+"""YAML text -> a tree of located nodes (`Y`), so every later message can say file:line:col.
+
+PyYAML's composer gives node marks; we build the values ourselves instead of using its
+constructor so that duplicate keys are refused (PyYAML keeps the last one silently) and
+so that only plain data (mappings with string keys, sequences, scalars) gets through.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from .errors import Loc, SkillError
+
+@dataclass(slots=True)
+class Y:
+    """A located YAML value.
+
+    ``v`` is a ``dict[str, Y]`` (mapping), a ``list[Y]`` (sequence) or a Python scalar
+    (str, int, float, bool, None). ``loc`` is where the value starts; for mappings
+    ``kloc[key]`` is where each key starts. ``quoted`` tells whether a string scalar was
+    written in quotes (expressions inside it then start one column later).
+    """
+
+    v: Any
+    loc: Loc
+    kloc: dict[str, Loc] = field(default_factory=dict)
+    quoted: bool = False
+
+    @property
+    def kind(self) -> str:
+        """Human name of the value's type, for messages."""
+        return type_name(self.v)
+
+    def plain(self) -> Any:
+        """The value as plain Python data (dicts, lists, scalars), locations dropped."""
+        if isinstance(self.v, dict):
+            return {k: n.plain() for k, n in self.v.items()}
+        if isinstance(self.v, list):
+            return [n.plain() for n in self.v]
+        return self.v
+
+
+def type_name(v: Any) -> str:
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return "a list"
+    if isinstance(v, bool):
+        return "a boolean"
+    if v is None:
+        return "null"
+    if isinstance(v, (int, float)):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    return type(v).__name__
+
+
+def _loc(mark: Any, file: str) -> Loc:
+    return Loc(file, mark.line + 1, mark.column + 1)
+
+
+def parse_yaml(text: str, file: str = "<string>") -> Y:
+    """Parse YAML text into a `Y` tree.
+
+    Raises
+    ------
+    SkillError
+        Malformed YAML (with the parser's own location), a non-string key, a duplicate
+        key, a tag other than the core schema's, or an empty document.
+    """
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        loc = _loc(mark, file) if mark is not None else Loc(file, 1, 1)
+        what = exc.problem or exc.context or "malformed YAML"
+        raise SkillError(f"malformed YAML: {what}", loc) from None
+    except yaml.YAMLError as exc:  # e.g. ReaderError (control characters)
+        raise SkillError(f"malformed YAML: {str(exc).splitlines()[0]}", Loc(file, 1, 1)) from None
+    except RecursionError:
+        raise SkillError("malformed YAML: nested too deeply", Loc(file, 1, 1)) from None
+    if node is None:
+        raise SkillError("empty skill file: expected a mapping with 'skill', 'robot', 'primitives' and a graph", Loc(file, 1, 1))
+    try:
+        return _convert(node, file, depth=0)
+    except RecursionError:
+        raise SkillError("malformed YAML: nested too deeply", _loc(node.start_mark, file)) from None
+
+
+_CORE_TAGS = {
+    "tag:yaml.org,2002:str", "tag:yaml.org,2002:int", "tag:yaml.org,2002:float",
+    "tag:yaml.org,2002:bool", "tag:yaml.org,2002:null",
+}
+
+
+def _scalar(node: yaml.ScalarNode, loc: Loc) -> Any:
+    tag = node.tag
+    if tag not in _CORE_TAGS:
+        raise SkillError(f"unsupported YAML tag {tag!r}: only strings, numbers, booleans, null, lists and mappings", loc)
+    if tag == "tag:yaml.org,2002:str":
+        return node.value
+    try:
+        return yaml.constructor.SafeConstructor().construct_object(node)
+    except (yaml.YAMLError, ValueError, OverflowError):
+        raise SkillError(f"cannot read scalar {node.value!r} as {tag.rsplit(':', 1)[-1]}", loc) from None
+
+
+def _convert(node: yaml.Node, file: str, depth: int) -> Y:
+    loc = _loc(node.start_mark, file)
+    if depth > 64:
+        raise SkillError("nested too deeply (more than 64 levels)", loc)
+    if isinstance(node, yaml.ScalarNode):
+        return Y(_scalar(node, loc), loc, quoted=node.style in ("'", '"'))
+    if isinstance(node, yaml.SequenceNode):
+        if node.tag != "tag:yaml.org,2002:seq":
+            raise SkillError(f"unsupported YAML tag {node.tag!r} on a list", loc)
+        return Y([_convert(n, file, depth + 1) for n in node.value], loc)
+    if isinstance(node, yaml.MappingNode):
+        if node.tag != "tag:yaml.org,2002:map":
+            raise SkillError(f"unsupported YAML tag {node.tag!r} on a mapping", loc)
+        out: dict[str, Y] = {}
+        kloc: dict[str, Loc] = {}
+        for knode, vnode in node.value:
+            kl = _loc(knode.start_mark, file)
+            if not isinstance(knode, yaml.ScalarNode):
+                raise SkillError("mapping keys must be plain names, not lists or mappings", kl)
+            if knode.tag == "tag:yaml.org,2002:merge":
+                raise SkillError("YAML merge keys '<<' are not supported: use 'base:' (see tasks/FORMAT.md)", kl)
+            key = _scalar(knode, kl)
+            if not isinstance(key, str):
+                key = knode.value  # `1: x` or `true: x`: keep the text; names are strings
+            if key in out:
+                raise SkillError(f"duplicate key '{key}' (first at line {kloc[key].line})", kl)
+            out[key] = _convert(vnode, file, depth + 1)
+            kloc[key] = kl
+        return Y(out, loc, kloc)
+    raise SkillError("unsupported YAML node", loc)  # pragma: no cover - composer yields only the three
+
+
+def from_python(value: Any, loc: Loc, depth: int = 0) -> Y:
+    """Wrap plain Python data (from the builder) as a `Y` tree, every node at `loc`.
+
+    Objects that are not plain data (e.g. a DMP instance) are kept as scalars.
+    """
+    if depth > 64:
+        raise SkillError("nested too deeply (more than 64 levels)", loc)
+    if isinstance(value, dict):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise SkillError(f"keys must be strings, got {k!r}", loc)
+            out[k] = from_python(v, loc, depth + 1)
+        return Y(out, loc, {k: loc for k in out})
+    if isinstance(value, (list, tuple)):
+        return Y([from_python(v, loc, depth + 1) for v in value], loc)
+    if hasattr(value, "tolist") and getattr(value, "ndim", None) is not None and not hasattr(value, "step"):
+        return from_python(value.tolist(), loc, depth)  # numpy arrays and scalars
+    return Y(value, loc)

@@ -1,0 +1,9 @@
+# expect: 5:40: primitive 'reach': 'priority' must be an integer >= 0, got a string 'high'
+skill: b
+robot: panda
+primitives:
+  reach: {frame: panda_hand, priority: high, discrete: {goal: [0.5, 0.0, 0.4]}}
+automaton:
+  modes:
+    reach: {active: [reach], exits: [{to: done, when: "done('reach')"}]}
+    done: {final: true}
