@@ -1,0 +1,28 @@
+"""The rotation-vector error used by orientation attractors."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def log3(R: np.ndarray) -> np.ndarray:
+    """Rotation vector ``ω θ`` of a rotation matrix ``R`` (3, 3), i.e. ``R = exp([ω θ]×)``, (3,) [rad].
+
+    Accurate near θ = 0 (first-order series) and near θ = π (from the symmetric part).
+    """
+    cos = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    cos = min(1.0, max(-1.0, cos))
+    axis = np.array((R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]))  # 2 sin(θ) ω
+    theta = math.acos(cos)
+    if theta < 1e-6:
+        return 0.5 * axis  # sin θ ≈ θ
+    if math.pi - theta > 1e-4:
+        return (theta / (2.0 * math.sin(theta))) * axis
+    # near π the antisymmetric part vanishes: the axis comes from R + I = 2 ω ωᵀ (θ = π)
+    B = 0.5 * (R + np.eye(3))
+    i = int(np.argmax(np.diag(B)))
+    w = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
+    if w @ axis < 0:
+        w = -w
+    return theta * w

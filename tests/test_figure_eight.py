@@ -1,0 +1,69 @@
+"""The Table 4.1 study, short: one fast cycle (4 s) after a one-cycle ramp, DART plant."""
+import numpy as np
+import pytest
+
+from motorik.robots import load_robot
+from motorik.runtime.cli import main
+from motorik.runtime.studies.figure_eight import FigureEight, run_study
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+def test_reference_derivatives_match_finite_differences():
+    ref = FigureEight(center=np.array([0.3, 0.0, 0.6]), period=4.0, ramp=4.0)
+    x0, v0, a0 = ref.at(0.0)
+    assert np.allclose(x0, ref.center) and np.allclose(v0, 0) and np.allclose(a0, 0)  # starts at rest
+    h = 1e-5
+    for t in (0.7, 2.3, 4.0 + 1e-3, 5.5):  # inside and after the ramp
+        xm, vm, _ = ref.at(t - h)
+        xp, vp, _ = ref.at(t + h)
+        _, v, a = ref.at(t)
+        np.testing.assert_allclose((xp - xm) / (2 * h), v, atol=1e-7)
+        np.testing.assert_allclose((vp - vm) / (2 * h), a, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def short_study(panda):
+    return run_study(panda, periods=(4.0,), metrics=("M^-2", "M^-1"),
+                     models=(("exact", 1.0), ("inertia +30%", 1.3)), cycles=1, warmup_cycles=0.5, progress=False)
+
+
+def test_exact_model_tracks_far_better_than_the_real_robot(short_study):
+    for metric in ("M^-2", "M^-1"):
+        tr = short_study.tracks[("exact", 4.0, metric)]
+        assert tr.diverged_at is None and tr.clamped_steps == 0
+        # the paper's real arm: 0.013 m; an exact model at 1 kHz leaves only discretization error
+        assert tr.rms < 1e-3
+        assert tr.max_joint_speed < 5.0  # the null-space PD keeps the redundant joints tame [rad/s]
+
+
+def test_wrong_inertia_model_shows_in_the_error(short_study):
+    for metric in ("M^-2", "M^-1"):
+        exact = short_study.rms("exact", 4.0, metric)
+        wrong = short_study.rms("inertia +30%", 4.0, metric)
+        # +30 % masses over-compensate gravity: a mm-scale offset, far above the exact model's error
+        assert wrong > 10 * exact
+        assert 1e-3 < wrong < 0.05
+
+
+def test_table_and_plots(short_study, tmp_path):
+    table = short_study.table()
+    assert "N=M^-2" in table and "N=M^-1" in table and "paper fast" in table and "0.0130" in table
+    assert f"{short_study.rms('exact', 4.0, 'M^-2'):.6f}" in table
+    paths = short_study.save_plots(str(tmp_path), "pytest tests/test_figure_eight.py")
+    assert len(paths) == 3
+    for p in paths:
+        with open(p, "rb") as fh:
+            assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_runs_a_tiny_study_and_rejects_bad_arguments(capsys):
+    code = main(["figure-eight", "--periods", "4", "--cycles", "1", "--warmup", "0.25", "--metrics", "M^-2",
+                 "--model-error", "1", "--no-plots", "--quiet"])
+    out = capsys.readouterr().out
+    assert code == 0 and "N=M^-2" in out and "exact fast" in out
+    assert main(["figure-eight", "--cycles", "0", "--quiet"]) == 2
+    assert capsys.readouterr().err.startswith("motorik: figure-eight: --cycles >= 1")
