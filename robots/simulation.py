@@ -8,6 +8,8 @@ damping and friction: an honest, stated model error between plant and controller
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import dartpy as dart
 
@@ -116,7 +118,7 @@ class Simulation:
         u = np.asarray(u, dtype=float)
         if u.shape != (self.nv,):
             raise RobotError(f"step: u has shape {u.shape}, expected ({self.nv},)")
-        if not np.all(np.isfinite(u)):
+        if not math.isfinite(u @ u):  # NaN/inf propagate into the dot product (cheaper than isfinite().all())
             raise RobotError(f"step: torque command contains NaN or inf: {u}")
         np.clip(u, -self.tau_max, self.tau_max, out=self._u)
         clamped = self._u != u

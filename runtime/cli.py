@@ -17,8 +17,17 @@ import sys
 
 # subcommand -> (module under motorik.runtime.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
+    "check": ("check", "validate skill files and analyse their task graphs (exit 1 on errors)"),
+    "segment": ("segment", "parse a demonstration (CSV/NPZ/MCAP) into library primitives and a sequential skill"),
+    "graph": ("graph", "draw a skill's task graph (PNG/SVG) or print it as Mermaid/DOT"),
     "demo": ("demo", "run the flagship demo on the embedded defaults"),
+    "run": ("run", "run a skill in simulation: publish on Zenoh (loopback), log to MCAP"),
+    "daemon": ("daemon", "a robot ticking in real time, commanded over Zenoh (loopback by default)"),
+    "bench": ("bench", "run the benchmarks in bench/ (ratios against peers and the physical floor)"),
     "figure-eight": ("figure_eight", "the Table 4.1 study: figure-eight tracking with three Gauss metrics"),
+    "echo": ("echo", "subscribe to a Zenoh key and print each sample"),
+    "replay": ("replay", "republish an MCAP log on Zenoh with its original timing (under replay/)"),
+    "log": ("log", "MCAP logs: `log recover IN [OUT]` rewrites a killed log complete, `log info FILE`"),
 }
 
 
