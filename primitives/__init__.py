@@ -82,4 +82,28 @@ __all__ = [
     "normalised_shape",
     "save_primitive",
     "shape_distance",
+    # the demonstration parser (imported on first use: it pulls in scipy.signal/ndimage)
+    "Demonstration",
+    "Segmentation",
+    "parse_demonstration",
+    "read_demonstration",
+    "segment",
+    "smooth",
 ]
+
+_LAZY = {
+    "Demonstration": "demo_io", "read_demonstration": "demo_io",
+    "Segmentation": "segmentation", "segment": "segmentation",
+    "smooth": "smoothing", "parse_demonstration": "parse",
+}
+
+
+def __getattr__(name):
+    # PEP 562: the parser's modules import scipy.signal/ndimage (~2 s); `import
+    # motorik.primitives` in the runtime's tick path must not pay for them
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'motorik.primitives' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f".{module}", __name__), name)

@@ -13,11 +13,13 @@ from .expr import Expr
 from .loader import load_skill, loads_skill
 from .petri import PetriNet, Place, Transition
 from .render import to_dot, to_mermaid, to_networkx
+from .sequence import replay_kinematic, sequential_skill
 from .skill import Skill
 from .snapshot import Snapshot, Step
 from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec
 
 __all__ = [
+    "replay_kinematic", "sequential_skill",
     "check", "load_skill", "loads_skill", "Skill", "SkillBuilder", "SkillError", "InvariantViolation",
     "HybridAutomaton", "PetriNet", "Snapshot", "Step", "PrimitiveSpec", "JointSpace", "FrameSpace",
     "Gains", "Mode", "Edge", "Place", "Transition", "Expr", "Loc", "Problem", "to_dot", "to_mermaid", "to_networkx",
