@@ -23,15 +23,24 @@ from importlib import metadata
 import numpy as np
 
 
-def _median_us(fn, calls: int, rounds: int):
-    """Median and interquartile range of the per-call time [µs] over ``rounds`` batches of ``calls``."""
-    per = []
+def _paired_us(fn, floor, calls: int, rounds: int, floor_calls: int | None = None):
+    """Alternate batches of ``fn`` and ``floor`` so that machine load hits both alike.
+
+    Returns (median µs of fn, IQR, median µs of floor, median of the per-pair ratios).
+    """
+    floor_calls = floor_calls or calls
+    a, b = [], []
     for _ in range(rounds):
         t0 = time.perf_counter_ns()
+        floor(floor_calls)
+        t1 = time.perf_counter_ns()
         fn(calls)
-        per.append((time.perf_counter_ns() - t0) / calls / 1e3)
-    per = np.array(per)
-    return float(np.median(per)), float(np.percentile(per, 75) - np.percentile(per, 25))
+        t2 = time.perf_counter_ns()
+        b.append((t1 - t0) / floor_calls / 1e3)
+        a.append((t2 - t1) / calls / 1e3)
+    a, b = np.array(a), np.array(b)
+    return (float(np.median(a)), float(np.percentile(a, 75) - np.percentile(a, 25)), float(np.median(b)),
+            float(np.median(a / b)))
 
 
 def _version(dist: str) -> str:
@@ -44,7 +53,7 @@ def _version(dist: str) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=200, help="random Panda states cycled through (default 200)")
-    parser.add_argument("--rounds", type=int, default=15, help="timing batches; the median is over these (default 15)")
+    parser.add_argument("--rounds", type=int, default=31, help="timing batches; the median is over these (default 31)")
     args = parser.parse_args(argv)
 
     import pinocchio as pin
@@ -102,25 +111,26 @@ def main(argv=None) -> int:
     print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {_version('scipy')}, "
           f"pin {_version('pin')}, pin-pink {_version('pin-pink')}, quadprog {_version('quadprog')}, "
           f"motorik {_version('motorik')}; {platform.machine()} {platform.system()}")
-    calls = 2000
+    calls = 500
     for fn in (floor, solver_loop(GaussSolver(m.nv, "M^-2"), 2)):  # warm-up
         fn(calls)
     rows = []
     for metric in ("M^-2", "M^-1", "I"):
         solver = GaussSolver(m.nv, metric)
         for n_levels in (1, 2, 3):
-            # interleave floor and candidate so that machine load hits both alike
-            f_med, f_iqr = _median_us(floor, calls, args.rounds)
-            s_med, s_iqr = _median_us(solver_loop(solver, n_levels), calls, args.rounds)
-            g_med, _ = _median_us(functional_loop(metric, n_levels), calls, args.rounds)
-            rows.append((metric, n_levels, s_med, s_iqr, g_med, f_med, f_iqr))
+            s_med, s_iqr, f_med, ratio = _paired_us(solver_loop(solver, n_levels), floor, calls, args.rounds)
+            g_med, _, _, g_ratio = _paired_us(functional_loop(metric, n_levels), floor, calls, args.rounds)
+            rows.append((metric, n_levels, s_med, s_iqr, g_med, f_med, ratio, g_ratio))
     print(f"\n{'metric':<6} {'levels':>6} {'solve [us]':>11} {'(IQR)':>7} {'gauss_solve [us]':>17} "
-          f"{'computeAllTerms [us]':>21} {'ratio solve/floor':>18}")
-    for metric, n_levels, s_med, s_iqr, g_med, f_med, f_iqr in rows:
-        print(f"{metric:<6} {n_levels:>6} {s_med:>11.1f} {s_iqr:>7.1f} {g_med:>17.1f} {f_med:>21.2f} {s_med / f_med:>17.1f}x")
+          f"{'computeAllTerms [us]':>21} {'solve/floor':>12} {'gauss_solve/floor':>18}")
+    for metric, n_levels, s_med, s_iqr, g_med, f_med, ratio, g_ratio in rows:
+        print(f"{metric:<6} {n_levels:>6} {s_med:>11.1f} {s_iqr:>7.1f} {g_med:>17.1f} {f_med:>21.2f} {ratio:>11.1f}x"
+              f" {g_ratio:>17.1f}x")
+    print("(ratios: median over paired batches, floor and candidate run back to back; solve = a reused "
+          "GaussSolver, gauss_solve = the functional face)")
     two = [r for r in rows if r[1] == 2]
-    worst = max(r[2] / r[5] for r in two)
-    print(f"\n2-level target (<= 8x computeAllTerms): M^-2 {two[0][2] / two[0][5]:.1f}x, worst metric {worst:.1f}x -> "
+    worst = max(r[6] for r in two)
+    print(f"\n2-level target (<= 8x computeAllTerms): M^-2 {two[0][6]:.1f}x, worst metric {worst:.1f}x -> "
           f"{'met' if worst <= 8.0 else 'NOT met'}")
 
     # pink: one differential-IK iteration (QP with quadprog) for hand position + posture
@@ -146,14 +156,12 @@ def main(argv=None) -> int:
             configuration.integrate_inplace(v, dt)
 
     pink_iteration(200)
-    calls_pink = 500
-    p_med, p_iqr = _median_us(pink_iteration, calls_pink, args.rounds)
-    f_med, _ = _median_us(floor, calls, args.rounds)
-    s_med, _ = _median_us(solver_loop(GaussSolver(m.nv, "M^-2"), 2), calls, args.rounds)
+    p_med, p_iqr, f_med, p_ratio = _paired_us(pink_iteration, floor, 200, args.rounds, floor_calls=500)
+    s_med, _, _, s_ratio = _paired_us(solver_loop(GaussSolver(m.nv, "M^-2"), 2), floor, 500, args.rounds)
     print(f"\npink {_version('pin-pink')} (quadprog): solve_ik + integrate_inplace for hand position + posture: "
-          f"{p_med:.1f} us (IQR {p_iqr:.1f}) per iteration = {p_med / f_med:.1f}x computeAllTerms ({f_med:.2f} us);")
-    print(f"  beside it, a 2-level Gauss solve (M^-2) in the same run: {s_med:.1f} us. pink is a velocity QP "
-          "(includes its own kinematics and limit handling), the Gauss solve a torque law on precomputed terms: "
+          f"{p_med:.1f} us (IQR {p_iqr:.1f}) per iteration = {p_ratio:.1f}x computeAllTerms ({f_med:.2f} us);")
+    print(f"  beside it, a 2-level Gauss solve (M^-2) in the same run: {s_med:.1f} us = {s_ratio:.1f}x. pink is a "
+          "velocity QP (with its own kinematics), the Gauss solve a torque law on precomputed terms: "
           "a reference point, not a like-for-like ratio.")
     return 0
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # subcommand -> (module under motorik.runtime.commands, one-line help)
@@ -26,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("bench", "run the benchmarks in bench/ (ratios against peers and the physical floor)"),
     "figure-eight": ("figure_eight", "the Table 4.1 study: figure-eight tracking with three Gauss metrics"),
     "echo": ("echo", "subscribe to a Zenoh key and print each sample"),
+    "learn": ("learn", "learn a skill's switch phases (and DMP weights) by episodic RL: power, enac, pibb"),
     "replay": ("replay", "republish an MCAP log on Zenoh with its original timing (under replay/)"),
     "log": ("log", "MCAP logs: `log recover IN [OUT]` rewrites a killed log complete, `log info FILE`"),
 }
@@ -45,6 +47,11 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `motorik` console script; returns the exit code."""
+    # single-threaded BLAS unless the user says otherwise: a 1 kHz loop of 7x7 products gains
+    # nothing from threads, loses real time to their wake-ups, and a threaded reduction order
+    # would make fast-mode runs (and --resim) non-reproducible. Before numpy is imported.
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     argv = list(sys.argv[1:] if argv is None else argv)
     saved, sys.argv = sys.argv, ["motorik", *argv]
     try:

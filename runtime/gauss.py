@@ -23,8 +23,6 @@ D u + F``; pass ``actuation=D`` (shape (nv, m)); the metric then lives in actuat
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.linalg import lapack
 
@@ -40,7 +38,6 @@ class ControlError(ValueError):
     motorik_error = True
 
 
-@dataclass(frozen=True, slots=True)
 class GaussSolution:
     """The result of one solve.
 
@@ -56,14 +53,31 @@ class GaussSolution:
     rank : tuple of int, one per level
         Number of directions the level controls in the null space of the levels above.
     residual : tuple of float, one per level
-        ``‖A_k q̈ − b_k‖₂`` achieved by the model (0 when the level is fully achievable).
+        ``‖A_k q̈ − b_k‖₂`` achieved by the model (0 when the level is fully achievable);
+        computed when first read, so a tick that does not look pays nothing for it.
     """
 
-    u: np.ndarray
-    qdd: np.ndarray
-    damping: tuple
-    rank: tuple
-    residual: tuple
+    __slots__ = ("u", "qdd", "damping", "rank", "_res", "_bounds", "_residual")
+
+    def __init__(self, u, qdd, damping, rank, res, bounds):
+        self.u = u
+        self.qdd = qdd
+        self.damping = damping
+        self.rank = rank
+        self._res = res  # A_all q̈ − b_all, stacked over the levels
+        self._bounds = bounds
+        self._residual = None
+
+    @property
+    def residual(self) -> tuple:
+        if self._residual is None:
+            res = self._res
+            self._residual = tuple(math.sqrt(float(res[lo:hi] @ res[lo:hi])) for lo, hi in self._bounds)
+        return self._residual
+
+    def __repr__(self) -> str:
+        return (f"GaussSolution(u={self.u!r}, qdd={self.qdd!r}, damping={self.damping}, rank={self.rank}, "
+                f"residual={self.residual})")
 
 
 def _as_level_list(levels):
@@ -109,14 +123,16 @@ class GaussSolver:
     Notes
     -----
     ``solve`` is called once per control tick (1 kHz): it allocates only small arrays, calls
-    LAPACK directly (one Cholesky of ``M``, one SVD per level) and loops over levels, never
-    over joints.
+    LAPACK directly (one Cholesky of ``M``; one QR for the leading levels that fit, an SVD
+    for each level after them or for all of them near a singularity) and loops over
+    levels, never over joints.
     """
 
     def __init__(self, nv: int, metric="M^-2", *, tau_max=None, actuation=None,
                  rank_tol: float = 1e-10, damping_eps: float = 1e-3, fast: bool = True):
         self.nv = int(nv)
         self.fast = bool(fast)
+        self._tril_cache = {}
         if self.nv <= 0:
             raise ControlError(f"GaussSolver: nv must be a positive integer, got {nv!r}")
         self.rank_tol = float(rank_tol)
@@ -200,12 +216,13 @@ class GaussSolver:
             raise ControlError(f"M must be ({nv}, {nv}) and F ({nv},), got M {np.shape(M)} and F {np.shape(F)}")
         if u1 is not None and u1.shape != (m,):
             raise ControlError(f"u1 must have shape ({m},), got {np.shape(u1)}")
-        levels = _as_level_list(levels)
         # stack all constraints once: one product builds every level's D_k
         As, bs, bounds = [], [], []
         row = 0
         for k, level in enumerate(levels):
             start = row
+            if isinstance(level, tuple) and len(level) == 2 and isinstance(level[0], np.ndarray):
+                level = [level]  # a single (A, b) given without its enclosing list
             for i, (A, b) in enumerate(level):
                 if A.ndim != 2 or A.shape[1] != nv or b.shape != (A.shape[0],):
                     raise ControlError(f"levels[{k}][{i}]: A must be (k, {nv}) and b (k,), got A {np.shape(A)} and b {np.shape(b)}")
@@ -298,28 +315,28 @@ class GaussSolver:
                 Z = Vnull if Z is None else Z @ Vnull
                 free = Z.shape[1]
 
-        # back from z coordinates: u = u1 + W (z − z1)
+        # back from z coordinates: u = u1 + W (z − z1), q̈ = q̈0 + M⁻¹ D W (z − z1)
         if delta is None:
             u = np.zeros(m) if u1 is None else u1.copy()
+            qdd = qdd0
         else:
             if kind == "M^-2":
                 Wd = M @ delta
+                qdd = qdd0 + delta  # M⁻¹ M δ
             elif kind == "M^-1":
                 Wd = L @ delta
-            elif self._W is None:
-                Wd = delta
+                qdd = qdd0 + Linv.T @ delta  # M⁻¹ L δ = L⁻ᵀ δ
             else:
-                Wd = self._W @ delta
+                Wd = delta if self._W is None else self._W @ delta
+                qdd = qdd0 + Minv @ (Wd if self.actuation is None else self.actuation @ Wd)
             u = Wd if u1 is None else u1 + Wd
-        tau = u if self.actuation is None else self.actuation @ u
-        qdd = Minv @ (tau + F)
         res = A_all @ qdd - b_all
-        # one finiteness check of everything that leaves; a bad input is then named
-        if not math.isfinite(float(u @ u) + float(res @ res) + float(qdd @ qdd)):
+        # one finiteness check of what leaves (q̈ carries u, M and F; res carries A and b);
+        # only if it fails are the inputs searched, so that the bad one is named
+        if not math.isfinite(float(qdd @ qdd) + float(res @ res)):
             self._raise_bad_input(M, F, levels, u1)
             raise ControlError("solver produced a non-finite command from finite inputs (ill-conditioned M?)")
-        residual = tuple(math.sqrt(float(res[lo:hi] @ res[lo:hi])) for lo, hi in bounds)
-        return GaussSolution(u, qdd, tuple(damping), tuple(ranks), residual)
+        return GaussSolution(u, qdd, tuple(damping), tuple(ranks), res, bounds)
 
     def _leading_block(self, D_all, r_all, bounds, ranks):
         """Fast path: solve the leading levels that fit in R^m with one QR, if none needs damping.
@@ -329,9 +346,10 @@ class GaussSolver:
         row space of the levels and all of them are met). With ``D_leadᵀ = Q R`` (R upper
         triangular, its diagonal blocks R_kk carrying the singular values of each level
         projected into the null space of the levels above) that is ``δ = Q R⁻ᵀ r``. The
-        damping rule is checked with the bound ``σ_min(R_kk) ≥ 1/‖R_kk⁻¹‖_F``; if any level
-        could be near-singular the SVD recursion handles everything instead (same result
-        whenever both apply).
+        damping rule is checked conservatively, first with ``σ_min(R_kk) ≥ 1/‖R⁻¹‖_F`` against
+        ``damping_eps ‖D_lead‖_F ≥ damping_eps ‖D_k‖_F``, then level by level with
+        ``σ_min(R_kk) ≥ 1/‖R_kk⁻¹‖_F``; if any level could be near the threshold the SVD
+        recursion handles everything instead (same result whenever both apply).
 
         Returns ``(first, delta, Z, free)``: the first level not handled, the step, the
         null-space basis left (None = everything) and its dimension.
@@ -349,35 +367,46 @@ class GaussSolver:
         qr, tau, _, info = lapack.dgeqrf(D_all[:n].T)
         if info != 0:
             return 0, None, None, m
-        Rinv, info = lapack.dtrtri(qr[:n], lower=0)
-        if info != 0:
-            return 0, None, None, m  # exactly singular: the SVD path reports the rank drop
-        Rinv = np.triu(Rinv)
-        eps2 = self.damping_eps * self.damping_eps
-        for lo, hi in bounds[:lead]:
-            if hi == lo:
-                continue
-            blk = Rinv[lo:hi, lo:hi]
-            Dk = D_all[lo:hi]
-            # σ_min(R_kk)² ≥ 1/‖R_kk⁻¹‖²_F must clear ε² = (damping_eps ‖D_k‖_F)²
-            if float(np.vdot(blk, blk)) * eps2 * float(np.vdot(Dk, Dk)) >= 1.0:
-                return 0, None, None, m
-        w = Rinv.T @ r_all[:n]  # R⁻ᵀ r
         more = lead < len(bounds) and bounds[-1][1] > n
         if more and n < m:
             full = np.zeros((m, m), order="F")
             full[:, :n] = qr
-            Q, _, info = lapack.dorgqr(full, tau)
-            delta = Q[:, :n] @ w
-            Z = Q[:, n:]
+            Qfull, _, info = lapack.dorgqr(full, tau)
+            Q, Z = Qfull[:, :n], Qfull[:, n:]
         else:
             Q, _, info = lapack.dorgqr(qr, tau)
-            delta = Q @ w
             Z = None
+        R = qr[:n]
+        R[self._tril(n)] = 0.0  # drop the Householder vectors below the diagonal (Q is built)
+        Rinv, info = lapack.dtrtri(R, lower=0)
+        if info != 0:
+            return 0, None, None, m  # exactly singular: the SVD path reports the rank drop
+        # σ_min(R_kk) ≥ σ_min(R) ≥ 1/‖R⁻¹‖_F and ‖D_k‖_F ≤ ‖D_lead‖_F: if
+        # 1/‖R⁻¹‖_F > damping_eps ‖D_lead‖_F no level is near the damping threshold
+        Dl = D_all[:n]
+        eps2 = self.damping_eps * self.damping_eps
+        if float(np.vdot(Rinv, Rinv)) * eps2 * float(np.vdot(Dl, Dl)) >= 1.0:
+            # levels of different scale (e.g. N = I puts M⁻¹ in D): the per-level bound
+            # σ_min(R_kk) ≥ 1/‖R_kk⁻¹‖_F (R_kk⁻¹ is the diagonal block of R⁻¹) against ‖D_k‖_F
+            for lo, hi in bounds[:lead]:
+                if hi == lo:
+                    continue
+                blk = Rinv[lo:hi, lo:hi]
+                Dk = D_all[lo:hi]
+                if float(np.vdot(blk, blk)) * eps2 * float(np.vdot(Dk, Dk)) >= 1.0:
+                    return 0, None, None, m
+        delta = Q @ (Rinv.T @ r_all[:n])  # Q R⁻ᵀ r
         for k in range(lead):
             lo, hi = bounds[k]
             ranks[k] = hi - lo
         return lead, delta, Z, m - n
+
+    def _tril(self, n: int):
+        """Cached indices of the strict lower triangle of an (n, n) matrix."""
+        idx = self._tril_cache.get(n)
+        if idx is None:
+            idx = self._tril_cache[n] = np.tril_indices(n, -1)
+        return idx
 
     @staticmethod
     def _raise_bad_input(M, F, levels, u1):
@@ -388,7 +417,7 @@ class GaussSolver:
             raise ControlError("F (= -(C qd + G)) contains NaN or inf; is the robot state (q, qd) finite?")
         if u1 is not None and not np.all(np.isfinite(u1)):
             raise ControlError("u1 (joint-space law) contains NaN or inf")
-        for k, level in enumerate(levels):
+        for k, level in enumerate(_as_level_list(levels)):
             for i, (A, b) in enumerate(level):
                 if not np.all(np.isfinite(A)):
                     raise ControlError(f"levels[{k}][{i}].A contains NaN or inf")

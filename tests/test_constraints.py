@@ -263,3 +263,17 @@ def test_constraint_inputs_are_checked(panda):
         task.compute(m, m.q_rest, np.zeros(7))
     with pytest.raises(ControlError, match="metric 'M\\^-2' is a joint-space metric"):
         GaussSolver(7, "M^-2", actuation=ActuationMap.antagonistic(np.ones(7)))
+
+
+def test_log3_matches_scipy_from_zero_to_pi():
+    """The orientation error's log map, including the branches near 0 and near π (1e-9 rad)."""
+    from motorik.runtime.constraints._so3 import log3
+
+    rng = np.random.default_rng(33)
+    for theta in (0.0, 1e-9, 1e-5, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-6, np.pi):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        R = Rotation.from_rotvec(theta * axis).as_matrix()
+        w = log3(R)
+        np.testing.assert_allclose(Rotation.from_rotvec(w).as_matrix(), R, atol=1e-9)
+        assert abs(np.linalg.norm(w) - theta) < 1e-6

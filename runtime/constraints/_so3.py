@@ -19,8 +19,9 @@ def log3(R: np.ndarray) -> np.ndarray:
         return 0.5 * axis  # sin θ ≈ θ
     if math.pi - theta > 1e-4:
         return (theta / (2.0 * math.sin(theta))) * axis
-    # near π the antisymmetric part vanishes: the axis comes from R + I = 2 ω ωᵀ (θ = π)
-    B = 0.5 * (R + np.eye(3))
+    # near π the antisymmetric part vanishes: the axis comes from the symmetric part,
+    # (R + Rᵀ)/2 = cos θ I + (1 − cos θ) ω ωᵀ
+    B = (0.5 * (R + R.T) - cos * np.eye(3)) / (1.0 - cos)
     i = int(np.argmax(np.diag(B)))
     w = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
     if w @ axis < 0:

@@ -303,12 +303,19 @@ class StudyResult:
                     for metric in self.metrics:
                         tr = self.tracks[(model, period, metric)]
                         xs = tr.x[tr.measured]
-                        ax.plot(xs[:, i], xs[:, j], color=colors.get(metric), lw=1.2, alpha=0.8,
-                                label=f"N={metric} (RMS {tr.rms:.2e} m)")
+                        label = f"N={metric} (RMS {tr.rms:.2e} m)"
+                        if tr.diverged_at is not None:
+                            label = f"N={metric} (diverged at {tr.diverged_at:.1f} s)"
+                        ax.plot(xs[:, i], xs[:, j], color=colors.get(metric), lw=1.2, alpha=0.8, label=label)
+                    # frame the reference: a run that leaves it is clipped, not rescaling the plot
+                    half = 0.5 * max(np.ptp(ref[:, i]), np.ptp(ref[:, j])) + 0.05
+                    ci, cj = 0.5 * (ref[:, i].max() + ref[:, i].min()), 0.5 * (ref[:, j].max() + ref[:, j].min())
+                    ax.set_xlim(ci - half, ci + half)
+                    ax.set_ylim(cj - half, cj + half)
+                    ax.set_aspect("equal", adjustable="box")
                     ax.set_xlabel(f"{name[0]} [m]")
                     ax.set_ylabel("z [m]")
                     ax.set_title(f"{name} plane, {period:g} s per cycle")
-                    ax.axis("equal")
                     ax.legend(fontsize=7)
             fig.suptitle(f"{command}\nPanda hand figure-eight, controller model: {model}", fontsize=10)
             fig.tight_layout()
