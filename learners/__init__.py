@@ -1,1 +1,24 @@
-"""motorik.learners"""
+"""motorik.learners: policy search over a parameter vector (Ch. 3 of the proposal).
+
+Algorithms see parameter vectors and what episodes returned, through the
+:class:`Episodes` protocol -- never a robot or the runtime. One loop shape::
+
+    thetas = algo.ask(); results = episodes.evaluate(thetas); algo.tell(results)
+
+:class:`LearningSession` runs that loop, saving every update (resumable).
+"""
+
+from .algorithms import PIBB, ActionPolicyGradient, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
+from .episodes import Episodes, History, ProcessPoolEpisodes, SerialEpisodes, stack_histories
+from .errors import LearnerError
+from .policies import GatedMixturePolicy, LinearGaussianPolicy
+from .session import LearningSession
+from .systems import CartPole, LinearQuadratic, PendulumSwingUp, RandomMDP, SystemEpisodes
+from . import estimators
+
+__all__ = [
+    "ActionPolicyGradient", "CartPole", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
+    "GatedMixturePolicy", "History", "LearnerError", "LearningSession", "LinearGaussianPolicy",
+    "LinearQuadratic", "PIBB", "PendulumSwingUp", "ProcessPoolEpisodes", "RandomMDP",
+    "RewardWeightedEM", "SerialEpisodes", "SystemEpisodes", "estimators", "stack_histories",
+]
