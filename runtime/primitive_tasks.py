@@ -18,6 +18,8 @@ primitives describe).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .constraints.frame_attractor import FrameAttractor
@@ -102,22 +104,22 @@ class BoundPrimitive:
 
     def advance(self, dt: float, model, q, qd, coupling=None) -> tuple[np.ndarray, np.ndarray]:
         """Step the DMP by ``dt`` [s] and return this tick's constraint ``(A, b)`` weighted for its level."""
-        y, yd, ydd = self.dmp.step(dt, coupling)
+        y, yd, ydd = self.dmp.step(dt, coupling)  # fresh arrays every step: safe to hand over unchecked
         c = self.constraint
         if self.kind == "joint":
-            c.set_target(y, yd, ydd)
-            self.error = float(np.linalg.norm(y - q[self.joints]))
+            c.set_target(y, yd, ydd, check=False)
+            e = y - q[self.joints]
+        elif self.position and self.orientation:
+            c.set_target(y[:3], _exp3(y[3:]), yd, ydd, check=False)
+            e = y[:3] - model.position(self.frame)
+        elif self.position:
+            c.set_target(y, None, yd, ydd, check=False)
+            e = y - model.position(self.frame)
         else:
-            if self.position and self.orientation:
-                c.set_target(y[:3], _exp3(y[3:]), yd, ydd)
-                self.error = float(np.linalg.norm(y[:3] - model.position(self.frame)))
-            elif self.position:
-                c.set_target(y, None, yd, ydd)
-                self.error = float(np.linalg.norm(y - model.position(self.frame)))
-            else:
-                R_d = _exp3(y)
-                c.set_target(None, R_d, yd, ydd)
-                self.error = float(np.linalg.norm(log3(R_d @ model.rotation(self.frame).T)))
+            R_d = _exp3(y)
+            c.set_target(None, R_d, yd, ydd, check=False)
+            e = log3(R_d @ model.rotation(self.frame).T)
+        self.error = math.sqrt(e @ e)
         A, b = c.compute(model, q, qd)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b

@@ -41,8 +41,21 @@ class FrameAttractor(Constraint):
         self.xdd_d = np.zeros(k)  # [m/s², rad/s²]
         self._checked = None
 
-    def set_target(self, position=None, rotation=None, velocity=0.0, acceleration=0.0) -> None:
-        """Desired position (3,) [m], rotation (3, 3), velocity (k,) and acceleration (k,)."""
+    def set_target(self, position=None, rotation=None, velocity=0.0, acceleration=0.0, *, check: bool = True) -> None:
+        """Desired position (3,) [m], rotation (3, 3), velocity (k,) and acceleration (k,).
+
+        ``check=False`` is the tick's fast path: the arrays are taken as they are (float
+        arrays of the right shapes, not modified afterwards by the caller, e.g. a DMP's
+        fresh outputs); a NaN in them still shows up as a non-finite torque, which the
+        runtime turns into a safe hold.
+        """
+        if not check:
+            if position is not None:
+                self.x_d = position
+            if rotation is not None:
+                self.R_d = rotation
+            self.xd_d, self.xdd_d = velocity, acceleration
+            return
         if position is not None:
             self.x_d = as_vector(position, 3, "FrameAttractor.position")
         if rotation is not None:

@@ -42,8 +42,14 @@ class JointAttractor(Constraint):
         self.qd_d = np.zeros(k)  # [rad/s]
         self.qdd_d = np.zeros(k)  # [rad/s²]
 
-    def set_target(self, q_d, qd_d=0.0, qdd_d=0.0) -> None:
-        """Desired joint position (k,) [rad], velocity [rad/s], acceleration [rad/s²]."""
+    def set_target(self, q_d, qd_d=0.0, qdd_d=0.0, *, check: bool = True) -> None:
+        """Desired joint position (k,) [rad], velocity [rad/s], acceleration [rad/s²].
+
+        ``check=False`` is the tick's fast path: (k,) float arrays taken as they are.
+        """
+        if not check:
+            self.q_d, self.qd_d, self.qdd_d = q_d, qd_d, qdd_d
+            return
         k = len(self.joints)
         self.q_d = as_vector(q_d, k, "JointAttractor.q_d")
         self.qd_d = as_vector(qd_d, k, "JointAttractor.qd_d")
