@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     rt.tick = timed_tick
 
     def restart_when_done():
-        if rt._skill_done:
+        if rt.skill_done:
             rt.reset()
 
     w0 = time.perf_counter()

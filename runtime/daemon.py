@@ -174,7 +174,7 @@ class Daemon:
         if (path is None) == (text is None):
             raise WireError("cmd/load: give exactly one of the fields 'path' (a skill file) or 'yaml' (skill text)")
         skill = load_skill(self._resolve_path(path)) if path is not None else loads_skill(text, name="<cmd/load>")
-        bound = self.runtime._bind(skill)  # validated against the robot here: an error replies, nothing changes
+        bound = self.runtime.bind(skill)  # validated against the robot here: an error replies, nothing changes
         return self._at_safe_point(self._install, skill, bound, bool(start))
 
     def _install(self, skill, bound, start: bool) -> dict:
@@ -309,7 +309,7 @@ class Daemon:
         while not actions.empty():
             actions.get_nowait()()
         rt = self.runtime
-        if self.running and rt._skill_done and rt.skill is not None and not rt.fault:
+        if self.running and rt.skill_done and not rt.fault:
             rt.emit("done", f"skill {rt.skill.name!r} reached its final state")
             self._cmd_stop({})
 

@@ -194,7 +194,12 @@ class Runtime:
         self.reset(self._q0)
 
     # -- skills ------------------------------------------------------------------------
-    def _bind(self, skill) -> dict[str, BoundPrimitive]:
+    def bind(self, skill) -> dict[str, BoundPrimitive]:
+        """Validate ``skill`` against this robot and bind its primitives (not in the tick).
+
+        Raises RuntimeSetupError or the skill's SkillError (file:line:col) for a skill made
+        for another robot, an unknown frame or a joint index out of range; changes nothing.
+        """
         model = self.model
         if getattr(skill, "robot", model.name) not in (model.name, self.robot.name):
             raise RuntimeSetupError(f"{skill.path or skill.name}: skill is for robot {skill.robot!r}, "
@@ -217,7 +222,7 @@ class Runtime:
             self.skill, self._bound, self._frames = None, {}, []
             self._restart = False
             return
-        self._bound = self._bind(skill)
+        self._bound = self.bind(skill)
         self.skill = skill
         self._frames = sorted(getattr(skill, "frames_used", ()) or ())
         for f in self._frames:
@@ -231,7 +236,7 @@ class Runtime:
         skill goes on untouched. At the next tick the new graph starts and its primitives
         start from the robot's current state, so the desired trajectory is continuous.
         """
-        bound = self._bind(skill) if bound is None else bound
+        bound = self.bind(skill) if bound is None else bound
         self._pending_skill = (skill, bound)
 
     def reset(self, q0=None, qd0=None) -> None:
@@ -248,6 +253,11 @@ class Runtime:
         self.fault = ""
         self._restart = True
         self._clamp_run = 0
+
+    @property
+    def skill_done(self) -> bool:
+        """The current skill reached a final mode/marking and its primitives finished."""
+        return self._skill_done and self.skill is not None
 
     @property
     def label(self) -> str:
@@ -391,10 +401,8 @@ class Runtime:
         u1 = self.posture.u1(model, q, qd)  # (Thm 16) joint-space law in the remaining null space
         sol = self.solver.solve(model.M, -model.h, levels, u1=u1)
         damping = max(sol.damping) if sol.damping else 0.0
-        return sol.u, tuple((n, self._phase_of(n)) for n in active), step.events, damping
-
-    def _phase_of(self, name: str) -> float:
-        return float(self._bound[name].dmp.phase)
+        phase = self._phase
+        return sol.u, tuple((n, phase[n]) for n in active), step.events, damping
 
     # -- running -----------------------------------------------------------------------
     def run(self, duration: float | None = None, *, until_done: bool = True, progress: bool = False,
