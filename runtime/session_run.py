@@ -135,7 +135,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    plot_path: str | None = None, metric="M^-2", dt: float = 1e-3, listen: str | None = None,
                    connect: str | None = None, zenoh_config: str | None = None, bus: bool = True,
                    state_every: int = 1, progress: bool = False, max_duration: float = 60.0, skill=None,
-                   q0=None, foxglove_port: int | None = None) -> RunSummary:
+                   q0=None, foxglove_port: int | None = None, allow_remote: bool = False) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     SIGINT/SIGTERM end the run early and still close the log complete.
@@ -156,7 +156,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             from .bus import Bus, endpoint, free_port, open_session
 
             endpoint_used = listen or (None if (connect or zenoh_config) else endpoint(free_port()))
-            session = open_session(zenoh_config, listen=endpoint_used, connect=connect)
+            session = open_session(zenoh_config, listen=endpoint_used, connect=connect, allow_remote=allow_remote)
             stack.callback(session.close)
             the_bus = Bus(session, robot.name, info={"skill": skill.name, "dof": robot.model.nv,
                                                      "joint_names": robot.model.joint_names})

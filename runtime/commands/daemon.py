@@ -9,6 +9,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="panda", help="catalogue name or URDF path (default panda)")
     p.add_argument("--listen", default=None, help="endpoint (default tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", default=None, help="Zenoh json5 config (opt-in: TLS, auth, ACL)")
+    p.add_argument("--allow-remote", action="store_true", help="accept a non-loopback --listen endpoint (opt-in; prefer a config with TLS + auth)")
     p.add_argument("--skills", action="append", default=None, help="allowed skill directory (repeatable; default ./skills)")
     p.add_argument("--log-dir", default="runs", help="where each run's MCAP log goes")
     p.add_argument("--no-log", action="store_true")
@@ -29,7 +30,7 @@ def run(args) -> int:
 
     robot = load_robot(args.robot)
     listen = args.listen or (None if args.zenoh_config else endpoint(DEFAULT_PORT))
-    session = open_session(args.zenoh_config, listen=listen)
+    session = open_session(args.zenoh_config, listen=listen, allow_remote=args.allow_remote)
     try:
         eps = [str(x) for x in session.info.locators()] if hasattr(session.info, "locators") else []
     except Exception:  # noqa: BLE001 - only for the banner

@@ -19,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--connect", default=None, help="Zenoh endpoint to connect to (e.g. a daemon or router on loopback)")
     p.add_argument("--zenoh-config", default=None, help="Zenoh json5 config file (opt-in, e.g. TLS + auth)")
     p.add_argument("--no-bus", action="store_true", help="do not open a Zenoh session")
+    p.add_argument("--allow-remote", action="store_true", help="accept non-loopback --listen/--connect endpoints (opt-in)")
     p.add_argument("--state-every", type=int, default=1, help="publish/log every n-th tick's state")
     p.add_argument("--foxglove", action="store_true", help="live view: serve the channels on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765, help="port of the live view (default 8765)")
@@ -35,7 +36,7 @@ def run(args) -> int:
         plot_path=args.plot if args.plot else (str(Path(log).with_suffix(".png")) if log else None),
         metric=args.metric, dt=args.dt, listen=args.listen, connect=args.connect, zenoh_config=args.zenoh_config,
         bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet,
-        foxglove_port=args.foxglove_port if args.foxglove else None,
+        foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote,
     )
     if not args.quiet:
         for line in summary.lines():
