@@ -24,6 +24,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO priority of the loop (needs root)")
     ap.add_argument("--skill", default=os.path.join(HERE, "..", "skills", "travelling_salesman.yaml"))
     args = ap.parse_args(argv)
 
@@ -48,7 +49,7 @@ def main(argv=None) -> int:
     sink = RecordSink(robot.model, bus=bus, logger=logger)
     compute = []
 
-    rt = Runtime(skill, robot, config=RuntimeConfig(realtime=True), on_record=sink)
+    rt = Runtime(skill, robot, config=RuntimeConfig(realtime=True, rt_priority=args.rt_priority), on_record=sink)
     tick = rt.tick
 
     def timed_tick():
@@ -74,7 +75,7 @@ def main(argv=None) -> int:
     st = rt.realtime
     late = np.array(st.lateness) * 1e6
     print(f"motorik real-time pacing: {args.seconds:.0f} s at 1 kHz on panda, skill {os.path.basename(args.skill)} (looping), "
-          f"publish + MCAP log on; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
+          f"publish + MCAP log on, SCHED_FIFO {args.rt_priority or 'off'}; {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     print(f"ticks {st.ticks} in {wall:.2f} s wall; overruns {st.overruns} ({100 * st.overruns / max(st.ticks, 1):.3f} %), "
           f"worst overrun {st.worst_overrun * 1e3:.3f} ms")
     print(f"start lateness (jitter): p50 {np.percentile(late, 50):.1f} us, p99 {np.percentile(late, 99):.1f} us, "

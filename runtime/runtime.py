@@ -29,6 +29,7 @@ clock never enters the computation.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -81,6 +82,10 @@ class RuntimeConfig:
         tracking error grows waits for the robot. 0 disables it.
     realtime : bool
         Pace ticks to the wall clock.
+    rt_priority : int or None
+        Real-time mode only: run the loop under ``SCHED_FIFO`` at this priority (1-99) so
+        other processes do not preempt a tick (needs root or CAP_SYS_NICE; refused with a
+        clear error otherwise). The previous policy is restored when the run ends.
     """
 
     dt: float = 1e-3
@@ -91,8 +96,11 @@ class RuntimeConfig:
     clamp_storm: int = 200
     phase_stop_gain: float = 0.0
     realtime: bool = False
+    rt_priority: int | None = None
 
     def __post_init__(self):
+        if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
+            raise RuntimeSetupError(f"config.rt_priority: expected an integer SCHED_FIFO priority 1-99, got {self.rt_priority!r}")
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
             raise RuntimeSetupError(f"config.dt: expected a positive period in seconds, got {self.dt!r}")
         for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain"):
@@ -425,6 +433,7 @@ class Runtime:
 
             bar = tqdm(total=n_max, unit="tick", mininterval=0.5, leave=False)
         stats = self.realtime
+        restore = self._enter_rt_priority() if cfg.realtime and cfg.rt_priority else None
         start = time.perf_counter()
         k = 0
         try:
@@ -460,4 +469,16 @@ class Runtime:
         finally:
             if bar is not None:
                 bar.close()
+            if restore is not None:
+                os.sched_setscheduler(0, *restore)
         return k
+
+    def _enter_rt_priority(self):
+        """Switch this thread to SCHED_FIFO at ``config.rt_priority``; return what to restore."""
+        previous = (os.sched_getscheduler(0), os.sched_getparam(0))
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.config.rt_priority))
+        except (PermissionError, OSError) as exc:
+            raise RuntimeSetupError(f"config.rt_priority={self.config.rt_priority}: cannot switch to SCHED_FIFO "
+                                    f"({exc.strerror}); run as root or grant CAP_SYS_NICE, or leave it unset") from None
+        return previous

@@ -135,7 +135,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    plot_path: str | None = None, metric="M^-2", dt: float = 1e-3, listen: str | None = None,
                    connect: str | None = None, zenoh_config: str | None = None, bus: bool = True,
                    state_every: int = 1, progress: bool = False, max_duration: float = 60.0, skill=None,
-                   q0=None, foxglove_port: int | None = None, allow_remote: bool = False) -> RunSummary:
+                   q0=None, foxglove_port: int | None = None, allow_remote: bool = False,
+                   rt_priority: int | None = None) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     SIGINT/SIGTERM end the run early and still close the log complete.
@@ -145,7 +146,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
 
     skill = skill if skill is not None else load_skill(skill_path)
     robot = load_robot(skill.robot)
-    config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast)
+    config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
     session = None
     the_bus = None
     endpoint_used = None

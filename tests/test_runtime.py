@@ -195,3 +195,23 @@ def test_shipped_skills_run_to_completion(panda):
         r = rt.tick()
         assert not r.fault, f"{path}: {r.fault}"
         assert n < 20000, f"{path}: did not finish in 20 s (label {r.label})"
+
+
+def test_rt_priority_is_applied_during_a_realtime_run_and_restored(panda):
+    import os
+
+    before = os.sched_getscheduler(0)
+    rt = Runtime(loads_skill(TWO_STEP), panda, config=RuntimeConfig(realtime=True, rt_priority=10))
+    seen = []
+    if os.geteuid() != 0:  # without CAP_SYS_NICE the switch is refused, clearly
+        with pytest.raises(RuntimeSetupError, match="cannot switch to SCHED_FIFO"):
+            rt.run(0.01, until_done=False)
+        return
+    rt.run(0.02, until_done=False, between_ticks=lambda: seen.append(os.sched_getscheduler(0)))
+    assert seen and set(seen) == {os.SCHED_FIFO}
+    assert os.sched_getscheduler(0) == before
+
+
+def test_rt_priority_out_of_range_is_refused():
+    with pytest.raises(RuntimeSetupError, match="1-99"):
+        RuntimeConfig(rt_priority=0)

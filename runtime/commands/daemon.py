@@ -15,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-log", action="store_true")
     p.add_argument("--fast", action="store_true", help="do not pace ticks to the wall clock (tests)")
     p.add_argument("--dt", type=float, default=1e-3)
+    p.add_argument("--rt-priority", type=int, default=None, metavar="P",
+                   help="run the loop under SCHED_FIFO priority P (1-99; needs root/CAP_SYS_NICE)")
     p.add_argument("--metric", default="M^-2")
     p.add_argument("--state-every", type=int, default=1)
     p.add_argument("--foxglove", action="store_true", help="live view on a Foxglove websocket on 127.0.0.1")
@@ -37,7 +39,7 @@ def run(args) -> int:
         eps = []
     print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)
     daemon = Daemon(robot, session, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
-                    config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast),
+                    config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
                     state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None)
     try:
         daemon.serve_forever(args.duration)

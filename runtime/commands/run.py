@@ -15,6 +15,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", default=None, help="PNG of the run (default: next to the log)")
     p.add_argument("--metric", default="M^-2", help="Gauss metric: M^-2, M^-1, I, torque")
     p.add_argument("--dt", type=float, default=1e-3, help="tick period [s]")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="P",
+                   help="real-time mode: run the loop under SCHED_FIFO priority P (1-99; needs root/CAP_SYS_NICE)")
     p.add_argument("--listen", default=None, help="Zenoh endpoint to listen on (default tcp/127.0.0.1:<free port>)")
     p.add_argument("--connect", default=None, help="Zenoh endpoint to connect to (e.g. a daemon or router on loopback)")
     p.add_argument("--zenoh-config", default=None, help="Zenoh json5 config file (opt-in, e.g. TLS + auth)")
@@ -36,7 +38,7 @@ def run(args) -> int:
         plot_path=args.plot if args.plot else (str(Path(log).with_suffix(".png")) if log else None),
         metric=args.metric, dt=args.dt, listen=args.listen, connect=args.connect, zenoh_config=args.zenoh_config,
         bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet,
-        foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote,
+        foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote, rt_priority=args.rt_priority,
     )
     if not args.quiet:
         for line in summary.lines():
