@@ -212,7 +212,7 @@ class Runtime:
         if getattr(skill, "robot", model.name) not in (model.name, self.robot.name):
             raise RuntimeSetupError(f"{skill.path or skill.name}: skill is for robot {skill.robot!r}, "
                                     f"this runtime drives {self.robot.name!r}")
-        if hasattr(skill, "validate_against"):
+        if hasattr(skill, "validate_against"):  # joint indices and every frame the skill names
             skill.validate_against(model.nv, model.frame_names)
         bound = {}
         for name, spec in skill.primitives.items():
@@ -230,11 +230,11 @@ class Runtime:
             self.skill, self._bound, self._frames = None, {}, []
             self._restart = False
             return
-        self._bound = self.bind(skill)
-        self.skill = skill
+        self._install(skill, self.bind(skill))
+
+    def _install(self, skill, bound) -> None:
+        self.skill, self._bound = skill, bound
         self._frames = sorted(getattr(skill, "frames_used", ()) or ())
-        for f in self._frames:
-            self.model.frame_id(f)
         self._restart = True
 
     def swap(self, skill, bound=None) -> None:
@@ -316,10 +316,8 @@ class Runtime:
         """Advance by one period. Never raises for a fault in the skill or the state."""
         cfg, model, sim = self.config, self.model, self.sim
         if self._pending_skill is not None:
-            self.skill, self._bound = self._pending_skill
-            self._frames = sorted(getattr(self.skill, "frames_used", ()) or ())
+            self._install(*self._pending_skill)
             self._pending_skill = None
-            self._restart = True
             self.emit("reload", f"skill {self.skill.name!r} swapped in at t={sim.t:.3f} s")
         if self._restart and not self.fault and self.skill is not None:
             self._begin_skill()
