@@ -30,7 +30,6 @@ def main(argv=None) -> int:
 
     from motorik.robots import load_robot
     from motorik.runtime.bus import Bus, endpoint, free_port, open_session
-    from motorik.runtime.log_thread import BackgroundLog
     from motorik.runtime.mcap_log import McapLogger
     from motorik.runtime.runtime import Runtime, RuntimeConfig
     from motorik.runtime.sinks import RecordSink
@@ -46,7 +45,7 @@ def main(argv=None) -> int:
     time.sleep(0.3)
     bus = Bus(session, "panda")
     log_path = os.path.join(tempfile.mkdtemp(), "realtime.mcap")
-    logger = BackgroundLog(McapLogger(log_path, robot="panda", metadata={"skill_source": skill.source}))
+    logger = McapLogger(log_path, robot="panda", metadata={"skill_source": skill.source})
     sink = RecordSink(robot.model, bus=bus, logger=logger)
     compute = []
 

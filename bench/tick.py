@@ -6,8 +6,7 @@ Pinocchio ``computeAllTerms`` + one DART ``world.step``.
 Stages timed inside real ticks (the skill is `skills/fork_join.yaml`: a hand position reach
 at priority 0 and a joint posture primitive at priority 1, i.e. a two-level stack):
 graph step, primitives (DMP steps), constraints, solver, sim step, publish (Zenoh, loopback
-peer, subscriber in another process), log (MCAP: the tick's share, i.e. the enqueue; the
-writer thread compresses and writes).
+peer, subscriber in another process), log (MCAP, in the tick: a zstd chunk every 50 ms).
 
 Usage: python bench/tick.py [--ticks N] [--skill PATH]
 """
@@ -61,7 +60,6 @@ def main(argv=None) -> int:
 
     from motorik.robots import load_robot
     from motorik.runtime.bus import Bus, endpoint, free_port, open_session
-    from motorik.runtime.log_thread import BackgroundLog
     from motorik.runtime.mcap_log import McapLogger
     from motorik.runtime.runtime import Runtime, RuntimeConfig
     from motorik.runtime.sinks import RecordSink
@@ -104,8 +102,7 @@ def main(argv=None) -> int:
     time.sleep(0.3)
     bus = Bus(session, "panda")
     tmp = tempfile.mkdtemp()
-    # as in `motorik run`/`daemon`: the tick enqueues, a writer thread writes and compresses
-    logger = BackgroundLog(McapLogger(os.path.join(tmp, "bench.mcap"), robot="panda", metadata={"skill_source": skill.source}))
+    logger = McapLogger(os.path.join(tmp, "bench.mcap"), robot="panda", metadata={"skill_source": skill.source})
     sink_pub = RecordSink(robot.model, bus=bus, tf_every=0)
     sink_log = RecordSink(robot.model, logger=logger, tf_every=0)
     b = {k: [] for k in ("tick", "graph", "primitives", "constraints", "solver", "sim", "publish", "log")}

@@ -46,7 +46,6 @@ from pathlib import Path
 import numpy as np
 
 from .bus import Bus
-from .log_thread import BackgroundLog
 from .mcap_log import McapLogger
 from .runtime import IDLE, Runtime, RuntimeConfig
 from .schemas import WireError
@@ -101,7 +100,7 @@ class Daemon:
                                on_record=self.sink, on_event=self._event)
         self.loaded = None  # the skill loaded but maybe not running
         self.running = False
-        self.logger: BackgroundLog | None = None
+        self.logger: McapLogger | None = None
         self.log_path: str | None = None
         self._stop = False
         self._actions: queue.SimpleQueue = queue.SimpleQueue()
@@ -195,10 +194,10 @@ class Daemon:
             return
         stamp = time.strftime("%Y%m%d-%H%M%S")
         path = self.log_dir / f"{self.robot.name}-{stamp}-{os.getpid()}.mcap"
-        self.logger = BackgroundLog(McapLogger(path, robot=self.robot.name,
+        self.logger = McapLogger(path, robot=self.robot.name,
                                  metadata={"skill_source": self.loaded.source, "skill_path": str(self.loaded.path or ""),
                                            "config": {"dt": self.runtime.config.dt, "metric": str(self.runtime.config.metric)},
-                                           "q0": self.runtime.sim.state()[0].tolist()}))
+                                           "q0": self.runtime.sim.state()[0].tolist()})
         self.sink.logger = self.logger
         self.log_path = str(path)
 
