@@ -429,7 +429,8 @@ class Runtime:
         if progress and n_max:
             from tqdm import tqdm
 
-            bar = tqdm(total=n_max, unit="tick", mininterval=0.5, leave=False)
+            # until_done: the duration is only a cap, so the bar counts ticks without a total
+            bar = tqdm(total=None if until_done else n_max, unit="tick", mininterval=0.5, leave=False)
         stats = self.realtime
         restore = self._enter_rt_priority() if cfg.realtime and cfg.rt_priority else None
         start = time.perf_counter()
