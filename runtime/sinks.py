@@ -43,14 +43,12 @@ class RecordSink:
         self._links = [i for i, f in enumerate(self._pin.frames) if f.type == pin.FrameType.BODY]
         self._link_names = [self._pin.frames[i].name for i in self._links]
         self._parent = parent_frame
-        self.last_payload = b""
 
     def __call__(self, r) -> None:
         n = self._n
         self._n = n + 1
         if n % self.state_every == 0:
             payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns)
-            self.last_payload = payload
             if self.bus is not None:
                 self.bus.publish_state(payload)
             if self.logger is not None:
