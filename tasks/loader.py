@@ -461,8 +461,14 @@ class _Builder:
             else:
                 P.error(f"{what}: {type(exc).__name__}: {exc}", e.kloc.get(src, e.loc))
             return None, None
-        if getattr(dmp, "n_dims", dims) != dims:
-            P.error(f"{what}: the primitive has {dmp.n_dims} dimensions but its space has {dims}", e.kloc.get(src, e.loc))
+        # the space takes the kinematic ("position") dimensions; force/stiffness/damping channels
+        # (proposal 1.2) ride along and the runtime turns them into impedance/force terms
+        kinds = getattr(dmp, "channel_kinds", None) or ("position",) * getattr(dmp, "n_dims", dims)
+        n_pos = sum(1 for k in kinds if k == "position")
+        if n_pos != dims:
+            extra = f" ({dmp.n_dims} in all, {dmp.n_dims - n_pos} of them force/stiffness channels)" if n_pos != len(kinds) else ""
+            P.error(f"{what}: the primitive has {n_pos} position dimensions{extra} but its space has {dims}",
+                    e.kloc.get(src, e.loc))
             return None, None
         return dmp, kind
 

@@ -182,7 +182,7 @@ def test_builder_errors_point_at_the_calling_line():
     b2 = SkillBuilder("x", robot="panda")
     b2.primitive("a", joints=[0, 1], dmp=DiscreteDMP(3, 5))
     b2.mode("m", active="a", final=True)
-    with pytest.raises(SkillError, match="the primitive has 3 dimensions but its space has 2"):
+    with pytest.raises(SkillError, match="the primitive has 3 position dimensions but its space has 2"):
         b2.build()
     b3 = SkillBuilder("x", robot="panda")
     b3.primitive("a", joints=[0], dmp=DiscreteDMP(1, 5))
