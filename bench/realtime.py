@@ -1,7 +1,7 @@
 """Real-time pacing: N seconds of 1 kHz ticks with publishing and logging; overruns and jitter.
 
 Runs `skills/travelling_salesman.yaml` on `panda` in real-time mode, over and over, with the
-state published on a loopback Zenoh peer (one subscriber in this process) and logged to
+state published on a loopback Zenoh peer (one subscriber in another process) and logged to
 MCAP, exactly as `motorik daemon` would. Prints the tick count, overruns (ticks that ended
 after the next tick was due), the worst overrun and the p50/p99 start lateness (jitter),
 beside the median compute time of a tick (the part of the 1 ms budget that is used).
@@ -19,6 +19,8 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from _subscriber import CountingSubscriber  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -39,9 +41,7 @@ def main(argv=None) -> int:
     skill = load_skill(args.skill)
     port = free_port()
     session = open_session(listen=endpoint(port))
-    sub_session = open_session(connect=endpoint(port))
-    got = [0]
-    sub = sub_session.declare_subscriber("motorik/panda/state", lambda s: got.__setitem__(0, got[0] + 1))
+    counter = CountingSubscriber(endpoint(port))  # a viewer in another process (see _subscriber.py)
     time.sleep(0.3)
     bus = Bus(session, "panda")
     log_path = os.path.join(tempfile.mkdtemp(), "realtime.mcap")
@@ -68,10 +68,9 @@ def main(argv=None) -> int:
     rt.run(args.seconds, until_done=False, between_ticks=restart_when_done, progress=True)
     wall = time.perf_counter() - w0
     logger.close()
-    sub.undeclare()
     bus.close()
     session.close()
-    sub_session.close()
+    got = [counter.stop()]
     st = rt.realtime
     late = np.array(st.lateness) * 1e6
     print(f"motorik real-time pacing: {args.seconds:.0f} s at 1 kHz on panda, skill {os.path.basename(args.skill)} (looping), "

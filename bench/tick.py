@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -23,20 +22,9 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from _subscriber import CountingSubscriber  # noqa: E402
 
-# a subscriber process on loopback: counts the state samples it receives, prints the count
-SUBSCRIBER = """
-import sys
-from motorik.runtime.bus import open_session
-n = [0]
-def on(sample):
-    n[0] += 1
-with open_session(connect=sys.argv[1]) as s:
-    sub = s.declare_subscriber("motorik/panda/state", on)
-    print("ready", flush=True)
-    sys.stdin.read()  # until the benchmark closes our stdin
-    print(n[0], flush=True)
-"""
 
 
 def _timed(fn, bucket):
@@ -94,11 +82,7 @@ def main(argv=None) -> int:
     # --- the runtime, instrumented -----------------------------------------------------------
     port = free_port()
     session = open_session(listen=endpoint(port))
-    # the subscriber lives in another process, as a viewer would: a Python callback in this
-    # process would contend for the GIL with the tick and measure that instead
-    counter = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, endpoint(port)],
-                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    counter.stdout.readline()  # "ready"
+    counter = CountingSubscriber(endpoint(port))  # a viewer in another process (see _subscriber.py)
     time.sleep(0.3)
     bus = Bus(session, "panda")
     tmp = tempfile.mkdtemp()
@@ -136,11 +120,7 @@ def main(argv=None) -> int:
     mcap_bytes = os.path.getsize(os.path.join(tmp, "bench.mcap"))
     bus.close()
     session.close()
-    try:
-        received = [int(counter.communicate(timeout=10)[0].strip() or 0)]
-    except subprocess.TimeoutExpired:
-        counter.kill()
-        received = [-1]
+    received = [counter.stop()]
 
     med = {k: statistics.median(v) / 1e3 for k, v in b.items() if v}
     print(f"motorik tick breakdown on panda, skill {os.path.basename(args.skill)}, {args.ticks} ticks")
