@@ -145,19 +145,15 @@ class BoundPrimitive:
             y, yd, ydd = self._channels(model, y, yd, ydd)
         if self.kind == "joint":
             c.set_target(y, yd, ydd, check=False)
-            e = y - q[self.joints]
         elif self.position and self.orientation:
             c.set_target(y[:3], _exp3(y[3:]), yd, ydd, check=False)
-            e = y[:3] - model.position(self.frame)
         elif self.position:
             c.set_target(y, None, yd, ydd, check=False)
-            e = y - model.position(self.frame)
         else:
-            R_d = _exp3(y)
-            c.set_target(None, R_d, yd, ydd, check=False)
-            e = log3(R_d @ model.rotation(self.frame).T)
-        self.error = math.sqrt(e @ e)
+            c.set_target(None, _exp3(y), yd, ydd, check=False)
         A, b = c.compute(model, q, qd)
+        e = c.error[:3] if (self.position and self.orientation) else c.error  # [m] for a pose: its position part
+        self.error = math.sqrt(e @ e)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b
         return A, b

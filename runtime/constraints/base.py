@@ -13,7 +13,8 @@ class Constraint(abc.ABC):
     runtime has called ``model.compute(q, qd)``; it reads the model's cached terms
     (``M``, ``h``, ``jacobian(frame)``, ``jdot_qd(frame)``, ``position(frame)``,
     ``rotation(frame)``), must be almost instantaneous and never blocks. Targets are set
-    between ticks with ``set_target``.
+    between ticks with ``set_target``. Attractors keep the task error ``x_d − x`` of their
+    last ``compute`` in ``error`` (k,), so callers need not evaluate the kinematics again.
     """
 
     @abc.abstractmethod

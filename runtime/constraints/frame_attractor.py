@@ -39,6 +39,7 @@ class FrameAttractor(Constraint):
         self.R_d = np.eye(3)
         self.xd_d = np.zeros(k)  # [m/s, rad/s]
         self.xdd_d = np.zeros(k)  # [m/s², rad/s²]
+        self.error = np.zeros(k)  # x_d − x of the last compute [m, rad]
         self._checked = None
 
     def set_target(self, position=None, rotation=None, velocity=0.0, acceleration=0.0, *, check: bool = True) -> None:
@@ -73,6 +74,6 @@ class FrameAttractor(Constraint):
             self._checked = model
         J = model.jacobian(self.frame)[self.rows]
         xd = J @ qd  # (4.23)
-        e = frame_error(model, self.frame, self.mode, self.x_d, self.R_d)
+        e = self.error = frame_error(model, self.frame, self.mode, self.x_d, self.R_d)  # kept for the caller
         b = self.xdd_d + apply_gain(self.kd, self.xd_d - xd) + apply_gain(self.kp, e) - model.jdot_qd(self.frame)[self.rows]  # (4.27)
         return J, b

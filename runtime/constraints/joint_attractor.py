@@ -41,6 +41,7 @@ class JointAttractor(Constraint):
         self.q_d = np.zeros(k)  # [rad]
         self.qd_d = np.zeros(k)  # [rad/s]
         self.qdd_d = np.zeros(k)  # [rad/s²]
+        self.error = np.zeros(k)  # q_d − q of the last compute [rad]
 
     def set_target(self, q_d, qd_d=0.0, qdd_d=0.0, *, check: bool = True) -> None:
         """Desired joint position (k,) [rad], velocity [rad/s], acceleration [rad/s²].
@@ -58,5 +59,6 @@ class JointAttractor(Constraint):
     def compute(self, model, q, qd):
         """``A`` (k, nv), ``b`` (k,) of (4.15)-(4.16) at the state ``(q, qd)``."""
         j = self.joints
-        b = self.qdd_d + apply_gain(self.kd, self.qd_d - qd[j]) + apply_gain(self.kp, self.q_d - q[j])  # (4.16)
+        e = self.error = self.q_d - q[j]  # kept for the caller
+        b = self.qdd_d + apply_gain(self.kd, self.qd_d - qd[j]) + apply_gain(self.kp, e)  # (4.16)
         return self._A, b
