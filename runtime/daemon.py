@@ -97,7 +97,7 @@ class Daemon:
             self.live = FoxgloveLive(robot.name, port=foxglove_port)
         self.sink = RecordSink(robot.model, bus=self.bus, state_every=state_every, live=self.live)
         self.runtime = Runtime(None, robot, config=config or RuntimeConfig(realtime=True),
-                               on_record=self.sink, on_event=self._event)
+                               on_record=self.sink, on_event=self.sink.event)
         self.loaded = None  # the skill loaded but maybe not running
         self.running = False
         self.logger: McapLogger | None = None
@@ -282,10 +282,6 @@ class Daemon:
         return self.status()
 
     # -- the loop ------------------------------------------------------------------------
-    def _event(self, t, kind, message):
-        # events may come from a command thread (start/stop run in the loop, but be safe)
-        self.sink.event(t, kind, message)
-
     def request_stop(self, *_):
         self._stop = True
 

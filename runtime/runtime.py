@@ -251,9 +251,7 @@ class Runtime:
         """Put the robot at ``q0`` (default: the initial posture) at rest and restart the skill."""
         q0 = self._q0 if q0 is None else np.asarray(q0, dtype=float)
         self.sim.set_state(q0, np.zeros(self.model.nv) if qd0 is None else qd0)
-        self.fault = ""
-        self._restart = True
-        self._clamp_run = 0
+        self.restart()
         self.t0 = self.sim.t
 
     def restart(self) -> None:

@@ -400,9 +400,6 @@ class _Builder:
                 kind = "discrete"
                 self.goal_set[name] = "goal" in dv
             elif src == "rhythmic":
-                if not hasattr(mp, "RhythmicDMP"):
-                    P.error(f"{what}: this motorik.primitives has no RhythmicDMP yet", e.kloc.get("rhythmic", e.loc))
-                    return None, None
                 d = v["rhythmic"] if v["rhythmic"].v is not None else Y({}, v["rhythmic"].loc)
                 if not check_map(d, "rhythmic", f"{what} rhythmic", P):
                     return None, None
