@@ -47,6 +47,7 @@ import numpy as np
 
 from .bus import Bus
 from .mcap_log import McapLogger
+from .resim import run_metadata
 from .runtime import IDLE, Runtime, RuntimeConfig
 from .schemas import WireError
 from .sinks import RecordSink
@@ -195,9 +196,7 @@ class Daemon:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         path = self.log_dir / f"{self.robot.name}-{stamp}-{os.getpid()}.mcap"
         self.logger = McapLogger(path, robot=self.robot.name,
-                                 metadata={"skill_source": self.loaded.source, "skill_path": str(self.loaded.path or ""),
-                                           "config": {"dt": self.runtime.config.dt, "metric": str(self.runtime.config.metric)},
-                                           "q0": self.runtime.sim.state()[0].tolist()})
+                                 metadata=run_metadata(self.loaded, self.runtime.config, self.runtime.sim.state()[0]))
         self.sink.logger = self.logger
         self.log_path = str(path)
 

@@ -37,6 +37,15 @@ class ResimReport:
                 + ("identical" if self.max_diff == 0.0 and not self.label_mismatches else "DIFFERENT"))
 
 
+def run_metadata(skill, config, q0) -> dict:
+    """The metadata a run log needs so that `resimulate` can re-run it: the skill's source and
+    path, the runtime config (dt, metric, realtime) and the initial joint positions (nv,).
+    Written by `motorik run` and by the daemon alike; `read_metadata` reads it back."""
+    return {"skill_source": skill.source, "skill_path": str(skill.path or ""),
+            "config": {"dt": config.dt, "metric": str(config.metric), "realtime": config.realtime},
+            "q0": np.asarray(q0, dtype=float).tolist()}
+
+
 def read_metadata(path) -> dict:
     """The ``motorik`` metadata record of a log, complete or killed (JSON values decoded)."""
     from mcap.reader import NonSeekingReader

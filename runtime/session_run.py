@@ -165,10 +165,9 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
         if log_path:
             from .mcap_log import McapLogger
+            from .resim import run_metadata
 
-            logger = McapLogger(log_path, robot=robot.name, metadata={
-                "skill_source": skill.source, "skill_path": str(skill.path or skill_path),
-                "config": {"dt": dt, "metric": str(metric), "realtime": not fast}, "q0": runtime_q0.tolist()})
+            logger = McapLogger(log_path, robot=robot.name, metadata=run_metadata(skill, config, runtime_q0))
             stack.callback(logger.close)
         live = None
         if foxglove_port is not None:

@@ -5,7 +5,7 @@ never taken for live; ``--prefix ''`` republishes on the live keys (opt-in). The
 on ``tcp/127.0.0.1:7447`` unless ``--listen``/``--connect``/``--config`` say otherwise; its first
 line of output names the endpoint. While it runs, ``<prefix>/control/{pause,resume,status,stop}``
 answer queries; with ``--start-paused`` it waits for ``resume`` (or Enter on a terminal).
-``--resim`` re-runs the logged skill instead (provided by the runtime: ``motorik.runtime.resim``).
+``--resim`` re-runs the logged skill instead (``motorik.runtime.resim``).
 """
 from __future__ import annotations
 
@@ -14,10 +14,6 @@ import sys
 import threading
 
 from motorik.runtime.bus import DEFAULT_PORT, REPLAY_PREFIX, endpoint
-
-# The hook --resim calls, supplied by the runtime: "module:function", function(path) returning a
-# report with ``line()`` and ``max_diff`` (0 for a deterministic run; exit status 1 otherwise).
-RESIM_HOOK = "motorik.runtime.resim:resimulate"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("log", metavar="LOG.mcap", help="MCAP log (complete or killed)")
@@ -39,22 +35,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _resim(args: argparse.Namespace) -> int:
-    import importlib
+    from motorik.runtime.resim import resimulate
 
-    from motorik.runtime.schemas import WireError
-
-    module, _, func = RESIM_HOOK.partition(":")
-    try:
-        hook = getattr(importlib.import_module(module), func)
-    except ModuleNotFoundError as exc:
-        if exc.name != module:
-            raise  # a real import error inside the hook: show it
-        raise WireError(f"--resim: not available in this build ({RESIM_HOOK} is missing)") from None
-    except AttributeError:
-        raise WireError(f"--resim: not available in this build ({RESIM_HOOK} is missing)") from None
-    report = hook(args.log)
+    report = resimulate(args.log)
     print(report.line(), flush=True)
-    return 0 if report.max_diff == 0.0 and not getattr(report, "label_mismatches", 0) else 1
+    return 0 if report.max_diff == 0.0 and not report.label_mismatches else 1
 
 
 def run(args: argparse.Namespace) -> int:
