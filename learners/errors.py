@@ -1,13 +1,11 @@
 """The one error family of ``motorik.learners``."""
+from motorik.errors import MotorikError
 
 __all__ = ["LearnerError"]
 
 
-class LearnerError(ValueError):
+class LearnerError(MotorikError):
     """Bad input to a learner: a wrong shape, an unknown option, a bad return value.
 
-    Messages name the argument or field and what was expected. The CLI prints
-    errors with ``motorik_error = True`` as one line.
+    Messages name the argument or field and what was expected. The CLI prints it as one line.
     """
-
-    motorik_error = True

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from motorik.errors import MotorikError
 
-class PrimitiveError(ValueError):
+
+class PrimitiveError(MotorikError):
     """Bad input to a primitive: a demonstration, a parameter, a file.
 
     The message names the argument/field (and sample, dimension or file) that is wrong and
-    what was expected. ``motorik_error = True`` tells the CLI to print it as one line.
+    what was expected. The CLI prints it as one line.
     """
-
-    motorik_error = True

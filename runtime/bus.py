@@ -38,6 +38,8 @@ from typing import Any, Callable, Iterable
 
 import zenoh
 
+from motorik.errors import MotorikError
+
 from motorik.runtime.schemas import (
     ERROR,
     EVENT,
@@ -374,7 +376,7 @@ class Bus:
 
         `body` is the query's JSON object (``{}`` when empty) without ``request_id``. The
         result (JSON-able) is sent as ``{ok: true, request_id, result}``. A handler that
-        raises an error with ``motorik_error`` (e.g. :class:`WireError`, ``SkillError``) sends
+        raises a ``MotorikError`` (e.g. :class:`WireError`, ``SkillError``) sends
         ``{code, message}`` with ``code = exc.code`` or ``"bad_request"``; any other exception
         sends code ``"internal"``. Nothing a client sends can raise out of here.
 
@@ -435,7 +437,7 @@ def answer(query: zenoh.Query, handler: Handler, verbs: Iterable[str] | None = N
 
     The verb is the last chunk of the query's key. Reply ``{ok: true, request_id, result}``
     (``motorik.Reply``), or an error reply ``{code, message, request_id}`` (``motorik.Error``):
-    code from the raised ``motorik_error`` exception (``exc.code``, default ``bad_request``),
+    code from the raised ``MotorikError`` (``exc.code``, default ``bad_request``),
     ``unknown_verb`` when `verbs` is given and does not hold the verb, ``internal`` for any
     other exception. Never raises.
     """
@@ -456,7 +458,7 @@ def answer(query: zenoh.Query, handler: Handler, verbs: Iterable[str] | None = N
         result = handler(verb, body)
         reply = encode_json({"ok": True, "request_id": request_id, "result": result})
     except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
-        if getattr(exc, "motorik_error", False):
+        if isinstance(exc, MotorikError):
             code, message = getattr(exc, "code", "bad_request"), str(exc)
         else:
             code, message = "internal", f"{key}: {type(exc).__name__}: {exc}"

@@ -16,6 +16,8 @@ import importlib
 import os
 import sys
 
+from motorik.errors import MotorikError
+
 # subcommand -> (module under motorik.runtime.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "check": ("check", "validate skill files and analyse their task graphs (exit 1 on errors)"),
@@ -68,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except Exception as exc:  # noqa: BLE001 - only our located errors are turned into one line
-        if getattr(exc, "motorik_error", False):
+        if isinstance(exc, MotorikError):
             print(f"motorik: {exc}", file=sys.stderr)
             return 2
         raise

@@ -30,6 +30,8 @@ Safety: the server binds 127.0.0.1 only; any other host is refused unless ``allo
 """
 from __future__ import annotations
 
+from motorik.errors import MotorikError
+
 import time
 from typing import Any
 
@@ -52,13 +54,9 @@ SUBPROTOCOL = "foxglove.sdk.v1"  # what foxglove-sdk 0.30 negotiates
 EXTRA = "live"  # pip install 'motorik[live]'
 
 
-class LiveViewError(RuntimeError):
+class LiveViewError(MotorikError):
     """The live view cannot start: foxglove-sdk is missing, or the port cannot be bound.
-
-    ``motorik_error`` makes the CLI print it as one line.
     """
-
-    motorik_error = True
 
     def __init__(self, message: str, *, code: str = "live_view"):
         super().__init__(message)

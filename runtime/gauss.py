@@ -22,6 +22,8 @@ D u + F``; pass ``actuation=D`` (shape (nv, m)); the metric then lives in actuat
 """
 from __future__ import annotations
 
+from motorik.errors import MotorikError
+
 import math
 import numpy as np
 from scipy.linalg import lapack
@@ -31,11 +33,9 @@ __all__ = ["ControlError", "GaussSolution", "GaussSolver", "gauss_solve", "METRI
 METRICS = ("M^-2", "M^-1", "I", "torque")
 
 
-class ControlError(ValueError):
+class ControlError(MotorikError):
     """A controller input that cannot be used: names the input (``M``, ``F``, ``u1``,
     ``levels[k][i].A``, ...) and what was expected."""
-
-    motorik_error = True
 
 
 class GaussSolution:

@@ -28,6 +28,8 @@ clock never enters the computation.
 """
 from __future__ import annotations
 
+from motorik.errors import MotorikError
+
 import math
 import os
 import time
@@ -54,11 +56,9 @@ def _finite(*arrays: np.ndarray) -> bool:
 IDLE = "idle"
 
 
-class RuntimeSetupError(ValueError):
+class RuntimeSetupError(MotorikError):
     """A skill that cannot run on a robot (unknown frame, joint index, DOF mismatch), or a bad
     runtime option. The message names the skill file/field and what the robot has."""
-
-    motorik_error = True
 
 
 @dataclass

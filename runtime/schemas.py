@@ -26,6 +26,8 @@ Schemas
 """
 from __future__ import annotations
 
+from motorik.errors import MotorikError
+
 import json
 import math
 from typing import Any, Iterable, Mapping, Sequence
@@ -42,14 +44,12 @@ __all__ = [
 ]
 
 
-class WireError(ValueError):
+class WireError(MotorikError):
     """Bad input on the wire or on disk: a payload, an endpoint, a key, a log file.
 
-    The message names the field (or file/key) and what was expected. ``motorik_error``
-    makes the CLI print it as one line instead of a traceback.
+    The message names the field (or file/key) and what was expected; ``code`` is the
+    error reply's code on the wire.
     """
-
-    motorik_error = True
 
     def __init__(self, message: str, *, code: str = "bad_request"):
         super().__init__(message)

@@ -64,9 +64,7 @@ __all__ = ["SkillReward", "EpisodeResult", "SkillRollout", "SkillEpisodes", "Bou
 
 class SkillEpisodesError(LearnerError):
     """Bad input to a skill environment (wrong theta shape, unknown primitive, bad reward
-    field). A `LearnerError`, so learners and the CLI treat it alike (``motorik_error``)."""
-
-    motorik_error = True
+    field). A `LearnerError`, so learners and the CLI treat it alike."""
 
 
 @dataclass

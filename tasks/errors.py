@@ -6,6 +6,8 @@ expression, a structural defect found by `check`, a frame the robot does not hav
 """
 from __future__ import annotations
 
+from motorik.errors import MotorikError
+
 import difflib
 from dataclasses import dataclass
 from typing import Iterable
@@ -27,7 +29,7 @@ class Loc:
         return Loc(self.file, self.line, self.col + dcol)
 
 
-class SkillError(ValueError):
+class SkillError(MotorikError):
     """A problem with a skill, located in its source.
 
     Attributes
@@ -41,8 +43,6 @@ class SkillError(ValueError):
         (at least the first one itself).
     """
 
-    motorik_error = True
-
     def __init__(self, reason: str, loc: Loc | None = None, problems: list["Problem"] | None = None):
         self.loc = loc
         self.reason = reason
@@ -51,7 +51,8 @@ class SkillError(ValueError):
         extra = sum(1 for p in self.problems if p.severity == "error") - 1
         if extra > 0:
             text += f" (and {extra} more error{'s' if extra > 1 else ''}; `motorik check` lists all)"
-        super().__init__(text)
+        super().__init__(text, file=loc.file if loc else None, line=loc.line if loc else None,
+                         column=loc.col if loc else None)
 
 
 class InvariantViolation(SkillError):

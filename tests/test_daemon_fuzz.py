@@ -11,6 +11,7 @@ from motorik.robots import load_robot
 from motorik.runtime.bus import endpoint, free_port, open_session
 from motorik.runtime.daemon import VERBS, Daemon
 from motorik.runtime.runtime import RuntimeConfig
+from motorik.errors import MotorikError
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 
@@ -45,7 +46,7 @@ def test_any_body_gets_a_result_or_a_located_error(daemon, verb, body, ticks):
         result = daemon.handle(verb, dict(body))
         assert isinstance(result, dict)
     except Exception as exc:  # noqa: BLE001 - the property: only our located error families
-        assert getattr(exc, "motorik_error", False), f"{verb} {body!r} -> {type(exc).__name__}: {exc}"
+        assert isinstance(exc, MotorikError), f"{verb} {body!r} -> {type(exc).__name__}: {exc}"
     for _ in range(ticks):  # the loop goes on between commands
         daemon.runtime.tick()
     assert daemon.handle("status", {})["state"] in ("idle", "running", "paused", "fault")

@@ -23,6 +23,7 @@ import pytest
 from motorik.runtime.bus import free_port
 from motorik.runtime.foxglove_live import SUBPROTOCOL, FoxgloveLive, LiveViewError
 from motorik.runtime.schemas import EVENT, FRAME_TRANSFORMS, LOG, SCHEMAS, STATE, StateEncoder, WireError, schema_bytes
+from motorik.errors import MotorikError
 
 TIMEOUT = 5.0  # [s] longest wait for any one frame or condition
 T0_NS = 1_700_000_000_000_000_000  # a fixed log-time origin, so expected stamps are exact
@@ -256,7 +257,7 @@ def test_busy_port_is_a_located_error_and_close_stops_serving(fg):
     port = live.port
     with pytest.raises(LiveViewError, match=f"127.0.0.1:{port}") as exc:
         FoxgloveLive("panda", port=port)
-    assert exc.value.motorik_error
+    assert isinstance(exc.value, MotorikError)
     client = WsClient(port)
     client.close()
     live.close()
@@ -274,4 +275,4 @@ def test_missing_sdk_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "foxglove", None)  # `import foxglove` now raises ImportError
     with pytest.raises(LiveViewError, match=r"pip install 'motorik\[live\]'") as exc:
         FoxgloveLive("panda", port=free_port())
-    assert exc.value.motorik_error and isinstance(exc.value.__cause__, ImportError)
+    assert isinstance(exc.value, MotorikError) and isinstance(exc.value.__cause__, ImportError)

@@ -6,6 +6,7 @@ import scipy.linalg as sla
 from motorik.robots import load_robot
 from motorik.runtime.constraints import FrameAttractor, JointAttractor, PostureLaw
 from motorik.runtime.gauss import ControlError, GaussSolver, gauss_solve
+from motorik.errors import MotorikError
 
 METRICS = ["M^-2", "M^-1", "I", "torque"]
 
@@ -119,7 +120,7 @@ def test_nan_state_raises_named_error(panda):
     A, b = task.compute(m, q, np.zeros(7))
     with pytest.raises(ControlError, match=r"^M \(mass matrix\) contains NaN") as info:
         gauss_solve(m.M, -m.h, [[(A, b)]], N="M^-1")
-    assert info.value.motorik_error is True
+    assert isinstance(info.value, MotorikError)
     m.compute(m.q_rest, np.zeros(7))
     A, b = task.compute(m, m.q_rest, np.zeros(7))
     bad = b.copy()

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from motorik.primitives import DiscreteDMP, PrimitiveError
+from motorik.errors import MotorikError
 
 
 def good():
@@ -12,7 +13,7 @@ def good():
 
 
 def test_error_family():
-    assert issubclass(PrimitiveError, ValueError) and PrimitiveError.motorik_error is True
+    assert issubclass(PrimitiveError, MotorikError) and issubclass(PrimitiveError, ValueError)
 
 
 @pytest.mark.parametrize("mutate, message", [

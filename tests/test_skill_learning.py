@@ -19,6 +19,7 @@ from motorik.runtime.cli import main
 from motorik.runtime.skill_episodes import (BoundedSearch, SkillEpisodes, SkillEpisodesError, SkillReward,
                                             SkillRollout, learned_skill_source)
 from motorik.tasks import load_skill, loads_skill
+from motorik.errors import MotorikError
 
 SKILL = """\
 skill: three_strokes
@@ -107,7 +108,7 @@ def test_bad_theta_shape_is_a_clear_error(episodes):
     for bad in (np.zeros(2), np.zeros((3, 3)), np.zeros((0, 2))):
         with pytest.raises(SkillEpisodesError, match=r"thetas: expected shape \(B, 2\) .*switch_ab, switch_bc") as e:
             episodes.evaluate(bad)
-        assert e.value.motorik_error
+        assert isinstance(e.value, MotorikError)
     with pytest.raises(SkillEpisodesError, match="finite"):
         episodes.evaluate(np.array([[np.nan, 0.9]]))
     with pytest.raises(SkillEpisodesError, match=r"theta: expected shape \(2,\)"):
