@@ -9,6 +9,7 @@ Algorithms see parameter vectors and what episodes returned, through the
 """
 
 from .algorithms import PIBB, ActionPolicyGradient, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
+from .bounded import BoundedSearch
 from .episodes import Episodes, History, ProcessPoolEpisodes, SerialEpisodes, stack_histories
 from .errors import LearnerError
 from .policies import GatedMixturePolicy, LinearGaussianPolicy
@@ -17,7 +18,7 @@ from .systems import CartPole, LinearQuadratic, PendulumSwingUp, RandomMDP, Syst
 from . import estimators
 
 __all__ = [
-    "ActionPolicyGradient", "CartPole", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
+    "ActionPolicyGradient", "BoundedSearch", "CartPole", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
     "GatedMixturePolicy", "History", "LearnerError", "LearningSession", "LinearGaussianPolicy",
     "LinearQuadratic", "PIBB", "PendulumSwingUp", "ProcessPoolEpisodes", "RandomMDP",
     "RewardWeightedEM", "SerialEpisodes", "SystemEpisodes", "estimators", "stack_histories",

@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from dataclasses import asdict, dataclass, field
 from typing import Any, Sequence
 
@@ -58,8 +57,7 @@ from motorik.learners import LearnerError, ProcessPoolEpisodes, SerialEpisodes
 
 from .runtime import Runtime, RuntimeConfig
 
-__all__ = ["SkillReward", "EpisodeResult", "SkillRollout", "SkillEpisodes", "BoundedSearch", "SkillEpisodesError",
-           "learned_skill_source"]
+__all__ = ["SkillReward", "EpisodeResult", "SkillRollout", "SkillEpisodes", "SkillEpisodesError"]
 
 
 class SkillEpisodesError(LearnerError):
@@ -447,89 +445,3 @@ class SkillEpisodes:
 
     def __exit__(self, *exc):
         self.close()
-
-
-class BoundedSearch:
-    """A learner whose mean stays inside the parameter box (projected search).
-
-    Wraps an algorithm with ``ask()``/``tell()``/``theta`` and a ``mean`` attribute
-    (`RewardWeightedEM`, `EpisodicPolicyGradient`, `PIBB`, `FiniteDifference`): after
-    every ``tell`` the mean is projected onto ``[low, high]``. Without it a mean whose
-    optimum lies on a bound drifts past it, and every sample beyond the bound runs the same
-    clipped episode: exploration is wasted and the reported mean is not what runs.
-    Picklable (a `LearningSession` saves it).
-
-    Parameters
-    ----------
-    algorithm : object
-    low, high : (P,) arrays
-    """
-
-    def __init__(self, algorithm, low, high):
-        if not hasattr(algorithm, "mean"):
-            raise SkillEpisodesError(f"BoundedSearch: {type(algorithm).__name__} has no 'mean' to project")
-        self.algorithm = algorithm
-        self.low, self.high = np.asarray(low, float), np.asarray(high, float)
-        self.algorithm.mean = np.clip(self.algorithm.mean, self.low, self.high)
-
-    @property
-    def needs_histories(self) -> bool:
-        return getattr(self.algorithm, "needs_histories", False)
-
-    @property
-    def theta(self) -> np.ndarray:
-        """The current mean (P,), inside the bounds."""
-        return self.algorithm.theta
-
-    def ask(self):
-        return self.algorithm.ask()
-
-    def tell(self, results):
-        self.algorithm.tell(results)
-        self.algorithm.mean = np.clip(self.algorithm.mean, self.low, self.high)
-
-
-_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
-
-
-def learned_skill_source(source: str, values: dict[str, float], file: str = "<string>") -> str:
-    """The skill source with the learnable parameters' initial values replaced.
-
-    Rewrites the number in place (comments and layout are kept): ``name: 0.9`` and
-    ``name: {init: 0.9, ...}`` in the ``learnable:`` block, and the initial value of inline
-    ``learn(name, 0.9, ...)`` calls. ``values``: {name: new initial value}.
-
-    Raises
-    ------
-    SkillEpisodesError
-        A name that is not a learnable of this source.
-    """
-    from motorik.tasks.yamlsrc import parse_yaml
-
-    lines = source.splitlines(keepends=True)
-    root = parse_yaml(source, file)
-    block = root.v.get("learnable") if isinstance(root.v, dict) else None
-    todo = dict(values)
-    # (line, col) -> new text, applied right to left so earlier columns stay valid
-    edits: list[tuple[int, int, str]] = []
-    if block is not None and isinstance(block.v, dict):
-        for name, node in block.v.items():
-            if name not in todo:
-                continue
-            target = node.v.get("init") if isinstance(node.v, dict) else node
-            edits.append((target.loc.line, target.loc.col, repr(float(todo.pop(name)))))
-    for line, col, text in sorted(edits, reverse=True):
-        s = lines[line - 1]
-        m = _NUMBER.match(s, col - 1)
-        if m is None:
-            raise SkillEpisodesError(f"{file}:{line}:{col}: expected a number to rewrite, found {s[col - 1:].strip()!r}")
-        lines[line - 1] = s[: m.start()] + text + s[m.end():]
-    out = "".join(lines)
-    for name in list(todo):
-        pat = re.compile(r"(learn\(\s*['\"]?" + re.escape(name) + r"['\"]?\s*,\s*)(" + _NUMBER.pattern + ")")
-        out, n = pat.subn(lambda m, v=repr(float(todo[name])): m.group(1) + v, out)
-        if n:
-            todo.pop(name)
-    if todo:
-        raise SkillEpisodesError(f"{file}: no learnable parameter {', '.join(map(repr, todo))} to rewrite")
-    return out

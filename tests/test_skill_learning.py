@@ -16,8 +16,9 @@ import pytest
 from motorik.learners import RewardWeightedEM, SerialEpisodes
 from motorik.learners import LearningSession
 from motorik.runtime.cli import main
-from motorik.runtime.skill_episodes import (BoundedSearch, SkillEpisodes, SkillEpisodesError, SkillReward,
-                                            SkillRollout, learned_skill_source)
+from motorik.learners import BoundedSearch
+from motorik.runtime.skill_episodes import SkillEpisodes, SkillEpisodesError, SkillReward, SkillRollout
+from motorik.tasks import SkillError, learned_skill_source
 from motorik.tasks import load_skill, loads_skill
 from motorik.errors import MotorikError
 
@@ -154,7 +155,7 @@ def test_learned_source_rewrites_in_place():
     inline = SKILL.replace("{phase: {to_b: switch_bc}}", '"phase(\'to_b\') >= learn(late, 0.9, 0.5, 1.0)"')
     sk2 = loads_skill(learned_skill_source(inline, {"late": 0.625}))
     assert sk2.parameters["late"] == 0.625
-    with pytest.raises(SkillEpisodesError, match="no learnable parameter 'other'"):
+    with pytest.raises(SkillError, match="no learnable parameter 'other'"):
         learned_skill_source(SKILL, {"other": 1.0})
 
 

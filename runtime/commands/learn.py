@@ -84,9 +84,9 @@ def _fmt(names, values) -> str:
 
 
 def run(args) -> int:
-    from motorik.learners import LearningSession
-    from motorik.runtime.skill_episodes import BoundedSearch, SkillEpisodes, SkillReward, learned_skill_source
-    from motorik.tasks import loads_skill
+    from motorik.learners import BoundedSearch, LearningSession
+    from motorik.runtime.skill_episodes import SkillEpisodes, SkillReward
+    from motorik.tasks import learned_skill_source, loads_skill
 
     for field, v, lo in (("--iterations", args.iterations, 1), ("--rollouts", args.rollouts, 1), ("--workers", args.workers, 1)):
         if v < lo:
