@@ -12,7 +12,7 @@ import sys
 
 _CHILD = """
 import sys
-from motorik.runtime.bus import open_session
+from motorik.runtime.io import open_session
 n = [0]
 def on(sample):
     n[0] += 1

@@ -29,9 +29,9 @@ import time
 
 import numpy as np
 
-from motorik.runtime.bus import Bus, endpoint, free_port, open_session
-from motorik.runtime.mcap_log import McapLogger
-from motorik.runtime.schemas import StateEncoder
+from motorik.runtime.io import Bus, endpoint, free_port, open_session
+from motorik.runtime.io.mcap_log import McapLogger
+from motorik.runtime.io.schemas import StateEncoder
 
 SUBSCRIBER = r"""
 import json, socket, struct, sys, threading, time
@@ -39,7 +39,7 @@ mode, where, count = sys.argv[1], sys.argv[2], int(sys.argv[3])
 stamps, payloads = [], []
 done = threading.Event()
 if mode == "zenoh":
-    from motorik.runtime.bus import open_session
+    from motorik.runtime.io import open_session
     s = open_session(connect=where)
     def on(sample):
         stamps.append(time.monotonic_ns())
@@ -104,7 +104,7 @@ def bench_zenoh(n: int, dof: int, period: float, express: bool) -> tuple[np.ndar
     with open_session(listen=endpoint(port)) as session:
         bus = Bus(session, "bench")
         if not express:
-            from motorik.runtime.bus import zenoh_encoding
+            from motorik.runtime.io import zenoh_encoding
             import zenoh
 
             bus._state_pub.undeclare()

@@ -59,8 +59,8 @@ def main(argv=None) -> int:
     import pinocchio as pin
 
     from motorik.robots import load_robot
-    from motorik.runtime.constraints import FrameAttractor, JointAttractor, PostureLaw
-    from motorik.runtime.gauss import GaussSolver, gauss_solve
+    from motorik.runtime.control.constraints import FrameAttractor, JointAttractor, PostureLaw
+    from motorik.runtime.control.gauss import GaussSolver, gauss_solve
 
     robot = load_robot("panda")
     m = robot.model

@@ -47,10 +47,10 @@ def main(argv=None) -> int:
     import zenoh
 
     from motorik.robots import load_robot
-    from motorik.runtime.bus import Bus, endpoint, free_port, open_session
-    from motorik.runtime.mcap_log import McapLogger
-    from motorik.runtime.runtime import Runtime, RuntimeConfig
-    from motorik.runtime.sinks import RecordSink
+    from motorik.runtime.io import Bus, endpoint, free_port, open_session
+    from motorik.runtime.io.mcap_log import McapLogger
+    from motorik.runtime.loop.tick import Runtime, RuntimeConfig
+    from motorik.runtime.io.sinks import RecordSink
     from motorik.tasks import load_skill
 
     robot = load_robot("panda")

@@ -6,14 +6,18 @@ the constraint types (`JointAttractor`, `FrameAttractor`, `Impedance`, `HybridFo
 CLI (`motorik.runtime.cli`). `Daemon`, the bus and the logger are imported on first use:
 they bring in Zenoh and MCAP, which the controller alone does not need.
 """
-from .constraints import ActuationMap, Constraint, FrameAttractor, HybridForce, Impedance, JointAttractor, PostureLaw
-from .gauss import ControlError, GaussSolution, GaussSolver, gauss_solve
-from .runtime import Runtime, RuntimeConfig, RuntimeSetupError, TickRecord
+from .control.constraints import ActuationMap, Constraint, FrameAttractor, HybridForce, Impedance, JointAttractor, PostureLaw
+from .control.errors import ControlError, RuntimeSetupError
+from .control.gauss import GaussSolution, GaussSolver, gauss_solve
+from .loop.config import RuntimeConfig
+from .loop.record import TickRecord
+from .loop.tick import Runtime
 
-_LAZY = {"Daemon": "daemon", "Bus": "bus", "open_session": "bus", "McapLogger": "mcap_log", "run_skill_file": "session_run"}
+_LAZY = {"Daemon": "service.daemon", "Bus": "io.bus", "open_session": "io.session", "call": "io.rpc",
+         "McapLogger": "io.mcap_log", "run_skill_file": "service.run_session", "resimulate": "service.resim"}
 
 __all__ = [
-    "ActuationMap", "Bus", "Constraint", "ControlError", "Daemon", "FrameAttractor", "GaussSolution", "GaussSolver",
+    "ActuationMap", "Bus", "Constraint", "call", "resimulate", "ControlError", "Daemon", "FrameAttractor", "GaussSolution", "GaussSolver",
     "HybridForce", "Impedance", "JointAttractor", "McapLogger", "PostureLaw", "Runtime", "RuntimeConfig",
     "RuntimeSetupError", "TickRecord", "gauss_solve", "open_session", "run_skill_file",
 ]

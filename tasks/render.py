@@ -1,7 +1,7 @@
 """Text forms of a skill's graph (Mermaid, DOT) and a networkx graph with a layout.
 
 The pictures themselves (PNG/SVG, matplotlib) are drawn by `motorik graph`
-(runtime/commands/graph.py): tasks/ does not depend on matplotlib.
+(runtime/cli/graph.py): tasks/ does not depend on matplotlib.
 """
 from __future__ import annotations
 

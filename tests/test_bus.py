@@ -1,4 +1,4 @@
-"""motorik.runtime.bus: safe sessions, keys, publishers, commands, info and liveliness on loopback."""
+"""motorik.runtime.io (session, keys, bus, rpc): safe sessions, keys, publishers, commands, info and liveliness on loopback."""
 from __future__ import annotations
 
 import json
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from motorik.runtime.bus import (
+from motorik.runtime.io import (
     Bus,
     CommandError,
     Keys,
@@ -22,7 +22,7 @@ from motorik.runtime.bus import (
     query_info,
     session_config,
 )
-from motorik.runtime.schemas import (
+from motorik.runtime.io.schemas import (
     SCHEMAS,
     STATE,
     StateEncoder,

@@ -13,8 +13,8 @@ import pytest
 import zenoh
 
 import motorik.runtime as runtime_pkg
-from motorik.runtime.bus import Bus, CommandError, Keys, call, free_port, open_session, query_info, session_config
-from motorik.runtime.schemas import StateEncoder
+from motorik.runtime.io import Bus, CommandError, Keys, call, free_port, open_session, query_info, session_config
+from motorik.runtime.io.schemas import StateEncoder
 
 CONFIG = Path(runtime_pkg.__file__).parent / "config"
 

@@ -11,9 +11,9 @@ import scipy.linalg as sla
 from scipy.spatial.transform import Rotation
 
 from motorik.robots import load_robot
-from motorik.runtime.constraints import (ActuationMap, FrameAttractor, HybridForce, Impedance,
+from motorik.runtime.control.constraints import (ActuationMap, FrameAttractor, HybridForce, Impedance,
                                          JointAttractor, PostureLaw)
-from motorik.runtime.gauss import ControlError, GaussSolver, gauss_solve
+from motorik.runtime.control.gauss import ControlError, GaussSolver, gauss_solve
 
 FRAME = "panda_hand"
 N_STATES = 8
@@ -267,7 +267,7 @@ def test_constraint_inputs_are_checked(panda):
 
 def test_log3_matches_scipy_from_zero_to_pi():
     """The orientation error's log map, including the branches near 0 and near π (1e-9 rad)."""
-    from motorik.runtime.constraints._so3 import log3
+    from motorik.runtime.control.so3 import log3
 
     rng = np.random.default_rng(33)
     for theta in (0.0, 1e-9, 1e-5, 0.3, 2.0, np.pi - 1e-3, np.pi - 1e-6, np.pi):

@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from motorik.runtime.bus import CommandError, Keys, call, endpoint, free_port, open_session
-from motorik.runtime.mcap_log import is_complete, read_messages
+from motorik.runtime.io import CommandError, Keys, call, endpoint, free_port, open_session
+from motorik.runtime.io.mcap_log import is_complete, read_messages
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 
@@ -137,7 +137,7 @@ def test_signal_leaves_a_complete_log(tmp_path, sig):
 
 
 def test_sigkill_leaves_a_readable_log_and_recover_completes_it(tmp_path):
-    from motorik.runtime.log_recover import recover
+    from motorik.runtime.io.recover import recover
 
     proc, session = start_daemon(tmp_path)
     try:

@@ -8,9 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from motorik.robots import load_robot
-from motorik.runtime.bus import endpoint, free_port, open_session
-from motorik.runtime.daemon import VERBS, Daemon
-from motorik.runtime.runtime import RuntimeConfig
+from motorik.runtime.io import endpoint, free_port, open_session
+from motorik.runtime.service.daemon import VERBS, Daemon
+from motorik.runtime.loop.tick import RuntimeConfig
 from motorik.errors import MotorikError
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))

@@ -4,8 +4,8 @@ import pytest
 import scipy.linalg as sla
 
 from motorik.robots import load_robot
-from motorik.runtime.constraints import FrameAttractor, JointAttractor, PostureLaw
-from motorik.runtime.gauss import ControlError, GaussSolver, gauss_solve
+from motorik.runtime.control.constraints import FrameAttractor, JointAttractor, PostureLaw
+from motorik.runtime.control.gauss import ControlError, GaussSolver, gauss_solve
 from motorik.errors import MotorikError
 
 METRICS = ["M^-2", "M^-1", "I", "torque"]

@@ -1,4 +1,4 @@
-"""motorik.runtime.mcap_log / log_recover: self-describing logs, bounded loss on SIGKILL,
+"""motorik.runtime.io.mcap_log / log_recover: self-describing logs, bounded loss on SIGKILL,
 complete logs on SIGTERM, recovery readable by the stock indexed reader."""
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import pytest
 from mcap.reader import make_reader
 
 from motorik.runtime.cli import main as cli
-from motorik.runtime.log_recover import recover
-from motorik.runtime.mcap_log import McapLogger, is_complete, read_messages
-from motorik.runtime.schemas import SCHEMAS, STATE, StateEncoder, WireError, encode_event, encode_frame_transforms
+from motorik.runtime.io.recover import recover
+from motorik.runtime.io.mcap_log import McapLogger, is_complete, read_messages
+from motorik.runtime.io.schemas import SCHEMAS, STATE, StateEncoder, WireError, encode_event, encode_frame_transforms
 
 
 def _write_run(path: Path, n: int = 400, dt: float = 1e-3, **kw) -> list[bytes]:
@@ -144,8 +144,8 @@ def test_bad_files_are_named(tmp_path):
 WRITER = r"""
 import mmap, struct, sys, time
 import numpy as np
-from motorik.runtime.mcap_log import McapLogger, graceful_termination
-from motorik.runtime.schemas import StateEncoder, encode_event
+from motorik.runtime.io.mcap_log import McapLogger, graceful_termination
+from motorik.runtime.io.schemas import StateEncoder, encode_event
 path, mark = sys.argv[1], sys.argv[2]
 with open(mark, "r+b") as f:
     page = mmap.mmap(f.fileno(), 16)

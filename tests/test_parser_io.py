@@ -155,9 +155,9 @@ def test_segment_rejects_too_few_samples():
 
 def test_mcap_state_channel_is_a_demonstration(tmp_path):
     """A real MCAP log written by motorik's logger; joint names from the robot in its metadata."""
-    from motorik.runtime.demo_mcap import read_mcap_demonstration
-    from motorik.runtime.mcap_log import McapLogger
-    from motorik.runtime.schemas import StateEncoder
+    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.mcap_log import McapLogger
+    from motorik.runtime.io.schemas import StateEncoder
 
     enc = StateEncoder()
     path = tmp_path / "run.mcap"
@@ -173,9 +173,9 @@ def test_mcap_state_channel_is_a_demonstration(tmp_path):
 
 
 def test_mcap_reader_errors(tmp_path):
-    from motorik.runtime.demo_mcap import read_mcap_demonstration
-    from motorik.runtime.mcap_log import McapLogger
-    from motorik.runtime.schemas import WireError
+    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.mcap_log import McapLogger
+    from motorik.runtime.io.schemas import WireError
 
     bad = tmp_path / "x.mcap"
     bad.write_bytes(b"not an mcap")

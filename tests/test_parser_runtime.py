@@ -15,7 +15,7 @@ from motorik.primitives import PrimitiveLibrary  # noqa: E402
 from motorik.primitives.demo_io import Demonstration  # noqa: E402
 from motorik.primitives.parse import parse_demonstration  # noqa: E402
 from motorik.robots import load_robot  # noqa: E402
-from motorik.runtime.runtime import Runtime  # noqa: E402
+from motorik.runtime.loop.tick import Runtime  # noqa: E402
 from motorik.tasks import load_skill  # noqa: E402
 from motorik.tasks.sequence import sequential_skill  # noqa: E402
 

@@ -1,4 +1,4 @@
-"""motorik.runtime.replay and `motorik replay`: byte-identical republication on loopback,
+"""motorik.runtime.io.replay and `motorik replay`: byte-identical republication on loopback,
 under the replay prefix, with the player flags."""
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ import time
 import numpy as np
 import pytest
 
-from motorik.runtime.bus import call, endpoint, free_port, open_session
-from motorik.runtime.mcap_log import McapLogger, read_messages
-from motorik.runtime.replay import ControlKeys, Replayer, load_log
-from motorik.runtime.schemas import StateEncoder, WireError, encode_event, encode_frame_transforms
+from motorik.runtime.io import call, endpoint, free_port, open_session
+from motorik.runtime.io.mcap_log import McapLogger, read_messages
+from motorik.runtime.io.replay import ControlKeys, Replayer, load_log
+from motorik.runtime.io.schemas import StateEncoder, WireError, encode_event, encode_frame_transforms
 
 
 def wait_for(pred, timeout=5.0, step=0.005):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from motorik.robots import load_robot
-from motorik.runtime.runtime import IDLE, SAFE_HOLD, Runtime, RuntimeConfig, RuntimeSetupError
+from motorik.runtime.loop.tick import IDLE, SAFE_HOLD, Runtime, RuntimeConfig, RuntimeSetupError
 from motorik.tasks import load_skill, loads_skill
 
 REACH = """

@@ -4,7 +4,7 @@ import pytest
 
 from motorik.primitives import DiscreteDMP, save_primitive
 from motorik.robots import load_robot
-from motorik.runtime.runtime import Runtime, RuntimeSetupError
+from motorik.runtime.loop.tick import Runtime, RuntimeSetupError
 from motorik.tasks import load_skill
 
 GOAL = np.array([0.5, 0.05, 0.45])

@@ -7,11 +7,11 @@ import sys
 import numpy as np
 
 from motorik.robots import load_robot
-from motorik.runtime.mcap_log import McapLogger, is_complete, read_messages
-from motorik.runtime.resim import read_metadata, resimulate
-from motorik.runtime.runtime import Runtime
-from motorik.runtime.session_run import run_skill_file
-from motorik.runtime.sinks import RecordSink
+from motorik.runtime.io.mcap_log import McapLogger, is_complete, read_messages
+from motorik.runtime.service.resim import read_metadata, resimulate
+from motorik.runtime.loop.tick import Runtime
+from motorik.runtime.service.run_session import run_skill_file
+from motorik.runtime.io.sinks import RecordSink
 from motorik.tasks import load_skill
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))

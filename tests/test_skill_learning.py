@@ -17,7 +17,7 @@ from motorik.learners import RewardWeightedEM, SerialEpisodes
 from motorik.learners import LearningSession
 from motorik.runtime.cli import main
 from motorik.learners import BoundedSearch
-from motorik.runtime.skill_episodes import SkillEpisodes, SkillEpisodesError, SkillReward, SkillRollout
+from motorik.runtime.learning.skill_episodes import SkillEpisodes, SkillEpisodesError, SkillReward, SkillRollout
 from motorik.tasks import SkillError, learned_skill_source
 from motorik.tasks import load_skill, loads_skill
 from motorik.errors import MotorikError

@@ -27,8 +27,9 @@ import numpy as np
 
 from motorik.robots import RobotError
 
-from ..constraints import FrameAttractor, PostureLaw
-from ..gauss import ControlError, GaussSolver
+from ..control.constraints import FrameAttractor, PostureLaw
+from ..control.errors import ControlError
+from ..control.gauss import GaussSolver
 
 FRAME = "panda_hand"
 METRICS = ("M^-2", "M^-1", "I")

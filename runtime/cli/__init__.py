@@ -1,0 +1,77 @@
+"""The `motorik` command line.
+
+Each subcommand lives in its own module under `motorik.runtime.cli` with two
+functions: ``add_arguments(parser)`` and ``run(args) -> int`` (the exit code). The
+registry below names them; a module is imported only when its subcommand runs, so
+`motorik check` does not pay for importing DART.
+
+Errors that carry a location (``SkillError``, ``RobotError``, ``PrimitiveError``, ...)
+are printed as one line, ``motorik: <message>``, and exit with status 2: never a
+Python traceback for bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from motorik.errors import MotorikError
+
+# subcommand -> (module under motorik.runtime.cli, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "check": ("check", "validate skill files and analyse their task graphs (exit 1 on errors)"),
+    "segment": ("segment", "parse a demonstration (CSV/NPZ/MCAP) into library primitives and a sequential skill"),
+    "graph": ("graph", "draw a skill's task graph (PNG/SVG) or print it as Mermaid/DOT"),
+    "demo": ("demo", "run the flagship demo on the embedded defaults"),
+    "run": ("run", "run a skill in simulation: publish on Zenoh (loopback), log to MCAP"),
+    "daemon": ("daemon", "a robot ticking in real time, commanded over Zenoh (loopback by default)"),
+    "bench": ("bench", "run the benchmarks in bench/ (ratios against peers and the physical floor)"),
+    "figure-eight": ("figure_eight", "the Table 4.1 study: figure-eight tracking with three Gauss metrics"),
+    "echo": ("echo", "subscribe to a Zenoh key and print each sample"),
+    "learn": ("learn", "learn a skill's switch phases (and DMP weights) by episodic RL: power, enac, pibb"),
+    "replay": ("replay", "republish an MCAP log on Zenoh with its original timing (under replay/)"),
+    "log": ("log", "MCAP logs: `log recover IN [OUT]` rewrites a killed log complete, `log info FILE`"),
+}
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="motorik", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        # argument definitions are cheap to import lazily only when this command is chosen
+        if len(sys.argv) > 1 and sys.argv[1] == name:
+            importlib.import_module(f"motorik.runtime.cli.{module}").add_arguments(p)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `motorik` console script; returns the exit code."""
+    # single-threaded BLAS unless the user says otherwise: a 1 kHz loop of 7x7 products gains
+    # nothing from threads, loses real time to their wake-ups, and a threaded reduction order
+    # would make fast-mode runs (and --resim) non-reproducible. Before numpy is imported.
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    argv = list(sys.argv[1:] if argv is None else argv)
+    saved, sys.argv = sys.argv, ["motorik", *argv]
+    try:
+        parser = _build_parser()
+    finally:
+        sys.argv = saved
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    module = importlib.import_module(f"motorik.runtime.cli.{args._module}")
+    try:
+        return int(module.run(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # noqa: BLE001 - only our located errors are turned into one line
+        if isinstance(exc, MotorikError):
+            print(f"motorik: {exc}", file=sys.stderr)
+            return 2
+        raise
+

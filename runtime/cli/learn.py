@@ -1,0 +1,166 @@
+"""`motorik learn SKILL.yaml --algo power|enac|pibb`: learn a skill's switch phases (and DMP weights).
+
+Reinforcement learning of the phases at which the task graph switches (proposal 2.3.1.2,
+Fig. 2.3, the motorized travelling salesman): the parameter vector is the skill's
+``learnable:`` parameters in declaration order (plus the DMP weights of ``--weights PRIM``
+primitives), each episode runs the skill in fast mode on its robot (`SkillEpisodes`), and
+a `LearningSession` runs ``ask``/``evaluate``/``tell`` for ``--iterations`` updates of
+``--rollouts`` episodes each, saving every update.
+
+Written under ``--out DIR``: ``learning_curve.csv`` and ``learning_curve.png`` (return per
+update: of the noise-free mean unless ``--no-eval``, else the mean over the rollouts),
+``session.pkl`` (a second call with the same DIR resumes), ``<skill>.learned.yaml`` (the
+source with the learnable ``init:`` values replaced by the learned ones, validated by
+loading it), ``<skill>.learned_weights.npz`` when weights were learned, and ``result.json``
+(names, initial and learned parameters, their returns and reward terms).
+
+Exploration: std dev ``--sigma`` x (high - low) per bounded parameter (x max(|init|, 1)
+for an unbounded one); the learner's mean is projected onto the bounds after every update
+(`BoundedSearch`). Algorithms: ``power`` = `RewardWeightedEM` with importance sampling
+over the ``--rollouts`` best episodes so far and adapted sigma (PoWER, Kober & Peters);
+``enac`` = `EpisodicPolicyGradient` (episodic Natural Actor-Critic, fixed-KL step
+``--lr``); ``pibb`` = `PIBB` (covariance decay 0.9 per update).
+
+Exit status 0; 2 for bad input (one ``motorik: ...`` line).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+ALGOS = ("power", "enac", "pibb")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("skill", metavar="SKILL.yaml", help="skill file with a learnable: block")
+    p.add_argument("--algo", choices=ALGOS, default="power", help="learner (default power)")
+    p.add_argument("--iterations", type=int, default=10, metavar="N", help="updates (default 10)")
+    p.add_argument("--rollouts", type=int, default=8, metavar="K", help="episodes per update (default 8)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the learner's exploration (default 0)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (resumes a session found there)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes for the episodes (default 1)")
+    p.add_argument("--sigma", type=float, default=0.1,
+                   help="exploration std dev as a fraction of each parameter's range (default 0.1)")
+    p.add_argument("--lr", type=float, default=1.0, help="enac: step (KL step of the Fisher metric, default 1.0)")
+    p.add_argument("--weights", action="append", default=[], metavar="PRIM",
+                   help="also learn this primitive's DMP weights (repeatable)")
+    p.add_argument("--max-duration", type=float, default=20.0, help="episode time limit [s] (default 20)")
+    p.add_argument("--dt", type=float, default=1e-3, help="tick period [s]")
+    p.add_argument("--no-eval", action="store_true", help="do not run the noise-free mean after each update")
+    for name, default, unit in (("w-time", 1.0, "1/s"), ("w-via", 1000.0, "1/m² or 1/rad²"),
+                                ("w-error", 100.0, "1/(m² s)"), ("w-acc", 1e-3, "s³/rad²"), ("w-torque", 0.0, "1/(N² m² s)"),
+                                ("fault-penalty", 100.0, ""), ("unfinished-penalty", 50.0, "")):
+        p.add_argument(f"--{name}", type=float, default=default, help=f"reward weight [{unit}] (default {default:g})"
+                       if unit else f"reward term (default {default:g})")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _error(msg: str):
+    from motorik.runtime.learning.skill_episodes import SkillEpisodesError
+
+    return SkillEpisodesError(msg)
+
+
+def _algorithm(name: str, theta0, sigma, K: int, seed: int, lr: float):
+    from motorik.learners import PIBB, EpisodicPolicyGradient, RewardWeightedEM
+
+    if name == "power":
+        return RewardWeightedEM(theta0, sigma, n_samples=K, n_best=K, weighting="exp", adapt_sigma=True,
+                                n_best_sigma=K, seed=seed)
+    if name == "enac":
+        return EpisodicPolicyGradient(theta0, sigma, estimator="enac", n_samples=max(K, 2), learning_rate=lr,
+                                      step="fisher", seed=seed)
+    return PIBB(theta0, np.diag(sigma**2), n_samples=max(K, 2), eliteness=10.0, covar_update="decay", decay=0.9,
+                seed=seed)
+
+
+def _fmt(names, values) -> str:
+    return ", ".join(f"{n}={v:.4f}" for n, v in zip(names, values))
+
+
+def run(args) -> int:
+    from motorik.learners import BoundedSearch, LearningSession
+    from motorik.runtime.learning.skill_episodes import SkillEpisodes, SkillReward
+    from motorik.tasks import learned_skill_source, loads_skill
+
+    for field, v, lo in (("--iterations", args.iterations, 1), ("--rollouts", args.rollouts, 1), ("--workers", args.workers, 1)):
+        if v < lo:
+            raise _error(f"{field}: expected an integer >= {lo}, got {v}")
+    if not (math.isfinite(args.sigma) and args.sigma > 0):
+        raise _error(f"--sigma: expected a positive fraction of the parameter range, got {args.sigma}")
+    reward = SkillReward(w_time=args.w_time, w_via=args.w_via, w_error=args.w_error, w_acc=args.w_acc,
+                         w_torque=args.w_torque, fault_penalty=args.fault_penalty,
+                         unfinished_penalty=args.unfinished_penalty)
+    out = Path(args.out)
+    stem = Path(args.skill).stem
+    w0 = time.perf_counter()
+    with SkillEpisodes(args.skill, primitives=args.weights, reward=reward, max_duration=args.max_duration,
+                       dt=args.dt, workers=args.workers, seed=args.seed) as episodes:
+        ro = episodes.rollout
+        names, low, high, theta0 = ro.names, ro.low, ro.high, ro.theta0
+        span = high - low
+        scale = np.where(np.isfinite(span), span, np.maximum(np.abs(theta0), 1.0))
+        sigma = args.sigma * scale
+        algo = BoundedSearch(_algorithm(args.algo, theta0, sigma, args.rollouts, args.seed, args.lr), low, high)
+        if not args.quiet:
+            print(f"learning {len(names)} parameters of {ro.skill_name!r} on {ro.robot_name} with {args.algo}: "
+                  f"{args.iterations} updates x {args.rollouts} rollouts, {args.workers} worker(s)", flush=True)
+        first = ro.run(theta0)
+        session = LearningSession(algo, episodes, directory=out, evaluate=None if args.no_eval else ro,
+                                  command=f"motorik learn {args.skill} --algo {args.algo} --iterations {args.iterations} "
+                                          f"--rollouts {args.rollouts} --seed {args.seed}",
+                                  progress=not args.quiet)
+        resumed = session.n_updates_done
+        if resumed and not args.quiet:
+            print(f"resuming {out}: {resumed} updates already done", flush=True)
+        session.run(args.iterations)
+        learned = ro.clip(session.algorithm.theta)
+        last = ro.run(learned)
+    wall = time.perf_counter() - w0
+    k = len(ro.param_names)
+    values = dict(zip(ro.param_names, learned[:k].tolist()))
+    header = (f"# learned by motorik learn --algo {args.algo} ({session.n_updates_done} updates x {args.rollouts} "
+              f"rollouts, seed {args.seed}): return {first.ret:.4f} -> {last.ret:.4f}\n")
+    text = header + learned_skill_source(ro.source, values, ro.file)
+    yaml_path = out / f"{stem}.learned.yaml"
+    # validated against the source's directory: relative file:/library: paths stay those of the source
+    check = loads_skill(text, name=str(yaml_path), base_dir=ro.base_dir)
+    for n, v in values.items():
+        if abs(check.parameters[n] - v) > 1e-12 * max(1.0, abs(v)):
+            raise _error(f"{yaml_path}: learnable '{n}' reads back as {check.parameters[n]}, expected {v}")
+    out.mkdir(parents=True, exist_ok=True)
+    yaml_path.write_text(text, encoding="utf-8")
+    files = [out / "learning_curve.csv", out / "learning_curve.png", yaml_path]
+    if ro.weight_prims:
+        wpath = out / f"{stem}.learned_weights.npz"
+        j = k
+        arrays = {}
+        for p, size in ro.weight_prims:
+            arrays[p] = learned[j: j + size]
+            j += size
+        np.savez(wpath, **arrays)
+        files.append(wpath)
+
+    def terms(r):
+        return {"return": r.ret, "t_done": r.t_done, "done": r.done, "fault": r.fault, "via_sq": r.via_sq,
+                "error_sq": r.error_sq, "acc_sq": r.acc_sq, "torque_sq": r.torque_sq}
+
+    result = {"skill": str(args.skill), "algo": args.algo, "iterations": session.n_updates_done, "rollouts": args.rollouts,
+              "seed": args.seed, "workers": args.workers, "names": names, "low": low.tolist(), "high": high.tolist(),
+              "initial": theta0.tolist(), "learned": learned.tolist(), "initial_terms": terms(first),
+              "learned_terms": terms(last), "reward": reward.__dict__, "wall_s": wall}
+    (out / "result.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    files.append(out / "result.json")
+    show = names if len(names) <= 12 else ro.param_names  # weights are many: show the switch phases
+    n_show = len(show)
+    print(f"initial: {_fmt(show, theta0[:n_show])}  return {first.ret:.4f} (done at {first.t_done:.3f} s"
+          f"{', FAULT ' + first.fault if first.fault else ''})")
+    print(f"learned: {_fmt(show, learned[:n_show])}  return {last.ret:.4f} (done at {last.t_done:.3f} s"
+          f"{', FAULT ' + last.fault if last.fault else ''})")
+    print(f"{session.rollouts} rollouts in {wall:.1f} s wall; wrote " + ", ".join(str(f) for f in files))
+    return 0

@@ -1,0 +1,153 @@
+"""`motorik segment DEMO --library DIR --out SKILL.yaml`: parse a demonstration into a skill.
+
+DEMO is a CSV (header ``t,<channel>,...``), an NPZ (``t``, ``y``, optional ``names``) or a
+motorik MCAP log (its state channel). The demonstration is smoothed, segmented into discrete
+and rhythmic primitives (proposal 2.3.1.2), each segment is fitted by a DMP and matched
+against the library in DIR (reused, or added when novel), and the sequence is written as a
+sequential skill (hybrid automaton, or ``--graph petri``) with its primitive files next to it.
+
+``--robot NAME`` checks the channel names against the robot's joints (they select the joint
+indices of the skill) and the values against its joint limits (units: radians / metres).
+``--boundaries FILE.json`` lists the segments as ``{"start", "end", "kind", "primitive",
+"confidence"}``; ``--plot out.png`` shows the demonstration, the boundaries and the kinematic
+reproduction of the emitted skill.
+
+Exit status: 0 on success; 1 when the demonstration has no segments (e.g. a flat signal:
+the reason is printed); 2 for bad input (printed as one ``motorik: file:line: ...`` line).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("demo", metavar="DEMO", help="demonstration: .csv, .npz or a motorik .mcap log")
+    parser.add_argument("--library", required=True, metavar="DIR", help="primitive library directory (created if missing)")
+    parser.add_argument("--out", required=True, metavar="SKILL.yaml", help="skill file to write")
+    parser.add_argument("--plot", metavar="PNG", help="figure: demonstration, boundaries, reproduction")
+    parser.add_argument("--boundaries", metavar="JSON", help="write the segments as JSON")
+    parser.add_argument("--robot", metavar="NAME", help="robot to check joint names and limits against")
+    parser.add_argument("--threshold", type=float, default=0.15,
+                        help="library match distance at or below which a stored primitive is reused (default 0.15)")
+    parser.add_argument("--graph", choices=("automaton", "petri"), default="automaton", help="task-graph type")
+    parser.add_argument("--max-gap", type=int, default=0, metavar="N",
+                        help="interpolate runs of at most N missing values per column (default 0: refuse)")
+    parser.add_argument("--min-duration", type=float, default=0.15, metavar="S", help="shortest segment [s]")
+
+
+def _read(path: str, robot: str | None, max_gap: int):
+    from motorik.primitives import PrimitiveError
+    from motorik.primitives.demo_io import read_demonstration
+
+    ext = os.path.splitext(path)[1].lower()
+    if ext == ".mcap":
+        from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+
+        return read_mcap_demonstration(path, robot=robot)
+    if not os.path.exists(path):
+        raise PrimitiveError(f"{path}: no such file")
+    return read_demonstration(path, max_gap=max_gap)
+
+
+def _check_robot(demo, robot_name: str):
+    """Joint indices of the demo's channels on the robot; names and limits checked."""
+    from motorik.primitives import PrimitiveError
+    from motorik.robots import load_robot
+
+    model = load_robot(robot_name).model
+    names = list(model.joint_names)
+    if all(n in names for n in demo.names):
+        idx = [names.index(n) for n in demo.names]
+    elif all(n.startswith("q") and n[1:].isdigit() and int(n[1:]) < len(names) for n in demo.names):
+        idx = [int(n[1:]) for n in demo.names]
+    else:
+        bad = [n for n in demo.names if n not in names]
+        raise PrimitiveError(f"{demo.source}: channel(s) {', '.join(map(repr, bad))} are not joints of robot "
+                             f"'{robot_name}'; its joints are {', '.join(names)}")
+    lo, hi = model.q_lower[idx], model.q_upper[idx]
+    span = np.where(np.isfinite(hi - lo), hi - lo, np.inf)
+    margin = 0.1 * span
+    for j, name in enumerate(demo.names):
+        ymin, ymax = float(demo.y[:, j].min()), float(demo.y[:, j].max())
+        if ymin < lo[j] - margin[j] or ymax > hi[j] + margin[j]:
+            raise PrimitiveError(
+                f"{demo.source}: channel {name!r} spans [{ymin:.4g}, {ymax:.4g}], outside joint '{name}' limits "
+                f"[{lo[j]:.4g}, {hi[j]:.4g}] of robot '{robot_name}'; expected radians (or metres), not degrees")
+    return idx
+
+
+def _plot(path: str, demo, parsed, sk, command: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from motorik.tasks.sequence import replay_kinematic
+
+    seg = parsed.segmentation
+    t0 = sk.t0 if sk is not None else float(demo.t[0])
+    fig, axes = plt.subplots(demo.n_dims, 1, figsize=(10, 2.2 * demo.n_dims + 0.8), sharex=True, squeeze=False)
+    rep = None
+    if sk is not None:
+        i0 = int(np.searchsorted(demo.t, t0))
+        dt = float(np.median(np.diff(demo.t)))
+        tr, yr, _ = replay_kinematic(sk.skill, seg.y[i0], dt, float(demo.t[-1] - demo.t[i0]))
+        rep = (tr + demo.t[i0], yr)
+    colors = {"discrete": "tab:blue", "rhythmic": "tab:orange"}
+    for j, ax in enumerate(axes[:, 0]):
+        ax.plot(demo.t, demo.y[:, j], ".", ms=1.5, color="0.6", label="demonstration")
+        ax.plot(seg.t, seg.y[:, j], color="k", lw=0.8, label="smoothed")
+        if rep is not None:
+            ax.plot(rep[0], rep[1][:, j], "--", color="tab:red", lw=1.0, label="reproduction (emitted skill)")
+        for s in seg.segments:
+            ax.axvspan(s.start, s.end, color=colors[s.kind], alpha=0.08)
+        for b in seg.boundaries:
+            ax.axvline(b.t, color="tab:green", alpha=0.3 + 0.7 * b.confidence, lw=1.2)
+        ax.set_ylabel(demo.names[j])
+    axes[0, 0].legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("t [s]  (shading: blue discrete, orange rhythmic; green lines: boundaries, opacity = confidence)")
+    fig.suptitle(command, fontsize=8)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    from motorik.primitives import PrimitiveLibrary
+    from motorik.primitives.parse import parse_demonstration
+    from motorik.tasks.sequence import sequential_skill
+
+    demo = _read(args.demo, args.robot, args.max_gap)
+    joints = _check_robot(demo, args.robot) if args.robot else None
+    library = PrimitiveLibrary(args.library)
+    parsed = parse_demonstration(demo, library, args.threshold, min_duration=args.min_duration)
+    table = parsed.boundaries_table()
+    if args.boundaries:
+        with open(args.boundaries, "w", encoding="utf-8") as fh:
+            json.dump(table if parsed.reason is None else {"segments": [], "reason": parsed.reason}, fh, indent=1)
+    command = "motorik segment " + " ".join(sys.argv[2:] if len(sys.argv) > 2 and sys.argv[1] == "segment" else [args.demo])
+    if parsed.reason is not None:
+        print(f"motorik segment: {demo.source}: no segments: {parsed.reason}", file=sys.stderr)
+        if args.plot:
+            _plot(args.plot, demo, parsed, None, command)
+        return 1
+    out = os.path.abspath(args.out)
+    name = os.path.splitext(os.path.basename(out))[0]
+    robot = args.robot or "generic"
+    sk = sequential_skill(parsed.sequence, name=name, robot=robot, out_dir=os.path.dirname(out), joints=joints,
+                          graph=args.graph, description=f"parsed from {demo.source} by motorik segment")
+    with open(out, "w", encoding="utf-8") as fh:
+        fh.write(sk.text)
+    for row in table:
+        print(f"{row['start']:8.3f} {row['end']:8.3f}  {row['kind']:9s} {row['primitive']:16s} confidence {row['confidence']:.2f}")
+    reused = sum(1 for it in parsed.items if it.reused)
+    print(f"{len(table)} segments, {reused} reused from {args.library}, library now {len(library)} primitives; wrote {args.out}")
+    if args.plot:
+        _plot(args.plot, demo, parsed, sk, command)
+    return 0

@@ -1,1 +1,0 @@
-"""One module per `motorik` subcommand: add_arguments(parser), run(args) -> int."""

@@ -1,0 +1,183 @@
+"""One robot's presence on Zenoh: state/event/tf publishers, liveliness, info, command queryables.
+
+Keys (``keys.py``), under ``[<prefix>/]motorik/<robot>/``:
+
+==============  ===========================  ==================================================
+key             kind                         payload (declared encoding)
+==============  ===========================  ==================================================
+``state``       publication, DROP            ``application/json;motorik.State``, one per tick
+``events``      publication, BLOCK           ``application/json;motorik.Event``
+``tf``          publication, DROP            ``application/json;foxglove.FrameTransforms``
+``cmd/<verb>``  queryable                    JSON object in, ``motorik.Reply`` or error
+                                             ``motorik.Error`` ``{code, message}`` out
+``info``        queryable                    ``motorik.Info``: keys and schemas
+``alive``       liveliness token             (none) while the runtime runs
+==============  ===========================  ==================================================
+
+Sessions come from ``session.open_session`` (safe by default). Callbacks of Zenoh
+subscribers and queryables run on Zenoh's threads; :class:`Bus` offers either that
+(``serve(handler)``) or polling from the caller's thread at a safe point
+(``serve(handler, threaded=False)`` then ``poll()`` once per tick).
+"""
+from __future__ import annotations
+
+from typing import Any, Callable, Iterable
+
+import zenoh
+
+from .errors import WireError
+from .keys import Keys
+from .rpc import Handler, answer
+from .schemas import ERROR, EVENT, FRAME_TRANSFORMS, INFO, REPLY, SCHEMAS, STATE, encode_event, encode_json, encoding_of
+from .session import zenoh_encoding
+
+__all__ = ["Bus", "state_publisher", "event_publisher"]
+
+
+def state_publisher(session: zenoh.Session, keys: Keys, *, express: bool = True) -> zenoh.Publisher:
+    """Pre-declared state publisher: congestion DROP (a slow subscriber never stalls the
+    tick), ``express`` (no batching delay: the loop publishes at most one sample per tick)."""
+    return session.declare_publisher(
+        keys.state,
+        encoding=zenoh_encoding(STATE),
+        congestion_control=zenoh.CongestionControl.DROP,
+        express=express,
+    )
+
+
+def event_publisher(session: zenoh.Session, keys: Keys) -> zenoh.Publisher:
+    """Pre-declared event publisher: congestion BLOCK and reliable, so no event is lost."""
+    return session.declare_publisher(
+        keys.events,
+        encoding=zenoh_encoding(EVENT),
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        reliability=zenoh.Reliability.RELIABLE,
+    )
+
+
+class Bus:
+    """One robot's presence on Zenoh: state/event publishers, liveliness, info, commands.
+
+    Parameters
+    ----------
+    session : zenoh.Session
+        From :func:`open_session`; not closed by :meth:`close` (the caller owns it).
+    robot : str
+        Robot name, the ``<robot>`` chunk of every key.
+    prefix : str
+        Key prefix (``""`` live).
+    info : dict, optional
+        Extra fields for the ``info`` reply (skill name, dof, joint names, versions...).
+
+    Lifecycle: construct when the runtime starts (declares the publishers, the ``info``
+    queryable and the ``alive`` token), :meth:`publish_state` once per tick,
+    :meth:`publish_event` as things happen, :meth:`close` when it stops.
+    """
+
+    def __init__(self, session: zenoh.Session, robot: str, *, prefix: str = "", info: dict | None = None):
+        self.session = session
+        self.keys = Keys(robot, prefix)
+        self._info_extra = dict(info or {})
+        self._state_pub = state_publisher(session, self.keys)
+        self._event_pub = event_publisher(session, self.keys)
+        self._tf_pub = session.declare_publisher(
+            self.keys.tf, encoding=zenoh_encoding(FRAME_TRANSFORMS), congestion_control=zenoh.CongestionControl.DROP
+        )
+        self._info_q = session.declare_queryable(self.keys.info, self._on_info)
+        self._cmd_q: zenoh.Queryable | None = None
+        self._handler: Handler | None = None
+        self._verbs: frozenset[str] | None = None
+        self._fifo = False
+        self._token = session.liveliness().declare_token(self.keys.alive)
+        self._closed = False
+        # bound once: the tick calls publish_state without attribute lookups on zenoh objects
+        self.publish_state: Callable[[bytes], None] = self._state_pub.put
+        self.publish_tf: Callable[[bytes], None] = self._tf_pub.put
+
+    # -- publications ----------------------------------------------------------------
+    def publish_event(self, t: float, kind: str, message: str, **fields: Any) -> bytes:
+        """Publish one ``motorik.Event`` (BLOCK) and return its bytes (for the logger)."""
+        payload = encode_event(t, kind, message, **fields)
+        self._event_pub.put(payload)
+        return payload
+
+    # -- info ------------------------------------------------------------------------
+    def info(self) -> dict[str, Any]:
+        """The ``info`` document: robot, keys with kind and encoding, the schemas."""
+        k = self.keys
+        keys = {
+            "state": {"key": k.state, "kind": "publication", "encoding": encoding_of(STATE), "congestion": "drop"},
+            "events": {"key": k.events, "kind": "publication", "encoding": encoding_of(EVENT), "congestion": "block"},
+            "tf": {"key": k.tf, "kind": "publication", "encoding": encoding_of(FRAME_TRANSFORMS), "congestion": "drop"},
+            "cmd": {"key": k.cmd_all, "kind": "queryable", "encoding": "application/json",
+                    "reply": encoding_of(REPLY), "error": encoding_of(ERROR),
+                    "verbs": sorted(self._verbs) if self._verbs is not None else None},
+            "info": {"key": k.info, "kind": "queryable", "encoding": encoding_of(INFO)},
+            "alive": {"key": k.alive, "kind": "liveliness"},
+        }
+        return {"robot": k.robot, "keys": keys, "schemas": {n: SCHEMAS[n] for n in (STATE, EVENT, FRAME_TRANSFORMS, REPLY, ERROR)},
+                **self._info_extra}
+
+    def _on_info(self, query: zenoh.Query) -> None:
+        query.reply(self.keys.info, encode_json(self.info()), encoding=zenoh_encoding(INFO))
+
+    # -- commands --------------------------------------------------------------------
+    def serve(self, handler: Handler, *, verbs: Iterable[str] | None = None, threaded: bool = True, capacity: int = 64) -> None:
+        """Answer ``cmd/<verb>`` queries with ``handler(verb, body) -> result``.
+
+        `body` is the query's JSON object (``{}`` when empty) without ``request_id``. The
+        result (JSON-able) is sent as ``{ok: true, request_id, result}``. A handler that
+        raises a ``MotorikError`` (e.g. :class:`WireError`, ``SkillError``) sends
+        ``{code, message}`` with ``code = exc.code`` or ``"bad_request"``; any other exception
+        sends code ``"internal"``. Nothing a client sends can raise out of here.
+
+        With ``threaded=True`` the handler runs on a Zenoh thread as queries arrive (make it
+        thread-safe). With ``threaded=False`` queries wait in a FIFO of `capacity` and the
+        handler runs inside :meth:`poll`, in the caller's thread (the tick's safe point).
+        """
+        if self._cmd_q is not None:
+            raise WireError("serve: commands are already being served on this bus")
+        self._handler = handler
+        self._verbs = None if verbs is None else frozenset(verbs)
+        if threaded:
+            self._cmd_q = self.session.declare_queryable(self.keys.cmd_all, self._answer)
+        else:
+            self._cmd_q = self.session.declare_queryable(self.keys.cmd_all, zenoh.handlers.FifoChannel(capacity))
+            self._fifo = True
+
+    def poll(self, max_queries: int = 8) -> int:
+        """Answer up to `max_queries` waiting commands (``threaded=False`` mode); return how many.
+
+        Called once per tick at a safe point; never blocks."""
+        q = self._cmd_q if self._fifo else None
+        n = 0
+        while q is not None and n < max_queries:
+            query = q.try_recv()
+            if query is None:
+                break
+            self._answer(query)
+            n += 1
+        return n
+
+    def _answer(self, query: zenoh.Query) -> None:
+        assert self._handler is not None
+        answer(query, self._handler, self._verbs)
+
+    # -- lifecycle -------------------------------------------------------------------
+    def close(self) -> None:
+        """Undeclare everything (the ``alive`` token goes away first). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        for entity in (self._token, self._cmd_q, self._info_q, self._tf_pub, self._event_pub, self._state_pub):
+            if entity is not None:
+                try:
+                    entity.undeclare()
+                except zenoh.ZError:
+                    pass  # session already closed
+
+    def __enter__(self) -> "Bus":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,345 @@
+"""MCAP logs of a run: one channel per Zenoh key, self-describing JSON schemas, zstd, small chunks.
+
+Layout of a motorik log
+-----------------------
+- Channels (topic = the Zenoh key, message encoding ``json``, schema encoding ``jsonschema``):
+  ``motorik/<robot>/state`` (``motorik.State``, plot ``.q[i]``), ``motorik/<robot>/events``
+  (``motorik.Event``), ``motorik/<robot>/tf`` (``foxglove.FrameTransforms``, link poses for a 3D
+  panel), ``motorik/<robot>/log`` (``foxglove.Log``, each event mirrored for a Log panel). Each
+  channel's metadata holds the Zenoh ``encoding`` so a replay can republish it as it was.
+- A ``motorik`` metadata record: robot, skill source and path, versions, config (strings;
+  structured values as JSON text).
+- Times: ``log_time = t0_ns + t * 1e9`` with ``t`` the simulation time of the tick and ``t0_ns``
+  the wall clock when the logger was created, so a replay paces the motion in simulated time
+  (real time for a real-time run); ``publish_time`` is the wall clock at write.
+
+Crash safety: the chunk in progress is closed and flushed to the OS every ``flush_period``
+seconds of wall clock or of log time (default 50 ms) and whenever it exceeds ``chunk_size``,
+so a SIGKILL loses at most the last ~50 ms. Such a file has no footer: read it with
+:func:`read_messages` (which falls back to the non-seeking reader) or rewrite it with
+``motorik log recover``. SIGINT/SIGTERM inside :func:`graceful_termination` close it complete.
+"""
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import json
+import os
+import platform
+import signal
+import struct
+import threading
+import time
+from pathlib import Path
+from typing import IO, Any, Iterator, Mapping, NamedTuple
+
+import zstandard
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
+
+from .errors import WireError
+from .keys import Keys, LogClock
+from .metadata import METADATA_NAME
+from .schemas import encode_log, encoding_of, schema_bytes
+
+__all__ = [
+    "McapLogger", "LoggedMessage", "read_messages", "is_complete", "versions",
+    "graceful_termination", "METADATA_NAME", "TORN_END_ERRORS", "check_magic",
+]
+
+_VERSIONED = ("motorik", "numpy", "scipy", "eclipse-zenoh", "mcap", "pin", "dartpy", "pyyaml")
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python and the packages a run depends on (without importing them)."""
+    out = {"python": platform.python_version()}
+    for name in _VERSIONED:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def _as_str(v: Any) -> str:
+    return v if isinstance(v, str) else json.dumps(v, sort_keys=True, default=str)
+
+
+# Signal handling: raising SystemExit from a handler in the middle of a chunk write would leave
+# the writer half-updated, so a signal that lands inside a write of the main thread is deferred
+# to the end of that write.
+_LOGGERS: "set[McapLogger]" = set()
+
+# What reading the torn end of a killed log raises: EndOfFile at a record boundary, a short
+# read inside a record (struct.error), a truncated compressed chunk (zstd), a bad length.
+TORN_END_ERRORS = (EndOfFile, McapError, struct.error, zstandard.ZstdError, ValueError)
+_PENDING: list[int] = []
+
+
+class McapLogger:
+    """Writes one run's MCAP log.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output file (parent folders are created).
+    robot : str
+        Robot name: channels are ``[prefix/]motorik/<robot>/<key>``.
+    metadata : dict, optional
+        Extra metadata: ``skill_source`` (YAML text), ``skill_path``, ``config`` (dict), ...
+        Non-string values are stored as JSON. ``robot`` and ``versions`` are added.
+    chunk_size : int
+        Uncompressed bytes after which a chunk is closed [B].
+    flush_period : float
+        Longest wall-clock or log-time span a chunk stays open [s]; bounds what a SIGKILL loses.
+    t0_ns : int, optional
+        Log-time origin [ns since the Unix epoch]; default: now.
+    prefix : str
+        Key prefix of the channels (``""`` for a live run).
+
+    The write methods live inside the tick: each costs one ``add_message`` plus two clock reads;
+    they are thread-safe (a lock), so events may be logged from a command thread.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        robot: str,
+        metadata: Mapping[str, Any] | None = None,
+        chunk_size: int = 256 * 1024,
+        flush_period: float = 0.05,
+        t0_ns: int | None = None,
+        prefix: str = "",
+    ):
+        self.path = Path(path)
+        self.keys = Keys(robot, prefix)
+        self.t0_ns = time.time_ns() if t0_ns is None else int(t0_ns)
+        self.log_time = LogClock(self.t0_ns)  # [ns] of simulation time t [s]
+        self._flush_wall = float(flush_period)
+        self._flush_log_ns = int(flush_period * 1e9)
+        self._lock = threading.Lock()
+        self._writing = 0  # thread ident inside a write (for deferred signals)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file: IO[bytes] = open(self.path, "wb")
+        except OSError as exc:
+            raise WireError(f"{self.path}: cannot write the log ({exc.strerror})") from None
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library=f"motorik {versions().get('motorik', '?')}")
+        self._schema_ids: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[int, int] = {}
+        self.messages = 0
+        self.closed = False
+        ids = {name: self.channel(topic, schema, published=pub) for name, (topic, schema, pub) in self.keys.channels().items()}
+        self.state_channel, self.events_channel = ids["state"], ids["events"]
+        self.tf_channel, self.log_channel = ids["tf"], ids["log"]
+        meta = {"robot": robot, "versions": versions(), "started_ns": self.t0_ns, **dict(metadata or {})}
+        self._writer.add_metadata(METADATA_NAME, {key: _as_str(v) for key, v in meta.items()})
+        self._chunk_log0: int | None = None
+        self._last_flush = time.monotonic()
+        self._writer.flush()  # header, schemas, channels and metadata on disk at once
+        _LOGGERS.add(self)
+
+    # -- channels --------------------------------------------------------------------
+    def channel(self, topic: str, schema: str, *, published: bool = True) -> int:
+        """Id of the channel for `topic` with JSON schema `schema` (registered on first use).
+
+        `published` False marks a channel that was never on Zenoh (a mirror for viewers)."""
+        with self._lock:
+            if topic in self._channels:
+                return self._channels[topic]
+            if schema not in self._schema_ids:
+                self._schema_ids[schema] = self._writer.register_schema(schema, "jsonschema", schema_bytes(schema))
+            cid = self._writer.register_channel(
+                topic, "json", self._schema_ids[schema], metadata={"encoding": encoding_of(schema), "published": str(published).lower()}
+            )
+            self._channels[topic] = cid
+            self._sequence[cid] = 0
+            return cid
+
+    # -- writing ---------------------------------------------------------------------
+    def write(self, channel_id: int, payload: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Append one message (bytes exactly as published) at `log_time_ns` [ns]."""
+        with self._lock:
+            if self.closed:
+                raise WireError(f"{self.path}: write after close")
+            self._writing = threading.get_ident()
+            try:
+                seq = self._sequence[channel_id] = self._sequence[channel_id] + 1
+                self._writer.add_message(
+                    channel_id,
+                    log_time=log_time_ns,
+                    data=payload,
+                    publish_time=time.time_ns() if publish_time_ns is None else publish_time_ns,
+                    sequence=seq,
+                )
+                self.messages += 1
+                if self._chunk_log0 is None:
+                    self._chunk_log0 = log_time_ns
+                now = time.monotonic()
+                if now - self._last_flush >= self._flush_wall or log_time_ns - self._chunk_log0 >= self._flush_log_ns:
+                    self._writer.flush()
+                    self._chunk_log0 = None
+                    self._last_flush = now
+            finally:
+                self._writing = 0
+        if _PENDING and threading.current_thread() is threading.main_thread():
+            raise _exit_for(_PENDING.pop(0))
+
+    def log_state(self, payload: bytes, t: float) -> None:
+        """Log one ``motorik.State`` record of simulation time `t` [s]."""
+        self.write(self.state_channel, payload, self.log_time(t))
+
+    def log_tf(self, payload: bytes, t: float) -> None:
+        """Log one ``foxglove.FrameTransforms`` message of time `t` [s]."""
+        self.write(self.tf_channel, payload, self.log_time(t))
+
+    def log_event(self, payload: bytes, t: float, *, kind: str | None = None, message: str | None = None) -> None:
+        """Log one ``motorik.Event`` and its ``foxglove.Log`` mirror (needs `kind`/`message`,
+        parsed from `payload` when not given)."""
+        ns = self.log_time(t)
+        self.write(self.events_channel, payload, ns)
+        if kind is None or message is None:
+            doc = json.loads(payload)
+            kind, message = doc.get("kind", "?"), doc.get("message", "")
+        self.write(self.log_channel, encode_log(ns, kind, message, self.keys.root), ns)
+
+    def flush(self) -> None:
+        """Close the chunk in progress and hand everything to the OS."""
+        with self._lock:
+            if not self.closed:
+                self._writer.flush()
+                self._chunk_log0 = None
+                self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Write the summary and footer and close the file. Idempotent."""
+        with self._lock:
+            if self.closed:
+                return
+            self.closed = True
+            try:
+                self._writer.finish()
+            finally:
+                self._file.close()
+                _LOGGERS.discard(self)
+
+    def __enter__(self) -> "McapLogger":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _exit_for(signum: int) -> BaseException:
+    return KeyboardInterrupt() if signum == signal.SIGINT else SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def graceful_termination(
+    signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP),
+) -> Iterator[None]:
+    """Turn `signals` into exceptions in the main thread while inside (SIGINT:
+    KeyboardInterrupt, others: ``SystemExit(128 + signum)``), so ``with McapLogger(...)``
+    blocks unwind and close their logs complete.
+
+    A signal that arrives while the main thread is inside a log write is deferred to the end
+    of that write: raising in the middle of a chunk would corrupt the file. Must be entered
+    from the main thread. (A runtime that polls a stop flag instead needs none of this.)
+    """
+    me = threading.get_ident()
+
+    def handler(signum: int, frame: Any) -> None:
+        if any(lg._writing == me for lg in list(_LOGGERS)):
+            _PENDING.append(signum)  # raised by McapLogger.write when it is done
+            return
+        raise _exit_for(signum)
+
+    old = {s: signal.signal(s, handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        _PENDING.clear()
+
+
+class LoggedMessage(NamedTuple):
+    """One message read back from a log."""
+
+    topic: str
+    schema: str  # schema name, "" if none
+    encoding: str  # the Zenoh encoding it was published with
+    log_time: int  # [ns]
+    publish_time: int  # [ns]
+    sequence: int
+    data: bytes
+
+
+def is_complete(path: str | os.PathLike) -> bool:
+    """Whether `path` ends with a footer and a summary (the stock indexed reader can read it)."""
+    try:
+        with open(path, "rb") as f:
+            return make_reader(f).get_summary() is not None
+    except (McapError, EndOfFile, ValueError, OSError, AssertionError):
+        return False
+
+
+def _channel_encoding(channel: Any, schema: Any) -> str:
+    enc = channel.metadata.get("encoding") if channel.metadata else None
+    if enc:
+        return enc
+    return f"application/json;{schema.name}" if schema is not None and channel.message_encoding == "json" else channel.message_encoding
+
+
+def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None) -> Iterator[LoggedMessage]:
+    """Iterate the messages of a log, complete or killed.
+
+    A complete file is read with the indexed reader in log-time order; a file without footer
+    (a SIGKILLed run) with the non-seeking reader in file order, stopping quietly at the
+    truncated end. Chunks are flushed in time order, so file order is log-time order per channel.
+
+    Raises
+    ------
+    WireError
+        If `path` is missing or is not an MCAP file.
+    """
+    path = Path(path)
+    check_magic(path)
+    complete = is_complete(path)
+    with open(path, "rb") as f:
+        try:
+            if complete:
+                it = make_reader(f).iter_messages(topics=topics, log_time_order=True)
+            else:
+                it = NonSeekingReader(f).iter_messages(topics=topics, log_time_order=False)
+            for schema, channel, msg in it:
+                yield LoggedMessage(
+                    channel.topic,
+                    schema.name if schema is not None else "",
+                    _channel_encoding(channel, schema),
+                    msg.log_time,
+                    msg.publish_time,
+                    msg.sequence,
+                    bytes(msg.data),
+                )
+        except TORN_END_ERRORS as exc:
+            if complete:
+                raise WireError(f"{path}: damaged log ({exc}); try `motorik log recover {path}`") from None
+            # a killed log ends inside its last record (short read, torn chunk): everything
+            # before it was read
+            return
+
+
+def check_magic(path: str | os.PathLike) -> None:
+    """Raise :class:`WireError` unless `path` exists and starts with the MCAP magic."""
+    path = Path(path)
+    if not path.is_file():
+        raise WireError(f"{path}: no such log file")
+    with open(path, "rb") as f:
+        head = f.read(len(MCAP0_MAGIC))
+    if head != MCAP0_MAGIC:
+        raise WireError(f"{path}: not an MCAP file (it starts with {head[:8]!r}, expected the MCAP magic)")

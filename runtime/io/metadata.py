@@ -1,0 +1,75 @@
+"""What a run log records about itself (the ``motorik`` metadata record), written and read in one place.
+
+`run_metadata` is what `motorik run` and the daemon write: the skill's source and path, the
+runtime config and the initial joint positions, so that ``replay --resim`` can re-run it.
+`read_metadata` reads one metadata record back from a complete or a killed log (the
+record is written first, so a killed log has it unless it died in the first chunk);
+structured values are stored as JSON text and decoded.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+
+from .errors import WireError
+
+__all__ = ["METADATA_NAME", "run_metadata", "read_metadata", "read_all_metadata"]
+
+METADATA_NAME = "motorik"
+
+
+def _plain(value):
+    """A JSON-able copy of a config value (arrays become nested lists)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def run_metadata(skill, config, q0) -> dict:
+    """The metadata a run log needs so that a re-simulation reproduces it.
+
+    ``skill`` has ``source`` and ``path``; ``config`` is a dataclass (every field is stored,
+    arrays as lists, so a non-default metric or gain comes back as it was); ``q0`` (nv,)."""
+    cfg = {f.name: _plain(getattr(config, f.name)) for f in dataclasses.fields(config)}
+    return {"skill_source": skill.source, "skill_path": str(skill.path or ""), "config": cfg,
+            "q0": np.asarray(q0, dtype=float).tolist()}
+
+
+def read_all_metadata(path) -> dict[str, dict[str, str]]:
+    """Every metadata record of a log, complete or killed: ``{name: {key: text}}`` (raw strings)."""
+    from mcap.reader import NonSeekingReader
+
+    from .mcap_log import TORN_END_ERRORS, check_magic
+
+    check_magic(path)
+    out: dict[str, dict[str, str]] = {}
+    with open(path, "rb") as f:
+        try:
+            for record in NonSeekingReader(f).iter_metadata():
+                out[record.name] = dict(record.metadata)
+        except TORN_END_ERRORS:
+            pass  # a killed log: what was before the torn end is what there is
+    return out
+
+
+def read_metadata(path, name: str = METADATA_NAME) -> dict:
+    """The metadata record ``name`` of a log, JSON values decoded.
+
+    Raises WireError when the log has no such record (not a motorik run log)."""
+    records = read_all_metadata(path)
+    if name not in records:
+        raise WireError(f"{path}: no '{name}' metadata record; not a motorik run log")
+    return {k: _decode(v) for k, v in records[name].items()}
+
+
+def _decode(text: str):
+    try:
+        return json.loads(text)
+    except (TypeError, ValueError):
+        return text  # a plain string (skill source, path)

@@ -1,0 +1,385 @@
+"""Payload schemas and encodings of everything motorik puts on the wire and on disk.
+
+Every payload is compact JSON (UTF-8, no spaces) described by a JSON Schema. The same bytes
+go on Zenoh (declared encoding ``application/json;<schema-name>``) and into the MCAP log
+(schema encoding ``jsonschema``, message encoding ``json``), so a replay republishes exactly
+what was published live and a generic viewer needs no motorik code to read a log.
+
+Schemas
+-------
+``motorik.State``
+    One record per tick: ``{t, mode, active: [{name, phase}], q, qd, u, errors: {name: float},
+    damping, clamped, overruns}``. It is flat on purpose: a Plot panel reads joint ``i`` as
+    ``/motorik/<robot>/state.q[i]`` (or ``.qd[i]``, ``.u[i]``, ``.errors.<task>``). There is no
+    viewer well-known joint-state schema (Foxglove has none; ``sensor_msgs/JointState`` is a
+    ROS message, not JSON), so this flat record *is* the joint-state message for plots.
+``motorik.Event``
+    ``{t, kind, message, ...}``: anything that happens between ticks (transition fired,
+    fault, safe hold, skill loaded). Extra fields are allowed.
+``foxglove.FrameTransforms``
+    The viewer's well-known schema for link poses, so a 3D panel can follow the robot.
+``foxglove.Log``
+    Each event is mirrored as a log line in the MCAP file so a Log panel follows events.
+``motorik.Reply`` / ``motorik.Error`` / ``motorik.Info``
+    Command replies ``{ok, request_id, result}``, error replies ``{code, message}``, and the
+    ``info`` queryable's description of keys and schemas.
+"""
+from __future__ import annotations
+
+import json
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import orjson
+
+from .errors import WireError
+
+__all__ = [
+    "WireError",
+    "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO",
+    "SCHEMAS", "encoding_of", "schema_name_of_encoding", "schema_bytes",
+    "StateEncoder", "encode_event", "encode_frame_transforms", "encode_log",
+    "encode_json", "decode_json",
+]
+
+
+# Names of the schemas (also the suffix of the declared Zenoh encoding).
+STATE = "motorik.State"
+EVENT = "motorik.Event"
+FRAME_TRANSFORMS = "foxglove.FrameTransforms"
+LOG = "foxglove.Log"
+REPLY = "motorik.Reply"
+ERROR = "motorik.Error"
+INFO = "motorik.Info"
+
+_NUM_ARRAY = {"type": "array", "items": {"type": ["number", "null"]}}
+
+_STATE_SCHEMA: dict[str, Any] = {
+    "title": STATE,
+    "description": "motorik state record, one per tick. Plot paths: .q[i], .qd[i], .u[i], .errors.<task>.",
+    "type": "object",
+    "properties": {
+        "t": {"type": "number", "description": "simulation time [s]"},
+        "mode": {
+            "type": ["string", "object", "null"],
+            "description": "active mode of a hybrid automaton, or the marking {place: tokens} of a Petri net",
+        },
+        "active": {
+            "type": "array",
+            "description": "active primitives by priority, highest first",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "name": {"type": "string"},
+                    "phase": {"type": ["number", "null"], "description": "canonical phase, 1 -> 0 [-]"},
+                },
+                "required": ["name", "phase"],
+            },
+        },
+        "q": {**_NUM_ARRAY, "description": "joint positions in the model's q order [rad | m]"},
+        "qd": {**_NUM_ARRAY, "description": "joint velocities [rad/s | m/s]"},
+        "u": {**_NUM_ARRAY, "description": "applied joint torques/forces [N m | N]"},
+        "errors": {
+            "type": "object",
+            "additionalProperties": {"type": ["number", "null"]},
+            "description": "task error norm per constraint [m | rad]",
+        },
+        "damping": {"type": ["number", "null"], "description": "solver damping used this tick [-]"},
+        "clamped": {"type": "integer", "minimum": 0, "description": "number of torque-clamped joints this tick"},
+        "overruns": {"type": "integer", "minimum": 0, "description": "ticks that missed their deadline so far"},
+    },
+    "required": ["t", "mode", "active", "q", "qd", "u", "errors", "damping", "clamped", "overruns"],
+}
+
+_EVENT_SCHEMA: dict[str, Any] = {
+    "title": EVENT,
+    "description": "something that happened between ticks: transition, fault, safe hold, skill load",
+    "type": "object",
+    "properties": {
+        "t": {"type": "number", "description": "simulation time [s]"},
+        "kind": {"type": "string", "description": "e.g. transition, fault, hold, loaded, started, stopped"},
+        "message": {"type": "string"},
+    },
+    "required": ["t", "kind", "message"],
+    "additionalProperties": True,
+}
+
+_TIME = {
+    "type": "object",
+    "title": "time",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+}
+
+# Foxglove's published JSON schema for foxglove.FrameTransforms (same fields and titles).
+_FRAME_TRANSFORMS_SCHEMA: dict[str, Any] = {
+    "title": FRAME_TRANSFORMS,
+    "description": "An array of FrameTransform messages",
+    "type": "object",
+    "properties": {
+        "transforms": {
+            "type": "array",
+            "items": {
+                "title": "foxglove.FrameTransform",
+                "type": "object",
+                "properties": {
+                    "timestamp": _TIME,
+                    "parent_frame_id": {"type": "string"},
+                    "child_frame_id": {"type": "string"},
+                    "translation": {
+                        "title": "foxglove.Vector3",
+                        "type": "object",
+                        "properties": {k: {"type": "number"} for k in "xyz"},
+                    },
+                    "rotation": {
+                        "title": "foxglove.Quaternion",
+                        "type": "object",
+                        "properties": {k: {"type": "number"} for k in "xyzw"},
+                    },
+                },
+            },
+        }
+    },
+}
+
+# Foxglove's foxglove.Log (levels 1 DEBUG .. 5 FATAL).
+_LOG_SCHEMA: dict[str, Any] = {
+    "title": LOG,
+    "description": "A log message",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIME,
+        "level": {"type": "integer", "minimum": 0, "maximum": 5},
+        "message": {"type": "string"},
+        "name": {"type": "string"},
+        "file": {"type": "string"},
+        "line": {"type": "integer", "minimum": 0},
+    },
+}
+
+_REPLY_SCHEMA: dict[str, Any] = {
+    "title": REPLY,
+    "type": "object",
+    "properties": {
+        "ok": {"const": True},
+        "request_id": {"type": ["string", "null"]},
+        "result": {},
+    },
+    "required": ["ok", "request_id", "result"],
+}
+
+_ERROR_SCHEMA: dict[str, Any] = {
+    "title": ERROR,
+    "type": "object",
+    "properties": {
+        "code": {"type": "string", "description": "bad_request, unknown_verb, internal, ..."},
+        "message": {"type": "string", "description": "names the field and what was expected"},
+        "request_id": {"type": ["string", "null"]},
+    },
+    "required": ["code", "message"],
+}
+
+_INFO_SCHEMA: dict[str, Any] = {
+    "title": INFO,
+    "type": "object",
+    "properties": {
+        "robot": {"type": "string"},
+        "keys": {
+            "type": "object",
+            "additionalProperties": {
+                "type": "object",
+                "properties": {"key": {"type": "string"}, "encoding": {"type": "string"}, "kind": {"type": "string"}},
+            },
+        },
+        "schemas": {"type": "object", "description": "schema name -> JSON schema"},
+    },
+    "required": ["robot", "keys", "schemas"],
+}
+
+SCHEMAS: dict[str, dict[str, Any]] = {
+    STATE: _STATE_SCHEMA,
+    EVENT: _EVENT_SCHEMA,
+    FRAME_TRANSFORMS: _FRAME_TRANSFORMS_SCHEMA,
+    LOG: _LOG_SCHEMA,
+    REPLY: _REPLY_SCHEMA,
+    ERROR: _ERROR_SCHEMA,
+    INFO: _INFO_SCHEMA,
+}
+
+
+def encoding_of(schema: str) -> str:
+    """The declared payload encoding for `schema`, e.g. ``application/json;motorik.State``."""
+    if schema not in SCHEMAS:
+        raise WireError(f"schema: unknown schema {schema!r}; expected one of {sorted(SCHEMAS)}")
+    return f"application/json;{schema}"
+
+
+def schema_name_of_encoding(encoding: str) -> str | None:
+    """Inverse of :func:`encoding_of`: the schema suffix of ``application/json;<name>``, or None."""
+    head, _, tail = str(encoding).partition(";")
+    return tail or None if head == "application/json" else None
+
+
+def schema_bytes(schema: str) -> bytes:
+    """The JSON Schema text of `schema` (what goes into the MCAP Schema record)."""
+    return json.dumps(SCHEMAS[schema], sort_keys=True).encode()
+
+
+# orjson: the state record is encoded every tick; it writes numpy arrays natively and is ~9x
+# faster than json.dumps + ndarray.tolist (3.6 vs 33 us for a 7-DOF record). Its floats are the
+# shortest round-trip repr, like Python's, and it writes NaN/inf as null, which JSON requires.
+_OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
+_dumps = orjson.dumps
+
+
+def encode_json(obj: Any) -> bytes:
+    """Compact UTF-8 JSON bytes of `obj` (numpy arrays and scalars included); NaN/inf become
+    null so every viewer can parse the result."""
+    return _dumps(obj, option=_OPTIONS)
+
+
+def decode_json(payload: bytes | bytearray | memoryview | str, *, what: str = "payload") -> Any:
+    """Parse a JSON payload; a malformed one raises :class:`WireError` naming line and column."""
+    try:
+        if isinstance(payload, memoryview):
+            payload = bytes(payload)
+        text = payload.decode() if isinstance(payload, (bytes, bytearray)) else payload
+        return json.loads(text)
+    except UnicodeDecodeError as exc:
+        raise WireError(f"{what}: not UTF-8 ({exc.reason} at byte {exc.start}); expected a JSON text") from None
+    except json.JSONDecodeError as exc:
+        raise WireError(f"{what}: line {exc.lineno} column {exc.colno}: {exc.msg}; expected a JSON object") from None
+
+
+class StateEncoder:
+    """Serializes one state record per tick into compact ``motorik.State`` JSON bytes.
+
+    Lives inside the tick: :meth:`encode` is called once per tick (1 kHz) and costs one
+    ``orjson.dumps`` of a small dict (~4 us for 7 DOF; see ``bench/bus.py``); arrays are
+    written by orjson directly (shortest round-trip floats), no per-DOF Python loop.
+    """
+
+    __slots__ = ("_record",)
+
+    def __init__(self) -> None:
+        # one dict reused every tick: only values are rebound, keys are hashed once
+        self._record: dict[str, Any] = dict.fromkeys(_STATE_SCHEMA["required"])
+
+    def encode(
+        self,
+        t: float,
+        mode: str | Mapping[str, int] | None,
+        active: Sequence[Mapping[str, Any]] | Iterable[tuple[str, float]],
+        q: np.ndarray,
+        qd: np.ndarray,
+        u: np.ndarray,
+        errors: Mapping[str, float],
+        damping: float | None,
+        clamped: int,
+        overruns: int,
+    ) -> bytes:
+        """Encode one record.
+
+        Parameters
+        ----------
+        t : float
+            Simulation time [s].
+        mode : str or dict or None
+            Active automaton mode, or the Petri-net marking ``{place: tokens}``.
+        active : sequence of {"name", "phase"} dicts (or (name, phase) pairs)
+            Active primitives, highest priority first.
+        q, qd, u : ndarray, shape (n,)
+            Joint positions [rad|m], velocities [rad/s|m/s], torques [N m|N].
+        errors : dict name -> float
+            Task error norms.
+        damping : float or None
+            Solver damping used this tick.
+        clamped, overruns : int
+            Torque-clamped joints this tick; overruns so far.
+
+        Returns
+        -------
+        bytes
+            Compact JSON (``motorik.State``).
+        """
+        r = self._record
+        r["t"] = float(t)
+        r["mode"] = mode
+        r["active"] = [a if isinstance(a, Mapping) else {"name": a[0], "phase": a[1]} for a in active]
+        r["q"] = np.ascontiguousarray(q, dtype=float)
+        r["qd"] = np.ascontiguousarray(qd, dtype=float)
+        r["u"] = np.ascontiguousarray(u, dtype=float)
+        r["errors"] = errors
+        r["damping"] = None if damping is None else float(damping)
+        r["clamped"] = int(clamped)
+        r["overruns"] = int(overruns)
+        return encode_json(r)
+
+
+def encode_event(t: float, kind: str, message: str, **fields: Any) -> bytes:
+    """``motorik.Event`` bytes: ``{t [s], kind, message, **fields}``."""
+    if not isinstance(kind, str) or not kind:
+        raise WireError(f"event.kind: expected a non-empty string, got {kind!r}")
+    return encode_json({"t": float(t), "kind": kind, "message": str(message), **fields})
+
+
+def _stamp(t_ns: int) -> dict[str, int]:
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def encode_frame_transforms(
+    t_ns: int, parent: str, children: Sequence[str], positions: np.ndarray, quaternions_xyzw: np.ndarray
+) -> bytes:
+    """``foxglove.FrameTransforms`` bytes for link poses.
+
+    Parameters
+    ----------
+    t_ns : int
+        Timestamp [ns since the epoch used for the log's log_time].
+    parent : str
+        Frame all poses are expressed in (e.g. ``"world"``).
+    children : sequence of str, length k
+        Link (frame) names.
+    positions : ndarray, shape (k, 3)
+        Link origins in `parent` [m].
+    quaternions_xyzw : ndarray, shape (k, 4)
+        Link orientations, scalar last.
+    """
+    positions = np.asarray(positions, dtype=float)
+    quats = np.asarray(quaternions_xyzw, dtype=float)
+    k = len(children)
+    if positions.shape != (k, 3) or quats.shape != (k, 4):
+        raise WireError(
+            f"frame transforms: expected positions ({k}, 3) and quaternions ({k}, 4), "
+            f"got {positions.shape} and {quats.shape}"
+        )
+    stamp = _stamp(t_ns)
+    p, qq = positions.tolist(), quats.tolist()
+    return encode_json(
+        {
+            "transforms": [
+                {
+                    "timestamp": stamp,
+                    "parent_frame_id": parent,
+                    "child_frame_id": name,
+                    "translation": {"x": p[i][0], "y": p[i][1], "z": p[i][2]},
+                    "rotation": {"x": qq[i][0], "y": qq[i][1], "z": qq[i][2], "w": qq[i][3]},
+                }
+                for i, name in enumerate(children)
+            ]
+        }
+    )
+
+
+# event kind -> foxglove.Log level (2 INFO otherwise)
+_LOG_LEVELS = {"fault": 4, "error": 4, "hold": 3, "overrun": 3, "warning": 3, "debug": 1}
+
+
+def encode_log(t_ns: int, kind: str, message: str, name: str) -> bytes:
+    """``foxglove.Log`` bytes mirroring one event (level from its kind: fault -> ERROR, ...)."""
+    return encode_json(
+        {"timestamp": _stamp(t_ns), "level": _LOG_LEVELS.get(kind, 2), "message": f"[{kind}] {message}", "name": name}
+    )

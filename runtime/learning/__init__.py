@@ -1,0 +1,1 @@
+"""motorik.runtime.learning: skills as `motorik.learners.Episodes` (skill environments for learners)."""

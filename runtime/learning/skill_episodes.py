@@ -1,0 +1,448 @@
+"""Skill environments for learners: a skill file as a `motorik.learners.Episodes`.
+
+A learner sees only parameter vectors and returns (DESIGN.md: a learner never imports the
+runtime). `SkillEpisodes` is the object the runtime hands it: each row of ``thetas`` is
+written into a fresh copy of the skill (its learnable switch phases and, optionally, the
+DMP weights of named primitives), the skill runs in fast mode on its robot through the
+real `Runtime` (DART plant, Pinocchio model; no Zenoh, no log), and one return comes back
+per row (proposal 2.3.1.2, Fig. 2.3: transitions at learned phase values).
+
+Parameter vector, in this fixed order (``SkillEpisodes.names``):
+
+1. the skill's learnable parameters in declaration order (``Skill.parameters``: the
+   ``learnable:`` block first, then ``learn(...)`` calls in the order they appear);
+2. for each primitive named in ``primitives=`` (in the order given): its DMP weights
+   ``dmp.theta`` (flat layout ``theta[d * n_basis + j]``, units of the primitive's space,
+   an offset of the attractor point), named ``"<primitive>.theta[<i>]"``.
+
+Every row is clipped to the bounds (``SkillEpisodes.low``/``high``: the learnable's
+``low``/``high``, ``±RewardSpec.weight_bound`` for weights) before it runs: exploration
+noise may leave the box, the skill never sees a value outside it.
+
+The return (higher is better), `SkillReward`, per episode::
+
+    R = − w_time · T
+        − w_via    · Σ_{i ∈ top level} min_t |x_i(t) − g_i|²  (missed goals, the salesman's cities [m² | rad²])
+        − w_error  · ∫ Σ_{i ∈ top level} e_i(t)² dt        (top-priority tracking error [m² s | rad² s])
+        − w_acc    · ∫ |q̈(t)|² dt                           (joint acceleration [rad²/s³])
+        − w_torque · ∫ |u(t)|² dt                           (commanded torque [N² m² s])
+        − fault_penalty       (a fault: safe hold; T = max_duration)
+        − unfinished_penalty  (not done within max_duration; T = max_duration)
+
+T [s] is the simulated time at which the skill reports done (a final mode/marking reached
+and its primitives finished). The "top level" at a tick is the set of active primitives
+with the smallest priority number. The goal term is over the skill's primitives of the
+highest priority (smallest number) with a joint or position space: x_i is the value of the
+primitive's space (joint angles, or its frame's position), g_i its DMP goal as of its last
+tick active, and the minimum runs from its first activation to the end of the episode. It
+is what makes switching early a trade-off: a stroke cut short blends into the next one and
+passes its goal at a distance (co-articulation; Fig. 2.3). q̈ is the finite difference of the simulated joint
+velocity over one tick (what the plant actually did, not the solver's wish).
+
+Determinism: fast mode computes the same records as real time and never reads the wall
+clock; every evaluation builds a new plant from the same initial state and re-loads the
+skill from its source, so equal parameter vectors give bit-identical returns, serially or
+in any number of worker processes.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import asdict, dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from motorik.learners import LearnerError, ProcessPoolEpisodes, SerialEpisodes
+
+from ..loop.config import RuntimeConfig
+from ..loop.tick import Runtime
+
+__all__ = ["SkillReward", "EpisodeResult", "SkillRollout", "SkillEpisodes", "SkillEpisodesError"]
+
+
+class SkillEpisodesError(LearnerError):
+    """Bad input to a skill environment (wrong theta shape, unknown primitive, bad reward
+    field). A `LearnerError`, so learners and the CLI treat it alike."""
+
+
+@dataclass
+class SkillReward:
+    """Weights of the episode return (see the module docstring for the formula).
+
+    Attributes
+    ----------
+    w_time : float
+        Cost per second until the skill is done [1/s].
+    w_via : float
+        Cost per unit of squared closest approach to each top-priority primitive's goal
+        [1/m² for a frame position, 1/rad² for joints].
+    w_error : float
+        Cost per unit of ∫ (top-priority tracking error)² dt [1/(m² s)].
+    w_acc : float
+        Cost per unit of ∫ |q̈|² dt [s³/rad²]: smoothness.
+    w_torque : float
+        Cost per unit of ∫ |u|² dt [1/(N² m² s)] (0: off; includes gravity torques).
+    fault_penalty : float
+        Added cost when the runtime faults (safe hold); the time term then counts ``max_duration``.
+    unfinished_penalty : float
+        Added cost when the skill is not done within ``max_duration``.
+    weight_bound : float
+        DMP weights are clipped to ``[-weight_bound, weight_bound]`` [units of the space].
+    """
+
+    w_time: float = 1.0
+    w_via: float = 1000.0
+    w_error: float = 100.0
+    w_acc: float = 1e-3
+    w_torque: float = 0.0
+    fault_penalty: float = 100.0
+    unfinished_penalty: float = 50.0
+    weight_bound: float = 0.5
+
+    def __post_init__(self):
+        for k, v in asdict(self).items():
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+                raise SkillEpisodesError(f"SkillReward.{k}: expected a finite number >= 0, got {v!r}")
+
+
+@dataclass
+class EpisodeResult:
+    """What one episode did, term by term (``ret`` is what the learner gets).
+
+    ret : return [-]; t_done : simulated time when done, or ``max_duration`` [s];
+    done, fault : outcome (fault = the runtime's reason or ""); via_sq : Σ closest approach²
+    to the top-priority goals [m² | rad²], ``via`` per primitive; error_sq : ∫ top-level e² dt
+    [m² s]; acc_sq : ∫ |q̈|² dt [rad²/s³]; torque_sq : ∫ |u|² dt [N² m² s]; ticks : int;
+    params : {name: value applied (after clipping)}.
+    """
+
+    ret: float
+    t_done: float
+    done: bool
+    fault: str
+    via_sq: float
+    via: dict
+    error_sq: float
+    acc_sq: float
+    torque_sq: float
+    ticks: int
+    params: dict = field(default_factory=dict)
+
+
+class _Accumulator:
+    """Per-tick integrals and closest approaches for the return (the Runtime's ``on_record``).
+
+    ``via``: [(name, space, dmp)] of the top-priority primitives with a goal term; space is
+    a (k,) joint index array or a frame name (position). Reads ``model``'s kinematics, which
+    the tick computed for exactly the record's ``q``.
+    """
+
+    __slots__ = ("dt", "prio", "model", "via", "goal", "via_min", "error_sq", "acc_sq", "torque_sq", "qd_prev",
+                 "fault", "done", "t_done", "ticks")
+
+    def __init__(self, dt: float, prio: dict[str, int], model, via):
+        self.dt, self.prio, self.model, self.via = dt, prio, model, via
+        self.goal: dict[str, np.ndarray] = {}
+        self.via_min: dict[str, float] = {}
+        self.error_sq = self.acc_sq = self.torque_sq = 0.0
+        self.qd_prev = None
+        self.fault = ""
+        self.done = False
+        self.t_done = math.nan
+        self.ticks = 0
+
+    def __call__(self, r) -> None:
+        dt = self.dt
+        self.ticks += 1
+        if r.fault:
+            self.fault = r.fault
+            return
+        if r.active:
+            top = self.prio[r.active[0][0]]
+            e2 = 0.0
+            for name, _ in r.active:
+                if self.prio[name] != top:
+                    break  # active is sorted highest priority first
+                e = r.errors.get(name, 0.0)
+                if math.isfinite(e):
+                    e2 += e * e
+            self.error_sq += e2 * dt
+            active = {n for n, _ in r.active}
+            for name, space, dmp in self.via:
+                if name in active:
+                    g = np.asarray(dmp.g, float)
+                    self.goal[name] = g[:3] if isinstance(space, str) else g
+        for name, space, _ in self.via:
+            g = self.goal.get(name)
+            if g is None:
+                continue
+            x = self.model.position(space) if isinstance(space, str) else r.q[space]
+            d = x - g
+            d2 = float(d @ d)
+            if d2 < self.via_min.get(name, math.inf):
+                self.via_min[name] = d2
+        qd = r.qd
+        if self.qd_prev is not None:
+            a = qd - self.qd_prev
+            self.acc_sq += float(a @ a) / dt  # |Δq̇/dt|² dt
+        self.qd_prev = qd.copy()
+        self.torque_sq += float(r.u @ r.u) * dt
+        if r.done and not self.done:
+            self.done = True
+            self.t_done = r.t + dt  # the tick that reports done ends at t + dt
+
+
+# one robot per process: a worker loads it on its first episode and keeps it
+_ROBOTS: dict[str, Any] = {}
+
+
+def _robot(name: str):
+    robot = _ROBOTS.get(name)
+    if robot is None:
+        from motorik.robots import load_robot
+
+        robot = _ROBOTS[name] = load_robot(name)
+    return robot
+
+
+class SkillRollout:
+    """One episode of a skill for a parameter vector: a picklable callable.
+
+    ``rollout(theta (P,), rng=None) -> float`` (the signature `SerialEpisodes` and
+    `ProcessPoolEpisodes` expect; ``rng`` is unused: episodes are deterministic).
+    Pickles as the skill source plus options; a worker process loads its own robot.
+
+    Parameters
+    ----------
+    skill : str | os.PathLike | motorik.tasks.Skill
+        A skill file or a loaded skill (its ``source`` is re-loaded for every episode, so
+        the runtime's stepping of the DMPs never leaks from one episode into the next).
+    primitives : sequence of str
+        Primitives whose DMP weights are appended to the parameter vector.
+    reward : SkillReward
+    max_duration : float
+        Simulated time limit of an episode [s].
+    dt : float
+        Tick period [s].
+    metric : str
+        Gauss metric (`RuntimeConfig.metric`).
+    q0 : (nv,) array, optional
+        Initial joint positions (default: the robot's rest posture).
+    """
+
+    def __init__(self, skill, *, primitives: Sequence[str] = (), reward: SkillReward | None = None,
+                 max_duration: float = 20.0, dt: float = 1e-3, metric: str = "M^-2", q0=None):
+        from motorik.tasks import Skill, load_skill
+
+        if isinstance(skill, Skill):
+            sk = skill
+        elif isinstance(skill, (str, os.PathLike)):
+            sk = load_skill(skill)
+        else:
+            raise SkillEpisodesError(f"skill: expected a skill file path or a motorik.tasks.Skill, got {type(skill).__name__}")
+        self.source = sk.source
+        self.file = sk.file
+        self.path = sk.path
+        self.base_dir = os.path.dirname(os.path.abspath(sk.path)) if sk.path else os.getcwd()
+        self.skill_name, self.robot_name = sk.name, sk.robot
+        self.reward = reward if reward is not None else SkillReward()
+        if not isinstance(self.reward, SkillReward):
+            raise SkillEpisodesError(f"reward: expected a SkillReward, got {type(self.reward).__name__}")
+        if not (isinstance(max_duration, (int, float)) and math.isfinite(max_duration) and max_duration > 0):
+            raise SkillEpisodesError(f"max_duration: expected a positive time in seconds, got {max_duration!r}")
+        self.max_duration = float(max_duration)
+        self.config = RuntimeConfig(dt=dt, metric=metric, realtime=False)
+        self.q0 = None if q0 is None else np.asarray(q0, float).copy()
+        # -- the parameter layout (fixed for the lifetime of this object)
+        self.param_names = list(sk.parameters)
+        bounds = sk.parameter_bounds
+        self.init_params = dict(sk.parameters)
+        names, low, high, init = list(self.param_names), [], [], []
+        for n in self.param_names:
+            lo, hi = bounds[n]
+            low.append(lo)
+            high.append(hi)
+            init.append(self.init_params[n])
+        self.weight_prims: list[tuple[str, int]] = []
+        wb = self.reward.weight_bound
+        for p in primitives:
+            spec = sk.primitives.get(p)
+            if spec is None:
+                raise SkillEpisodesError(f"primitives (--weights): skill '{sk.name}' has no primitive {p!r}; it has: {', '.join(sk.primitives)}")
+            th = np.asarray(spec.dmp.theta, float)
+            self.weight_prims.append((p, th.size))
+            names += [f"{p}.theta[{i}]" for i in range(th.size)]
+            low += [-wb] * th.size
+            high += [wb] * th.size
+            init += list(np.clip(th, -wb, wb))
+        if not names:
+            raise SkillEpisodesError(f"skill '{sk.name}' ({sk.file}): nothing to learn: no 'learnable:' parameters "
+                                     f"and no primitives given whose DMP weights to learn (primitives= / --weights)")
+        self.names = names
+        self.low, self.high = np.array(low, float), np.array(high, float)
+        self.theta0 = np.array(init, float)
+        self._prio = {n: int(s.priority) for n, s in sk.primitives.items()}
+
+    @property
+    def n_params(self) -> int:
+        """P, the length of a parameter vector."""
+        return len(self.names)
+
+    def clip(self, theta) -> np.ndarray:
+        """``theta`` (P,) or (B, P) clipped to [low, high] (a new array)."""
+        return np.clip(np.asarray(theta, float), self.low, self.high)
+
+    def check_theta(self, theta) -> np.ndarray:
+        """``theta`` as a finite (P,) float array, or a `SkillEpisodesError` naming the shape."""
+        th = np.asarray(theta, float)
+        if th.shape != (self.n_params,):
+            raise SkillEpisodesError(f"theta: expected shape ({self.n_params},) for parameters "
+                                     f"[{', '.join(self.names)}] of skill '{self.skill_name}', got shape {th.shape}")
+        if not np.all(np.isfinite(th)):
+            raise SkillEpisodesError(f"theta: expected finite values, got {th.tolist()}")
+        return th
+
+    def skill(self, theta=None):
+        """A fresh `Skill` from the source with ``theta`` (P,) applied after clipping (None: initial values)."""
+        from motorik.tasks import loads_skill
+
+        sk = loads_skill(self.source, name=self.file, base_dir=self.base_dir)
+        sk.path = self.path
+        if theta is None:
+            return sk
+        th = self.clip(self.check_theta(theta))
+        k = len(self.param_names)
+        sk.set_parameters(dict(zip(self.param_names, th[:k].tolist())))
+        for p, size in self.weight_prims:
+            sk.primitives[p].dmp.theta = th[k: k + size]
+            k += size
+        return sk
+
+    def run(self, theta) -> EpisodeResult:
+        """Run one episode for ``theta`` (P,) and return every term of the return."""
+        th = self.clip(self.check_theta(theta))
+        sk = self.skill(th)
+        robot = _robot(self.robot_name)
+        top = min(self._prio.values())
+        via = []
+        for name, spec in sk.primitives.items():
+            space = spec.space
+            if spec.priority != top or spec.kind != "discrete":
+                continue
+            if hasattr(space, "indices"):
+                via.append((name, np.asarray(space.indices, int), spec.dmp))
+            elif space.position:
+                via.append((name, space.frame, spec.dmp))
+        acc = _Accumulator(self.config.dt, self._prio, robot.model, via)
+        rt = Runtime(sk, robot, config=self.config, q0=self.q0, on_record=acc)
+        # a fault leaves the runtime in safe hold until restarted: ticking on would only add hold time
+        rt.run(self.max_duration, until_done=True, should_stop=lambda: bool(acc.fault))
+        rw = self.reward
+        failed = bool(acc.fault) or not acc.done
+        T = self.max_duration if failed else acc.t_done
+        via_sq = float(sum(acc.via_min.values()))
+        cost = rw.w_time * T + rw.w_via * via_sq + rw.w_error * acc.error_sq + rw.w_acc * acc.acc_sq + rw.w_torque * acc.torque_sq
+        if acc.fault:
+            cost += rw.fault_penalty
+        elif not acc.done:
+            cost += rw.unfinished_penalty
+        ret = -cost
+        if not math.isfinite(ret):
+            # a diverging episode (inf integrals) must still give the learner a finite, bad return
+            ret = -(rw.w_time * self.max_duration + rw.fault_penalty + rw.unfinished_penalty) * 10.0
+        return EpisodeResult(float(ret), float(T), acc.done and not acc.fault, acc.fault, via_sq, dict(acc.via_min),
+                             acc.error_sq, acc.acc_sq, acc.torque_sq, acc.ticks, dict(zip(self.names, th.tolist())))
+
+    def __call__(self, theta, rng=None) -> float:
+        return self.run(theta).ret
+
+
+class SkillEpisodes:
+    """A skill file as `motorik.learners.Episodes`: ``evaluate(thetas (B, P)) -> returns (B,)``.
+
+    Parameters
+    ----------
+    skill : str | os.PathLike | motorik.tasks.Skill
+    primitives : sequence of str
+        Also learn these primitives' DMP weights (appended after the learnables).
+    reward : SkillReward
+    max_duration : float
+        Episode time limit [s] (simulated).
+    dt, metric, q0 : passed to the `Runtime` (see `SkillRollout`).
+    workers : int
+        1: episodes run in this process (`SerialEpisodes`); > 1: in that many worker
+        processes (`ProcessPoolEpisodes`; use as a context manager or call `close`).
+        Returns are identical either way.
+    seed : int
+        Root of the per-rollout streams of `SerialEpisodes` (unused by the deterministic
+        episodes; kept so resumed sessions stay aligned).
+
+    Attributes
+    ----------
+    names : list of str (P,)
+        Parameter names in vector order; ``low``, ``high`` (P,) bounds; ``theta0`` (P,) the
+        skill's initial values; ``rollout``: the `SkillRollout` (``.run(theta)`` gives the terms).
+    """
+
+    returns_only = True
+
+    def __init__(self, skill, *, primitives: Sequence[str] = (), reward: SkillReward | None = None,
+                 max_duration: float = 20.0, dt: float = 1e-3, metric: str = "M^-2", q0=None,
+                 workers: int = 1, seed: int = 0):
+        self.rollout = SkillRollout(skill, primitives=primitives, reward=reward, max_duration=max_duration,
+                                    dt=dt, metric=metric, q0=q0)
+        if not (isinstance(workers, int) and workers >= 1):
+            raise SkillEpisodesError(f"workers: expected an integer >= 1, got {workers!r}")
+        self.workers = workers
+        if workers == 1:
+            self._inner = SerialEpisodes(self.rollout, returns_only=True, seed=seed)
+        else:
+            self._inner = ProcessPoolEpisodes(self.rollout, returns_only=True, seed=seed, workers=workers)
+
+    # the layout, from the rollout
+    names = property(lambda self: self.rollout.names)
+    low = property(lambda self: self.rollout.low)
+    high = property(lambda self: self.rollout.high)
+    theta0 = property(lambda self: self.rollout.theta0)
+    n_params = property(lambda self: self.rollout.n_params)
+
+    def clip(self, theta) -> np.ndarray:
+        """``theta`` (P,) or (B, P) clipped to the bounds."""
+        return self.rollout.clip(theta)
+
+    @property
+    def batch_index(self) -> int:
+        """Batches evaluated so far (saved and restored by `LearningSession` on resume)."""
+        return self._inner.batch_index
+
+    @batch_index.setter
+    def batch_index(self, v: int) -> None:
+        self._inner.batch_index = int(v)
+
+    def evaluate(self, thetas) -> np.ndarray:
+        """Returns (B,) for ``thetas`` (B, P), each row clipped to the bounds first.
+
+        Raises
+        ------
+        SkillEpisodesError
+            ``thetas`` not (B, P) with this skill's P, or not finite.
+        """
+        th = np.asarray(thetas, float)
+        if th.ndim != 2 or th.shape[1] != self.n_params or th.shape[0] < 1:
+            raise SkillEpisodesError(f"thetas: expected shape (B, {self.n_params}) for parameters "
+                                     f"[{', '.join(self.names)}] of skill '{self.rollout.skill_name}', got shape {th.shape}")
+        if not np.all(np.isfinite(th)):
+            raise SkillEpisodesError("thetas: expected finite values (a NaN or inf came from the learner)")
+        return self._inner.evaluate(self.clip(th))
+
+    def close(self) -> None:
+        """Stop the worker processes (no-op when serial)."""
+        if hasattr(self._inner, "close"):
+            self._inner.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,58 @@
+"""Options of a `Runtime`: explicit fields, validated at construction (never in the tick)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from ..control.errors import RuntimeSetupError
+
+__all__ = ["RuntimeConfig"]
+
+
+@dataclass
+class RuntimeConfig:
+    """Options of a `Runtime` (explicit fields; unknown ones are a TypeError).
+
+    Attributes
+    ----------
+    dt : float
+        Tick period [s] (default 1 ms).
+    metric : str or ndarray
+        Gauss metric: ``"M^-2"``, ``"M^-1"``, ``"I"``, ``"torque"`` or an SPD array.
+    posture_kp, posture_kd : float
+        Null-space PD to the rest posture [1/s², 1/s] (the joint-space law u0, Thm 16).
+    hold_kd : float
+        Damping of the safe hold [1/s]: ``u = G − hold_kd M q̇``.
+    clamp_storm : int
+        Consecutive ticks with a clamped torque that count as a fault.
+    phase_stop_gain : float
+        Phase stopping, ``coupling = gain · error²`` (Ijspeert et al.): a primitive whose
+        tracking error grows waits for the robot. 0 disables it.
+    realtime : bool
+        Pace ticks to the wall clock.
+    rt_priority : int or None
+        Real-time mode only: run the loop under ``SCHED_FIFO`` at this priority (1-99) so
+        other processes do not preempt a tick (needs root or CAP_SYS_NICE; refused with a
+        clear error otherwise). The previous policy is restored when the run ends.
+    """
+
+    dt: float = 1e-3
+    metric: Any = "M^-2"
+    posture_kp: float = 25.0
+    posture_kd: float = 10.0
+    hold_kd: float = 20.0
+    clamp_storm: int = 200
+    phase_stop_gain: float = 0.0
+    realtime: bool = False
+    rt_priority: int | None = None
+
+    def __post_init__(self):
+        if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
+            raise RuntimeSetupError(f"config.rt_priority: expected an integer SCHED_FIFO priority 1-99, got {self.rt_priority!r}")
+        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
+            raise RuntimeSetupError(f"config.dt: expected a positive period in seconds, got {self.dt!r}")
+        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}")

@@ -1,0 +1,214 @@
+"""Run one skill file end to end: robot, runtime, Zenoh bus, MCAP log, summary and plot.
+
+This is what `motorik run` and `make demo` do; tests and `--resim` call it too.
+"""
+from __future__ import annotations
+
+import contextlib
+import signal
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..io.sinks import RecordSink
+from ..loop.config import RuntimeConfig
+from ..loop.tick import Runtime
+
+
+@dataclass
+class RunSummary:
+    """What a run did: ticks, simulated time, final label, faults, errors, files."""
+
+    skill: str
+    robot: str
+    ticks: int
+    t_end: float
+    label: str
+    done: bool
+    fault: str
+    wall_s: float
+    realtime: dict
+    log_path: str | None
+    plot_path: str | None
+    endpoint: str | None
+    max_errors: dict = field(default_factory=dict)
+    final_errors: dict = field(default_factory=dict)
+    events: list = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        out = [f"skill {self.skill!r} on {self.robot}: {self.ticks} ticks, {self.t_end:.3f} s simulated in {self.wall_s:.2f} s wall "
+               f"({self.t_end / max(self.wall_s, 1e-9):.1f}x real time)",
+               f"final state: {self.label}{' (done)' if self.done else ''}{'; FAULT: ' + self.fault if self.fault else ''}"]
+        if self.final_errors:
+            out.append("final tracking errors: " + ", ".join(f"{k} {v:.2e}" for k, v in self.final_errors.items()))
+        if self.realtime.get("ticks"):
+            rt = self.realtime
+            out.append(f"real time: {rt['overruns']} overruns in {rt['ticks']} ticks, worst {rt['worst_overrun_s'] * 1e3:.3f} ms, "
+                       f"p99 jitter {rt['p99_jitter_s'] * 1e6:.1f} us")
+        if self.endpoint:
+            out.append(f"published on {self.endpoint} (motorik/{self.robot}/state, events, tf)")
+        if self.log_path:
+            out.append(f"log: {self.log_path}")
+        if self.plot_path:
+            out.append(f"plot: {self.plot_path}")
+        return out
+
+
+class _Trace:
+    """Decimated copy of the records (every ``every``-th tick), for the plot and the summary."""
+
+    def __init__(self, model, frame: str, every: int = 10):
+        self.model, self.frame = model, frame
+        self.every, self.n = every, 0
+        self.t, self.q, self.hand, self.labels = [], [], [], []
+        self.errors: dict[str, list] = {}
+        self.max_errors: dict[str, float] = {}
+        self.last = None
+
+    def __call__(self, r):
+        self.last = r
+        for k, v in r.errors.items():
+            if np.isfinite(v):
+                self.max_errors[k] = max(self.max_errors.get(k, 0.0), v)
+        if self.n % self.every == 0:
+            i = len(self.t)
+            self.t.append(r.t)
+            self.q.append(r.q.copy())
+            self.hand.append(self.model.frame_position(r.q, self.frame) if np.isfinite(r.q).all() else np.full(3, np.nan))
+            self.labels.append(r.label)
+            for k, v in r.errors.items():
+                self.errors.setdefault(k, [np.nan] * i)
+            for k, series in self.errors.items():
+                series.extend([np.nan] * (i - len(series)))
+                series.append(r.errors.get(k, np.nan))
+        self.n += 1
+
+
+def plot_run(trace: _Trace, path: str, title: str, joint_names) -> None:
+    """Joints, per-primitive tracking errors, and the end-effector path, in one PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.array(trace.t)
+    q = np.array(trace.q)
+    hand = np.array(trace.hand)
+    fig = plt.figure(figsize=(12, 7))
+    a1 = fig.add_subplot(2, 2, 1)
+    a2 = fig.add_subplot(2, 2, 3, sharex=a1)
+    a3 = fig.add_subplot(2, 2, 2)
+    a4 = fig.add_subplot(2, 2, 4)
+    for j in range(q.shape[1]):
+        a1.plot(t, q[:, j], label=joint_names[j])
+    a1.set_ylabel("q [rad]")
+    a1.legend(fontsize=6, ncol=4)
+    for name, series in trace.errors.items():
+        a2.semilogy(t[: len(series)], np.asarray(series) + 1e-12, label=name)
+    a2.set_ylabel("tracking error [m | rad]")
+    a2.set_xlabel("t [s]")
+    a2.legend(fontsize=7)
+    for i in range(1, len(trace.labels)):
+        if trace.labels[i] != trace.labels[i - 1]:
+            for a in (a1, a2):
+                a.axvline(t[i], color="0.75", lw=0.8)
+            a1.annotate(trace.labels[i], (t[i], 1.0), xycoords=("data", "axes fraction"), fontsize=7, rotation=90,
+                        va="top", ha="right")
+    for ax, (i, j), names in ((a3, (1, 2), "yz"), (a4, (0, 2), "xz")):
+        ax.plot(hand[:, i], hand[:, j], lw=1.5)
+        ax.plot(hand[0, i], hand[0, j], "go", label="start")
+        ax.plot(hand[-1, i], hand[-1, j], "rs", label="end")
+        ax.set_xlabel(f"{names[0]} [m]")
+        ax.set_ylabel(f"{names[1]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{trace.frame} path, {names}-plane", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None = None, log_path: str | None = None,
+                   plot_path: str | None = None, metric="M^-2", dt: float = 1e-3, listen: str | None = None,
+                   connect: str | None = None, zenoh_config: str | None = None, bus: bool = True,
+                   state_every: int = 1, progress: bool = False, max_duration: float = 60.0, skill=None,
+                   q0=None, foxglove_port: int | None = None, allow_remote: bool = False,
+                   rt_priority: int | None = None) -> RunSummary:
+    """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
+
+    SIGINT/SIGTERM end the run early and still close the log complete.
+    """
+    from motorik.robots import load_robot
+    from motorik.tasks import load_skill
+
+    skill = skill if skill is not None else load_skill(skill_path)
+    robot = load_robot(skill.robot)
+    config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
+    session = None
+    the_bus = None
+    endpoint_used = None
+    logger = None
+    stack = contextlib.ExitStack()
+    try:
+        if bus:
+            from ..io.bus import Bus
+            from ..io.session import endpoint, free_port, open_session
+
+            endpoint_used = listen or (None if (connect or zenoh_config) else endpoint(free_port()))
+            session = open_session(zenoh_config, listen=endpoint_used, connect=connect, allow_remote=allow_remote)
+            stack.callback(session.close)
+            the_bus = Bus(session, robot.name, info={"skill": skill.name, "dof": robot.model.nv,
+                                                     "joint_names": robot.model.joint_names})
+            stack.callback(the_bus.close)
+        runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
+        if log_path:
+            from ..io.mcap_log import McapLogger
+            from ..io.metadata import run_metadata
+
+            logger = McapLogger(log_path, robot=robot.name, metadata=run_metadata(skill, config, runtime_q0))
+            stack.callback(logger.close)
+        live = None
+        if foxglove_port is not None:
+            from ..io.live import FoxgloveLive
+
+            live = FoxgloveLive(robot.name, port=foxglove_port, t0_ns=logger.t0_ns if logger else None)
+            stack.callback(live.close)
+            print(f"live view: {live.url}", flush=True)
+        sink = RecordSink(robot.model, bus=the_bus, logger=logger, state_every=state_every, live=live)
+        trace = _Trace(robot.model, robot.end_effector)
+        events: list = []
+
+        def on_record(r):
+            sink(r)
+            trace(r)
+
+        def on_event(t, kind, message):
+            events.append((t, kind, message))
+            sink.event(t, kind, message)
+
+        rt = Runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
+        stop = {"flag": False}
+
+        def request_stop(*_):
+            stop["flag"] = True
+
+        old = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+        stack.callback(lambda: [signal.signal(s, h) for s, h in old.items()])
+        w0 = time.perf_counter()
+        ticks = rt.run(duration if duration is not None else max_duration, until_done=duration is None,
+                       progress=progress, should_stop=lambda: stop["flag"])
+        wall = time.perf_counter() - w0
+        last = trace.last
+        summary = RunSummary(skill.name, robot.name, ticks, rt.sim.t, last.label if last else "", bool(last and last.done),
+                             rt.fault, wall, rt.realtime.as_dict(), log_path, None, endpoint_used,
+                             trace.max_errors, dict(last.errors) if last else {}, events)
+        if plot_path and trace.t:
+            plot_run(trace, plot_path, f"motorik run {skill_path}" + (" --fast" if fast else ""), robot.model.joint_names)
+            summary.plot_path = plot_path
+        return summary
+    finally:
+        stack.close()
