@@ -5,7 +5,7 @@ expression language, the YAML skill format (FORMAT.md) and a Python builder, and
 Imports only `motorik.primitives`, networkx and pyyaml: a task graph is stepped with a
 plain `Snapshot` and answers a `Step`.
 """
-from .analysis import check
+from .check import check
 from .automaton import Edge, HybridAutomaton, Mode
 from .builder import SkillBuilder
 from .errors import InvariantViolation, Loc, Problem, SkillError

@@ -1,4 +1,6 @@
-"""`check`: structural analysis of a skill's graph (networkx), every finding located.
+"""Structural analysis of a built skill's graph (networkx), every finding located: `analyse(skill)`.
+
+A pure function of a built `Skill`; `check.check` runs it on files and text through the loader.
 
 Automaton: modes unreachable from the start, reachable non-final modes without exits
 (the skill would stop there for ever), modes from which no final mode is reachable, edges
@@ -16,7 +18,6 @@ Learnable parameters that nothing uses.
 """
 from __future__ import annotations
 
-import os
 from collections import deque
 from typing import Any
 
@@ -214,7 +215,7 @@ def _primitives(skill: Any) -> list[Problem]:
     for name, spec in skill.primitives.items():
         if name not in used:
             out.append(_warn(f"primitive '{name}' is never active (no mode/place lists it)", spec.loc))
-        elif spec.kind == "discrete" and not getattr(skill, "_goal_set", {}).get(name, True):
+        elif spec.kind == "discrete" and not spec.goal_set:
             out.append(_warn(f"primitive '{name}' has no goal and no reset sets its 'g': it would move to zeros",
                              spec.loc))
     return out
@@ -231,30 +232,3 @@ def analyse(skill: Any) -> list[Problem]:
     g = skill.graph
     probs = _automaton(skill) if g.kind == "automaton" else _petri(skill)
     return probs + _primitives(skill) + _parameters(skill)
-
-
-def check(target: Any) -> list[Problem]:
-    """All problems of a skill: a `Skill`, a path to a YAML file, or YAML text.
-
-    A path or text goes through the loader first, so schema and expression errors are
-    included (as many as the loader could find); a `Skill` was validated when it was
-    built and gets the structural analysis only.
-
-    Returns
-    -------
-    list of Problem
-        Errors first, then warnings, each in source order.
-    """
-    from .loader import load_with_problems, loads_with_problems
-    from .skill import Skill
-
-    if isinstance(target, Skill):
-        probs = analyse(target)
-    elif isinstance(target, os.PathLike) or (isinstance(target, str) and "\n" not in target
-                                               and (os.path.exists(target) or target.endswith((".yaml", ".yml")))):
-        probs = load_with_problems(target)[1].items
-    else:
-        probs = loads_with_problems(str(target))[1].items
-    key = lambda p: (p.severity != "error", p.loc.file if p.loc else "", p.loc.line if p.loc else 0,
-                     p.loc.col if p.loc else 0)
-    return sorted(probs, key=key)

@@ -69,6 +69,9 @@ class PrimitiveSpec:
         Where the primitive is declared.
     done_when : str
         Its completion criterion as an expression (what ``done('name')`` means).
+    goal_set : bool
+        Whether the skill gives its DMP a goal (inline ``goal:``, a file or library entry,
+        or a reset of ``g``); `check` warns about a discrete primitive whose goal nothing sets.
     """
 
     name: str
@@ -80,6 +83,7 @@ class PrimitiveSpec:
     kind: str = "discrete"
     loc: Loc = field(default_factory=Loc)
     done_when: str = ""
+    goal_set: bool = True
 
     @property
     def dims(self) -> int:

@@ -40,7 +40,7 @@ def _robot_problems(skill) -> list:
 
 
 def run(args: argparse.Namespace) -> int:
-    from motorik.tasks.analysis import check
+    from motorik.tasks.check import check
     from motorik.tasks.loader import load_with_problems
 
     failed = False

@@ -1,0 +1,313 @@
+"""The ``primitives:`` section -> `PrimitiveSpec` objects: space, gains, priority, the DMP and its completion.
+
+A DMP comes from exactly one source: inline (``discrete:`` / ``rhythmic:``, built from the
+table `INLINE_KINDS`), a primitive file (``file:``), a library entry (``library:`` +
+``name:``), or an instance handed over by the Python builder (``dmp:``).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from motorik import primitives as mp
+from motorik.errors import MotorikError
+
+from .build_context import BuildContext
+from .criteria import criteria_text
+from .errors import Loc, SkillError, did_you_mean
+from .expr import compile_expr, expr_loc
+from .graph_base import Criterion
+from .merge import resolve_bases
+from .schema import check_map
+from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec, as_gain
+from .yamlsrc import Y
+
+__all__ = ["PrimitiveBuilder", "INLINE_KINDS", "InlineKind"]
+
+
+@dataclass(frozen=True)
+class InlineKind:
+    """How an inline primitive of one kind is built from its YAML block.
+
+    ``target``: the key of its (dims,) target (a discrete goal, a rhythmic anchor);
+    ``make(dims, n_basis, block, target)`` builds the DMP; ``goal_given(block)``: whether the
+    block itself sets the goal (else a reset must, or `check` warns)."""
+
+    cls: type
+    target: str
+    make: Callable[[int, int, dict, np.ndarray], Any]
+    goal_given: Callable[[dict], bool]
+
+
+def _number(block: dict, key: str, default: float) -> float:
+    return float(block[key].v) if key in block else default
+
+
+INLINE_KINDS: dict[str, InlineKind] = {
+    "discrete": InlineKind(mp.DiscreteDMP, "goal",
+                           lambda dims, nb, b, g: mp.DiscreteDMP(dims, nb, tau=_number(b, "duration", 1.0), g=g),
+                           lambda b: "goal" in b),
+    "rhythmic": InlineKind(mp.RhythmicDMP, "anchor",
+                           lambda dims, nb, b, g: mp.RhythmicDMP(dims, nb, period=_number(b, "period", 1.0),
+                                                                 amplitude=_number(b, "amplitude", 1.0), g=g),
+                           lambda b: True),
+}
+
+
+class PrimitiveBuilder:
+    """Builds the primitives of one skill into the shared `BuildContext`."""
+
+    def __init__(self, ctx: BuildContext):
+        self.ctx = ctx
+        self.env, self.P, self.base_dir = ctx.env, ctx.P, ctx.base_dir
+        self.kinds, self.failed = ctx.kinds, ctx.failed
+
+    def primitives(self, node: Y | None) -> dict[str, PrimitiveSpec] | None:
+        if node is None:
+            return None
+        if not node.v:
+            self.P.error("'primitives' is empty: a skill needs at least one primitive", node.loc)
+            return None
+        entries = resolve_bases(node, "primitive", self.P)
+        out: dict[str, PrimitiveSpec] = {}
+        for name, e in entries.items():
+            loc = node.kloc.get(name, e.loc)
+            spec = self.primitive(name, e, loc)
+            if spec is not None:
+                out[name] = spec
+                self.env.primitives[name] = spec.dims
+            else:  # reported already; known by name so that uses of it do not cascade
+                self.failed.add(name)
+                self.env.primitives[name] = None
+        # names are known only now: done('other') may refer to any primitive
+        for name, e in entries.items():
+            if name in out and "done_when" in e.v:
+                dw = e.v["done_when"]
+                if isinstance(dw.v, dict) or isinstance(dw.v, bool):
+                    try:
+                        text = criteria_text(dw, name)
+                    except SkillError as exc:
+                        self.P.add(exc)
+                        continue
+                    self.env.done_src[name] = (text, dw.loc)
+                else:
+                    self.env.done_src[name] = (dw.v, expr_loc(dw.loc, dw.quoted))
+                out[name].done_when = self.env.done_src[name][0]
+            elif name in out:
+                out[name].done_when = f"done({name!r})"
+        return out
+
+    def criteria(self, prims: dict[str, PrimitiveSpec] | None) -> dict[str, Criterion]:
+        out: dict[str, Criterion] = {}
+        if prims is None:
+            return out
+        for name in prims:
+            src = self.env.done_src.get(name)
+            try:
+                if src is None:  # the DMP's own end flag
+                    ex = compile_expr(f"done({name!r})", prims[name].loc, self.env, "bool", "done_when")
+                else:
+                    ex = compile_expr(f"done({name!r})", src[1], self.env, "bool", "done_when")
+                out[name] = Criterion(name, ex)
+            except SkillError as exc:
+                self.P.add(exc)
+        return out
+
+    def primitive(self, name: str, e: Y, loc: Loc) -> PrimitiveSpec | None:
+        P = self.P
+        what = f"primitive '{name}'"
+        n_err = len(P.errors)
+        if not check_map(e, "primitive", what, P):
+            return None
+        v = e.v
+        # space
+        spaces = [k for k in ("joints", "frame") if k in v]
+        space = None
+        if len(spaces) != 1:
+            P.error(f"{what}: give exactly one space: 'joints: [0, 1, ...]' or 'frame: <name>'"
+                    + (" (got both)" if len(spaces) == 2 else ""), e.loc)
+        elif spaces[0] == "joints":
+            j = v["joints"]
+            idx = j.v if isinstance(j.v, list) else None
+            bad = next((i for i in idx if not (type(i.v) is int and i.v >= 0)), None) if idx else None
+            if not idx or bad is not None:
+                got = f"{bad.v!r}" if bad is not None else j.kind
+                P.error(f"{what}: 'joints' must be a non-empty list of joint indices (integers >= 0), got {got}",
+                        bad.loc if bad is not None else j.loc)
+            elif len({i.v for i in idx}) != len(idx):
+                P.error(f"{what}: 'joints' lists an index twice", j.loc)
+            else:
+                space = JointSpace(tuple(i.v for i in idx))
+                for i in idx:
+                    self.env.joints_used.append((i.v, i.loc))
+            for k in ("position", "orientation"):
+                if k in v:
+                    P.error(f"{what}: '{k}' only applies to a 'frame' primitive", e.kloc.get(k, e.loc))
+        else:
+            pos = v["position"].v if "position" in v else True
+            ori = v["orientation"].v if "orientation" in v else False
+            if not (pos or ori):
+                P.error(f"{what}: a frame primitive drives its position, its orientation, or both", e.loc)
+            else:
+                space = FrameSpace(v["frame"].v, pos, ori)
+                self.env.frames_used.setdefault(v["frame"].v, v["frame"].loc)
+        # gains, priority, weight
+        gains = Gains()
+        if "gains" in v and check_map(v["gains"], "gains", f"{what} gains", P):
+            g = v["gains"].v
+            kp = g["kp"].plain() if "kp" in g else 100.0
+            kd = g["kd"].plain() if "kd" in g else None
+            dims = space.dims if space is not None else None
+            for key, val in (("kp", kp), ("kd", kd)):
+                if isinstance(val, list) and dims is not None and len(val) != dims:
+                    P.error(f"{what}: gains '{key}' has {len(val)} values for {dims} dimensions", g[key].loc)
+            if kd is None:
+                kd = (2.0 * np.sqrt(np.asarray(kp, dtype=float))).tolist()
+            if dims is not None:
+                gains = Gains(as_gain(kp, dims), as_gain(kd, dims))
+        priority = v["priority"].v if "priority" in v else 0
+        weight = float(v["weight"].v) if "weight" in v else 1.0
+        # the DMP
+        dmp, kind, goal_set = None, None, False
+        if space is not None:
+            dmp, kind, goal_set = self.dmp(name, e, space.dims)
+        if len(P.errors) > n_err or dmp is None:
+            return None
+        self.kinds[name] = kind
+        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set)
+
+    def _vector(self, node: Y, n: int, what: str) -> np.ndarray | None:
+        if isinstance(node.v, str):
+            c = self.env.constants.get(node.v)
+            if c is None:
+                self.P.error(f"{what}: unknown constant '{node.v}'{did_you_mean(node.v, self.env.constants)}", node.loc)
+                return None
+            if not isinstance(c, np.ndarray):
+                self.P.error(f"{what}: constant '{node.v}' is a number, expected a vector of length {n}", node.loc)
+                return None
+            arr = np.array(c)
+        else:
+            arr = np.array([float(i.v) for i in node.v])
+        if arr.shape != (n,):
+            self.P.error(f"{what}: expected {n} values (the primitive's space has {n} dimensions), got {arr.size}", node.loc)
+            return None
+        return arr
+
+    def _weights(self, node: Y, n: int, nb: int, what: str) -> np.ndarray | None:
+        w = node.plain()
+        arr = np.array(w, dtype=float) if all(isinstance(r, list) for r in w) and len({len(r) for r in w}) == 1 \
+            else (np.array(w, dtype=float) if not any(isinstance(r, list) for r in w) else None)
+        if arr is None:
+            self.P.error(f"{what}: 'weights' rows must all have the same length", node.loc)
+            return None
+        if arr.size != n * nb:
+            self.P.error(f"{what}: 'weights' needs n_dims x n_basis = {n} x {nb} = {n * nb} values "
+                         f"(one row per dimension), got {arr.size}", node.loc)
+            return None
+        return arr.reshape(-1)
+
+    def dmp(self, name: str, e: Y, dims: int) -> tuple[Any, str | None, bool]:
+        """The primitive's DMP, its kind, and whether its goal is set by the file."""
+        P, v, what = self.P, e.v, f"primitive '{name}'"
+        sources = [k for k in (*INLINE_KINDS, "file", "library", "dmp") if k in v]
+        if len(sources) != 1:
+            P.error(f"{what}: give exactly one source: 'discrete: {{...}}', 'rhythmic: {{...}}', 'file: x.json' "
+                    f"or 'library: dir' with 'name: ...'" + (f" (got {', '.join(sources)})" if sources else ""), e.loc)
+            return None, None, False
+        src = sources[0]
+        if src != "library" and "name" in v:
+            P.error(f"{what}: 'name' only goes with 'library'", e.kloc.get("name", e.loc))
+        if src in INLINE_KINDS:
+            for k in ("goal", "duration"):
+                if k in v:
+                    P.error(f"{what}: top-level '{k}' overrides a 'file'/'library' primitive; "
+                            f"for an inline one put it inside '{src}:'", e.kloc.get(k, e.loc))
+        try:
+            if src == "dmp":  # the builder hands over an instance
+                dmp = v["dmp"].v
+                if not isinstance(dmp, (mp.DiscreteDMP, mp.RhythmicDMP)):
+                    P.error(f"{what}: 'dmp' must be a DiscreteDMP/RhythmicDMP instance (Python builder only), "
+                            f"got {type(dmp).__name__}", e.kloc.get("dmp", e.loc))
+                    return None, None, False
+                goal_set = True
+            elif src in INLINE_KINDS:
+                dmp, goal_set = self._inline(src, v[src], dims, what)
+                if dmp is None:
+                    return None, None, False
+            else:
+                dmp = self._stored(src, v, what)
+                if dmp is None:
+                    return None, None, False
+                if "goal" in v:
+                    g = self._vector(v["goal"], dims, f"{what} goal")
+                    if g is None:
+                        return None, None, False
+                    dmp.g = g
+                if "duration" in v:
+                    if isinstance(dmp, mp.RhythmicDMP):
+                        dmp.period = float(v["duration"].v)
+                    else:
+                        dmp.tau = float(v["duration"].v)
+                goal_set = True
+        except MotorikError as exc:  # PrimitiveError (bad parameter, bad file), located at the source key
+            if isinstance(exc, SkillError):
+                P.add(exc)
+            else:
+                P.error(f"{what}: {exc}", e.kloc.get(src, e.loc))
+            return None, None, False
+        kind = "rhythmic" if isinstance(dmp, mp.RhythmicDMP) else "discrete"
+        # the space takes the kinematic ("position") dimensions; force/stiffness/damping channels
+        # (proposal 1.2) ride along and the runtime turns them into impedance/force terms
+        kinds = getattr(dmp, "channel_kinds", None) or ("position",) * dmp.n_dims
+        n_pos = sum(1 for k in kinds if k == "position")
+        if n_pos != dims:
+            extra = f" ({dmp.n_dims} in all, {dmp.n_dims - n_pos} of them force/stiffness channels)" if n_pos != len(kinds) else ""
+            P.error(f"{what}: the primitive has {n_pos} position dimensions{extra} but its space has {dims}",
+                    e.kloc.get(src, e.loc))
+            return None, None, False
+        return dmp, kind, goal_set
+
+    def _inline(self, src: str, node: Y, dims: int, what: str):
+        """An inline ``discrete:``/``rhythmic:`` block -> (DMP, goal set by the file) or (None, False)."""
+        spec = INLINE_KINDS[src]
+        d = node if node.v is not None else Y({}, node.loc)
+        if not check_map(d, src, f"{what} {src}", self.P):
+            return None, False
+        dv = d.v
+        nb = dv["n_basis"].v if "n_basis" in dv else 10
+        target = self._vector(dv[spec.target], dims, f"{what} {spec.target}") if spec.target in dv else np.zeros(dims)
+        theta = self._weights(dv["weights"], dims, nb, what) if "weights" in dv else None
+        if target is None or ("weights" in dv and theta is None):
+            return None, False
+        dmp = spec.make(dims, nb, dv, target)
+        if theta is not None:
+            dmp.theta = theta
+        return dmp, spec.goal_given(dv)
+
+    def _stored(self, src: str, v: dict, what: str):
+        """A DMP from a primitive file or a library entry (None after reporting a problem)."""
+        P = self.P
+        if src == "file":
+            p = os.path.join(self.base_dir, os.path.expanduser(v["file"].v))
+            if not os.path.isfile(p):
+                P.error(f"{what}: primitive file '{v['file'].v}' not found (looked in {self.base_dir})", v["file"].loc)
+                return None
+            return mp.load_primitive(p)
+        where = v["library"].loc
+        if "name" not in v:
+            P.error(f"{what}: 'library' needs 'name: <primitive in the library>'", where)
+            return None
+        d = os.path.join(self.base_dir, os.path.expanduser(v["library"].v))
+        if not os.path.isdir(d):
+            P.error(f"{what}: primitive library directory '{v['library'].v}' not found", where)
+            return None
+        lib = mp.PrimitiveLibrary(d)
+        nm = v["name"].v
+        names = list(lib.names())
+        if nm not in names:
+            P.error(f"{what}: library '{v['library'].v}' has no primitive '{nm}'{did_you_mean(nm, names)}", v["name"].loc)
+            return None
+        return lib.get(nm)
