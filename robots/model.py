@@ -110,19 +110,10 @@ class RobotModel:
         q, _ = self._check_state(q)
         return pin.computeGeneralizedGravity(self.pin_model, self.data, q).copy()
 
-    def coriolis(self, q, qd) -> np.ndarray:
-        """Coriolis and centrifugal torques ``C(q, q̇) q̇``, shape ``(nv,)``."""
-        return self.nonlinear_effects(q, qd) - self.gravity(q)
-
     def forward_dynamics(self, q, qd, u) -> np.ndarray:
         """``q̈ = M⁻¹ (u − C q̇ − G)`` by the articulated-body algorithm, shape ``(nv,)``."""
         q, qd = self._check_state(q, qd)
         return pin.aba(self.pin_model, self.data, q, qd, np.asarray(u, dtype=float)).copy()
-
-    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
-        """``u = M q̈ + C q̇ + G`` by RNEA, shape ``(nv,)``."""
-        q, qd = self._check_state(q, qd)
-        return pin.rnea(self.pin_model, self.data, q, qd, np.asarray(qdd, dtype=float)).copy()
 
     def frame_position(self, q, frame: str) -> np.ndarray:
         """World position of ``frame``'s origin, shape ``(3,)`` [m]."""

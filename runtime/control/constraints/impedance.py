@@ -4,9 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ControlError
-from ._frame import check_frame, frame_error, mode_rows
+from ._frame import FrameTask
 from ._gains import as_vector
-from .base import Constraint
 
 
 def _matrix(value, k: int, name: str) -> np.ndarray:
@@ -20,7 +19,7 @@ def _matrix(value, k: int, name: str) -> np.ndarray:
     return g
 
 
-class Impedance(Constraint):
+class Impedance(FrameTask):
     """Make a frame behave like ``M_d (ẍ_d − ẍ) + D_d (ẋ_d − ẋ) + P_d (x_d − x) = F_C`` (4.32).
 
     With ``ẍ = J q̈ + J̇ q̇`` (4.24): ``A = M_d J`` and
@@ -46,31 +45,14 @@ class Impedance(Constraint):
     """
 
     def __init__(self, frame: str, Md, Dd, Pd, mode: str = "position"):
-        self.frame = frame
-        self.mode = mode
-        self.rows = mode_rows(mode, "Impedance")
-        k = self.rows.stop - self.rows.start
-        self.k = k
+        super().__init__(frame, mode, "Impedance")
+        k = self.k
         self.Md = _matrix(Md, k, "Impedance.Md")
         if np.linalg.matrix_rank(self.Md) < k:
             raise ControlError("Impedance.Md: the desired inertia must be invertible")
         self.Dd = _matrix(Dd, k, "Impedance.Dd")
         self.Pd = _matrix(Pd, k, "Impedance.Pd")
-        self.x_d = np.zeros(3)  # [m]
-        self.R_d = np.eye(3)
-        self.xd_d = np.zeros(k)  # [m/s]
-        self.xdd_d = np.zeros(k)  # [m/s²]
         self.F_C = np.zeros(k)  # [N] measured contact force (robot on environment)
-        self._checked = None
-
-    def set_target(self, position=None, rotation=None, velocity=0.0, acceleration=0.0) -> None:
-        """Desired position (3,) [m], rotation (3, 3), velocity (k,), acceleration (k,)."""
-        if position is not None:
-            self.x_d = as_vector(position, 3, "Impedance.position")
-        if rotation is not None:
-            self.R_d = np.array(rotation, dtype=float)
-        self.xd_d = as_vector(velocity, self.k, "Impedance.velocity")
-        self.xdd_d = as_vector(acceleration, self.k, "Impedance.acceleration")
 
     def set_force(self, F_C) -> None:
         """Measured contact force ``F_C`` (k,) [N, N m] for the next ticks."""
@@ -78,11 +60,6 @@ class Impedance(Constraint):
 
     def compute(self, model, q, qd):
         """``A = M_d J`` (k, nv) and ``b`` (k,) (corrected 4.33) from the cached model terms."""
-        if self._checked is not model:
-            check_frame(model, self.frame, "Impedance.frame")
-            self._checked = model
-        J = model.jacobian(self.frame)[self.rows]
-        e = frame_error(model, self.frame, self.mode, self.x_d, self.R_d)
+        J, xd, e, jdqd = self.kinematics(model, qd)
         Md = self.Md
-        b = Md @ (self.xdd_d - model.jdot_qd(self.frame)[self.rows]) + self.Dd @ (self.xd_d - J @ qd) + self.Pd @ e - self.F_C
-        return Md @ J, b
+        return Md @ J, Md @ (self.xdd_d - jdqd) + self.Dd @ (self.xd_d - xd) + self.Pd @ e - self.F_C
