@@ -37,6 +37,8 @@ class CatalogueEntry:
     q_rest: tuple[float, ...] | None = None
     end_effector: str = ""
     description: str = ""
+    # [rad/s²] per joint: the deceleration a joint can count on to stop before a position limit
+    braking: tuple[float, ...] | None = None
 
 
 def _panda_urdf() -> str:
@@ -51,6 +53,8 @@ CATALOGUE: dict[str, CatalogueEntry] = {
         q_rest=(0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398),
         end_effector="panda_hand",
         description="Franka Emika Panda, 7 joints, fingers locked",
+        # libfranka's joint acceleration limits (Franka Control Interface documentation)
+        braking=(15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
     ),
     "planar2": CatalogueEntry(urdf=lambda: os.path.join(_HERE, "urdf", "planar2.urdf"), q_rest=(0.3, 0.6),
                               end_effector="tool", description="2-link planar arm (x-z plane)"),

@@ -52,6 +52,9 @@ class RobotModel:
         self.q_upper = np.array(model.upperPositionLimit, dtype=float)
         self.qd_max = np.array(model.velocityLimit, dtype=float)  # [rad/s]
         self.tau_max = np.array(model.effortLimit, dtype=float)  # [N m] or [N]
+        # [rad/s²] deceleration each joint can count on to stop before a position limit
+        # (the catalogue's; None = the runtime's default)
+        self.qdd_brake: np.ndarray | None = None
         self.q_rest = self._default_rest()
         self._zero = np.zeros(self.nv)
         self._lower = np.tril_indices(self.nv, -1)

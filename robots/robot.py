@@ -25,7 +25,7 @@ class Robot:
         The catalogue's end-effector frame (the last link for an arbitrary URDF).
     """
 
-    def __init__(self, name: str, source: UrdfSource, q_rest=None, end_effector: str = ""):
+    def __init__(self, name: str, source: UrdfSource, q_rest=None, end_effector: str = "", braking=None):
         self.name = name
         self.urdf_path = source.path
         self.source = source
@@ -36,6 +36,8 @@ class Robot:
         self.model = RobotModel(pin_model, name)
         if q_rest is not None:
             self.model.q_rest = np.array(q_rest, dtype=float)
+        if braking is not None:
+            self.model.qdd_brake = np.array(braking, dtype=float)
         self.end_effector = end_effector or self.model.frame_names[-1]
 
     def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False) -> Simulation:
@@ -64,7 +66,7 @@ def load_robot(name_or_urdf: str) -> Robot:
     if entry is not None:
         source = read_urdf(entry.urdf(), lock_joints=entry.lock_joints,
                            package_dirs=entry.package_dirs() if entry.package_dirs else None)
-        return Robot(key, source, q_rest=entry.q_rest, end_effector=entry.end_effector)
+        return Robot(key, source, q_rest=entry.q_rest, end_effector=entry.end_effector, braking=entry.braking)
     if key.lower().endswith(".urdf") or os.path.sep in key:
         source = read_urdf(key)
         return Robot(os.path.splitext(os.path.basename(key))[0], source)

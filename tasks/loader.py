@@ -17,6 +17,7 @@ from .build_primitives import PrimitiveBuilder
 from .declarations import declare_constants, declare_learnables
 from .errors import Loc, Problems, SkillError
 from .expr import Env
+from .limits import parse_limits
 from .schema import check_map
 from .skill import Skill
 from .yamlsrc import Y, parse_yaml
@@ -89,6 +90,7 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
         P.error("a skill needs exactly one graph: 'automaton:' (modes and edges) or 'petri:' (places and transitions)"
                 + (f", got both" if len(graphs) == 2 else ""), root.loc)
     env = Env()
+    limits = parse_limits(top.get("limits"), P)
     constants = declare_constants(top.get("constants"), env, P)
     declare_learnables(top.get("learnable"), env, P)
     ctx = BuildContext(env, P, file, base_dir)
@@ -109,7 +111,8 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
         return None
     skill = Skill(name=top["skill"].v, robot=top["robot"].v, source=source, path=path,
                   description=top["description"].v if "description" in top else "",
-                  primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file)
+                  primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file,
+                  limits=limits)
     P.items.extend(analyse(skill))
     skill.warnings = [p for p in P.items if p.severity == "warning"]
     return skill if not P.errors else None

@@ -54,6 +54,8 @@ KINDS: dict[str, tuple[Callable[[Y], bool], str]] = {
     "weights": (lambda n: _vec(n) or (isinstance(n.v, list) and len(n.v) > 0 and all(_vec(i) for i in n.v)),
                 "a list of numbers (flat theta) or one list per dimension"),
     "null_or_map": (lambda n: n.v is None or isinstance(n.v, dict), "a mapping (or nothing)"),
+    "per_joint": (lambda n: _is_num(n.v) or _vec(n) or (isinstance(n.v, dict) and len(n.v) > 0 and all(_is_num(i.v) for i in n.v.values())),
+                  "a number, a list with one number per joint, or {joint_name: number}"),
 }
 
 # section -> {key: (kind, required, one-line doc)}
@@ -67,6 +69,17 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "primitives": ("map", True, "name -> primitive"),
         "automaton": ("map", False, "the graph as a hybrid automaton (exactly one of automaton / petri)"),
         "petri": ("map", False, "the graph as a Petri net"),
+        "limits": ("map", False, "joint limits tighter than the robot's URDF: position {lower, upper}, velocity, torque, braking"),
+    },
+    "limits": {
+        "position": ("map", False, "{lower, upper} [rad or m] per joint"),
+        "velocity": ("per_joint", False, "|qd| bound [rad/s or m/s] per joint"),
+        "torque": ("per_joint", False, "|u| bound [N m or N] per joint"),
+        "braking": ("per_joint", False, "deceleration [rad/s² or m/s²] the position limits assume for stopping"),
+    },
+    "position_limits": {
+        "lower": ("per_joint", False, "lower position bound per joint"),
+        "upper": ("per_joint", False, "upper position bound per joint"),
     },
     "learnable": {
         "init": ("num", True, "initial value"),

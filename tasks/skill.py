@@ -24,11 +24,13 @@ class Skill:
     constants : dict str -> float | (n,) array
     warnings : list of Problem
         Non-fatal findings of `check` at load time.
+    limits : LimitsSpec or None
+        The skill's ``limits:`` block (joint limits tighter than the robot's), unmerged.
     """
 
     def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
                  primitives: dict[str, PrimitiveSpec], graph: Any, env: Env, constants: dict[str, Any],
-                 warnings: list[Problem], file: str):
+                 warnings: list[Problem], file: str, limits=None):
         self.name, self.robot, self.source, self.path = name, robot, source, path
         self.description = description
         self.primitives = primitives
@@ -36,6 +38,7 @@ class Skill:
         self.constants = constants
         self.warnings = warnings
         self.file = file
+        self.limits = limits
         self._env = env
         self._params = env.params  # shared with every compiled expression
 

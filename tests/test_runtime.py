@@ -110,8 +110,10 @@ def test_nan_state_switches_to_safe_hold_and_loop_lives(panda):
     r = rt.tick()
     assert r.label == SAFE_HOLD and "non-finite state" in r.fault
     assert ("fault", r.fault) in events
-    r = rt.tick()  # still ticking
-    assert r.label == SAFE_HOLD and np.all(r.u == 0)
+    g_last = rt.model.g.copy()  # the gravity torque of the last good state
+    r = rt.tick()  # still ticking: a NaN state gives no gravity, so the last good one is held
+    assert r.label == SAFE_HOLD and np.array_equal(r.u, g_last) and np.abs(r.u).max() > 1.0
+    assert any(k == "fault" and "last good gravity torque" in m for k, m in events)
     rt.reset()
     r = rt.tick()
     assert r.label == "first" and not r.fault
@@ -139,17 +141,30 @@ def test_clamp_storm_is_a_fault(panda):
     assert "clamp storm" in r.fault and r.label == SAFE_HOLD
 
 
-def test_hot_swap_keeps_the_robot_moving_smoothly(panda):
-    rt = Runtime(loads_skill(TWO_STEP), panda)
-    for _ in range(100):
-        rt.tick()
-    q_before, qd_before = rt.sim.state()
-    new = loads_skill(TWO_STEP.replace("goal: [0.3]", "goal: [0.1]"))
-    rt.swap(new)
-    r = rt.tick()
-    assert r.label == "first" and rt.skill is new
-    # the new primitive starts from the current state: commanded acceleration stays bounded
-    assert np.abs(r.qd - qd_before).max() < 1e-2
+def _jerk_around_swap(panda, blend_time):
+    """Max jerk |q̈(k) − q̈(k−1)| [rad/s³·dt] of the 100 ticks before a swap and of the 60 after,
+    from the plant's state *after* each tick (q̈ by finite differences of q̇)."""
+    rt = Runtime(loads_skill(TWO_STEP), panda, config=RuntimeConfig(blend_time=blend_time))
+    qd = []
+    for k in range(200):
+        if k == 100:
+            rt.swap(loads_skill(TWO_STEP.replace("goal: [0.3]", "goal: [0.1]")))
+        r = rt.tick()
+        qd.append(rt.sim.state()[1].copy())
+    acc = np.diff(np.array(qd), axis=0) / rt.config.dt
+    jerk = np.abs(np.diff(acc, axis=0)).max(axis=1)  # jerk[j] spans the states after ticks j .. j+2
+    return jerk[:97].max(), jerk[97:160].max(), rt, r
+
+
+def test_hot_swap_blends_the_command_without_a_jolt(panda):
+    """Issue 11: a swap restarted the new primitive as if the arm were at rest, and the
+    acceleration jumped (20x the jerk before it). With the blend the jerk of every tick
+    around the swap stays within 2x the largest of the 100 ticks before."""
+    before, around, rt, r = _jerk_around_swap(panda, 0.05)
+    assert around <= 2.0 * before, (around, before)
+    assert r.label == "first" and rt.skill.name == "two_step"
+    before0, around0, _, _ = _jerk_around_swap(panda, 0.0)  # the finding, with the blend off
+    assert around0 > 5.0 * before0
     for _ in range(600):
         r = rt.tick()
     assert r.q[0] == pytest.approx(-0.2, abs=2e-2)
@@ -215,3 +230,33 @@ def test_rt_priority_is_applied_during_a_realtime_run_and_restored(panda):
 def test_rt_priority_out_of_range_is_refused():
     with pytest.raises(RuntimeSetupError, match="1-99"):
         RuntimeConfig(rt_priority=0)
+
+
+def test_a_hold_whose_model_fails_keeps_the_last_gravity_torque_and_says_why(panda):
+    """Issue 11: a model error inside the hold became zero torque with no event (the arm fell)."""
+    from motorik.robots import RobotError
+    from motorik.robots.model import RobotModel
+
+    class FailingModel(RobotModel):
+        fail = False
+
+        def compute(self, q, qd):
+            if self.fail:
+                raise RobotError("model lost")
+            super().compute(q, qd)
+
+    model = FailingModel(panda.model.pin_model, "panda")
+    model.q_rest = panda.model.q_rest.copy()
+    events = []
+    rt = Runtime(loads_skill(TWO_STEP), panda, controller_model=model, on_event=lambda t, k, m: events.append((k, m)))
+    for _ in range(50):
+        rt.tick()
+    g_good = rt.model.g.copy()
+    model.fail = True
+    r = rt.tick()  # the skill's compute raises -> fault -> hold, whose compute raises too
+    assert r.fault and r.label == SAFE_HOLD
+    np.testing.assert_allclose(r.u, g_good, rtol=1e-12)  # not zero: the last good gravity torque
+    assert any(k == "fault" and "holding the last good gravity torque" in m and "model lost" in m for k, m in events)
+    for _ in range(5):
+        r = rt.tick()
+    assert sum("last good gravity" in m for _, m in events) == 1  # said once, not every tick

@@ -27,6 +27,7 @@ import math
 import numpy as np
 from scipy.linalg import lapack
 
+from .active_set import INFEASIBLE, OPTIMAL, solve_qp
 from .errors import ControlError
 
 __all__ = ["ControlError", "GaussSolution", "GaussSolver", "gauss_solve", "METRICS"]
@@ -51,11 +52,20 @@ class GaussSolution:
     residual : tuple of float, one per level
         ``‖A_k q̈ − b_k‖₂`` achieved by the model (0 when the level is fully achievable);
         computed when first read, so a tick that does not look pays nothing for it.
+    limited : bool
+        Whether a bound (``solve(..., bounds=...)``) changed the command (False: the
+        equality-only Gauss solution met every bound and is returned unchanged).
+    active : tuple of (kind, joint, side)
+        The bounds that hold with equality: kind ``"acceleration"`` or ``"torque"``, the
+        joint (or actuator) index, side ``"lower"``/``"upper"``.
+    relaxed : bool
+        The acceleration bounds could not all be met within the torque bounds; they were
+        relaxed by the least amount (least squares) and the torque bounds kept.
     """
 
-    __slots__ = ("u", "qdd", "damping", "rank", "_res", "_bounds", "_residual")
+    __slots__ = ("u", "qdd", "damping", "rank", "_res", "_bounds", "_residual", "limited", "active", "relaxed")
 
-    def __init__(self, u, qdd, damping, rank, res, bounds):
+    def __init__(self, u, qdd, damping, rank, res, bounds, limited=False, active=(), relaxed=False):
         self.u = u
         self.qdd = qdd
         self.damping = damping
@@ -63,6 +73,9 @@ class GaussSolution:
         self._res = res  # A_all q̈ − b_all, stacked over the levels
         self._bounds = bounds
         self._residual = None
+        self.limited = limited
+        self.active = active
+        self.relaxed = relaxed
 
     @property
     def residual(self) -> tuple:
@@ -182,7 +195,7 @@ class GaussSolver:
             self._DW = self._W if actuation is None else actuation @ self._W
 
     # -------------------------------------------------------------------------------------
-    def solve(self, M, F, levels, u1=None) -> GaussSolution:
+    def solve(self, M, F, levels, u1=None, bounds=None) -> GaussSolution:
         """Solve for the motor command of one tick.
 
         Parameters
@@ -197,6 +210,11 @@ class GaussSolver:
         u1 : ndarray, shape (m,), optional
             Joint-space law acting in the remaining null space (Theorem 16), e.g.
             ``u0 + C q̇ + G``. Default zero (Theorem 13).
+        bounds : object with ``qdd_lo, qdd_hi`` (nv,) and ``u_lo, u_hi`` (m,), optional
+            Inequalities above every level (``JointLimits.bounds``): accelerations
+            [rad/s²] and motor commands [N m]; ``±inf`` = unbounded. When the equality
+            solution meets them it is returned unchanged (``limited`` False); otherwise the
+            levels are solved again, each as well as the bounds allow (`_solve_bounded`).
 
         Returns
         -------
@@ -208,6 +226,7 @@ class GaussSolver:
             A non-finite or wrongly shaped input (the message names it), or ``M`` not SPD.
         """
         nv, m = self.nv, self.m
+        limits = bounds  # `bounds` below is the row ranges of the levels
         if M.shape != (nv, nv) or F.shape != (nv,):
             raise ControlError(f"M must be ({nv}, {nv}) and F ({nv},), got M {np.shape(M)} and F {np.shape(F)}")
         if u1 is not None and u1.shape != (m,):
@@ -332,7 +351,126 @@ class GaussSolver:
         if not math.isfinite(float(qdd @ qdd) + float(res @ res)):
             self._raise_bad_input(M, F, levels, u1)
             raise ControlError("solver produced a non-finite command from finite inputs (ill-conditioned M?)")
+        if limits is not None and not (np.all(u >= limits.u_lo) and np.all(u <= limits.u_hi)
+                                       and np.all(qdd >= limits.qdd_lo) and np.all(qdd <= limits.qdd_hi)):
+            return self._solve_bounded(limits, M, F, L, Linv, Minv, u1, qdd0, D_all, r_all, A_all, b_all, bounds)
         return GaussSolution(u, qdd, tuple(damping), tuple(ranks), res, bounds)
+
+    # -- bounds above every level -------------------------------------------------------
+    def _maps(self, M, L, Linv, Minv):
+        """``W`` (m, m) with ``u = u1 + W δ`` and ``P`` (nv, m) with ``q̈ = q̈0 + P δ``."""
+        kind = self.kind
+        if kind == "M^-2":
+            return M, np.eye(self.nv)
+        if kind == "M^-1":
+            return L, Linv.T
+        if kind == "I" and self.actuation is None:
+            return np.eye(self.nv), Minv
+        W = self._W
+        return W, Minv @ (W if self.actuation is None else self.actuation @ W)
+
+    def _solve_bounded(self, limits, M, F, L, Linv, Minv, u1, qdd0, D_all, r_all, A_all, b_all, bounds) -> GaussSolution:
+        """The strict-priority solve under the bounds (a hierarchical QP).
+
+        In ``δ = z − z1`` (``u = u1 + W δ``, ``q̈ = q̈0 + P δ``) the bounds are rows ``C δ ≤ d``.
+        Each level k, in priority order, is the least-squares problem of the equality path
+        — its rows seen in the null space ``Z`` of the levels above, with the same rank
+        decision and damping — now subject to ``C δ ≤ d``; a last level minimises ``‖δ‖``
+        (the Gauss metric itself). The levels below keep what a level achieved (they move
+        only in its null space) and every level keeps the bounds: strict priorities inside
+        what the limits allow (Kanoun, Lamiraux & Wieber, "Kinematic control of redundant
+        manipulators: generalizing the task-priority framework to inequality task", IEEE
+        T-RO 27(4), 2011; Escande, Mansard & Wieber, "Hierarchical quadratic programming",
+        IJRR 33(7), 2014). The directions a level leaves free carry a weight ``ε`` relative
+        to its own (``NULL_WEIGHT``) so that each QP is strictly convex, as in OpenSoT's
+        iHQP; that changes the level's result by O(ε).
+
+        If the acceleration bounds cannot all be met with the torque bounds (a joint
+        approaching its limit faster than the motors can brake), they are first relaxed by
+        the least squares amount (torque bounds kept) and ``relaxed`` is set.
+        """
+        m = self.m
+        W, P = self._maps(M, L, Linv, Minv)
+        u1v = np.zeros(m) if u1 is None else u1
+        C, d, rows = _bound_rows(W, P, u1v, qdd0, limits)
+        relaxed = False
+        n_levels = len(bounds)
+        damping = [0.0] * n_levels
+        ranks = [0] * n_levels
+        for attempt in (0, 1):
+            delta = np.zeros(m)
+            Z = None
+            free = m
+            feasible = True
+            solved = False
+            for k in range(n_levels + 1):
+                if free == 0:
+                    break
+                if k < n_levels:
+                    lo, hi = bounds[k]
+                    if hi == lo:
+                        continue
+                    Dk = D_all[lo:hi]
+                    r = r_all[lo:hi] - Dk @ delta
+                    Dp = Dk if Z is None else Dk @ Z
+                    U, s, Vt, info = lapack.dgesdd(Dp, compute_uv=1, full_matrices=1)
+                    if info != 0:
+                        raise ControlError(f"levels[{k}]: SVD did not converge (info {info})")
+                    scale = math.sqrt(float(np.vdot(Dk, Dk)))
+                    thr = self.rank_tol * scale
+                    rank = int(np.count_nonzero(s > thr))
+                    ranks[k] = rank
+                    if rank == 0:
+                        continue
+                    sr = s[:rank]
+                    eps = self.damping_eps * scale
+                    smin = float(sr[-1])
+                    lam2 = 0.0
+                    if smin < eps:
+                        lam2 = eps * eps * (1.0 - (smin / eps) ** 2)
+                        damping[k] = math.sqrt(lam2)
+                    V = Vt.T
+                    hinv = np.full(V.shape[1], 1.0 / (NULL_WEIGHT * scale * scale))
+                    hinv[:rank] = 1.0 / (sr * sr + lam2)
+                    Hinv = (V * hinv) @ Vt
+                    y0 = V[:, :rank] @ ((sr / (sr * sr + lam2)) * (r @ U[:, :rank]))
+                    Vnull = V[:, rank:]
+                else:  # the last level: the Gauss metric itself, min ‖δ‖ in what is left
+                    Hinv = np.eye(free)
+                    y0 = -(delta if Z is None else Z.T @ delta)
+                    Vnull = None
+                Cz = C if Z is None else C @ Z
+                dz = d - C @ delta
+                if solved:  # the level above met the bounds up to the QP's tolerance: from here on they hold exactly
+                    np.maximum(dz, 0.0, out=dz)
+                y, _, status = solve_qp(Hinv, y0, Cz, dz)
+                solved = True
+                if status == INFEASIBLE:
+                    feasible = False
+                    break
+                if status != OPTIMAL:
+                    raise ControlError(f"bounded solve: the active-set QP of level {k} did not converge")
+                delta = delta + (y if Z is None else Z @ y)
+                if Vnull is not None:
+                    Z = Vnull if Z is None else Z @ Vnull
+                    free = Z.shape[1]
+            if feasible:
+                break
+            if attempt == 1:
+                raise ControlError("bounded solve: the relaxed bounds are still infeasible")
+            d = _relax(C, d, rows, m)
+            relaxed = True
+        # the torque bounds hold up to the QP's tolerance (~1e-12 relative); clip that away so
+        # that a command never exceeds them by rounding, and keep q̈ consistent with it
+        u = np.clip(u1v + W @ delta, limits.u_lo, limits.u_hi)
+        qdd = Minv @ ((u if self.actuation is None else self.actuation @ u) + F)
+        res = A_all @ qdd - b_all
+        if not math.isfinite(float(qdd @ qdd) + float(res @ res)):
+            raise ControlError("bounded solve produced a non-finite command")
+        slack = C @ delta - d
+        tol = 1e-7 * (1.0 + np.abs(d))
+        active = tuple(rows[i] for i in np.flatnonzero(np.abs(slack) <= tol))
+        return GaussSolution(u, qdd, tuple(damping), tuple(ranks), res, bounds, limited=True, active=active, relaxed=relaxed)
 
     def _leading_block(self, D_all, r_all, bounds, ranks):
         """Fast path: solve the leading levels that fit in R^m with one QR, if none needs damping.
@@ -420,6 +558,41 @@ class GaussSolver:
                 if not np.all(np.isfinite(b)):
                     raise ControlError(f"levels[{k}][{i}].b contains NaN or inf (a NaN state or target?)")
 
+
+NULL_WEIGHT = 1e-9  # weight of a level's free directions in its QP, relative to ‖D_k‖_F²
+
+
+def _bound_rows(W, P, u1, qdd0, limits):
+    """The bounds as rows ``C δ ≤ d`` with a (kind, joint, side) label each; infinite ones dropped."""
+    blocks, rhs, rows = [], [], []
+    for kind, G, base, lo, hi in (("torque", W, u1, limits.u_lo, limits.u_hi),
+                                  ("acceleration", P, qdd0, limits.qdd_lo, limits.qdd_hi)):
+        up = np.flatnonzero(np.isfinite(hi))
+        dn = np.flatnonzero(np.isfinite(lo))
+        blocks += [G[up], -G[dn]]
+        rhs += [hi[up] - base[up], base[dn] - lo[dn]]
+        rows += [(kind, int(i), "upper") for i in up] + [(kind, int(i), "lower") for i in dn]
+    return np.concatenate(blocks), np.concatenate(rhs), rows
+
+
+def _relax(C, d, rows, m):
+    """The acceleration rows of ``C δ ≤ d`` relaxed by the least amount that makes them
+    compatible with the torque rows: ``min ‖s‖² s.t. C_τ δ ≤ d_τ, C_a δ − s ≤ d_a``."""
+    acc = np.array([r[0] == "acceleration" for r in rows])
+    na = int(acc.sum())
+    Cx = np.zeros((len(rows), m + na))
+    Cx[:, :m] = C
+    Cx[np.flatnonzero(acc), m + np.arange(na)] = -1.0
+    hinv = np.concatenate([np.full(m, 1.0 / RELAX_WEIGHT), np.ones(na)])
+    x, _, status = solve_qp(np.diag(hinv), np.zeros(m + na), Cx, d)
+    if status != OPTIMAL:
+        raise ControlError("bounded solve: the torque bounds alone are infeasible")
+    out = d.copy()
+    out[acc] += np.maximum(x[m:], 0.0) * (1.0 + 1e-6) + 1e-9 * (1.0 + np.abs(d[acc]))
+    return out
+
+
+RELAX_WEIGHT = 1e-8  # weight of ‖δ‖² in the relaxation: only picks among the least-violation points
 
 _SOLVERS: dict = {}
 

@@ -35,6 +35,16 @@ class RuntimeConfig:
         Real-time mode only: run the loop under ``SCHED_FIFO`` at this priority (1-99) so
         other processes do not preempt a tick (needs root or CAP_SYS_NICE; refused with a
         clear error otherwise). The previous policy is restored when the run ends.
+    limits : bool
+        Enforce the joint position, velocity and torque limits inside the solve, above every
+        task (runtime/control/limits.py). ``False`` leaves only the plant's torque clamp
+        (model-error studies that want the bare Gauss law).
+    blend_time : float
+        Hot swap: the commanded torque (so the acceleration) blends linearly from the old
+        skill's stack to the new one's over this many seconds; 0 = switch at once.
+    spin_margin : float
+        Real time: sleep until this long before a tick is due, then spin [s] (a short sleep
+        keeps the core and its caches warm; see ``pacing.Pacer``).
     """
 
     dt: float = 1e-3
@@ -46,13 +56,18 @@ class RuntimeConfig:
     phase_stop_gain: float = 0.0
     realtime: bool = False
     rt_priority: int | None = None
+    limits: bool = True
+    blend_time: float = 0.05
+    spin_margin: float = 2e-4
 
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
             raise RuntimeSetupError(f"config.rt_priority: expected an integer SCHED_FIFO priority 1-99, got {self.rt_priority!r}")
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
             raise RuntimeSetupError(f"config.dt: expected a positive period in seconds, got {self.dt!r}")
-        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain"):
+        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain", "blend_time", "spin_margin"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}")
+                raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)
+        if not isinstance(self.limits, bool):
+            raise RuntimeSetupError(f"config.limits: expected true or false, got {self.limits!r}", field="limits")

@@ -39,18 +39,19 @@ class Pacer:
     longer than a period re-anchors the clock instead of bursting to catch up.
     """
 
-    __slots__ = ("dt", "stats", "start")
+    __slots__ = ("dt", "stats", "start", "margin")
 
-    def __init__(self, dt: float, stats: RealtimeStats):
+    def __init__(self, dt: float, stats: RealtimeStats, margin: float = 2e-4):
         self.dt = float(dt)
         self.stats = stats
+        self.margin = float(margin)
         self.start = time.perf_counter()
 
     def wait(self, k: int) -> None:
         due = self.start + k * self.dt
         now = time.perf_counter()
         if now < due:
-            time.sleep(max(0.0, due - now - 2e-4))
+            time.sleep(max(0.0, due - now - self.margin))
             while time.perf_counter() < due:  # spin the last fraction for precision
                 pass
             now = time.perf_counter()

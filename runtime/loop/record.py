@@ -16,7 +16,10 @@ class TickRecord:
     q, qd, u: (nv,) [rad, rad/s, N m]; errors: {primitive: tracking error [m or rad]};
     damping: largest pseudo-inverse damping of the stack (0 = exact); clamped: number of
     clamped joints; overruns: real-time overruns so far; fault: reason or "";
-    events: events of this tick; done: the skill reached a final mode/marking.
+    events: events of this tick; done: the skill reached a final mode/marking;
+    limits: the joint limits that bound the command this tick, e.g.
+    ``("panda_joint6 velocity upper",)`` (empty when none did); blend: fraction of the new
+    skill's command during a hot-swap blend (1.0 outside one).
     """
 
     t: float
@@ -32,3 +35,5 @@ class TickRecord:
     fault: str = ""
     events: tuple = ()
     done: bool = False
+    limits: tuple = ()
+    blend: float = 1.0

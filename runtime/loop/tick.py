@@ -1,17 +1,21 @@
-"""The tick loop: skill -> primitives -> constraints -> Gauss stack -> DART, once per period.
+"""The tick loop: skill -> primitives -> constraints -> limit-aware Gauss stack -> DART, once per period.
 
 One tick (``Runtime.tick``), in this order and nothing else:
 
 1. read the simulated state ``(q, q̇)`` and check it is finite;
 2. ``model.compute(q, q̇)``: M, C q̇ + G, and the kinematics of every frame, once;
-3. step the task graph with a snapshot (time, state, phases, frame positions, errors,
-   external events): it answers the active primitives, which started, the resets;
-4. every started primitive restarts its DMP from the current value of its space; every
-   active primitive advances its DMP one period and yields its constraint ``(A, b)``;
-5. constraints are stacked by priority (0 highest, equal numbers share a level) and solved
-   by the Gauss principle under metric N, with the joint-space law
-   ``u1 = C q̇ + G + M (K_P (q_rest − q) − K_D q̇)`` in the remaining null space (Thm 16);
-6. the torques go to DART, clamped to the limits; one `TickRecord` is produced.
+3. the joint limits' bounds for this tick (position/velocity viability and torque,
+   runtime/control/limits.py);
+4. the active skill (`ActiveSkill.control`): graph step with a snapshot (time, state,
+   phases, frame positions, errors, external events) -> the active primitives; started ones
+   restart from the current value of their space; every active primitive advances its DMP
+   one period and yields its constraint ``(A, b)``;
+5. the constraints are stacked by priority (0 highest, equal numbers share a level) and
+   solved by the Gauss principle under metric N, with the joint-space law
+   ``u1 = C q̇ + G + M (K_P (q_rest − q) − K_D q̇)`` in the remaining null space (Thm 16), all
+   inside the joint limits (the highest priority); during a hot-swap blend the old skill's
+   stack is solved too and the commands are blended;
+6. the torques go to DART; one `TickRecord` is produced.
 
 Concurrency: primitives that share a tick are advanced one after another inside that
 tick with the same state; "concurrent" means they are solved together in one stack, never
@@ -19,8 +23,9 @@ that they run on threads.
 
 A fault inside a tick — NaN state or torque, a constraint stack the solver refuses, a
 guard or invariant that raises, a storm of torque clamps — never escapes: the runtime
-switches to a *safe hold* (damped gravity compensation ``u = G(q) − K_hold M q̇``), emits a
-``fault`` event with the reason, and keeps ticking until told to start again.
+switches to a *safe hold* (damped gravity compensation ``u = G(q) − K_hold M q̇``, inside
+the torque limits; with the last good gravity torque when the model cannot give one),
+emits a ``fault`` event with the reason, and keeps ticking until told to start again.
 
 Real-time mode paces ticks to the wall clock (``time.perf_counter``) and counts every
 overrun; fast mode runs back to back. Both compute exactly the same records: the wall
@@ -28,7 +33,6 @@ clock never enters the computation.
 """
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import numpy as np
@@ -37,6 +41,8 @@ from ..control.binding import BoundPrimitive
 from ..control.constraints.posture import PostureLaw
 from ..control.errors import ControlError, RuntimeSetupError
 from ..control.gauss import GaussSolver
+from ..control.limits import ORIGIN_NAMES, JointLimits
+from .active_skill import ActiveSkill
 from .config import RuntimeConfig
 from .pacing import Pacer, RealtimeStats, enter_rt_priority
 from .record import TickRecord
@@ -44,6 +50,7 @@ from .safety import finite
 
 SAFE_HOLD = "safe_hold"
 IDLE = "idle"
+LIMIT_EVENT_QUIET = 0.1  # [s] a limit that was inactive this long is reported again when it binds
 
 
 class Runtime:
@@ -65,7 +72,7 @@ class Runtime:
     on_record : callable(TickRecord), optional
         Called after every tick (publishing, logging).
     on_event : callable(t, kind, message), optional
-        Called for every event (graph events, faults, overruns, commands).
+        Called for every event (graph events, faults, limits, overruns, commands).
     """
 
     def __init__(self, skill, robot, *, config: RuntimeConfig | None = None, sim=None, controller_model=None,
@@ -84,22 +91,41 @@ class Runtime:
         self.posture = PostureLaw(self.q_rest, self.config.posture_kp, self.config.posture_kd)
         self._q0 = self.q_rest.copy() if q0 is None else np.asarray(q0, dtype=float).copy()
         self.realtime = RealtimeStats()
-        self._skill_done = False
-        self._label = IDLE
-        self._errors: dict[str, float] = {}
+        self.robot_limits, notes = JointLimits.for_robot(self.model, braking=self.model.qdd_brake, where=robot.name)
+        self._limit_notes = notes  # URDF joints without limits: said once, at the first tick
         self._external: set[str] = set()
         self._pending_skill = None
+        self._active: ActiveSkill | None = None
+        self._fading: ActiveSkill | None = None  # the old skill during a hot-swap blend
+        self._blend_k = 0
+        self._blend_n = 0
+        self._last_gravity = np.zeros(nv)  # the hold's fallback when the model cannot give gravity
+        self._have_gravity = False
+        self._limit_seen: dict = {}  # (joint, kind, side) -> last tick it bound
+        self._outside_reported = np.zeros(nv, dtype=bool)
+        self._k = 0
         self.fault = ""
         self.paused = False
         self.load(skill)
         self.reset(self._q0)
 
     # -- skills ------------------------------------------------------------------------
+    @property
+    def skill(self):
+        """The current skill (None when unloaded)."""
+        return None if self._active is None else self._active.skill
+
+    @property
+    def _bound(self) -> dict:
+        """The current skill's bound primitives (name -> BoundPrimitive)."""
+        return {} if self._active is None else self._active.bound
+
     def bind(self, skill) -> dict[str, BoundPrimitive]:
         """Validate ``skill`` against this robot and bind its primitives (not in the tick).
 
         Raises RuntimeSetupError or the skill's SkillError (file:line:col) for a skill made
-        for another robot, an unknown frame or a joint index out of range; changes nothing.
+        for another robot, an unknown frame, a joint index out of range, or limits wider
+        than the robot's; changes nothing.
         """
         model = self.model
         if getattr(skill, "robot", model.name) not in (model.name, self.robot.name):
@@ -107,6 +133,7 @@ class Runtime:
                                     f"this runtime drives {self.robot.name!r}")
         if hasattr(skill, "validate_against"):  # joint indices and every frame the skill names
             skill.validate_against(model.nv, model.frame_names)
+        self._skill_limits(skill)  # limits wider than the robot's are refused here
         bound = {}
         for name, spec in skill.primitives.items():
             try:
@@ -115,19 +142,27 @@ class Runtime:
                 raise RuntimeSetupError(f"{skill.path or skill.name}: primitive {name!r}: {exc}") from None
         return bound
 
+    def _skill_limits(self, skill) -> JointLimits:
+        spec = getattr(skill, "limits", None)
+        if spec is None:
+            return self.robot_limits
+        limits, _ = JointLimits.for_robot(self.model, spec, braking=self.robot_limits.braking,
+                                          where=str(skill.path or skill.name))
+        return limits
+
     def load(self, skill) -> None:
         """Make ``skill`` the current skill (binds it to the robot; restarts it at the next tick).
 
         ``None`` unloads: the robot idles in damped gravity compensation."""
         if skill is None:
-            self.skill, self._bound, self._frames = None, {}, []
+            self._active = None
+            self._fading = None
             self._restart = False
             return
         self._install(skill, self.bind(skill))
 
     def _install(self, skill, bound) -> None:
-        self.skill, self._bound = skill, bound
-        self._frames = sorted(getattr(skill, "frames_used", ()) or ())
+        self._active = ActiveSkill(skill, bound, self._skill_limits(skill))
         self._restart = True
 
     def swap(self, skill, bound=None) -> None:
@@ -135,7 +170,9 @@ class Runtime:
 
         The new skill is bound (and so validated) now; an error raises here and the running
         skill goes on untouched. At the next tick the new graph starts and its primitives
-        start from the robot's current state, so the desired trajectory is continuous.
+        start from the robot's current position and velocity; for ``config.blend_time`` the
+        commanded torque blends linearly from the old skill's stack to the new one's, so
+        the acceleration does not jump.
         """
         bound = self.bind(skill) if bound is None else bound
         self._pending_skill = (skill, bound)
@@ -151,12 +188,13 @@ class Runtime:
         """Restart the current skill from the robot's current state (clears a fault)."""
         self.fault = ""
         self._restart = True
+        self._fading = None
         self._clamp_run = 0
 
     @property
     def skill_done(self) -> bool:
         """The current skill reached a final mode/marking and its primitives finished."""
-        return self._skill_done and self.skill is not None
+        return self._active is not None and not self._restart and self._active.done
 
     @property
     def label(self) -> str:
@@ -165,7 +203,7 @@ class Runtime:
             return SAFE_HOLD
         if self.paused:
             return "paused"
-        return self._label if self.skill is not None else IDLE
+        return self._active.label if self._active is not None else IDLE
 
     def post_event(self, name: str) -> None:
         """Queue an external event for the next tick's snapshot (thread-safe enough: a set add)."""
@@ -175,59 +213,74 @@ class Runtime:
         if self.on_event is not None:
             self.on_event(self.sim.t, kind, message)
 
-    # -- the tick ----------------------------------------------------------------------
-    def _begin_skill(self) -> None:
-        from motorik.tasks import Snapshot  # the runtime wires tasks in; imported once here
-
-        self.skill.graph.reset()
-        self._snapshot = Snapshot()
-        self._phase = {n: 0.0 for n in self._bound}
-        self._done = {n: False for n in self._bound}
-        self._errors: dict[str, float] = {}
-        self._positions: dict[str, np.ndarray] = {}
-        self._active: tuple[str, ...] = ()
-        self._label = ""
-        self._skill_done = False
-        self._restart = False
-
+    # -- safety ------------------------------------------------------------------------
     def _hold_torque(self, q, qd) -> np.ndarray:
+        """Damped gravity compensation inside the torque limits; the last good gravity torque
+        (and a fault event saying why) when the model cannot compute one."""
         m = self.model
-        try:
-            m.compute(q, qd)
-            return m.g - self.config.hold_kd * (m.M @ qd)
-        except Exception:  # noqa: BLE001 - the hold must produce a torque whatever the model says
-            return np.zeros(m.nv)
+        tau = self.robot_limits.tau_max
+        reason = ""
+        if finite(q, qd):
+            try:
+                m.compute(q, qd)
+                g = m.g
+                if finite(g):
+                    np.copyto(self._last_gravity, g)
+                    self._have_gravity = True
+                    u = g - self.config.hold_kd * (m.M @ qd)
+                    if finite(u):
+                        self._hold_reason = ""
+                        return np.clip(u, -tau, tau)
+                    reason = "non-finite damping torque"
+                else:
+                    reason = "non-finite gravity torque"
+            except Exception as exc:  # noqa: BLE001 - the hold must command something whatever the model does
+                reason = f"{type(exc).__name__}: {exc}"
+        else:
+            reason = "non-finite state"
+        if self._hold_reason != reason:
+            self._hold_reason = reason
+            self.emit("fault", f"safe hold: the model gives no gravity torque ({reason}); holding the last good "
+                               f"gravity torque" if self._have_gravity else
+                      f"safe hold: the model gives no gravity torque ({reason}) and none was computed before; zero torque")
+        return np.clip(self._last_gravity, -tau, tau)
+
+    _hold_reason = ""
 
     def _enter_fault(self, reason: str) -> None:
         if not self.fault:
             self.fault = reason
             self.emit("fault", reason)
 
+    # -- the tick ----------------------------------------------------------------------
     def tick(self) -> TickRecord:
         """Advance by one period. Never raises for a fault in the skill or the state."""
-        cfg, model, sim = self.config, self.model, self.sim
+        cfg, sim = self.config, self.sim
+        if self._k == 0 and self._limit_notes:
+            for note in self._limit_notes:
+                self.emit("limit", note)
         if self._pending_skill is not None:
-            self._install(*self._pending_skill)
+            self._swap_in(*self._pending_skill)
             self._pending_skill = None
-            self.emit("reload", f"skill {self.skill.name!r} swapped in at t={sim.t:.3f} s")
-        if self._restart and not self.fault and self.skill is not None:
-            self._begin_skill()
+        if self._restart and not self.fault and self._active is not None:
+            self._active.begin()
+            self._restart = False
         q, qd = sim.state()
         events: tuple = ()
         damping = 0.0
+        limits: tuple = ()
         t = sim.t
+        active: tuple = ()
         state_ok = finite(q, qd)
-        if self.fault or self.paused or self.skill is None or not state_ok:
+        if self.fault or self.paused or self._active is None or not state_ok:
             if not state_ok:
                 self._enter_fault(f"non-finite state at t={t:.4f} s")
-            # a NaN state cannot be held: command zero torque until the state is reset
-            u = self._hold_torque(q, qd) if state_ok else np.zeros(model.nv)
+            u = self._hold_torque(q, qd)
             label = SAFE_HOLD if self.fault else ("paused" if self.paused else IDLE)
-            active: tuple = ()
         else:
             try:
-                u, active, events, damping = self._control(t, q, qd)
-                label = self._label
+                u, active, events, damping, limits = self._control(t, q, qd)
+                label = self._active.label
             except Exception as exc:  # noqa: BLE001 - any fault in the skill -> safe hold, loop lives
                 self._enter_fault(f"{type(exc).__name__}: {exc}")
                 u = self._hold_torque(q, qd)
@@ -241,65 +294,86 @@ class Runtime:
         self._clamp_run = self._clamp_run + 1 if n_clamped else 0
         if self._clamp_run >= cfg.clamp_storm and not self.fault:
             self._enter_fault(f"torque clamp storm: {self._clamp_run} consecutive clamped ticks")
-        record = TickRecord(t, label, active, q, qd, u, dict(self._errors) if active else {}, damping, n_clamped,
-                            self.realtime.overruns, self.fault, events, self._skill_done)
+        self._k += 1
+        skill_done = self.skill_done
+        errors = dict(self._active.errors) if (active and self._active is not None) else {}
+        blend = self._blend_k / self._blend_n if self._fading is not None else 1.0
+        record = TickRecord(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
+                            self.fault, events, skill_done, limits, blend)
         if self.on_record is not None:
             self.on_record(record)
         return record
 
+    def _swap_in(self, skill, bound) -> None:
+        old = self._active
+        self._install(skill, bound)
+        n = int(round(self.config.blend_time / self.config.dt))
+        if n > 0 and old is not None and not self.fault and not self.paused:
+            self._fading, self._blend_k, self._blend_n = old, 0, n
+        self.emit("reload", f"skill {skill.name!r} swapped in at t={self.sim.t:.3f} s"
+                  + (f", blending over {n * self.config.dt * 1e3:.0f} ms" if self._fading is not None else ""))
+
     def _control(self, t, q, qd):
         cfg, model = self.config, self.model
         model.compute(q, qd)
-        S = self._snapshot
-        S.t = t - self.t0
-        S.q, S.qd = q, qd
-        bound = self._bound
-        # phases/done flags change only for active primitives: they are refreshed after each
-        # advance below, so this snapshot holds the values after the previous tick
-        S.phase, S.done, S.errors = self._phase, self._done, self._errors
-        pos = self._positions
-        for f in self._frames:
-            pos[f] = model.position(f).copy()
-        S.frames = pos
+        np.copyto(self._last_gravity, model.g)  # what a hold falls back on if the model fails later
+        self._have_gravity = True
+        act = self._active
+        bounds = act.limits.bounds(q, qd, cfg.dt) if cfg.limits else None
+        if cfg.limits and bounds.outside.any():
+            self._report_outside(q, act.limits)
         if self._external:
-            S.events, self._external = frozenset(self._external), set()
+            external, self._external = frozenset(self._external), set()
         else:
-            S.events = frozenset()
-        step = self.skill.graph.step(S)
-        self._label = step.label
-        # a final mode/marking ends the skill once its own primitives have finished (a final
-        # "hold" mode still holds for its duration)
-        self._skill_done = step.done and all(bound[n].dmp.done for n in step.active)
-        resets = step.resets
-        for name in step.started:
-            bound[name].start(model, q, qd, resets.get(name))
-        for name, r in resets.items():
-            if name not in step.started and name in bound:
-                bound[name].apply(r)
-        for name in step.events:
-            self.emit("event", name)
-        levels: list[list] = []
-        last_priority = None
-        gain = cfg.phase_stop_gain
-        active = step.active
-        for name in active:
-            bp = bound[name]
-            coupling = gain * bp.error * bp.error if (gain and math.isfinite(bp.error)) else None
-            Ab = bp.advance(cfg.dt, model, q, qd, coupling)
-            self._errors[name] = bp.error
-            self._phase[name] = bp.dmp.phase
-            self._done[name] = bp.dmp.done
-            if bp.priority != last_priority:
-                levels.append([])
-                last_priority = bp.priority
-            levels[-1].append(Ab)
-        for name in step.stopped:
-            self._errors.pop(name, None)
+            external = frozenset()
+        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, external, self.emit)
         u1 = self.posture.u1(model, q, qd)  # (Thm 16) joint-space law in the remaining null space
-        sol = self.solver.solve(model.M, -model.h, levels, u1=u1)
+        F = -model.h
+        sol = self.solver.solve(model.M, F, step.levels, u1=u1, bounds=bounds)
+        u = sol.u
+        fading = self._fading
+        if fading is not None:
+            # the old skill keeps running (silently) until the blend is over; its command is
+            # solved inside the new skill's limits, so every blended command stays inside too
+            old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet)
+            sol_old = self.solver.solve(model.M, F, old.levels, u1=u1, bounds=bounds)
+            self._blend_k += 1
+            beta = self._blend_k / self._blend_n
+            u = (1.0 - beta) * sol_old.u + beta * u
+            if self._blend_k >= self._blend_n:
+                self._fading = None
         damping = max(sol.damping) if sol.damping else 0.0
-        phase = self._phase
-        return sol.u, tuple((n, phase[n]) for n in active), step.events, damping
+        limits = self._limit_report(sol, act.limits) if sol.limited else ()
+        phase = act.phase
+        return u, tuple((n, phase[n]) for n in step.active), step.events, damping, limits
+
+    def _limit_report(self, sol, lim: JointLimits) -> tuple:
+        """Names of the bounds that bind (``"panda_joint6 velocity upper"``); a ``limit`` event
+        for each that was not binding in the last ``LIMIT_EVENT_QUIET`` seconds."""
+        bounds = lim._bounds
+        out = []
+        quiet = int(LIMIT_EVENT_QUIET / self.config.dt)
+        for kind, joint, side in sol.active:
+            if kind == "torque":
+                text = f"{lim.joint_names[joint]} torque {side}"
+            else:
+                origin = bounds.origin_hi[joint] if side == "upper" else bounds.origin_lo[joint]
+                text = f"{lim.joint_names[joint]} {ORIGIN_NAMES.get(int(origin), 'position')} {side}"
+            out.append(text)
+            last = self._limit_seen.get(text)
+            if last is None or self._k - last > quiet:
+                self.emit("limit", f"{text} limit active at t={self.sim.t:.3f} s"
+                          + (" (acceleration bounds relaxed: the torques cannot brake in time)" if sol.relaxed else ""))
+            self._limit_seen[text] = self._k
+        return tuple(out)
+
+    def _report_outside(self, q, lim: JointLimits) -> None:
+        outside = lim.outside(q)
+        for i in np.flatnonzero(outside & ~self._outside_reported):
+            d = q[i] - lim.q_upper[i] if q[i] > lim.q_upper[i] else lim.q_lower[i] - q[i]
+            self.emit("limit", f"{lim.joint_names[i]} is {d:.4g} outside its position limits "
+                               f"[{lim.q_lower[i]:.4g}, {lim.q_upper[i]:.4g}]: brought back at its braking rate")
+        self._outside_reported = outside.copy()
 
     # -- running -----------------------------------------------------------------------
     def run(self, duration: float | None = None, *, until_done: bool = True, progress: bool = False,
@@ -322,7 +396,7 @@ class Runtime:
 
             # until_done: the duration is only a cap, so the bar counts ticks without a total
             bar = tqdm(total=None if until_done else n_max, unit="tick", mininterval=0.5, leave=False)
-        pacer = Pacer(cfg.dt, self.realtime) if cfg.realtime else None
+        pacer = Pacer(cfg.dt, self.realtime, cfg.spin_margin) if cfg.realtime else None
         restore = enter_rt_priority(cfg.rt_priority) if pacer is not None and cfg.rt_priority else None
         k = 0
         try:
@@ -347,3 +421,7 @@ class Runtime:
             if restore is not None:
                 restore()
         return k
+
+
+def _quiet(kind: str, message: str) -> None:
+    """The fading skill's events during a blend go nowhere: it is no longer the skill that runs."""

@@ -1,0 +1,114 @@
+"""One skill running on the robot: its graph, its bound primitives, what its guards see.
+
+An `ActiveSkill` lives inside the tick. `begin()` starts the graph (called at the first tick
+after a load, a restart or a hot swap); `control(t, q, qd)` is one tick of the skill after
+the runtime's ``model.compute(q, qd)``: step the graph with a snapshot of the previous
+tick's phases/done flags/errors and this tick's state and frame positions, (re)start the
+primitives the graph started (from the robot's current position and velocity: a continuous
+start), advance every active primitive one period and return its constraint rows grouped
+by priority. It must be fast (a few microseconds of Python plus the primitives' work) and
+never blocks.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["ActiveSkill", "SkillStep"]
+
+
+class SkillStep:
+    """What `ActiveSkill.control` answers for one tick.
+
+    ``levels``: list of lists of ``(A, b)`` by priority (0 first); ``active``: the active
+    primitives' names, highest priority first; ``events``: graph events of this tick.
+    """
+
+    __slots__ = ("levels", "active", "events")
+
+    def __init__(self, levels, active, events):
+        self.levels, self.active, self.events = levels, active, events
+
+
+class ActiveSkill:
+    """A bound skill's running state (one per loaded skill; a hot swap makes a new one).
+
+    Parameters
+    ----------
+    skill : motorik.tasks.Skill
+    bound : dict name -> BoundPrimitive
+        From ``Runtime.bind``.
+    limits : JointLimits
+        This skill's joint limits (the robot's, tightened by the skill's ``limits:``).
+    """
+
+    def __init__(self, skill, bound, limits):
+        self.skill = skill
+        self.bound = bound
+        self.limits = limits
+        self.frames = sorted(getattr(skill, "frames_used", ()) or ())
+        self.label = ""
+        self.done = False
+        self.errors: dict[str, float] = {}
+        self.phase: dict[str, float] = {}
+
+    def begin(self) -> None:
+        """Start the graph from its initial mode/marking (the primitives start at the next step)."""
+        from motorik.tasks import Snapshot  # the runtime wires tasks in; imported once per start
+
+        self.skill.graph.reset()
+        self._snapshot = Snapshot()
+        self.phase = {n: 0.0 for n in self.bound}
+        self._done = {n: False for n in self.bound}
+        self.errors = {}
+        self._positions: dict[str, np.ndarray] = {}
+        self.label = ""
+        self.done = False
+
+    def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
+                emit) -> SkillStep:
+        """One tick of the skill at skill time ``t`` [s] (see the module docstring)."""
+        S = self._snapshot
+        S.t = t
+        S.q, S.qd = q, qd
+        bound = self.bound
+        # phases/done flags change only for active primitives: they are refreshed after each
+        # advance below, so this snapshot holds the values after the previous tick
+        S.phase, S.done, S.errors = self.phase, self._done, self.errors
+        pos = self._positions
+        for f in self.frames:
+            pos[f] = model.position(f).copy()
+        S.frames = pos
+        S.events = external
+        step = self.skill.graph.step(S)
+        self.label = step.label
+        # a final mode/marking ends the skill once its own primitives have finished (a final
+        # "hold" mode still holds for its duration)
+        self.done = step.done and all(bound[n].dmp.done for n in step.active)
+        resets = step.resets
+        for name in step.started:
+            bound[name].start(model, q, qd, resets.get(name))
+        for name, r in resets.items():
+            if name not in step.started and name in bound:
+                bound[name].apply(r)
+        for name in step.events:
+            emit("event", name)
+        levels: list[list] = []
+        last_priority = None
+        gain = phase_stop_gain
+        active = step.active
+        for name in active:
+            bp = bound[name]
+            coupling = gain * bp.error * bp.error if (gain and math.isfinite(bp.error)) else None
+            Ab = bp.advance(dt, model, q, qd, coupling)
+            self.errors[name] = bp.error
+            self.phase[name] = bp.dmp.phase
+            self._done[name] = bp.dmp.done
+            if bp.priority != last_priority:
+                levels.append([])
+                last_priority = bp.priority
+            levels[-1].append(Ab)
+        for name in step.stopped:
+            self.errors.pop(name, None)
+        return SkillStep(levels, active, step.events)
