@@ -13,7 +13,7 @@ import glob
 import importlib.util
 import os
 
-from pybind11.setup_helpers import Pybind11Extension, build_ext
+from pybind11.setup_helpers import ParallelCompile, Pybind11Extension, build_ext
 from setuptools import setup
 
 
@@ -51,4 +51,6 @@ core = Pybind11Extension(
     cxx_std=17,
 )
 
+# the core's sources compile in parallel (MOTORIK_BUILD_JOBS, default: every core)
+ParallelCompile("MOTORIK_BUILD_JOBS", default=0).install()
 setup(ext_modules=[core], cmdclass={"build_ext": build_ext})

@@ -261,6 +261,31 @@ class TransformationSystem:
             raise PrimitiveError(f"rollout_batch: batch sizes disagree: {sorted(sizes)}")
         return sizes.pop() if sizes else 1
 
+    def step_parameters(self, dt: float) -> dict:
+        """The arrays that define :meth:`step` at the current parameters, for a compiled stepper.
+
+        One step is ``p += dt / (phase_tau (1 + coupling))``; ``v, gate`` from ``p`` (discrete:
+        ``v = [min(p,1), 1, min(p,1)^2]``, ``gate = exp(-alpha_s p)``; rhythmic: ``v = [cos 2 pi p,
+        sin 2 pi p, 1]``, ``gate = 1``); ``e = exp(v @ E)``; ``q = e @ W`` (the forcing sums, then
+        ``sum psi``); ``X = [y; y'; u_k; anchor; q[:n]]`` (5, n); ``Mp[:, 4] = m_u1 gate / q[n]``;
+        ``[y, y', u_{k+1}, y''] = Mp @ X``. When a parameter changes, ``u_k`` is recomputed at
+        the current phase: ``u = gate q[:n] / q[n] + anchor``.
+
+        Returns a dict of copies: ``rhythmic`` (bool), ``E`` (3, n_basis), ``W`` (n_basis,
+        n + 1), ``anchor`` (n,), ``Mp`` (4, 5), ``m_u1`` (4,), ``phase_tau`` [s], ``alpha_s``,
+        ``n_cycles`` (0 = never done). Computes the step matrix for ``dt`` if needed.
+        """
+        if not dt > 0.0:
+            raise PrimitiveError(f"dt: expected a positive step [s], got {dt!r}")
+        tau = self._spring_tau()
+        if self._M_key[0] != dt or self._M_key[1] != tau:
+            self._set_step_matrix(float(dt), tau)
+        rhythmic = type(self).__name__ == "RhythmicDMP"
+        n_cycles = getattr(self, "n_cycles", None)
+        return {"rhythmic": rhythmic, "E": self._E.copy(), "W": self._wfull.copy(), "anchor": self._anchor().copy(),
+                "Mp": self._Mp.copy(), "m_u1": self._m_u1.copy(), "phase_tau": float(self._phase_tau()),
+                "alpha_s": float(getattr(self, "_alpha_s", 0.0)), "n_cycles": float(n_cycles or 0)}
+
     def copy(self):
         """An independent copy (parameters and current state)."""
         new = object.__new__(type(self))

@@ -104,15 +104,17 @@ def test_nan_state_switches_to_safe_hold_and_loop_lives(panda):
     rt = Runtime(loads_skill(TWO_STEP), panda, on_event=lambda t, k, m: events.append((k, m)))
     for _ in range(10):
         rt.tick()
+    q_good = rt.sim.state()[0]  # the state of the next tick, the last good one before the NaN
+    rt.tick()
     q = np.array(rt.sim.skeleton.getPositions())
     q[2] = np.nan
     rt.sim.skeleton.setPositions(q)
     r = rt.tick()
     assert r.label == SAFE_HOLD and "non-finite state" in r.fault
     assert ("fault", r.fault) in events
-    g_last = rt.model.g.copy()  # the gravity torque of the last good state
+    g_last = panda.model.gravity(q_good)  # the gravity torque of the last good state
     r = rt.tick()  # still ticking: a NaN state gives no gravity, so the last good one is held
-    assert r.label == SAFE_HOLD and np.array_equal(r.u, g_last) and np.abs(r.u).max() > 1.0
+    assert r.label == SAFE_HOLD and np.allclose(r.u, g_last, rtol=1e-12, atol=1e-12) and np.abs(r.u).max() > 1.0
     assert any(k == "fault" and "last good gravity torque" in m for k, m in events)
     rt.reset()
     r = rt.tick()
@@ -248,7 +250,9 @@ def test_a_hold_whose_model_fails_keeps_the_last_gravity_torque_and_says_why(pan
     model = FailingModel(panda.model.pin_model, "panda")
     model.q_rest = panda.model.q_rest.copy()
     events = []
-    rt = Runtime(loads_skill(TWO_STEP), panda, controller_model=model, on_event=lambda t, k, m: events.append((k, m)))
+    # the reference path: the skill's own model.compute is what fails (the compiled core has its own model)
+    rt = Runtime(loads_skill(TWO_STEP), panda, controller_model=model, config=RuntimeConfig(core="reference"),
+                 on_event=lambda t, k, m: events.append((k, m)))
     for _ in range(50):
         rt.tick()
     g_good = rt.model.g.copy()

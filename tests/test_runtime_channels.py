@@ -4,7 +4,8 @@ import pytest
 
 from motorik.primitives import DiscreteDMP, save_primitive
 from motorik.robots import load_robot
-from motorik.runtime.loop.tick import Runtime, RuntimeSetupError
+from motorik.runtime.control import compiled as compiled_core
+from motorik.runtime.loop.tick import Runtime, RuntimeConfig, RuntimeSetupError
 from motorik.tasks import load_skill
 
 GOAL = np.array([0.5, 0.05, 0.45])
@@ -33,8 +34,8 @@ def panda():
     return load_robot("panda")
 
 
-def run(skill, robot, seconds):
-    rt = Runtime(skill, robot)
+def run(skill, robot, seconds, core="auto"):
+    rt = Runtime(skill, robot, config=RuntimeConfig(core=core))
     for _ in range(int(seconds / rt.config.dt)):
         r = rt.tick()
     assert not r.fault
@@ -55,13 +56,19 @@ def test_force_channel_moves_the_set_point_by_the_compliance(tmp_path, panda):
     np.testing.assert_allclose(hand, expected, atol=2e-4)  # tolerance: DMP tail + lag after 5 tau
 
 
-def test_stiffness_channel_drives_the_gains(tmp_path, panda):
+@pytest.mark.parametrize("core", ["reference", "compiled"])
+def test_stiffness_channel_drives_the_gains(tmp_path, panda, core):
     dmp = DiscreteDMP(6, 5, tau=0.5, y0=np.array([0, 0, 0, 50.0, 50.0, 50.0]),
                       g=np.concatenate([GOAL, [400.0, 400.0, 100.0]]), channels={"position": 3, "stiffness": 3})
-    rt, r = run(skill_with(tmp_path, dmp), panda, 2.5)
-    c = rt._bound["press"].constraint
-    np.testing.assert_allclose(c.kp, [400.0, 400.0, 100.0], rtol=1e-3)
-    np.testing.assert_allclose(c.kd, 2 * np.sqrt(c.kp))
+    if core == "compiled" and not compiled_core.bounded():
+        pytest.skip("the compiled solver has no bounds yet: a skill with limits runs on the reference path")
+    rt, r = run(skill_with(tmp_path, dmp), panda, 2.5, core=core)
+    if core == "compiled":
+        kp, kd = rt._active.compiled[1].gains("press")
+    else:
+        kp, kd = rt._bound["press"].constraint.kp, rt._bound["press"].constraint.kd
+    np.testing.assert_allclose(kp, [400.0, 400.0, 100.0], rtol=1e-3)
+    np.testing.assert_allclose(kd, 2 * np.sqrt(kp))
     np.testing.assert_allclose(panda.model.frame_position(r.q, "panda_hand"), GOAL, atol=1e-3)
 
 

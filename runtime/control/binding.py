@@ -47,7 +47,7 @@ class BoundPrimitive:
         Only ``nv`` and frame names are used at construction.
     """
 
-    __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame",
+    __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
                  "_plain")
 
@@ -67,6 +67,7 @@ class BoundPrimitive:
             self.frame = None
             self.position = self.orientation = False
             self.constraint = JointAttractor(model.nv, kp, kd, joints=self.joints)
+            self.constraint_rows = len(self.joints)
         else:
             self.kind = "frame"
             self.frame = space.frame
@@ -74,6 +75,7 @@ class BoundPrimitive:
             self.position, self.orientation = bool(space.position), bool(space.orientation)
             mode = "pose" if (self.position and self.orientation) else ("position" if self.position else "orientation")
             self.constraint = FrameAttractor(self.frame, kp, kd, mode=mode)
+            self.constraint_rows = 6 if mode == "pose" else 3
         kinds = np.array(getattr(self.dmp, "channel_kinds", None) or ("position",) * self.dmp.n_dims)
         self._pos = np.flatnonzero(kinds == "position")
         self._force = np.flatnonzero(kinds == "force")
@@ -87,6 +89,9 @@ class BoundPrimitive:
                                    f"expected 0 or {dims}")
         if len(self._damp) and not len(self._stiff):
             raise ControlError(f"primitive {self.name!r}: damping channels need stiffness channels")
+        if len(self._force) and np.ndim(self.constraint.kp) == 2:
+            raise ControlError(f"primitive {self.name!r}: force channels need a scalar or per-dimension kp (the set-point "
+                               f"offset divides by it), got a full ({len(self._pos)}, {len(self._pos)}) matrix")
         if len(self._force) and self.kind == "frame" and self.orientation:
             raise ControlError(f"primitive {self.name!r}: force channels are supported for joint and frame-position spaces")
 

@@ -43,7 +43,7 @@ class ActiveSkill:
         This skill's joint limits (the robot's, tightened by the skill's ``limits:``).
     """
 
-    def __init__(self, skill, bound, limits):
+    def __init__(self, skill, bound, limits, compiled=None):
         self.skill = skill
         self.bound = bound
         self.limits = limits
@@ -52,6 +52,8 @@ class ActiveSkill:
         self.done = False
         self.errors: dict[str, float] = {}
         self.phase: dict[str, float] = {}
+        self.compiled = compiled  # (CompiledModel, CompiledSkill), or None for the reference path
+        self._index_cache: dict = {}
 
     def begin(self) -> None:
         """Start the graph from its initial mode/marking (the primitives start at the next step)."""
@@ -112,3 +114,49 @@ class ActiveSkill:
         for name in step.stopped:
             self.errors.pop(name, None)
         return SkillStep(levels, active, step.events)
+
+    def control_compiled(self, t: float, q, qd, model, external: frozenset, emit):
+        """`control` through the compiled core: the graph steps here, the numeric work (DMP
+        steps, rows, limits, null-space law, solve) is one call. Returns ``(u, active,
+        events)`` with ``u`` (m,) a view the next tick overwrites. The runtime has called
+        ``cmodel.compute(q, qd)``; ``model`` (the Python model) is computed here only on a tick
+        where a primitive starts (its current value comes from the Python kinematics)."""
+        cmodel, core = self.compiled
+        S = self._snapshot
+        S.t = t
+        S.q, S.qd = q, qd
+        S.phase, S.done, S.errors = self.phase, self._done, self.errors
+        S.frames = cmodel.positions
+        S.events = external
+        step = self.skill.graph.step(S)
+        self.label = step.label
+        index = core.index
+        done_flags = core.done
+        self.done = step.done and all(done_flags[index[n]] for n in step.active)
+        bound = self.bound
+        resets = step.resets
+        if step.started:
+            model.compute(q, qd)
+            for name in step.started:
+                bound[name].start(model, q, qd, resets.get(name))
+                core.start(name)
+        for name, r in resets.items():
+            if name not in step.started and name in bound:
+                bound[name].apply(r)
+                core.sync(name)
+        for name in step.events:
+            emit("event", name)
+        active = step.active
+        idx = self._index_cache.get(active)
+        if idx is None:
+            idx = self._index_cache[active] = [index[n] for n in active]
+        u = core.tick(idx, q, qd)
+        phase, err = core.phase, core.error
+        for n, i in zip(active, idx):
+            self.phase[n] = float(phase[i])
+            self._done[n] = bool(done_flags[i])
+            self.errors[n] = float(err[i])
+        for name in step.stopped:
+            self.errors.pop(name, None)
+            core.stop(name)
+        return u, active, step.events

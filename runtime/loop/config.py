@@ -45,6 +45,10 @@ class RuntimeConfig:
     spin_margin : float
         Real time: sleep until this long before a tick is due, then spin [s] (a short sleep
         keeps the core and its caches warm; see ``pacing.Pacer``).
+    core : {"auto", "compiled", "reference"}
+        Who computes a tick's numbers after the graph step: the compiled core
+        (runtime/control/compiled.py) or the pure-Python reference implementation; "auto"
+        takes the compiled core when it is built. Both give the same records to 1e-10.
     """
 
     dt: float = 1e-3
@@ -59,6 +63,7 @@ class RuntimeConfig:
     limits: bool = True
     blend_time: float = 0.05
     spin_margin: float = 2e-4
+    core: str = "auto"
 
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
@@ -69,5 +74,7 @@ class RuntimeConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)
+        if self.core not in ("auto", "compiled", "reference"):
+            raise RuntimeSetupError(f"config.core: expected 'auto', 'compiled' or 'reference', got {self.core!r}", field="core")
         if not isinstance(self.limits, bool):
             raise RuntimeSetupError(f"config.limits: expected true or false, got {self.limits!r}", field="limits")

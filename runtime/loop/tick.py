@@ -33,10 +33,12 @@ clock never enters the computation.
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable
 
 import numpy as np
 
+from ..control import compiled as compiled_core
 from ..control.binding import BoundPrimitive
 from ..control.constraints.posture import PostureLaw
 from ..control.errors import ControlError, RuntimeSetupError
@@ -91,6 +93,13 @@ class Runtime:
         self.posture = PostureLaw(self.q_rest, self.config.posture_kp, self.config.posture_kd)
         self._q0 = self.q_rest.copy() if q0 is None else np.asarray(q0, dtype=float).copy()
         self.realtime = RealtimeStats()
+        if self.config.core == "compiled" and not compiled_core.available():
+            raise RuntimeSetupError(f"config.core='compiled': the compiled core is not available "
+                                    f"({compiled_core.import_error()}); rebuild with make, or use core='reference'")
+        self.compiled = self.config.core != "reference" and compiled_core.available()
+        # the path actually taken goes into the config (and so into a log's metadata: --resim
+        # takes the same one and reproduces the run exactly)
+        self.config = dataclasses.replace(self.config, core="compiled" if self.compiled else "reference")
         self.robot_limits, notes = JointLimits.for_robot(self.model, braking=self.model.qdd_brake, where=robot.name)
         self._limit_notes = notes  # URDF joints without limits: said once, at the first tick
         self._external: set[str] = set()
@@ -162,7 +171,16 @@ class Runtime:
         self._install(skill, self.bind(skill))
 
     def _install(self, skill, bound) -> None:
-        self._active = ActiveSkill(skill, bound, self._skill_limits(skill))
+        limits = self._skill_limits(skill)
+        compiled = None
+        if (self.compiled and all(compiled_core.supports(bp) for bp in bound.values())
+                and (not self.config.limits or compiled_core.bounded())):
+            cfg = self.config
+            frames = [bp.frame for bp in bound.values() if bp.frame is not None] + sorted(getattr(skill, "frames_used", ()))
+            cmodel = compiled_core.CompiledModel(self.model, frames)
+            compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
+                                                            cfg.phase_stop_gain, limits if cfg.limits else None))
+        self._active = ActiveSkill(skill, bound, limits, compiled)
         self._restart = True
 
     def swap(self, skill, bound=None) -> None:
@@ -310,10 +328,15 @@ class Runtime:
         n = int(round(self.config.blend_time / self.config.dt))
         if n > 0 and old is not None and not self.fault and not self.paused:
             self._fading, self._blend_k, self._blend_n = old, 0, n
+            if old.compiled is not None and self.config.limits:
+                lim = self._active.limits  # the old skill's command is solved inside the new skill's limits
+                old.compiled[1].core.set_limits(lim.q_lower, lim.q_upper, lim.qd_max, lim.tau_max, lim.braking)
         self.emit("reload", f"skill {skill.name!r} swapped in at t={self.sim.t:.3f} s"
                   + (f", blending over {n * self.config.dt * 1e3:.0f} ms" if self._fading is not None else ""))
 
     def _control(self, t, q, qd):
+        if self._active.compiled is not None:
+            return self._control_compiled(t, q, qd)
         cfg, model = self.config, self.model
         model.compute(q, qd)
         np.copyto(self._last_gravity, model.g)  # what a hold falls back on if the model fails later
@@ -347,7 +370,38 @@ class Runtime:
         phase = act.phase
         return u, tuple((n, phase[n]) for n in step.active), step.events, damping, limits
 
-    def _limit_report(self, sol, lim: JointLimits) -> tuple:
+    def _control_compiled(self, t, q, qd):
+        cfg = self.config
+        act = self._active
+        cmodel, core = act.compiled
+        cmodel.compute(q, qd)
+        np.copyto(self._last_gravity, cmodel.g)  # what a hold falls back on if the model fails later
+        self._have_gravity = True
+        if self._external:
+            external, self._external = frozenset(self._external), set()
+        else:
+            external = frozenset()
+        u, active, events = act.control_compiled(t - self.t0, q, qd, self.model, external, self.emit)
+        u = u.copy()  # the core's buffer is overwritten by the next tick; the record keeps this one
+        fading = self._fading
+        if fading is not None:
+            fading.compiled[0].compute(q, qd)
+            u_old, _, _ = fading.control_compiled(t - self.t0, q, qd, self.model, frozenset(), _quiet)
+            self._blend_k += 1
+            beta = self._blend_k / self._blend_n
+            u = (1.0 - beta) * u_old + beta * u
+            if self._blend_k >= self._blend_n:
+                self._fading = None
+        limits = ()
+        if cfg.limits:
+            if core.core.outside.any():
+                self._report_outside(q, act.limits)
+            if core.limited:
+                limits = self._limit_report(_CoreSolution(core), act.limits, core)
+        phase = act.phase
+        return u, tuple((n, phase[n]) for n in active), events, core.damping, limits
+
+    def _limit_report(self, sol, lim: JointLimits, core=None) -> tuple:
         """Names of the bounds that bind (``"panda_joint6 velocity upper"``); a ``limit`` event
         for each that was not binding in the last ``LIMIT_EVENT_QUIET`` seconds."""
         bounds = lim._bounds
@@ -357,7 +411,10 @@ class Runtime:
             if kind == "torque":
                 text = f"{lim.joint_names[joint]} torque {side}"
             else:
-                origin = bounds.origin_hi[joint] if side == "upper" else bounds.origin_lo[joint]
+                if core is not None:
+                    origin = core.bound_origin(joint, side)
+                else:
+                    origin = bounds.origin_hi[joint] if side == "upper" else bounds.origin_lo[joint]
                 text = f"{lim.joint_names[joint]} {ORIGIN_NAMES.get(int(origin), 'position')} {side}"
             out.append(text)
             last = self._limit_seen.get(text)
@@ -421,6 +478,16 @@ class Runtime:
             if restore is not None:
                 restore()
         return k
+
+
+class _CoreSolution:
+    """The compiled core's last solve as `_limit_report` reads a GaussSolution."""
+
+    __slots__ = ("active", "relaxed")
+
+    def __init__(self, core):
+        self.active = core.active_bounds()
+        self.relaxed = core.relaxed
 
 
 def _quiet(kind: str, message: str) -> None:

@@ -1,0 +1,209 @@
+"""The compiled tick core: one call does the numeric work of a tick after the graph step.
+
+``motorik.runtime.control._core`` (C++17, Eigen, Pinocchio; sources in ``core/``, built by
+``setup.py``) holds, per running skill, every bound primitive's DMP state, its space, gains
+and channels, a preallocated constraint stack and a Gauss solver with the joint limits.
+One tick is then::
+
+    CompiledModel.compute(q, qd)           Pinocchio: M, h, g, the frames' J, J̇q̇, poses
+    (the task graph steps in Python, reading phases/errors/frame positions from the core)
+    CompiledSkill.tick(active, q, qd)      DMP steps -> rows -> limits -> null-space law -> solve -> u
+
+The pure-Python path (`ActiveSkill.control` with `GaussSolver`, `BoundPrimitive`, the DMP's
+own ``step``) is the reference implementation: it computes the same numbers and the tests
+hold the two equal (to 1e-10). Validation happens here, at bind time, never in the tick.
+
+The Python DMP objects stay the source of the primitives' *parameters* (a graph reset sets
+``g``/``tau`` on the DMP, then `CompiledSkill.sync` copies the derived arrays over); the
+core owns their *state* (position, velocity, phase) while the skill runs.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ControlError, RuntimeSetupError
+
+__all__ = ["available", "CompiledModel", "CompiledSkill", "import_error", "supports"]
+
+try:  # the extension is built at install time (make); without a compiler the reference path runs
+    from . import _core
+except ImportError as exc:  # pragma: no cover - depends on the installation
+    _core = None
+    _IMPORT_ERROR = f"{type(exc).__name__}: {exc}"
+else:
+    _IMPORT_ERROR = ""
+
+# the core's space codes (core/primitive_core.hpp)
+_JOINT, _POSITION, _ORIENTATION, _POSE = 0, 1, 2, 3
+
+
+def available() -> bool:
+    """Whether the compiled core was built and imports."""
+    return _core is not None
+
+
+def import_error() -> str:
+    """Why the compiled core does not import ("" when it does)."""
+    return _IMPORT_ERROR
+
+
+def bounded() -> bool:
+    """Whether the compiled solver enforces joint limits (else a skill with limits on runs on the reference path)."""
+    return _core is not None and bool(getattr(_core, "BOUNDED_SOLVER", True))
+
+
+def supports(bp) -> bool:
+    """Whether the core computes this bound primitive's constraint (joint and frame attractors
+    with their channels); a skill with any other constraint runs on the reference path."""
+    from .constraints.frame_attractor import FrameAttractor
+    from .constraints.joint_attractor import JointAttractor
+
+    return type(bp.constraint) in (JointAttractor, FrameAttractor)
+
+
+def _gain(g):
+    return np.asarray(g, dtype=float)
+
+
+class CompiledModel:
+    """Pinocchio's per-tick terms of a `RobotModel`, computed by the core.
+
+    Parameters
+    ----------
+    model : motorik.robots.RobotModel
+        The controller's model (its ``pin_model`` is copied into the core).
+    frames : iterable of str
+        Frames whose kinematics the tick needs (primitive spaces and guards).
+    """
+
+    def __init__(self, model, frames):
+        if _core is None:
+            raise RuntimeSetupError(f"the compiled core is not available ({_IMPORT_ERROR}); use config core='reference'")
+        self.frames = list(dict.fromkeys(frames))
+        self.slots = {f: i for i, f in enumerate(self.frames)}
+        self.core = _core.ModelCore(model.pin_model.saveToString(), [model.frame_id(f) for f in self.frames])
+        self.compute = self.core.compute  # (q, qd): the tick calls it directly
+        # (3,) views the core updates in place: a guard's pos('frame') reads them with no copy
+        self.positions = {f: self.core.position_view(i) for f, i in self.slots.items()}
+
+    @property
+    def M(self):
+        return self.core.M
+
+    @property
+    def h(self):
+        return self.core.h
+
+    @property
+    def g(self):
+        return self.core.g
+
+
+class CompiledSkill:
+    """One running skill's primitives and solver in the core (lives in the tick).
+
+    Parameters
+    ----------
+    bound : dict name -> BoundPrimitive
+        The skill's primitives bound to the robot (their DMPs give the parameters).
+    cmodel : CompiledModel
+        Shared by every skill of the runtime (one model compute per tick).
+    solver : GaussSolver
+        Its metric, factor and tolerances are copied.
+    posture : PostureLaw
+    dt, phase_stop_gain : float
+    limits : JointLimits or None
+        None: no bounds (config limits=False).
+    """
+
+    def __init__(self, bound, cmodel: CompiledModel, solver, posture, dt: float, phase_stop_gain: float, limits):
+        self.bound = bound
+        self.dt = float(dt)
+        nv = solver.nv
+        kind = solver.kind if isinstance(solver.kind, str) else "array"
+        W = solver._W if solver._W is not None else np.zeros((0, 0))
+        D = solver.actuation if solver.actuation is not None else np.zeros((0, 0))
+        max_rows = sum(bp.constraint_rows for bp in bound.values())
+        self.core = _core.SkillCore(cmodel.core, kind, W, D, solver.rank_tol, solver.damping_eps, solver.fast,
+                                    max_rows, self.dt, float(phase_stop_gain), posture.q_rest, _gain(posture.kp),
+                                    _gain(posture.kd), limits is not None)
+        self.limits = limits
+        if limits is not None:
+            self.core.set_limits(limits.q_lower, limits.q_upper, limits.qd_max, limits.tau_max, limits.braking)
+        self.index: dict[str, int] = {}
+        for name, bp in bound.items():
+            self.index[name] = self._add(bp, cmodel, nv)
+        self.names = list(bound)
+        # views of the core's per-primitive outputs (updated in place by every tick)
+        self.phase = self.core.phase
+        self.error = self.core.error
+        self.done = self.core.done
+        self.u = self.core.u
+        self._tick = self.core.tick
+
+    def _add(self, bp, cmodel: CompiledModel, nv: int) -> int:
+        if bp.kind == "joint":
+            space, joints, slot = _JOINT, [int(j) for j in bp.joints], -1
+        else:
+            space = _POSE if (bp.position and bp.orientation) else (_POSITION if bp.position else _ORIENTATION)
+            joints, slot = [], cmodel.slots[bp.frame]
+        c = bp.constraint
+        i = self.core.add_primitive(bp.name, space, joints, slot, bp.priority, bp.weight, _gain(c.kp), _gain(c.kd),
+                                    bp.dmp.n_dims, bp.dmp.n_basis, [int(x) for x in bp._pos], [int(x) for x in bp._force],
+                                    [int(x) for x in bp._stiff], [int(x) for x in bp._damp])
+        self._set_dmp(i, bp)
+        return i
+
+    def _set_dmp(self, i: int, bp) -> None:
+        k = bp.dmp.step_parameters(self.dt)
+        self.core.set_dmp(i, k["rhythmic"], k["E"], k["W"], k["anchor"], k["Mp"], k["m_u1"], k["phase_tau"],
+                          k["alpha_s"], k["n_cycles"])
+
+    # -- between ticks (starts and resets: not every tick) -----------------------------
+    def start(self, name: str) -> None:
+        """The primitive restarted (its Python DMP was reset from the robot's state by
+        `BoundPrimitive.start`): copy its start state and parameters into the core."""
+        bp = self.bound[name]
+        i = self.index[name]
+        y, yd = bp.dmp.state
+        self._set_dmp(i, bp)
+        self.core.start(i, y, yd)
+
+    def sync(self, name: str) -> None:
+        """A reset changed the primitive's parameters on its DMP (``g``, ``tau``, ...): copy them."""
+        self._set_dmp(self.index[name], self.bound[name])
+
+    def gains(self, name: str):
+        """``(kp, kd)`` the primitive's attractor uses now (stiffness/damping channels drive them)."""
+        return self.core.gains(self.index[name])
+
+    def stop(self, name: str) -> None:
+        self.core.stop(self.index[name])
+
+    # -- the tick --------------------------------------------------------------------------
+    def tick(self, active_idx, q, qd):
+        """Step the active primitives (indices, highest priority first) and solve; returns ``u``
+        (a view, overwritten by the next tick). Raises ControlError naming what failed."""
+        status = self._tick(active_idx, q, qd)
+        if status:
+            raise ControlError(self.core.message)
+        return self.u
+
+    @property
+    def limited(self) -> bool:
+        return self.core.limited
+
+    @property
+    def relaxed(self) -> bool:
+        return self.core.relaxed
+
+    @property
+    def damping(self) -> float:
+        return self.core.damping
+
+    def active_bounds(self):
+        """The bounds that hold with equality: (kind, joint, side) tuples, as GaussSolution.active."""
+        return self.core.active_bounds()
+
+    def bound_origin(self, joint: int, side: str) -> int:
+        return self.core.bound_origin(joint, side == "upper")

@@ -1,0 +1,165 @@
+// Python names of the compiled tick: ModelCore and SkillCore (runtime/control/compiled.py wraps them).
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "bindings.hpp"
+#include "skill_core.hpp"
+
+namespace py = pybind11;
+
+namespace motorik {
+
+namespace {
+
+Gain to_gain(const py::object& value, int k) {
+  py::array_t<double, py::array::c_style | py::array::forcecast> a(value);
+  if (a.ndim() == 0) return Gain::scalar(*a.data());
+  if (a.ndim() == 1 && a.shape(0) == k) return Gain::diagonal(Eigen::Map<const Eigen::VectorXd>(a.data(), k));
+  if (a.ndim() == 2 && a.shape(0) == k && a.shape(1) == k)
+    return Gain::full(Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(a.data(), k, k));
+  throw std::invalid_argument("gain: expected a scalar, (k,) or (k, k)");
+}
+
+Metric to_metric(const std::string& kind) {
+  if (kind == "M^-2") return Metric::Minv2;
+  if (kind == "M^-1") return Metric::Minv1;
+  if (kind == "I") return Metric::Identity;
+  return Metric::Constant;
+}
+
+template <typename T>
+py::array view(T& eigen, py::handle owner) {
+  // a numpy array over the core's own buffer: the record/snapshot read it without a copy
+  return py::array(py::dtype::of<typename T::Scalar>(), {eigen.rows()}, {sizeof(typename T::Scalar)}, eigen.data(), owner);
+}
+
+}  // namespace
+
+void bind_tick(py::module_& m) {
+  py::class_<ModelCore, std::shared_ptr<ModelCore>>(m, "ModelCore")
+      .def(py::init<const std::string&, const std::vector<int>&>(), py::arg("serialized"), py::arg("frames"))
+      .def("compute", &ModelCore::compute, py::arg("q"), py::arg("qd"))
+      .def_property_readonly("nv", &ModelCore::nv)
+      .def_readonly("M", &ModelCore::M)
+      .def_readonly("h", &ModelCore::h)
+      .def_readonly("g", &ModelCore::g)
+      .def("jacobian", [](const ModelCore& c, int slot) { return Eigen::MatrixXd(c.J.at(slot)); })
+      .def("jdot_qd", [](const ModelCore& c, int slot) { return Eigen::VectorXd(c.jdot_qd.at(slot)); })
+      .def("rotation", [](const ModelCore& c, int slot) { return Eigen::Matrix3d(c.rotation.at(slot)); })
+      .def("position_view", [](py::object self, int slot) {
+        auto& c = self.cast<ModelCore&>();
+        auto& p = c.position.at(slot);
+        return py::array(py::dtype::of<double>(), {3}, {sizeof(double)}, p.data(), self);
+      }, "A (3,) numpy view of a frame's position, updated in place by every compute");
+
+  py::class_<SkillCore>(m, "SkillCore")
+      .def(py::init([](std::shared_ptr<ModelCore> model, const std::string& metric, const Eigen::MatrixXd& W,
+                       const Eigen::MatrixXd& actuation, double rank_tol, double damping_eps, bool fast, int max_rows,
+                       double dt, double stop_gain, const Eigen::VectorXd& q_rest, py::object pkp, py::object pkd,
+                       bool limits_on) {
+             const int nv = model->nv();
+             auto solver = std::make_shared<GaussCore>(nv, to_metric(metric), W, actuation, rank_tol, damping_eps, fast,
+                                                       max_rows);
+             return new SkillCore(model, solver, dt, stop_gain, q_rest, to_gain(pkp, nv), to_gain(pkd, nv), limits_on);
+           }),
+           py::arg("model"), py::arg("metric"), py::arg("W"), py::arg("actuation"), py::arg("rank_tol"),
+           py::arg("damping_eps"), py::arg("fast"), py::arg("max_rows"), py::arg("dt"), py::arg("phase_stop_gain"),
+           py::arg("q_rest"), py::arg("posture_kp"), py::arg("posture_kd"), py::arg("limits"))
+      .def("set_limits", &SkillCore::set_limits)
+      .def("add_primitive",
+           [](SkillCore& s, const std::string& name, int space, const std::vector<int>& joints, int slot, int priority,
+              double weight, py::object kp, py::object kd, int n_dims, int n_basis, const std::vector<int>& pos,
+              const std::vector<int>& force, const std::vector<int>& stiff, const std::vector<int>& damp) {
+             PrimitiveCore p;
+             p.name = name;
+             p.space = static_cast<PrimitiveCore::Space>(space);
+             p.joints = joints;
+             p.slot = slot;
+             p.k = space == PrimitiveCore::JOINT ? static_cast<int>(joints.size()) : (space == PrimitiveCore::POSE ? 6 : 3);
+             p.priority = priority;
+             p.sqrt_w = std::sqrt(weight);
+             p.kp = to_gain(kp, p.k);
+             p.kd = to_gain(kd, p.k);
+             p.pos_idx = pos;
+             p.force_idx = force;
+             p.stiff_idx = stiff;
+             p.damp_idx = damp;
+             p.plain = static_cast<int>(pos.size()) == n_dims;
+             p.dmp.resize(n_dims, n_basis);
+             return s.add(std::move(p));
+           })
+      .def("set_dmp",
+           [](SkillCore& s, int i, bool rhythmic, const DmpKernel::RowMatrixXd& E, const DmpKernel::RowMatrixXd& W,
+              const Eigen::VectorXd& anchor, const Eigen::Matrix<double, 4, 5, Eigen::RowMajor>& Mp,
+              const Eigen::Vector4d& m_u1, double phase_tau, double alpha_s, double n_cycles) {
+             DmpKernel& k = s.primitive(i).dmp;
+             if (E.rows() != 3 || E.cols() != k.nb || W.rows() != k.nb || W.cols() != k.n + 1 || anchor.size() != k.n)
+               throw std::invalid_argument("set_dmp: shapes do not match the primitive's n_dims / n_basis");
+             k.rhythmic = rhythmic;
+             k.E = E;
+             k.W = W;
+             k.X.row(3) = anchor.transpose();
+             k.Mp = Mp;
+             k.m_u1 = m_u1;
+             k.phase_tau = phase_tau;
+             k.alpha_s = alpha_s;
+             k.n_cycles = n_cycles;
+             k.dirty = true;  // u_k from the new parameters at the current phase, as the DMP's setters do
+           })
+      .def("start",
+           [](SkillCore& s, int i, const Eigen::VectorXd& y0, const Eigen::VectorXd& yd0) {
+             PrimitiveCore& p = s.primitive(i);
+             p.dmp.X.row(0) = y0.transpose();
+             p.dmp.X.row(1) = yd0.transpose();
+             p.dmp.p = 0.0;
+             p.dmp.dirty = true;
+             s.phase(i) = 0.0;
+             s.done(i) = false;
+           })
+      .def("stop", [](SkillCore& s, int i) { s.error(i) = std::numeric_limits<double>::infinity(); })
+      .def("set_gains", [](SkillCore& s, int i, py::object kp, py::object kd) {
+        PrimitiveCore& p = s.primitive(i);
+        p.kp = to_gain(kp, p.k);
+        p.kd = to_gain(kd, p.k);
+      })
+      .def("gains", [](SkillCore& s, int i) {
+        auto as_py = [](const Gain& g) -> py::object {
+          if (g.kind == Gain::SCALAR) return py::float_(g.s);
+          if (g.kind == Gain::DIAGONAL) return py::cast(Eigen::VectorXd(g.d));
+          return py::cast(Eigen::MatrixXd(g.m));
+        };
+        const PrimitiveCore& p = s.primitive(i);
+        return py::make_tuple(as_py(p.kp), as_py(p.kd));
+      }, "The primitive's current (kp, kd): a channel's stiffness/damping once it has driven them")
+      .def("tick",
+           [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
+              const Eigen::Ref<const Eigen::VectorXd>& qd) { return s.tick(active, q, qd); },
+           py::arg("active"), py::arg("q"), py::arg("qd"))
+      .def_property_readonly("message", &SkillCore::message)
+      .def_property_readonly("u", [](py::object self) { return view(self.cast<SkillCore&>().u, self); })
+      .def_property_readonly("phase", [](py::object self) { return view(self.cast<SkillCore&>().phase, self); })
+      .def_property_readonly("error", [](py::object self) { return view(self.cast<SkillCore&>().error, self); })
+      .def_property_readonly("done", [](py::object self) { return view(self.cast<SkillCore&>().done, self); })
+      .def_property_readonly("limited", [](const SkillCore& s) { return s.result.limited; })
+      .def_property_readonly("relaxed", [](const SkillCore& s) { return s.result.relaxed; })
+      .def_property_readonly("damping", [](const SkillCore& s) {
+        double d = 0.0;
+        for (double x : s.result.damping) d = std::max(d, x);
+        return d;
+      })
+      .def("active_bounds", [](const SkillCore& s) {
+        py::list out;
+        for (const auto& a : s.result.active)
+          out.append(py::make_tuple(a.kind == 0 ? "torque" : "acceleration", a.joint, a.side > 0 ? "upper" : "lower"));
+        return py::tuple(out);
+      })
+      .def("bound_origin", [](const SkillCore& s, int joint, bool upper) {
+        return upper ? s.limits().origin_hi(joint) : s.limits().origin_lo(joint);
+      })
+      .def_property_readonly("outside", [](const SkillCore& s) { return Eigen::VectorXi(s.limits().outside.cast<int>()); })
+      .def_property_readonly("qdd", [](const SkillCore& s) { return s.result.qdd; });
+}
+
+}  // namespace motorik
