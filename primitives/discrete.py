@@ -11,7 +11,7 @@ from . import spring
 from .derivatives import derivatives, is_uniform
 from .errors import PrimitiveError
 from .rollout import Rollout
-from .transformation import PHASE_EPS, TransformationSystem
+from .transformation import PHASE_EPS, TransformationSystem, VectorParameter
 from .validation import MIN_SAMPLES, count, demonstration, finite_array, positive
 
 DEFAULT_ALPHA_S = math.log(100.0)  # s(tau) = 0.01: the forcing term is 1 % of its start at t = tau
@@ -87,25 +87,8 @@ class DiscreteDMP(TransformationSystem):
         self._tau = positive(value, "tau")
         self._dirty = True
 
-    @property
-    def y0(self) -> np.ndarray:
-        """Start (n,), a copy; settable (reset() also sets it)."""
-        return self._y0.copy()
-
-    @y0.setter
-    def y0(self, value) -> None:
-        self._y0 = self._vector(value, "y0")
-        self._params_changed()
-
-    @property
-    def g(self) -> np.ndarray:
-        """Goal (n,), a copy; settable any time, also during an execution."""
-        return self._g.copy()
-
-    @g.setter
-    def g(self, value) -> None:
-        self._g = self._vector(value, "g")
-        self._params_changed()
+    y0 = VectorParameter("Start (n,), a copy; settable (reset() also sets it).")
+    g = VectorParameter("Goal (n,), a copy; settable any time, also during an execution.")
 
     @property
     def alpha_s(self) -> float:

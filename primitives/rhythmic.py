@@ -12,7 +12,7 @@ from .discrete import _demos
 from .errors import PrimitiveError
 from .period import estimate_period
 from .rollout import Rollout
-from .transformation import PHASE_EPS, TransformationSystem
+from .transformation import PHASE_EPS, TransformationSystem, VectorParameter
 from .validation import positive
 
 
@@ -85,41 +85,11 @@ class RhythmicDMP(TransformationSystem):
     def tau(self, value) -> None:
         self.period = 2 * np.pi * positive(value, "tau")
 
-    @property
-    def amplitude(self) -> np.ndarray:
-        """(n,) scale of the oscillation about the anchor ``g``, a copy."""
-        return self._amp.copy()
-
-    @amplitude.setter
-    def amplitude(self, value) -> None:
-        self._amp = self._vector(value, "amplitude")
-        self._params_changed()
-
-    @property
-    def g(self) -> np.ndarray:
-        """Anchor (n,) (centre of the oscillation), a copy."""
-        return self._g.copy()
-
-    @g.setter
-    def g(self, value) -> None:
-        self._g = self._vector(value, "g")
-        self._params_changed()
-
-    @property
-    def y0(self) -> np.ndarray:
-        return self._y0.copy()
-
-    @y0.setter
-    def y0(self, value) -> None:
-        self._y0 = self._vector(value, "y0")
-
-    @property
-    def yd0(self) -> np.ndarray:
-        return self._yd0.copy()
-
-    @yd0.setter
-    def yd0(self, value) -> None:
-        self._yd0 = self._vector(value, "yd0")
+    amplitude = VectorParameter("(n,) scale of the oscillation about the anchor ``g``, a copy.", attr="_amp")
+    g = VectorParameter("Anchor (n,) (centre of the oscillation), a copy.")
+    # start state of reset(): nothing derived depends on it
+    y0 = VectorParameter("Start (n,) that reset() starts from by default, a copy.", derived=False)
+    yd0 = VectorParameter("Start velocity (n,) [/s] that reset() starts from by default, a copy.", derived=False)
 
     @property
     def n_cycles(self) -> int | None:

@@ -20,6 +20,36 @@ from .validation import count, finite_array, positive
 PHASE_EPS = 1e-9  # phase accumulated over many float steps counts as reached within this
 
 
+class VectorParameter:
+    """A per-dimension vector parameter (n,) of a DMP, stored in ``_<name>``.
+
+    Reading gives a copy (the caller cannot change the primitive behind its back); setting
+    validates the shape (a scalar broadcasts to every dimension) and finiteness and, when
+    ``derived``, recomputes what depends on it (:meth:`TransformationSystem._params_changed`)
+    so that the next :meth:`~TransformationSystem.step` uses it.
+    """
+
+    def __init__(self, doc: str, *, derived: bool = True, attr: str | None = None) -> None:
+        self.__doc__ = doc
+        self._derived = derived
+        self._attr = attr
+
+    def __set_name__(self, owner, name: str) -> None:
+        self._name = name
+        if self._attr is None:
+            self._attr = f"_{name}"
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        return getattr(obj, self._attr).copy()
+
+    def __set__(self, obj, value) -> None:
+        setattr(obj, self._attr, obj._vector(value, self._name))
+        if self._derived:
+            obj._params_changed()
+
+
 class TransformationSystem:
     """Base of :class:`DiscreteDMP` and :class:`RhythmicDMP`; not used on its own."""
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from motorik.primitives import DiscreteDMP, PrimitiveError
+from motorik.primitives import DiscreteDMP, PrimitiveError, RhythmicDMP
 from motorik.errors import MotorikError
 
 
@@ -77,3 +77,25 @@ def test_bad_parameters_and_steps():
         DiscreteDMP(2.5)
     # a rejected value leaves the primitive unchanged
     assert np.array_equal(dmp.g, np.zeros(2)) and dmp.tau == 1.0
+
+
+@pytest.mark.parametrize("cls, name, derived", [(DiscreteDMP, "y0", True), (DiscreteDMP, "g", True),
+                                                (RhythmicDMP, "g", True), (RhythmicDMP, "amplitude", True),
+                                                (RhythmicDMP, "y0", False), (RhythmicDMP, "yd0", False)])
+def test_vector_parameters_validate_copy_and_rederive(cls, name, derived):
+    """The one descriptor behind every vector parameter: a copy out, a checked (n,) in (a
+    scalar broadcasts), named errors, and a new value reaches the next step exactly when the
+    attractor depends on it."""
+    dmp = cls(2, 10, theta=np.linspace(-1, 1, 20))
+    before = getattr(dmp, name)
+    before[:] = 7.0  # a copy: changing it changes nothing
+    assert not np.array_equal(getattr(dmp, name), before)
+    with pytest.raises(PrimitiveError, match=rf"^{name}: expected shape \(2,\)"):
+        setattr(dmp, name, [1.0, 2.0, 3.0])
+    setattr(dmp, name, 0.25)
+    assert np.array_equal(getattr(dmp, name), [0.25, 0.25])
+    ref = dmp.copy()
+    dmp.step(1e-3), ref.step(1e-3)
+    setattr(dmp, name, [0.5, -0.5])
+    moved = not np.array_equal(dmp.step(1e-3)[2], ref.step(1e-3)[2])
+    assert moved == derived
