@@ -1,21 +1,28 @@
 """Segmenting a demonstration into discrete and rhythmic primitives (proposal 2.3.1.2).
 
-The proposal outlines, without an algorithm, four cues; this module turns each into a step:
+The proposal outlines four cues without an algorithm; this module keeps a boundary only
+where the data need one:
 
-1. *Rests.* Without co-articulation, discrete primitives are separated by simultaneous zero
-   velocity and zero acceleration: samples where the speed ``|v|`` (norm over channels) and
-   ``|a|`` are both below thresholds (fractions of their peaks within +-0.4 s, floored at a
-   quarter of the global peaks) form rest runs; each interior run gives one boundary at the
-   middle of the low-speed interval holding it. A rhythmic reversal has ``v = 0`` but ``|a|``
-   at its local largest, so it is never a rest.
-2. *Co-articulation.* Within a discrete stretch, the threshold is relaxed to near-zero
-   minima of the speed: a minimum deeper than ``coarticulation`` times the lower of its two
-   neighbouring speed peaks is a boundary (there ``d|v|/dt`` crosses zero: the tangential
-   acceleration). This also catches the proposal's "instant sign change in both velocity and
-   acceleration" (a bounce: a V-shaped speed minimum).
-3. *Discrete vs rhythmic* by frequency analysis and duration: a stretch is rhythmic when the
-   autocorrelation of its velocity has a peak >= ``periodicity`` at a lag ``P`` within
-   ``period_range`` and the stretch lasts at least ``min_cycles`` periods.
+1. *Rests.* A rest is a stretch of at least ``min_rest`` seconds whose speed ``|v|`` (norm
+   over channels) stays below a threshold derived from the noise: ``rest_noise`` times the
+   smoother's posterior standard deviation of the speed (a speed that small cannot be told
+   from zero), floored at ``rest_floor`` of the robust peak speed (a real hand at rest drifts
+   more than the sensor's noise). Each rest between two movements is a boundary, at its
+   middle. A rhythmic reversal (v = 0 for an instant) is no rest: it lasts no time.
+2. *Co-articulation: model selection.* Within a movement between rests the candidates are the
+   local minima of the speed (where ``d|v|/dt`` crosses zero, the tangential acceleration of
+   the proposal; a bounce is one too). Starting from all candidates, neighbouring segments
+   are merged bottom-up, cheapest first, while one primitive reproduces their union within
+   the reproduction tolerance (:mod:`.stroke_model`: a DMP of ``capacity`` basis functions,
+   tolerance ``tolerance`` of the movement's spread, plus the noise). The boundaries that
+   survive are those that no single primitive can bridge; each is then moved to where the two
+   primitives on either side reproduce the data best. Speed dips inside a stroke, which
+   human movement always has, are bridged and vanish.
+3. *Discrete vs rhythmic* by evidence: a stretch is rhythmic when its velocity, shifted by
+   one period ``P`` (within ``period_range``), matches itself with a normalised
+   autocorrelation of at least ``periodicity`` over at least ``min_cycles`` full periods of
+   overlap (so the stretch lasts at least ``min_cycles + 1`` periods). A single stroke, even
+   a wavy one (a W is two "periods" of a zig-zag), is discrete.
 4. *Rhythmic changes.* In a rhythmic stretch the extrema of the dominant (first principal)
    direction give a sequence of amplitudes and half-periods; a binary segmentation splits it
    where the mean log amplitude or log half-period changes by more than ``log(1 + change)``
@@ -25,9 +32,14 @@ The proposal outlines, without an algorithm, four cues; this module turns each i
    the trend, is the discrete movement under the rhythm. A part whose trend moves more than
    ``superimposed`` times the oscillation amplitude is flagged ``superimposed``.
 
-Every boundary carries a confidence in [0, 1]: rests 0.5..1 (1 = exactly still), speed
-minima ``0.9 (1 - depth ratio)``, rhythmic changes ``1 - exp(-(score/threshold)^2)``; short
-segments (``min_duration``) are merged across their weakest boundary.
+Every boundary carries its raw ``evidence`` (rests: ``log(duration / min_rest)``;
+co-articulation: ``log(rmse / eps)`` of the bridging primitive; rhythmic changes: the change
+score over its threshold) and a ``confidence`` in [0, 1], a logistic function of the
+evidence whose coefficients (:data:`CALIBRATION`) were fitted on evaluation data
+(``bench/segment.py --calibrate``: real handwriting strokes, the shapes not used for the
+reported scores) so that a boundary of confidence ``c`` is right about ``c`` of the time;
+the benchmark reports the reliability table and the expected calibration error. Segments
+shorter than ``min_duration`` are merged across their least confident boundary.
 
 Positions, velocities and accelerations come from the Kalman/RTS smoother
 (:mod:`.smoothing`) unless given. Non-uniform samples are interpolated to a uniform grid at
@@ -40,18 +52,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import BSpline
-from scipy.ndimage import maximum_filter1d
 from scipy.signal import find_peaks
 
 from .demo_io import check_demonstration
 from .errors import PrimitiveError
 from .smoothing import Smoothed, measurement_noise, smooth
+from .stroke_model import StrokeModel
 
-__all__ = ["Boundary", "Segment", "Segmentation", "segment", "MIN_SEGMENT_SAMPLES"]
+__all__ = ["Boundary", "Segment", "Segmentation", "segment", "MIN_SEGMENT_SAMPLES", "CALIBRATION"]
 
 MIN_SEGMENT_SAMPLES = 10  # fewer samples cannot be segmented (nor fitted)
-_LOCAL_WINDOW = 0.4  # [s] half-width of the neighbourhood for the rest thresholds
 _FLAT_NOISE = 10.0  # a channel whose range is below this many noise sigmas does not move
+_REFINE_WINDOW = 0.3  # [s] a kept co-articulation boundary moves at most this far to its best place
+
+# confidence = 1 / (1 + exp(-(a * evidence + b))) per cause; fitted by `bench/segment.py
+# --calibrate` (logistic regression of "the boundary is within the tolerance of a true one" on
+# the evidence) over real handwriting sequences of the calibration shapes; the benchmark
+# reports the calibration on the other shapes.
+CALIBRATION: dict[str, tuple[float, float]] = {
+    "rest": (2.0, 3.0),
+    "coarticulation": (3.0, 0.0),
+}
 
 
 @dataclass
@@ -65,16 +86,20 @@ class Boundary:
     index : int
         Sample index into the demonstration (nearest sample to ``t``).
     confidence : float
-        In [0, 1].
+        In [0, 1], calibrated (module docstring).
     cause : str
-        ``"rest"`` (zero velocity and acceleration), ``"speed-minimum"`` (co-articulation),
-        ``"amplitude"`` or ``"frequency"`` (a rhythmic change).
+        ``"rest"`` (the speed stays at the noise floor), ``"coarticulation"`` (no rest, but
+        no single primitive reproduces both sides), ``"amplitude"`` or ``"frequency"`` (a
+        rhythmic change).
+    evidence : float
+        The raw score the confidence is calibrated from (module docstring).
     """
 
     t: float
     index: int
     confidence: float
     cause: str
+    evidence: float = float("nan")
 
 
 @dataclass
@@ -330,6 +355,62 @@ def _fourier_trend(t: np.ndarray, y: np.ndarray, period: float, harmonics: int) 
 # ----------------------------------------------------------------------------- segment
 
 
+def _logistic(cause: str, evidence: float) -> float:
+    a, b = CALIBRATION[cause]
+    z = a * evidence + b
+    return float(1.0 / (1.0 + np.exp(-z))) if z > -700 else 0.0
+
+
+def _select_coarticulation(model: StrokeModel, ma: int, mb: int, speed: np.ndarray, min_len: int
+                           ) -> list[tuple[int, float]]:
+    """Boundaries (grid index, evidence) inside the movement ``ma .. mb`` (grid indices) that
+    the data need (module docstring, cue 2).
+
+    The candidates are the speed minima. Two rules are brought to agree: a boundary whose two
+    neighbouring segments one primitive reproduces is dropped (tested shallowest dip first:
+    the ratio of the minimum to the lower of its two neighbouring speed peaks; a shallow dip
+    inside a stroke is tested while its neighbours are short, a deep junction between two
+    strokes when its neighbours have grown to the strokes themselves), and a segment that no
+    primitive reproduces gets back the dropped candidate where two primitives reproduce it
+    best. Passes alternate until neither changes anything.
+    """
+    s = speed[ma : mb + 1]
+    if s.size < 3:
+        return []
+    mins, _ = find_peaks(-s, distance=max(1, min_len // 2))
+    lo, hi = model.to_fit(ma), model.to_fit(mb)
+    gap = max(2, model.to_fit(min_len))
+    depth: dict[int, float] = {}  # fit-grid index -> depth ratio
+    for m in mins.tolist():
+        prev = mins[mins < m]
+        nxt = mins[mins > m]
+        left = s[(prev[-1] if prev.size else 0) : m + 1].max()
+        right = s[m : (nxt[0] if nxt.size else s.size - 1) + 1].max()
+        k = model.to_fit(ma + m)
+        if k - lo >= gap and hi - k >= gap:
+            depth[k] = min(float(s[m] / max(min(left, right), 1e-300)), depth.get(k, np.inf))
+    cuts = sorted(depth)
+    seen: set[tuple[int, ...]] = set()
+    while tuple(cuts) not in seen:
+        seen.add(tuple(cuts))
+        for c in sorted(cuts, key=lambda x: -depth[x]):  # drop what one primitive bridges
+            i = cuts.index(c)
+            a = cuts[i - 1] if i > 0 else lo
+            b = cuts[i + 1] if i + 1 < len(cuts) else hi
+            if c - a < gap or b - c < gap or model.evidence(a, b) <= 0.0:
+                cuts.pop(i)
+        edges = [lo] + cuts + [hi]
+        for a, b in zip(edges[:-1], edges[1:]):  # split what one primitive misses
+            if model.evidence(a, b) <= 0.0:
+                continue
+            inner = [c for c in depth if a + gap <= c <= b - gap]
+            if inner:
+                cuts.append(min(inner, key=lambda x: model.split_cost(a, x, b)))
+        cuts.sort()
+    edges = [lo] + cuts + [hi]
+    return [(model.to_grid(c), model.evidence(edges[k], edges[k + 2])) for k, c in enumerate(cuts)]
+
+
 def segment(
     t,
     y,
@@ -338,10 +419,12 @@ def segment(
     ydd=None,
     smoothed: Smoothed | None = None,
     min_duration: float = 0.15,
-    rest_speed: float = 0.05,
-    rest_acceleration: float = 0.2,
-    coarticulation: float = 0.5,
-    periodicity: float = 0.6,
+    min_rest: float = 0.1,
+    rest_noise: float = 3.0,
+    rest_floor: float = 0.01,
+    capacity: int = 20,
+    tolerance: float = 0.01,
+    periodicity: float = 0.8,
     min_cycles: float = 2.0,
     period_range: tuple[float, float] = (0.15, 3.0),
     change: float = 0.2,
@@ -362,16 +445,23 @@ def segment(
     smoothed : Smoothed, optional
         A precomputed :func:`.smoothing.smooth` result of ``(t, y)``.
     min_duration : float
-        Shortest segment [s]; shorter ones are merged across their weakest boundary.
-    rest_speed, rest_acceleration : float
-        Rest thresholds as fractions of the robust (98th percentile) peak speed and
-        acceleration magnitude.
-    coarticulation : float
-        A speed minimum at most this fraction of the lower neighbouring peak is a boundary.
+        Shortest segment [s]; shorter ones are merged across their least confident boundary.
+    min_rest : float
+        Shortest rest [s]: the speed must stay at the noise floor this long.
+    rest_noise : float
+        Rest threshold in posterior standard deviations of the speed.
+    rest_floor : float
+        Lower bound of the rest threshold as a fraction of the robust (98th percentile) peak
+        speed.
+    capacity : int
+        Basis functions of one primitive in the model-selection test (:mod:`.stroke_model`).
+    tolerance : float
+        Reproduction tolerance of that test, relative to the stretch's spread.
     periodicity : float
-        Autocorrelation peak that makes a stretch rhythmic.
+        Normalised velocity autocorrelation at one period that makes a stretch rhythmic.
     min_cycles : float
-        A rhythmic stretch lasts at least this many periods.
+        Full periods over which the repetition must be seen (the stretch lasts at least
+        ``min_cycles + 1`` periods).
     period_range : (float, float)
         Periods considered [s].
     change : float
@@ -420,53 +510,46 @@ def segment(
         if ys_.shape != y.shape or yss.shape != y.shape:
             raise PrimitiveError(f"segment: yd and ydd must have the shape of y {y.shape}, got {ys_.shape}, {yss.shape}")
         Y, V, A = y, ys_, yss
+        v_std = np.broadcast_to(np.sqrt(measurement_noise(V)), V.shape)  # the given velocity's own noise
     else:
         if smoothed is None:
             smoothed = smooth(t, y, model=smoother)
         Y, V, A = smoothed.y, smoothed.yd, smoothed.ydd
         sigma = smoothed.noise_std
+        v_std = smoothed.yd_std if smoothed.yd_std is not None else np.broadcast_to(np.sqrt(measurement_noise(V)), V.shape)
     # --- uniform grid for the analysis ---
     dt = float(np.median(np.diff(t)))
     uniform = bool(np.ptp(np.diff(t)) <= 1e-6 * dt)
     if uniform:
-        tg, Yg, Vg, Ag = t, Y, V, A
+        tg, Yg, Vg, Sg = t, Y, V, np.asarray(v_std)
     else:
         tg = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
         interp = lambda X: np.stack([np.interp(tg, t, c) for c in X.T], axis=1)  # noqa: E731
-        Yg, Vg, Ag = interp(Y), interp(V), interp(A)
+        Yg, Vg, Sg = interp(Y), interp(V), interp(np.asarray(v_std))
     G = tg.size
     speed = np.linalg.norm(Vg, axis=1)
-    accel = np.linalg.norm(Ag, axis=1)
     vpk = max(float(np.percentile(speed, 98)), 1e-300)
-    apk = max(float(np.percentile(accel, 98)), 1e-300)
     min_len = max(2, int(round(min_duration / dt)))
-    # rest thresholds relative to the neighbourhood's peaks (a slow oscillation's reversal has a
-    # small |a| globally but the largest |a| locally), floored at a quarter of the global peaks
-    win = 2 * max(1, int(round(_LOCAL_WINDOW / dt))) + 1
-    v_thr = rest_speed * np.maximum(maximum_filter1d(speed, win), 0.25 * vpk)
-    a_thr = rest_acceleration * np.maximum(maximum_filter1d(accel, win), 0.25 * apk)
+    rest_len = max(2, int(round(min_rest / dt)))
 
-    # 1. rests: simultaneous (near) zero velocity and acceleration
-    rest = (speed < v_thr) & (accel < a_thr)
-    rest = _close_gaps(rest, min_len)
-    still = _close_gaps(speed < v_thr, min_len)  # speed alone: less smeared by the smoother than |a|
-    cuts: list[tuple[int, float, str]] = []  # (grid index, confidence, cause)
+    # 1. rests: the speed at the noise floor for at least min_rest
+    v_thr = np.maximum(rest_noise * np.linalg.norm(Sg, axis=1), rest_floor * vpk)
+    low = _close_gaps(speed < v_thr, max(1, rest_len // 4))  # a flicker of noise does not end a rest
+    rest = np.zeros(G, dtype=bool)
+    for a, b in _runs(low):
+        if b - a + 1 >= rest_len:
+            rest[a : b + 1] = True
+    cuts: list[tuple[int, float, str, float]] = []  # (grid index, confidence, cause, evidence)
     ends_still = _FLAT_NOISE * sigma + 1e-12  # [unit] what the ends may drift without moving
     moving_before = np.concatenate([[0], np.cumsum(~rest)])  # non-rest samples before index i
-    still_runs = _runs(still)
     for a, b in _runs(rest):
-        # the rest before the first and after the last movement is no boundary (a few
-        # non-rest samples at the ends are the smoother's edge transient, not a movement)
+        # the rest before the first and after the last movement is no boundary
         if moving_before[a] < min_len or moving_before[G] - moving_before[b + 1] < min_len:
             continue
         if (np.ptp(Yg[: a + 1], axis=0) <= ends_still).all() or (np.ptp(Yg[b:], axis=0) <= ends_still).all():
             continue
-        # the boundary is the middle of the still interval holding this rest: the end of one
-        # movement and the start of the next are located by the speed
-        sa, sb = next(((c, d) for c, d in still_runs if c <= a and b <= d), (a, b))
-        m = (sa + sb) // 2
-        c = 1.0 - 0.5 * max(min(speed[m] / v_thr[m], 1.0), min(accel[m] / a_thr[m], 1.0))
-        cuts.append((m, float(np.clip(c, 0.5, 1.0)), "rest"))
+        evidence = float(np.log((b - a + 1) / rest_len))
+        cuts.append(((a + b) // 2, _logistic("rest", evidence), "rest", evidence))
     # pieces between rest boundaries, with their moving extent
     edges = [0] + [c[0] for c in cuts] + [G - 1]
     pieces = []
@@ -477,18 +560,20 @@ def segment(
         else:
             pieces.append((a, b, a + int(moving[0]), a + int(moving[-1])))
 
-    # 2.-4. classify each piece; split discrete ones at speed minima, rhythmic ones at changes
+    # 2.-4. classify each piece; split discrete ones by model selection, rhythmic ones at changes
+    model = StrokeModel(Yg, Vg, dt, capacity, tolerance, sigma)
     parts: list[dict] = []  # {"a", "b" (grid indices), "kind"}
-    inner_cuts: list[tuple[int, float, str]] = []
+    inner_cuts: list[tuple[int, float, str, float]] = []
     for a, b, ma, mb in pieces:
         kind, per, score = "discrete", None, 0.0
         if mb - ma + 1 >= MIN_SEGMENT_SAMPLES:
-            score, per = _rhythmic_score(Vg[ma : mb + 1], dt, period_range, min_cycles)
+            score, per = _rhythmic_score(Vg[ma : mb + 1], dt, period_range, min_cycles + 1.0)
             if score >= periodicity:
                 kind = "rhythmic"
             else:
                 # two rhythms of different frequency in one stretch: no single period fits the
-                # whole, but each side of the change does (split tried at the speed minima)
+                # whole, but each side of the change does (split tried at the speed minima;
+                # the whole stretch is the evidence, so each side needs min_cycles periods)
                 s = speed[ma : mb + 1]
                 mins, _ = find_peaks(-s, distance=max(1, min_len // 2))
                 best = (0.0, None)
@@ -503,21 +588,8 @@ def segment(
                     kind, score, per = "rhythmic", best[0], best[1]
         if kind == "discrete":
             parts.append({"a": a, "b": b, "kind": "discrete"})
-            s = speed[ma : mb + 1]
-            if s.size < 3:
-                continue
-            mins, _ = find_peaks(-s, prominence=0.1 * float(s.max()), distance=max(1, min_len // 2))
-            for m in mins:
-                # neighbouring peaks: the highest speed between this minimum and the next ones
-                lo = mins[mins < m]
-                hi = mins[mins > m]
-                left = s[(lo[-1] if lo.size else 0) : m + 1].max()
-                right = s[m : (hi[0] if hi.size else s.size - 1) + 1].max()
-                ratio = s[m] / max(min(left, right), 1e-300)
-                # both sides must be movements (a speed peak of a fifth of the stretch's), not
-                # the smoother's noisy edge
-                if ratio <= coarticulation and min(left, right) >= 0.2 * float(s.max()):
-                    inner_cuts.append((ma + int(m), float(0.9 * (1.0 - ratio)), "speed-minimum"))
+            for m, evidence in _select_coarticulation(model, ma, mb, speed, min_len):
+                inner_cuts.append((m, _logistic("coarticulation", evidence), "coarticulation", evidence))
             continue
         # rhythmic: extrema of the dominant oscillation, detrended over one period
         w = max(3, int(round(per / dt)))
@@ -534,7 +606,7 @@ def segment(
             nb[1:-1] = 0.5 * (pr[:-2] + pr[2:])
             nb[0], nb[-1] = pr[1], pr[-2]
             amp_all = 0.5 * np.abs(pr - nb)  # = amplitude for a steady oscillation, ends included
-        splits: list[tuple[int, float, str]] = []
+        splits: list[tuple[int, float, str, float]] = []
         min_side = max(2, int(np.ceil(min_cycles)))  # extrema per side (about one cycle each)
 
         def _split(i0: int, i1: int) -> None:
@@ -548,7 +620,9 @@ def segment(
             thr = np.log1p(change)
             if k < 0 or sc < thr:
                 return
-            splits.append((ma + int(e[k]), float(1.0 - np.exp(-((sc / thr) ** 2))), cause))
+            # not calibrated on recorded data (no recorded rhythms in the evaluation): the
+            # confidence grows with the change over its threshold
+            splits.append((ma + int(e[k]), float(1.0 - np.exp(-((sc / thr) ** 2))), cause, float(sc / thr)))
             _split(i0, i0 + k)
             _split(i0 + k, i1)
 
@@ -562,7 +636,7 @@ def segment(
 
     # assemble the cut list (rest cuts + inner cuts) and the kinds between them
     all_cuts = sorted(cuts + inner_cuts)
-    # minimum duration: repeatedly drop the weaker boundary of the shortest too-short segment
+
     def kinds_for(cut_idx: list[int]) -> list[str]:
         out = []
         bounds = [0] + cut_idx + [G - 1]
@@ -576,13 +650,13 @@ def segment(
             out.append(k)
         return out
 
+    # minimum duration: repeatedly drop the less confident boundary of the shortest too-short segment
     while all_cuts:
         bounds = [0] + [c[0] for c in all_cuts] + [G - 1]
         lens = np.diff(bounds)
         j = int(np.argmin(lens))
         if lens[j] >= min_len:
             break
-        # segment j lies between cut j-1 and cut j; drop the weaker of the two
         cand = [i for i in (j - 1, j) if 0 <= i < len(all_cuts)]
         drop = min(cand, key=lambda i: all_cuts[i][1])
         all_cuts.pop(drop)
@@ -594,14 +668,11 @@ def segment(
         i = cut_i[k]
         if i > 0 and abs(t[i - 1] - ct) < abs(t[i] - ct):
             cut_i[k] = i - 1
-    boundaries = [Boundary(float(t[i]), i, float(np.clip(c[1], 0.0, 1.0)), c[2]) for i, c in zip(cut_i, all_cuts)]
+    boundaries = [Boundary(float(t[i]), i, float(np.clip(c[1], 0.0, 1.0)), c[2], float(c[3]))
+                  for i, c in zip(cut_i, all_cuts)]
     kinds = kinds_for([c[0] for c in all_cuts])
     seg_bounds = [0] + cut_i + [T - 1]
-    moving_g = ~rest
-    for a_, b_ in _runs(moving_g):  # blips shorter than a segment are noise (the smoother's edges)
-        if b_ - a_ + 1 < min_len:
-            moving_g[a_ : b_ + 1] = False
-    rest_s = ~moving_g[np.clip(np.round((t - tg[0]) / dt).astype(int), 0, G - 1)]  # rest mask per sample
+    rest_s = rest[np.clip(np.round((t - tg[0]) / dt).astype(int), 0, G - 1)]  # rest mask per sample
     segments: list[Segment] = []
     for k, (i0, i1) in enumerate(zip(seg_bounds[:-1], seg_bounds[1:])):
         conf = 1.0 if k == 0 else boundaries[k - 1].confidence

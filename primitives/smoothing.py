@@ -55,6 +55,9 @@ class Smoothed:
         Process noise spectral density used [unit^2/s^5] (jerk model: [unit^2/s^7]).
     model : str
         ``"acceleration"`` or ``"jerk"``.
+    yd_std : ndarray, shape (T, n)
+        Posterior standard deviation of the velocity [unit/s]: how far from zero a speed must
+        be to be told from the noise (the rest threshold of :func:`.segmentation.segment`).
     """
 
     y: np.ndarray
@@ -63,6 +66,7 @@ class Smoothed:
     r: np.ndarray
     q: np.ndarray
     model: str
+    yd_std: np.ndarray | None = None
 
     @property
     def noise_std(self) -> np.ndarray:
@@ -144,8 +148,9 @@ def _run(t: np.ndarray, y: np.ndarray, dim: int, r: np.ndarray, q: np.ndarray, s
     ll = -0.5 * np.sum(np.log(2.0 * np.pi * S[skip:]) + e[skip:] ** 2 / S[skip:], axis=0)
     if not smooth_too:
         return ll, None
-    xs, _, _, _ = kf.rts_smoother(means, covs, Fs=Fs, Qs=Qs)
-    return ll, xs[:, :, 0]
+    xs, Ps, _, _ = kf.rts_smoother(means, covs, Fs=Fs, Qs=Qs)
+    vel_std = np.sqrt(np.maximum(Ps[:, pos + 1, pos + 1], 0.0))  # (T, n) posterior std of the velocity
+    return ll, (xs[:, :, 0], vel_std)
 
 
 def smooth(t, y, *, model: str = "acceleration", r=None, q=None) -> Smoothed:
@@ -209,6 +214,6 @@ def smooth(t, y, *, model: str = "acceleration", r=None, q=None) -> Smoothed:
         q = np.broadcast_to(np.asarray(q, dtype=float), (n,)).copy()
         if (q <= 0).any() or not np.isfinite(q).all():
             raise PrimitiveError(f"smooth: q must be positive finite spectral densities, got {q}")
-    _, xs = _run(t, y, dim, r, q, True)
+    _, (xs, vel_std) = _run(t, y, dim, r, q, True)
     xs = xs.reshape(T, n, dim)
-    return Smoothed(xs[:, :, 0].copy(), xs[:, :, 1].copy(), xs[:, :, 2].copy(), r, q, model)
+    return Smoothed(xs[:, :, 0].copy(), xs[:, :, 1].copy(), xs[:, :, 2].copy(), r, q, model, vel_std)

@@ -8,8 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(__file__))
-import parser_synth as ps  # noqa: E402
+from motorik.primitives import synthetic as ps  # noqa: E402
 
 from motorik.primitives import PrimitiveLibrary  # noqa: E402
 from motorik.primitives.demo_io import Demonstration  # noqa: E402

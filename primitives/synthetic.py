@@ -1,5 +1,9 @@
-"""Synthetic demonstrations with known boundaries, shared by tests/test_parser_*.py and
-bench/segment.py.
+"""Synthetic demonstrations with known boundaries: the parser's labelled test cases.
+
+Shared by the tests (``tests/test_parser_*.py``) and the benchmark (``bench/segment.py``),
+and usable by anyone who tunes :func:`.segmentation.segment` on their own: it lives in the
+package (numpy only) so that the benchmark need not import from ``tests/``. Real recorded
+strokes joined the same way come from :mod:`.handwriting`.
 
 A demonstration is a list of *parts* on one time line:
 
@@ -38,6 +42,12 @@ class Synthetic:
     segments: list[tuple[float, float, str]]  # (start, end, kind) between the true boundaries
     strokes: list[tuple[float, float, np.ndarray]] = field(default_factory=list)  # (start, end, delta)
     superimposed_drift: np.ndarray | None = None  # (T, n) the discrete part of a superimposed rhythm
+    labels: list[str] = field(default_factory=list)  # what each stroke is (e.g. its LASA shape)
+    # the same boundaries by another convention (handwriting: the middle of each overlap)
+    alt_boundaries: list[float] = field(default_factory=list)
+    # per boundary, the interval (start, end) [s] any point of which is a right answer (the
+    # co-articulated overlap, where both primitives act); empty: the boundary times themselves
+    windows: list[tuple[float, float]] = field(default_factory=list)
 
 
 def half_cosine(s: np.ndarray) -> np.ndarray:
