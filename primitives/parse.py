@@ -134,7 +134,7 @@ def _reuse_or_add(library: PrimitiveLibrary, stem: str, dmp, threshold: float, s
     among primitives of the same kind and size). One is reused when its shape is within
     ``threshold`` *and*, set to this
     segment (goal, duration; a rhythm: anchor, period and the amplitude ratio), it reproduces
-    the segment's own fit to within 10 % of the movement's RMS: the shape distance ignores
+    the segment's own fit to within 10 % of the movement's RMS (a rhythm's cycle: 15 %): the shape distance ignores
     per-dimension scales, which a rhythm's single amplitude (or a fixed-amplitude dimension of
     a discrete primitive) cannot follow.
     """
@@ -161,7 +161,9 @@ def _reuse_or_add(library: PrimitiveLibrary, stem: str, dmp, threshold: float, s
             b = _set_to(dmp, seg, Y, V).rollout(dt=used.tau / 200).y
         scale = float(np.sqrt(((b - b.mean(axis=0)) ** 2).sum(axis=1).mean()))
         err = float(np.sqrt(((a - b) ** 2).sum(axis=1).mean()))
-        if err <= 0.1 * max(scale, 1e-300):
+        # a rhythm's cycle is compared after a two-period transient from each one's own start
+        # state, which leaves a few per cent of phase lag: 15 % there, 10 % for a stroke
+        if err <= (0.15 if rhythmic else 0.1) * max(scale, 1e-300):
             return best, used, True, float(dist)
     name, added = library.add_if_novel(stem, dmp, 1e-12)  # a fresh name (stroke, stroke_2, ...)
     return name, _set_to(dmp if added else library.get(name), seg, Y, V, anchor=dmp.g if rhythmic else None), not added, 0.0

@@ -130,3 +130,27 @@ def expected_calibration_error(confidence, correct, bins: int = 10) -> float:
     if n == 0:
         return float("nan")
     return float(sum(r["n"] * abs(r["accuracy"] - r["mean_confidence"]) for r in rows) / n)
+
+
+def fit_logistic(X, y, ridge: float = 1e-3, iterations: int = 50) -> np.ndarray:
+    """Logistic regression ``P(y | x) = 1 / (1 + exp(-(w0 + w . x)))`` by Newton's method
+    (iteratively reweighted least squares) with a small ridge on ``w`` (not on ``w0``).
+
+    ``X`` (N, d) features, ``y`` (N,) bools. Returns ``(w0, w_1 .. w_d)`` (d + 1,). Used to
+    calibrate the segmenter's confidences (``bench/segment.py --calibrate``).
+    """
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    A = np.concatenate([np.ones((X.shape[0], 1)), X], axis=1)
+    w = np.zeros(A.shape[1])
+    reg = np.full(A.shape[1], ridge * X.shape[0])
+    reg[0] = 0.0
+    for _ in range(iterations):
+        p = 1.0 / (1.0 + np.exp(-np.clip(A @ w, -700, 700)))
+        g = A.T @ (p - y) + reg * w
+        H = (A * (p * (1 - p))[:, None]).T @ A + np.diag(reg) + 1e-12 * np.eye(A.shape[1])
+        step = np.linalg.solve(H, g)
+        w -= step
+        if np.abs(step).max() < 1e-10:
+            break
+    return w

@@ -63,15 +63,19 @@ __all__ = ["Boundary", "Segment", "Segmentation", "segment", "MIN_SEGMENT_SAMPLE
 
 MIN_SEGMENT_SAMPLES = 10  # fewer samples cannot be segmented (nor fitted)
 _FLAT_NOISE = 10.0  # a channel whose range is below this many noise sigmas does not move
-_REFINE_WINDOW = 0.3  # [s] a kept co-articulation boundary moves at most this far to its best place
+_IMPULSE_WINDOW = 0.1  # [s] half-width around a speed minimum searched for an acceleration impulse
 
-# confidence = 1 / (1 + exp(-(a * evidence + b))) per cause; fitted by `bench/segment.py
-# --calibrate` (logistic regression of "the boundary is within the tolerance of a true one" on
-# the evidence) over real handwriting sequences of the calibration shapes; the benchmark
-# reports the calibration on the other shapes.
-CALIBRATION: dict[str, tuple[float, float]] = {
-    "rest": (2.0, 3.0),
-    "coarticulation": (3.0, 0.0),
+# confidences are logistic functions of the evidence, fitted by `bench/segment.py --calibrate`
+# (logistic regression of "the boundary is within the tolerance of a true one") over real
+# handwriting sequences of the calibration shapes and synthetic strokes; the benchmark reports
+# the calibration on the other shapes.
+# a needed co-articulation candidate (one primitive misses the union) below this calibrated
+# probability is dropped; below 1/2 because a missed boundary costs the reproduction nothing
+# (the bridging primitive reproduces within tolerance) while recall is part of the score
+KEEP_PROBABILITY = 0.3
+CALIBRATION: dict[str, tuple[float, ...]] = {
+    "rest": (2.0, 3.0),  # (a, b) on evidence = log(duration / min_rest)
+    "coarticulation": (-2.929, 0.599, -2.213, 0.533),  # (w0, w_evidence, w_depth, w_impulse), Candidate.features
 }
 
 
@@ -100,6 +104,30 @@ class Boundary:
     confidence: float
     cause: str
     evidence: float = float("nan")
+
+
+@dataclass
+class Candidate:
+    """A speed minimum tested as a co-articulation boundary (module docstring, cue 2).
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    features : dict
+        ``evidence`` (``log(rmse / eps)`` of one primitive over the union of its neighbouring
+        segments when last tested), ``depth`` (log of the minimum's speed over the lower of
+        its two neighbouring speed peaks), ``impulse`` (log of the largest acceleration within
+        ``_IMPULSE_WINDOW`` over the movement's robust peak acceleration).
+    confidence : float
+        The calibrated probability that a boundary is there.
+    kept : bool
+    """
+
+    t: float
+    features: dict
+    confidence: float
+    kept: bool
 
 
 @dataclass
@@ -174,6 +202,9 @@ class Segmentation:
         Why there are no segments (e.g. a flat signal); None otherwise.
     noise_std : ndarray (n,)
         Measurement noise used [unit].
+    candidates : list of Candidate
+        Every co-articulation candidate that was tested, kept or not, with its features:
+        why a boundary is there, or is not.
     """
 
     t: np.ndarray
@@ -184,6 +215,7 @@ class Segmentation:
     boundaries: list[Boundary]
     reason: str | None = None
     noise_std: np.ndarray | None = None
+    candidates: list["Candidate"] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.segments)
@@ -361,18 +393,26 @@ def _logistic(cause: str, evidence: float) -> float:
     return float(1.0 / (1.0 + np.exp(-z))) if z > -700 else 0.0
 
 
-def _select_coarticulation(model: StrokeModel, ma: int, mb: int, speed: np.ndarray, min_len: int
-                           ) -> list[tuple[int, float]]:
-    """Boundaries (grid index, evidence) inside the movement ``ma .. mb`` (grid indices) that
-    the data need (module docstring, cue 2).
+def _coarticulation_probability(f: dict) -> float:
+    """Calibrated probability (:data:`CALIBRATION`) of a co-articulation boundary."""
+    w = CALIBRATION["coarticulation"]
+    z = w[0] + w[1] * f["evidence"] + w[2] * f["depth"] + w[3] * f["impulse"]
+    return float(1.0 / (1.0 + np.exp(-z))) if z > -700 else 0.0
 
-    The candidates are the speed minima. Two rules are brought to agree: a boundary whose two
-    neighbouring segments one primitive reproduces is dropped (tested shallowest dip first:
-    the ratio of the minimum to the lower of its two neighbouring speed peaks; a shallow dip
-    inside a stroke is tested while its neighbours are short, a deep junction between two
-    strokes when its neighbours have grown to the strokes themselves), and a segment that no
-    primitive reproduces gets back the dropped candidate where two primitives reproduce it
-    best. Passes alternate until neither changes anything.
+
+def _select_coarticulation(model: StrokeModel, ma: int, mb: int, speed: np.ndarray, accel: np.ndarray,
+                           min_len: int, dt: float) -> list[Candidate]:
+    """Co-articulation candidates inside the movement ``ma .. mb`` (grid indices), kept or
+    not (module docstring, cue 2); ``Candidate.t`` holds the grid index here.
+
+    The candidates are the speed minima. Each is tested against the union of its current
+    neighbouring segments: its probability combines the model-selection evidence (does one
+    primitive reproduce the union?) with two kinematic cues, the depth of the speed minimum
+    (the proposal's thresholded zero velocity) and an acceleration impulse at it (a
+    primitive's velocity is continuous: a sudden change of velocity is where one primitive
+    hands over to the next); below 1/2 it is dropped. The shallowest dips are tested first,
+    so a dip inside a stroke is tested while its neighbours are short and a junction between
+    strokes once its neighbours have grown to the strokes; passes repeat until none drops.
     """
     s = speed[ma : mb + 1]
     if s.size < 3:
@@ -380,35 +420,48 @@ def _select_coarticulation(model: StrokeModel, ma: int, mb: int, speed: np.ndarr
     mins, _ = find_peaks(-s, distance=max(1, min_len // 2))
     lo, hi = model.to_fit(ma), model.to_fit(mb)
     gap = max(2, model.to_fit(min_len))
-    depth: dict[int, float] = {}  # fit-grid index -> depth ratio
+    a_pk = max(float(np.percentile(accel[ma : mb + 1], 98)), 1e-300)
+    half = max(1, int(round(_IMPULSE_WINDOW / dt)))
+    feats: dict[int, dict] = {}  # fit-grid index -> features
+    grid: dict[int, int] = {}
     for m in mins.tolist():
+        k = model.to_fit(ma + m)
+        if not (k - lo >= gap and hi - k >= gap) or k in feats:
+            continue
         prev = mins[mins < m]
         nxt = mins[mins > m]
         left = s[(prev[-1] if prev.size else 0) : m + 1].max()
         right = s[m : (nxt[0] if nxt.size else s.size - 1) + 1].max()
-        k = model.to_fit(ma + m)
-        if k - lo >= gap and hi - k >= gap:
-            depth[k] = min(float(s[m] / max(min(left, right), 1e-300)), depth.get(k, np.inf))
-    cuts = sorted(depth)
-    seen: set[tuple[int, ...]] = set()
-    while tuple(cuts) not in seen:
-        seen.add(tuple(cuts))
-        for c in sorted(cuts, key=lambda x: -depth[x]):  # drop what one primitive bridges
+        g = ma + m
+        imp = float(accel[max(ma, g - half) : min(mb, g + half) + 1].max())
+        feats[k] = {"depth": float(np.log(max(s[m], 1e-300) / max(min(left, right), 1e-300))),
+                    "impulse": float(np.log(max(imp, 1e-300) / a_pk)), "evidence": 0.0}
+        grid[k] = g
+    cuts = sorted(feats)
+    prob: dict[int, float] = {}
+
+    def test(i: int) -> float:
+        c = cuts[i]
+        a = cuts[i - 1] if i > 0 else lo
+        b = cuts[i + 1] if i + 1 < len(cuts) else hi
+        feats[c]["evidence"] = model.evidence(a, b)
+        # the data must need the boundary: one primitive does not reproduce the union
+        needed = feats[c]["evidence"] > 0.0 and c - a >= gap and b - c >= gap
+        prob[c] = _coarticulation_probability(feats[c]) if needed else 0.0
+        return prob[c]
+
+    changed = True
+    while changed:
+        changed = False
+        for c in sorted(cuts, key=lambda x: -feats[x]["depth"]):
             i = cuts.index(c)
-            a = cuts[i - 1] if i > 0 else lo
-            b = cuts[i + 1] if i + 1 < len(cuts) else hi
-            if c - a < gap or b - c < gap or model.evidence(a, b) <= 0.0:
+            if test(i) < KEEP_PROBABILITY:
                 cuts.pop(i)
-        edges = [lo] + cuts + [hi]
-        for a, b in zip(edges[:-1], edges[1:]):  # split what one primitive misses
-            if model.evidence(a, b) <= 0.0:
-                continue
-            inner = [c for c in depth if a + gap <= c <= b - gap]
-            if inner:
-                cuts.append(min(inner, key=lambda x: model.split_cost(a, x, b)))
-        cuts.sort()
-    edges = [lo] + cuts + [hi]
-    return [(model.to_grid(c), model.evidence(edges[k], edges[k + 2])) for k, c in enumerate(cuts)]
+                changed = True
+    for i in range(len(cuts)):  # final features and probabilities against the final neighbours
+        test(i)
+    kept = set(cuts)
+    return [Candidate(float(grid[k]), dict(f), prob.get(k, 0.0), k in kept) for k, f in sorted(feats.items())]
 
 
 def segment(
@@ -423,7 +476,7 @@ def segment(
     rest_noise: float = 3.0,
     rest_floor: float = 0.01,
     capacity: int = 20,
-    tolerance: float = 0.01,
+    tolerance: float = 0.005,
     periodicity: float = 0.8,
     min_cycles: float = 2.0,
     period_range: tuple[float, float] = (0.15, 3.0),
@@ -521,13 +574,14 @@ def segment(
     dt = float(np.median(np.diff(t)))
     uniform = bool(np.ptp(np.diff(t)) <= 1e-6 * dt)
     if uniform:
-        tg, Yg, Vg, Sg = t, Y, V, np.asarray(v_std)
+        tg, Yg, Vg, Ag, Sg = t, Y, V, A, np.asarray(v_std)
     else:
         tg = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
         interp = lambda X: np.stack([np.interp(tg, t, c) for c in X.T], axis=1)  # noqa: E731
-        Yg, Vg, Sg = interp(Y), interp(V), interp(np.asarray(v_std))
+        Yg, Vg, Ag, Sg = interp(Y), interp(V), interp(A), interp(np.asarray(v_std))
     G = tg.size
     speed = np.linalg.norm(Vg, axis=1)
+    accel = np.linalg.norm(Ag, axis=1)
     vpk = max(float(np.percentile(speed, 98)), 1e-300)
     min_len = max(2, int(round(min_duration / dt)))
     rest_len = max(2, int(round(min_rest / dt)))
@@ -561,9 +615,13 @@ def segment(
             pieces.append((a, b, a + int(moving[0]), a + int(moving[-1])))
 
     # 2.-4. classify each piece; split discrete ones by model selection, rhythmic ones at changes
-    model = StrokeModel(Yg, Vg, dt, capacity, tolerance, sigma)
+    # the floor of a reproduction error: the smoothed position's own error (the raw noise
+    # when positions were given with their derivatives)
+    y_err = sigma if smoothed is None or smoothed.y_std is None else np.median(smoothed.y_std, axis=0)
+    model = StrokeModel(Yg, Vg, dt, capacity, tolerance, y_err)
     parts: list[dict] = []  # {"a", "b" (grid indices), "kind"}
     inner_cuts: list[tuple[int, float, str, float]] = []
+    candidates: list[Candidate] = []
     for a, b, ma, mb in pieces:
         kind, per, score = "discrete", None, 0.0
         if mb - ma + 1 >= MIN_SEGMENT_SAMPLES:
@@ -588,8 +646,11 @@ def segment(
                     kind, score, per = "rhythmic", best[0], best[1]
         if kind == "discrete":
             parts.append({"a": a, "b": b, "kind": "discrete"})
-            for m, evidence in _select_coarticulation(model, ma, mb, speed, min_len):
-                inner_cuts.append((m, _logistic("coarticulation", evidence), "coarticulation", evidence))
+            for c in _select_coarticulation(model, ma, mb, speed, accel, min_len, dt):
+                g = int(c.t)
+                if c.kept:
+                    inner_cuts.append((g, c.confidence, "coarticulation", c.features["evidence"]))
+                candidates.append(Candidate(float(tg[g]), c.features, c.confidence, c.kept))
             continue
         # rhythmic: extrema of the dominant oscillation, detrended over one period
         w = max(3, int(round(per / dt)))
@@ -683,7 +744,7 @@ def segment(
         if sg.kind == "rhythmic":
             _describe_rhythm(sg, t, Y, V, dt, period_range, harmonics, superimposed)
         segments.append(sg)
-    return Segmentation(t, Y, V, A, segments, boundaries, None, sigma)
+    return Segmentation(t, Y, V, A, segments, boundaries, None, sigma, candidates)
 
 
 def _describe_rhythm(sg: Segment, t, Y, V, dt, period_range, harmonics, superimposed) -> None:

@@ -58,6 +58,9 @@ class Smoothed:
     yd_std : ndarray, shape (T, n)
         Posterior standard deviation of the velocity [unit/s]: how far from zero a speed must
         be to be told from the noise (the rest threshold of :func:`.segmentation.segment`).
+    y_std : ndarray, shape (T, n)
+        Posterior standard deviation of the position [unit]: the smoothed position's own
+        error, the floor of any reproduction error.
     """
 
     y: np.ndarray
@@ -67,6 +70,7 @@ class Smoothed:
     q: np.ndarray
     model: str
     yd_std: np.ndarray | None = None
+    y_std: np.ndarray | None = None
 
     @property
     def noise_std(self) -> np.ndarray:
@@ -150,7 +154,8 @@ def _run(t: np.ndarray, y: np.ndarray, dim: int, r: np.ndarray, q: np.ndarray, s
         return ll, None
     xs, Ps, _, _ = kf.rts_smoother(means, covs, Fs=Fs, Qs=Qs)
     vel_std = np.sqrt(np.maximum(Ps[:, pos + 1, pos + 1], 0.0))  # (T, n) posterior std of the velocity
-    return ll, (xs[:, :, 0], vel_std)
+    pos_std = np.sqrt(np.maximum(Ps[:, pos, pos], 0.0))
+    return ll, (xs[:, :, 0], vel_std, pos_std)
 
 
 def smooth(t, y, *, model: str = "acceleration", r=None, q=None) -> Smoothed:
@@ -214,6 +219,6 @@ def smooth(t, y, *, model: str = "acceleration", r=None, q=None) -> Smoothed:
         q = np.broadcast_to(np.asarray(q, dtype=float), (n,)).copy()
         if (q <= 0).any() or not np.isfinite(q).all():
             raise PrimitiveError(f"smooth: q must be positive finite spectral densities, got {q}")
-    _, (xs, vel_std) = _run(t, y, dim, r, q, True)
+    _, (xs, vel_std, pos_std) = _run(t, y, dim, r, q, True)
     xs = xs.reshape(T, n, dim)
-    return Smoothed(xs[:, :, 0].copy(), xs[:, :, 1].copy(), xs[:, :, 2].copy(), r, q, model, vel_std)
+    return Smoothed(xs[:, :, 0].copy(), xs[:, :, 1].copy(), xs[:, :, 2].copy(), r, q, model, vel_std, pos_std)

@@ -71,7 +71,7 @@ class StrokeModel:
 
     # grid indices of the analysis (full rate) <-> of the fit grid
     def to_fit(self, i: int) -> int:
-        return int(round(i / self.stride))
+        return min(int(round(i / self.stride)), self.y.shape[0] - 1)
 
     def to_grid(self, k: int) -> int:
         return int(k * self.stride)

@@ -2,21 +2,19 @@
 runtime on DART (planar2, joint space), reproduces the demonstration."""
 from __future__ import annotations
 
-import os
-import sys
 
 import numpy as np
 import pytest
 
-from motorik.primitives import synthetic as ps  # noqa: E402
+from motorik.primitives import synthetic as ps
 
-from motorik.primitives import PrimitiveLibrary  # noqa: E402
-from motorik.primitives.demo_io import Demonstration  # noqa: E402
-from motorik.primitives.parse import parse_demonstration  # noqa: E402
-from motorik.robots import load_robot  # noqa: E402
-from motorik.runtime.runtime import Runtime  # noqa: E402
-from motorik.tasks import load_skill  # noqa: E402
-from motorik.tasks.sequence import sequential_skill  # noqa: E402
+from motorik.primitives import PrimitiveLibrary
+from motorik.primitives.demo_io import Demonstration
+from motorik.primitives.parse import parse_demonstration
+from motorik.robots import load_robot
+from motorik.runtime.runtime import Runtime
+from motorik.tasks import load_skill
+from motorik.tasks.sequence import sequential_skill
 
 
 @pytest.mark.parametrize("graph", ["automaton", "petri"])

@@ -1,39 +1,21 @@
-"""Smoother and segmentation on synthetic demonstrations with known boundaries (issue 7)."""
+"""Smoother and segmentation on synthetic demonstrations with known boundaries (issues 7, 15)."""
 from __future__ import annotations
-
-import os
-import sys
 
 import numpy as np
 import pytest
 
-from motorik.primitives import synthetic as ps  # noqa: E402
-
-from motorik.primitives.segmentation import segment  # noqa: E402
-from motorik.primitives.smoothing import measurement_noise, smooth  # noqa: E402
+from motorik.primitives import synthetic as ps
+from motorik.primitives.scoring import kind_accuracy, score_boundaries
+from motorik.primitives.segmentation import segment
+from motorik.primitives.smoothing import measurement_noise, smooth
 
 TOL = 0.05  # [s] boundary tolerance of the issue's target (F1 >= 0.9 at +-50 ms)
 
 
 def prf(pred, true, tol=TOL):
     """Precision, recall, F1 with one-to-one matching within tol."""
-    used, tp = set(), 0
-    for b in sorted(true):
-        cand = [(abs(p - b), i) for i, p in enumerate(pred) if i not in used and abs(p - b) <= tol]
-        if cand:
-            used.add(min(cand)[1])
-            tp += 1
-    P = tp / len(pred) if pred else float(not true)
-    R = tp / len(true) if true else float(not pred)
-    return P, R, (2 * P * R / (P + R) if P + R else 0.0)
-
-
-def kind_accuracy(segments, truth):
-    ok = 0
-    for s0, s1, kind in truth:
-        mid = 0.5 * (s0 + s1)
-        ok += next((s.kind for s in segments if s.start <= mid <= s.end), None) == kind
-    return ok / len(truth)
+    sc = score_boundaries(pred, true, tol)
+    return sc.precision, sc.recall, sc.f1
 
 
 # ---------------------------------------------------------------- smoother
@@ -90,19 +72,49 @@ SEEDS = range(6)
 
 @pytest.mark.parametrize("coarticulation", [0.0, 0.15])
 def test_multistroke_boundaries(coarticulation):
-    """Strokes separated by rests or overlapping by up to 15 % (co-articulation), 2 mrad noise."""
-    f1s, accs = [], []
+    """Minimum-jerk strokes separated by rests or overlapping by up to 15 % (co-articulation),
+    2 mrad noise. One such stroke is a primitive of a few basis functions: with that stated
+    capacity every junction is needed; with the default capacity (20, enough for a
+    handwritten letter) one primitive bridges two overlapping reaches, and only the rests
+    remain (and nothing inside a stroke is cut)."""
+    f1s, accs, rest_recall, precision = [], [], [], []
     for seed in SEEDS:
         d = ps.multistroke(seed, coarticulation=coarticulation)
-        seg = segment(d.t, d.y)
+        seg = segment(d.t, d.y, capacity=8)
         f1s.append(prf([b.t for b in seg.boundaries], d.boundaries)[2])
         accs.append(kind_accuracy(seg.segments, d.segments))
         assert all(0.0 <= b.confidence <= 1.0 for b in seg.boundaries)
         assert seg.segments[0].i0 == 0 and seg.segments[-1].i1 == d.t.size - 1
         assert all(a.i1 == b.i0 for a, b in zip(seg.segments, seg.segments[1:]))
+        wide = segment(d.t, d.y)
+        rests = d.boundaries[0::2]  # the generator alternates rest, overlap, rest, overlap
+        rest_recall.append(score_boundaries([b.t for b in wide.boundaries], rests, TOL).tp / len(rests))
+        precision.append(score_boundaries([b.t for b in wide.boundaries], d.boundaries, TOL).precision)
     # target of the issue: F1 >= 0.9 at +-50 ms (median over 6 seeds, and the worst seed >= 0.75)
     assert np.median(f1s) >= 0.9 and min(f1s) >= 0.75, f1s
     assert np.mean(accs) == 1.0
+    assert min(rest_recall) == 1.0 and min(precision) == 1.0, (rest_recall, precision)
+
+
+def test_a_shallow_speed_dip_inside_a_stroke_is_no_boundary():
+    """Issue 15: one stroke whose speed dips to an eighth of its peak mid-way (two minimum-jerk
+    halves overlapping by 14 %, as a hand slows for a sharp bend) stays one segment: one
+    primitive reproduces it, so the data need no boundary there (the dip alone, by its depth,
+    would make one)."""
+    for seed in range(4):
+        b = ps.Builder(2, y0=[0.0, 0.0])
+        b.stroke([0.3, 0.1], 0.7, dwell=-0.1).stroke([0.1, 0.35], 0.7, dwell=0.0)
+        d = b.build(seed=seed)
+        seg = segment(d.t, d.y)
+        assert seg.boundaries == [], [(x.t, x.cause) for x in seg.boundaries]
+        assert any(not c.kept for c in seg.candidates)  # the dip was a candidate, and was dropped
+        # the same two halves with a rest between are two segments, at the rest
+        b = ps.Builder(2, y0=[0.0, 0.0])
+        b.stroke([0.3, 0.1], 0.7, dwell=0.3).stroke([0.1, 0.35], 0.7, dwell=0.0)
+        d = b.build(seed=seed)
+        seg = segment(d.t, d.y)
+        assert [x.cause for x in seg.boundaries] == ["rest"]
+        assert abs(seg.boundaries[0].t - d.boundaries[0]) <= TOL
 
 
 def test_mixed_discrete_rhythmic_boundaries_and_kinds():
@@ -163,7 +175,7 @@ def test_non_uniform_sampling_gives_the_same_boundaries():
     rng = np.random.default_rng(7)
     keep = np.sort(rng.choice(d.t.size, int(0.8 * d.t.size), replace=False))
     keep = np.unique(np.r_[0, keep, d.t.size - 1])
-    seg = segment(d.t[keep], d.y[keep])
+    seg = segment(d.t[keep], d.y[keep], capacity=8)
     assert prf([b.t for b in seg.boundaries], d.boundaries)[2] >= 0.75
 
 

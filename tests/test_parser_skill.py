@@ -4,18 +4,17 @@ from __future__ import annotations
 import ast
 import json
 import os
-import sys
 
 import numpy as np
 import pytest
 
-from motorik.primitives import synthetic as ps  # noqa: E402
+from motorik.primitives import synthetic as ps
 
-from motorik.primitives import DiscreteDMP, PrimitiveError, PrimitiveLibrary, RhythmicDMP  # noqa: E402
-from motorik.primitives.demo_io import Demonstration  # noqa: E402
-from motorik.primitives.parse import parse_demonstration  # noqa: E402
-from motorik.tasks import load_skill  # noqa: E402
-from motorik.tasks.sequence import replay_kinematic, sequential_skill  # noqa: E402
+from motorik.primitives import DiscreteDMP, PrimitiveError, PrimitiveLibrary, RhythmicDMP
+from motorik.primitives.demo_io import Demonstration
+from motorik.primitives.parse import parse_demonstration
+from motorik.tasks import load_skill
+from motorik.tasks.sequence import replay_kinematic, sequential_skill
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
