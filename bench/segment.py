@@ -69,11 +69,9 @@ def kind_accuracy(segments, truth) -> float:
 
 def reproduction_rmse(d, parsed, tmp) -> float:
     sk = sequential_skill(parsed.sequence, name="bench", out_dir=tmp)
-    i0 = int(np.searchsorted(d.t, sk.t0))
     dt = float(d.t[1] - d.t[0])
-    _, yr, _ = replay_kinematic(sk.skill, parsed.segmentation.y[i0], dt, float(d.t[-1] - d.t[i0]))
-    n = min(len(yr), len(d.t) - i0)
-    return float(np.sqrt(np.mean((yr[:n] - d.clean[i0 : i0 + n]) ** 2)))
+    _, yr, _ = replay_kinematic(sk.skill, parsed.segmentation.y[0], dt, sk.duration + 10 * dt)
+    return float(np.sqrt(np.mean((yr[: d.t.size] - d.clean) ** 2)))
 
 
 def ruptures_boundaries(d, sm, k: int | None) -> list[float]:

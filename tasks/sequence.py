@@ -1,11 +1,20 @@
-"""A sequential skill from a parsed demonstration (proposal 2.3.1, Fig. 2.3).
+"""A sequential skill from a parsed demonstration (proposal 2.3.1, Fig. 2.3), with its timing.
 
 One mode (hybrid automaton, the default) or one place (Petri net) per segment, each holding
 that segment's primitive; the transition to the next one fires on the primitive's phase
 (discrete: ``phase >= switch_k``, a learnable parameter initialised at 1.0, the nominal end:
 lowering it is the co-articulation of Fig. 2.3) or, for a rhythm, whose phase repeats every
-cycle, after the segment's duration in the mode. The last primitive stays active in a final
-mode ``end`` (it converges to its goal).
+cycle, after the segment's movement time in the mode.
+
+The demonstration's rests are kept as *hold modes* with durations: ``hold_start`` before the
+first movement (as long as the demonstration's leading rest), ``<step>_hold`` after a
+movement that the demonstration followed by a rest (until the next movement's onset), and
+``hold_end`` after the last one (its trailing rest), which leads to the final mode ``end``
+that keeps holding. A hold mode's primitive is an inline zero-forcing DMP to where the
+demonstration rested, left on ``timeout``. So the skill, started at the demonstration's first
+sample, runs on the demonstration's own clock: leading rest + every movement's duration +
+every rest = the demonstration's duration, and a run overlays the demonstration without a
+shift.
 
 The primitives are written as files next to the skill (``<dir>/<skill>_primitives/*.json``,
 :func:`motorik.primitives.save_primitive`) and referenced with ``file:`` plus explicit
@@ -32,6 +41,8 @@ from .snapshot import Snapshot
 
 __all__ = ["SequentialSkill", "sequential_skill", "replay_kinematic"]
 
+_MIN_HOLD = 1e-3  # [s] a rest shorter than this (a co-articulated junction) gets no hold mode
+
 
 @dataclass
 class SequentialSkill:
@@ -48,8 +59,10 @@ class SequentialSkill:
     files : list of str
         Primitive files written.
     t0 : float
-        Onset [s] of the first movement in the demonstration: the skill starts there (the
-        rest before it is not part of the skill).
+        Time [s] in the demonstration where the skill starts: its first sample (the leading
+        rest is the skill's ``hold_start`` mode).
+    duration : float
+        Nominal duration [s] of the skill up to its final mode: the demonstration's.
     """
 
     text: str
@@ -57,6 +70,7 @@ class SequentialSkill:
     skill: Any
     files: list[str] = field(default_factory=list)
     t0: float = 0.0
+    duration: float = 0.0
 
 
 def _vec(x) -> list[float]:
@@ -71,8 +85,11 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
     Parameters
     ----------
     steps : sequence of (primitive name, segment, DMP, reused) tuples
-        As :attr:`motorik.primitives.parse.ParsedDemo.sequence`; ``segment`` needs
-        ``onset`` and ``offset`` [s] (its movement). The DMP is saved as this step's file.
+        As :attr:`motorik.primitives.parse.ParsedDemo.sequence`; ``segment`` has ``start``
+        and ``end`` [s] (its stretch of the demonstration: the first segment's start is the
+        demonstration's start, the last one's end its end), ``onset`` and ``offset`` [s] (its
+        movement) and ``y_offset`` (n,) (where its movement ended). The DMP is saved as this
+        step's file.
     name : str
         Skill name (also the stem of the primitive folder).
     robot : str
@@ -110,10 +127,24 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
         raise SkillError(f"sequential_skill: {len(joints)} joint indices for {n}-dimensional primitives")
     primitives: dict[str, dict] = {}
     learnable: dict[str, dict] = {}
-    names: list[str] = []
+    names: list[str] = []  # modes / places in order
+    actives: list[str] = []  # the primitive each one holds
     files: list[str] = []
-    guards: list[dict] = []
-    onsets = [float(getattr(st[1], "onset", np.nan)) for st in steps]
+    guards: list[Any] = []
+    segs = [st[1] for st in steps]
+    onsets = [float(getattr(sg, "onset", sg.start)) for sg in segs]
+    offsets = [float(getattr(sg, "offset", sg.end)) for sg in segs]
+    t_start, t_end = float(segs[0].start), float(segs[-1].end)
+
+    def hold(mode: str, goal, duration: float) -> None:
+        """A mode that holds ``goal`` for ``duration`` [s] (a rest of the demonstration)."""
+        primitives[mode] = {"joints": joints, "discrete": {"goal": _vec(goal), "duration": round(max(duration, 1e-3), 6)}}
+        names.append(mode)
+        actives.append(mode)
+        guards.append({"timeout": round(duration, 6)})
+
+    if onsets[0] - t_start > _MIN_HOLD:  # the first primitive starts where the hand rested
+        hold("hold_start", steps[0][2].y0, onsets[0] - t_start)
     for k, (lib_name, seg, dmp, reused) in enumerate(steps, start=1):
         pname = f"s{k:02d}_{lib_name}".replace(".", "_")
         rel = f"{prim_dir_rel}/{pname}.json"
@@ -121,30 +152,24 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
         save_primitive(path, dmp)
         files.append(path)
         rhythmic = isinstance(dmp, RhythmicDMP)
-        entry = {"file": rel, "joints": joints, "goal": _vec(dmp.g),
-                 "duration": float(dmp.period if rhythmic else dmp.tau)}
-        primitives[pname] = entry
+        primitives[pname] = {"file": rel, "joints": joints, "goal": _vec(dmp.g),
+                             "duration": float(dmp.period if rhythmic else dmp.tau)}
         names.append(pname)
-        move = float(seg.offset - seg.onset) if hasattr(seg, "offset") else float(seg.duration)
-        # time from this movement's onset to the next one's: the movement, then a rest
-        span = onsets[k] - onsets[k - 1] if k < len(steps) and np.isfinite(onsets[k]) else move
-        if rhythmic:  # the phase repeats each cycle: switch after the movement's duration,
+        actives.append(pname)
+        move = offsets[k - 1] - onsets[k - 1]
+        if rhythmic:  # the phase repeats each cycle: leave after the movement's time
             guards.append({"timeout": round(move, 6)})
-            y_end = getattr(seg, "y_offset", None)
-            if y_end is not None and span - move > 0.05:  # then come to rest where the demonstration did
-                sname = f"{pname}_settle"
-                settle = max(span - move, 0.1)
-                primitives[sname] = {"joints": joints, "discrete": {"goal": _vec(y_end), "duration": round(settle, 6)}}
-                names.append(sname)
-                guards.append({"phase": {sname: 1.0}})
-            continue
-        sw = f"switch_{k}"
-        learnable[sw] = {"init": float(switch), "low": 0.5, "high": 1.0}
-        rest = span - float(dmp.tau)
-        if rest > 1e-3:  # wait out the demonstrated rest at the goal
-            guards.append(f"phase('{pname}') >= {sw} and time_in_mode >= {sw} * {float(dmp.tau):.6g} + {rest:.6g}")
         else:
+            sw = f"switch_{k}"
+            learnable[sw] = {"init": float(switch), "low": 0.5, "high": 1.0}
             guards.append({"phase": {pname: sw}})
+        # the rest after this movement: until the next onset, or the demonstration's end
+        gap = (onsets[k] if k < len(steps) else t_end) - offsets[k - 1]
+        y_rest = getattr(seg, "y_offset", None)
+        if y_rest is None:
+            y_rest = dmp.g
+        if gap > _MIN_HOLD:
+            hold(f"{pname}_hold" if k < len(steps) else "hold_end", y_rest, gap)
     spec: dict[str, Any] = {
         "skill": name,
         "robot": robot,
@@ -155,22 +180,22 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
     spec["primitives"] = primitives
     if graph == "automaton":
         modes: dict[str, dict] = {}
-        for k, pname in enumerate(names):
+        for k, mode in enumerate(names):
             nxt = names[k + 1] if k + 1 < len(names) else "end"
-            modes[pname] = {"active": [pname], "exits": [{"to": nxt, "when": guards[k]}]}
-        modes["end"] = {"active": [names[-1]], "final": True}
+            modes[mode] = {"active": [actives[k]], "exits": [{"to": nxt, "when": guards[k]}]}
+        modes["end"] = {"active": [actives[-1]], "final": True}
         spec["automaton"] = {"start": names[0], "modes": modes}
     else:
-        places = {pname: {"active": pname} for pname in names}
-        places["end"] = {"active": names[-1]}
+        places = {mode: {"active": actives[k]} for k, mode in enumerate(names)}
+        places["end"] = {"active": actives[-1]}
         transitions = {}
-        for k, pname in enumerate(names):
+        for k, mode in enumerate(names):
             nxt = names[k + 1] if k + 1 < len(names) else "end"
-            transitions[f"after_{pname}"] = {"in": pname, "out": nxt, "when": guards[k]}
+            transitions[f"after_{mode}"] = {"in": mode, "out": nxt, "when": guards[k]}
         spec["petri"] = {"places": places, "marking": [names[0]], "transitions": transitions, "final": ["end"]}
     text = yaml.safe_dump(spec, sort_keys=False, default_flow_style=None, width=120)
     skill = loads_skill(text, name=os.path.join(out_dir, f"{name}.yaml"), base_dir=out_dir)
-    return SequentialSkill(text, spec, skill, files, float(onsets[0]) if np.isfinite(onsets[0]) else 0.0)
+    return SequentialSkill(text, spec, skill, files, t_start, t_end - t_start)
 
 
 def replay_kinematic(skill, y0, dt: float, duration: float, yd0=None) -> tuple[np.ndarray, np.ndarray, list[str]]:

@@ -25,12 +25,14 @@ def _demo(d, names=None):
 
 
 def _replay_rmse(d, parsed, sk):
-    """Step the emitted skill's graph and primitives kinematically; RMSE against the clean demo."""
-    i0 = int(np.searchsorted(d.t, sk.t0))
+    """Step the emitted skill's graph and primitives kinematically from the demonstration's
+    first sample, on its clock (no shift, rests included); RMSE against the clean demo."""
+    assert sk.t0 == d.t[0] and sk.duration == pytest.approx(d.t[-1] - d.t[0])
     dt = float(d.t[1] - d.t[0])
-    _, yr, labels = replay_kinematic(sk.skill, parsed.segmentation.y[i0], dt, float(d.t[-1] - d.t[i0]))
-    n = min(len(yr), d.t.size - i0)
-    return float(np.sqrt(np.mean((yr[:n] - d.clean[i0 : i0 + n]) ** 2))), labels
+    # a few ticks past the end: each mode switch happens on the tick after its guard holds
+    _, yr, labels = replay_kinematic(sk.skill, parsed.segmentation.y[0], dt, sk.duration + 10 * dt)
+    n = d.t.size
+    return float(np.sqrt(np.mean((yr[:n] - d.clean) ** 2))), labels
 
 
 def _repeat_demo(seed=0):
@@ -238,3 +240,27 @@ def test_parser_modules_respect_the_layering():
         assert imps <= allowed_prim, (f, imps - allowed_prim)
     imps = _imports(os.path.join(ROOT, "tasks", "sequence.py"))
     assert imps <= {"__future__", "os", "dataclasses", "typing", "numpy", "yaml", "motorik.primitives"}, imps
+
+
+def test_emitted_skill_keeps_the_rests_and_the_timing(tmp_path):
+    """Issue 15: a joint-space demonstration of three recorded strokes with a leading rest
+    (0.83 s), rests between and a trailing rest. The skill holds for each rest (hold modes
+    with durations), lasts as long as the demonstration, and its replay overlays the
+    demonstration on the demonstration's own clock (no shift)."""
+    from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+
+    strokes = [lasa_stroke(name, 2, scale=0.008) for name in ("Angle", "Sshape", "Leaf_1")]
+    d = stroke_sequence(strokes, join="rest", rest=(0.4, 0.7), lead=0.83, tail=0.6, seed=3)
+    parsed = parse_demonstration(_demo(d, ("joint1", "joint2")), PrimitiveLibrary(tmp_path / "lib"), 0.15)
+    assert len(parsed.items) == 3
+    sk = sequential_skill(parsed.sequence, name="three", robot="planar2", out_dir=tmp_path, joints=(0, 1))
+    rmse, labels = _replay_rmse(d, parsed, sk)
+    # measured 3e-4 rad; without the leading hold the replay runs 0.83 s early: 0.098 rad
+    assert rmse < 1e-2, rmse
+    modes = list(sk.spec["automaton"]["modes"])
+    assert modes[0] == "hold_start" and modes[-2:] == ["hold_end", "end"]
+    assert sum(m.endswith("_hold") for m in modes) == 2
+    lead = sk.spec["automaton"]["modes"]["hold_start"]["exits"][0]["when"]["timeout"]
+    # the smoothed speed rises a little before the recorded onset (the RTS smoother looks ahead)
+    assert lead == pytest.approx(0.83, abs=0.1)
+    assert labels[d.t.size - 1] == "hold_end" and labels[-1] == "end"
