@@ -52,6 +52,9 @@ class RobotModel:
         self.q_upper = np.array(model.upperPositionLimit, dtype=float)
         self.qd_max = np.array(model.velocityLimit, dtype=float)  # [rad/s]
         self.tau_max = np.array(model.effortLimit, dtype=float)  # [N m] or [N]
+        # [rad/s²] deceleration each joint can count on to stop before a position limit
+        # (the catalogue's; None = the runtime's default)
+        self.qdd_brake: np.ndarray | None = None
         self.q_rest = self._default_rest()
         self._zero = np.zeros(self.nv)
         self._lower = np.tril_indices(self.nv, -1)
@@ -110,19 +113,10 @@ class RobotModel:
         q, _ = self._check_state(q)
         return pin.computeGeneralizedGravity(self.pin_model, self.data, q).copy()
 
-    def coriolis(self, q, qd) -> np.ndarray:
-        """Coriolis and centrifugal torques ``C(q, q̇) q̇``, shape ``(nv,)``."""
-        return self.nonlinear_effects(q, qd) - self.gravity(q)
-
     def forward_dynamics(self, q, qd, u) -> np.ndarray:
         """``q̈ = M⁻¹ (u − C q̇ − G)`` by the articulated-body algorithm, shape ``(nv,)``."""
         q, qd = self._check_state(q, qd)
         return pin.aba(self.pin_model, self.data, q, qd, np.asarray(u, dtype=float)).copy()
-
-    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
-        """``u = M q̈ + C q̇ + G`` by RNEA, shape ``(nv,)``."""
-        q, qd = self._check_state(q, qd)
-        return pin.rnea(self.pin_model, self.data, q, qd, np.asarray(qdd, dtype=float)).copy()
 
     def frame_position(self, q, frame: str) -> np.ndarray:
         """World position of ``frame``'s origin, shape ``(3,)`` [m]."""

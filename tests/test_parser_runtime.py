@@ -11,7 +11,7 @@ from motorik.primitives.demo_io import Demonstration
 from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
 from motorik.primitives.parse import parse_demonstration
 from motorik.robots import load_robot
-from motorik.runtime.runtime import Runtime
+from motorik.runtime.loop.tick import Runtime
 from motorik.tasks import load_skill
 from motorik.tasks.sequence import sequential_skill
 
