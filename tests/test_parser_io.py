@@ -196,3 +196,105 @@ def test_mcap_reader_errors(tmp_path):
             log.write(ch, json.dumps(rec).encode(), log.log_time(0.01 * k))
     with pytest.raises(PrimitiveError, match="not strictly increasing at sample 3"):
         read_mcap_demonstration(back)
+
+
+JOINT_STATE_MSGDEF = """std_msgs/Header header
+string[] name
+float64[] position
+float64[] velocity
+float64[] effort
+================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+"""
+
+
+def _ros2_joint_states(path, t, q, names, t0_ns=1_700_000_000_000_000_000, extra_topic=True):
+    """A real ROS 2 MCAP (CDR, ros2msg schemas) written by mcap-ros2-support's writer."""
+    from mcap_ros2.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        js = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE_MSGDEF)
+        if extra_topic:
+            st = w.register_msgdef("std_msgs/msg/String", "string data\n")
+        for k, (ti, qi) in enumerate(zip(t, q)):
+            ns = t0_ns + int(round(ti * 1e9))
+            stamp = {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
+            w.write_message("/joint_states", js, {"header": {"stamp": stamp, "frame_id": ""}, "name": list(names),
+                                                  "position": [float(v) for v in qi], "velocity": [], "effort": []},
+                            log_time=ns + 2_000_000, publish_time=ns)  # logged 2 ms after the stamp
+            if extra_topic and k % 50 == 0:
+                w.write_message("/chatter", st, {"data": "hello"}, log_time=ns, publish_time=ns)
+        w.finish()
+
+
+def test_ros2_joint_state_mcap_is_a_demonstration(tmp_path):
+    """sensor_msgs/JointState in CDR (a ROS 2 bag): positions, joint names from the messages,
+    time from the log time or the header stamp; then segmented like any demonstration."""
+    from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+
+    strokes = [lasa_stroke(n, 1, scale=0.008) for n in ("Angle", "Sshape")]
+    d = stroke_sequence(strokes, join="rest", rest=(0.5, 0.5), seed=1)
+    path = tmp_path / "bag.mcap"
+    _ros2_joint_states(path, d.t, d.y, ("shoulder", "elbow"))
+    demo = read_mcap_demonstration(path, topic="/joint_states")
+    assert demo.names == ("shoulder", "elbow")
+    np.testing.assert_allclose(demo.y, d.y)
+    np.testing.assert_allclose(demo.t, d.t - d.t[0], atol=2e-9)
+    by_stamp = read_mcap_demonstration(path, topic="/joint_states", field="position", time_field="header.stamp")
+    np.testing.assert_allclose(by_stamp.t, demo.t, atol=2e-9)
+    one = read_mcap_demonstration(path, topic="/joint_states", field="position[1]")
+    assert one.names == ("position[1]",) and np.array_equal(one.y[:, 0], demo.y[:, 1])
+    seg = segment(demo.t, demo.y)
+    assert [b.cause for b in seg.boundaries] == ["rest"] and abs(seg.boundaries[0].t - d.boundaries[0]) < 0.3
+
+
+def test_json_mcap_topic_by_field_path(tmp_path):
+    """A foreign MCAP with JSON messages: positions by comma-separated field paths."""
+    from mcap.writer import Writer
+
+    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+
+    path = tmp_path / "poses.mcap"
+    t = np.arange(0, 2, 0.01)
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema("Pose", "jsonschema", b"{}")
+        cid = w.register_channel("/hand/pose", "json", sid)
+        for ti in t:
+            msg = {"stamp": float(ti), "pose": {"position": {"x": np.sin(ti), "y": np.cos(ti), "z": 0.5}}}
+            w.add_message(cid, log_time=int(ti * 1e9), data=json.dumps(msg).encode(), publish_time=int(ti * 1e9))
+        w.finish()
+    d = read_mcap_demonstration(path, topic="/hand/pose", field="pose.position.x, pose.position.y", time_field="stamp")
+    assert d.names == ("pose.position.x", "pose.position.y")
+    np.testing.assert_allclose(d.y, np.c_[np.sin(t), np.cos(t)])
+    np.testing.assert_allclose(d.t, t)
+
+
+def test_foreign_mcap_errors_name_topic_message_and_field(tmp_path):
+    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.errors import WireError
+
+    t = np.arange(0, 1, 0.01)
+    path = tmp_path / "bag.mcap"
+    _ros2_joint_states(path, t, np.c_[t, t], ("a", "b"))
+    with pytest.raises(WireError, match=r"no state records.*its topics are /chatter, /joint_states: pass topic= and field="):
+        read_mcap_demonstration(path)
+    with pytest.raises(WireError, match=r"no messages on topic /nope; its topics are /chatter, /joint_states"):
+        read_mcap_demonstration(path, topic="/nope", field="x")
+    with pytest.raises(WireError, match=r"message 0 on /joint_states: field 'positon': no field 'positon' \(it has .*position"):
+        read_mcap_demonstration(path, topic="/joint_states", field="positon")
+    with pytest.raises(WireError, match=r"message 0 on /joint_states: field 'name'.*'a' is not a number"):
+        read_mcap_demonstration(path, topic="/joint_states", field="name")
+    with pytest.raises(WireError, match=r"carries 'std_msgs/msg/String' messages; pass field="):
+        read_mcap_demonstration(path, topic="/chatter")
+    with pytest.raises(WireError, match=r"field 'position\[x\]': index \[x\] is not an integer"):
+        read_mcap_demonstration(path, topic="/joint_states", field="position[x]")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import os
 
 import numpy as np
@@ -264,3 +265,42 @@ def test_emitted_skill_keeps_the_rests_and_the_timing(tmp_path):
     # the smoothed speed rises a little before the recorded onset (the RTS smoother looks ahead)
     assert lead == pytest.approx(0.83, abs=0.1)
     assert labels[d.t.size - 1] == "hold_end" and labels[-1] == "end"
+
+
+def test_cli_segment_help_documents_the_csv_layout(tmp_path, capsys):
+    """`motorik segment --help` shows the CSV layout with an example, and the example is what
+    the reader accepts."""
+    from motorik.primitives.demo_io import read_csv
+    from motorik.runtime.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["segment", "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert "t,<joint or axis name>" in text and "--topic" in text and "sensor_msgs/msg/JointState" in text
+    example = [ln.strip() for ln in text.splitlines() if re.match(r"^ {12}(t,|[0-9])", ln)]
+    path = tmp_path / "example.csv"
+    path.write_text("\n".join(example) + "\n")
+    demo = read_csv(path)
+    assert demo.names == ("joint1", "joint2") and demo.y.shape == (3, 2)
+
+
+def test_cli_segment_ros2_bag(tmp_path):
+    """A ROS 2 MCAP (sensor_msgs/JointState in CDR) parsed by `motorik segment --topic`; the
+    joint names in the messages select the robot's joints."""
+    from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+    from motorik.runtime.cli import main
+    from test_parser_io import _ros2_joint_states
+
+    strokes = [lasa_stroke(n, 0, scale=0.008) for n in ("Angle", "Sshape")]
+    d = stroke_sequence(strokes, join="rest", rest=(0.5, 0.5), y0=[0.3, -0.4], seed=2)
+    bag = tmp_path / "bag.mcap"
+    _ros2_joint_states(bag, d.t, d.y, ("joint1", "joint2"))
+    js = tmp_path / "b.json"
+    rc = main(["segment", str(bag), "--topic", "/joint_states", "--robot", "planar2", "--library", str(tmp_path / "lib"),
+               "--out", str(tmp_path / "s.yaml"), "--boundaries", str(js)])
+    assert rc == 0
+    rows = json.loads(js.read_text())
+    assert [r["kind"] for r in rows] == ["discrete", "discrete"]
+    assert abs(rows[1]["start"] - (d.boundaries[0] - d.t[0])) <= 0.3  # inside the 0.5 s rest
+    assert load_skill(tmp_path / "s.yaml").robot == "planar2"

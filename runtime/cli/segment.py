@@ -1,10 +1,12 @@
 """`motorik segment DEMO --library DIR --out SKILL.yaml`: parse a demonstration into a skill.
 
-DEMO is a CSV (header ``t,<channel>,...``), an NPZ (``t``, ``y``, optional ``names``) or a
-motorik MCAP log (its state channel). The demonstration is smoothed, segmented into discrete
-and rhythmic primitives (proposal 2.3.1.2), each segment is fitted by a DMP and matched
-against the library in DIR (reused, or added when novel), and the sequence is written as a
-sequential skill (hybrid automaton, or ``--graph petri``) with its primitive files next to it.
+DEMO is a CSV (header ``t,<channel>,...``), an NPZ (``t``, ``y``, optional ``names``), a
+motorik MCAP log (its state channel) or any MCAP file (``--topic`` and ``--field``: JSON or
+ROS 2 messages, e.g. ``sensor_msgs/msg/JointState``). The demonstration is smoothed,
+segmented into discrete and rhythmic primitives (proposal 2.3.1.2), each segment is fitted by
+a DMP and matched against the library in DIR (reused, or added when novel), and the sequence
+is written as a sequential skill (hybrid automaton, or ``--graph petri``) with its primitive
+files next to it; the skill keeps the demonstration's timing (its rests are hold modes).
 
 ``--robot NAME`` checks the channel names against the robot's joints (they select the joint
 indices of the skill) and the values against its joint limits (units: radians / metres).
@@ -25,8 +27,38 @@ import sys
 import numpy as np
 
 
+EPILOG = """demonstration formats:
+  CSV   a header row 't,<joint or axis name>,...', then one row per sample: time [s]
+        (strictly increasing; uniform or not) and one position per channel [rad or m].
+        Blank lines and lines starting with '#' are skipped. Example (planar2's joints):
+
+            t,joint1,joint2
+            0.000,0.300,-0.400
+            0.004,0.300,-0.400
+            0.008,0.301,-0.399
+
+        Missing cells (empty or nan) are refused unless --max-gap N lets runs of at most N
+        be interpolated; every error names file:line:column.
+  NPZ   numpy.savez with arrays t (T,) [s] and y (T, n), optional names (n,).
+  MCAP  a motorik log: its motorik/<robot>/state channel (joint names from its metadata);
+        any other MCAP: --topic TOPIC and --field PATH (dotted names, [i] or [a:b], several
+        comma-separated; JSON or ROS 2 CDR messages). A sensor_msgs/msg/JointState topic
+        needs no --field and names the channels by the messages' joint names:
+
+            motorik segment bag.mcap --topic /joint_states --library lib --out skill.yaml
+            motorik segment hand.mcap --topic /hand/pose --field pose.position.x,pose.position.y ...
+
+        Time is the log time, or --time-field (e.g. header.stamp), from the first message.
+"""
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("demo", metavar="DEMO", help="demonstration: .csv, .npz or a motorik .mcap log")
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
+    parser.add_argument("demo", metavar="DEMO", help="demonstration: .csv, .npz or .mcap (see below)")
+    parser.add_argument("--topic", metavar="TOPIC", help="MCAP: the topic holding the positions (default: motorik's state channel)")
+    parser.add_argument("--field", metavar="PATH", help="MCAP: field path(s) of the positions in the topic's messages")
+    parser.add_argument("--time-field", metavar="PATH", help="MCAP: field path of a time stamp (default: the log time)")
     parser.add_argument("--library", required=True, metavar="DIR", help="primitive library directory (created if missing)")
     parser.add_argument("--out", required=True, metavar="SKILL.yaml", help="skill file to write")
     parser.add_argument("--plot", metavar="PNG", help="figure: demonstration, boundaries, reproduction")
@@ -40,18 +72,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-duration", type=float, default=0.15, metavar="S", help="shortest segment [s]")
 
 
-def _read(path: str, robot: str | None, max_gap: int):
+def _read(args):
     from motorik.primitives import PrimitiveError
     from motorik.primitives.demo_io import read_demonstration
 
+    path = args.demo
     ext = os.path.splitext(path)[1].lower()
     if ext == ".mcap":
         from motorik.runtime.io.demo_mcap import read_mcap_demonstration
 
-        return read_mcap_demonstration(path, robot=robot)
+        return read_mcap_demonstration(path, robot=args.robot, topic=args.topic, field=args.field,
+                                       time_field=args.time_field)
+    if args.topic or args.field or args.time_field:
+        raise PrimitiveError(f"{path}: --topic/--field/--time-field apply to MCAP files; expected a .mcap file")
     if not os.path.exists(path):
         raise PrimitiveError(f"{path}: no such file")
-    return read_demonstration(path, max_gap=max_gap)
+    return read_demonstration(path, max_gap=args.max_gap)
 
 
 def _check_robot(demo, robot_name: str):
@@ -90,14 +126,12 @@ def _plot(path: str, demo, parsed, sk, command: str) -> None:
     from motorik.tasks.sequence import replay_kinematic
 
     seg = parsed.segmentation
-    t0 = sk.t0 if sk is not None else float(demo.t[0])
     fig, axes = plt.subplots(demo.n_dims, 1, figsize=(10, 2.2 * demo.n_dims + 0.8), sharex=True, squeeze=False)
     rep = None
-    if sk is not None:
-        i0 = int(np.searchsorted(demo.t, t0))
+    if sk is not None:  # the skill runs on the demonstration's clock from its first sample
         dt = float(np.median(np.diff(demo.t)))
-        tr, yr, _ = replay_kinematic(sk.skill, seg.y[i0], dt, float(demo.t[-1] - demo.t[i0]))
-        rep = (tr + demo.t[i0], yr)
+        tr, yr, _ = replay_kinematic(sk.skill, seg.y[0], dt, sk.duration)
+        rep = (tr + sk.t0, yr)
     colors = {"discrete": "tab:blue", "rhythmic": "tab:orange"}
     for j, ax in enumerate(axes[:, 0]):
         ax.plot(demo.t, demo.y[:, j], ".", ms=1.5, color="0.6", label="demonstration")
@@ -123,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     from motorik.primitives.parse import parse_demonstration
     from motorik.tasks.sequence import sequential_skill
 
-    demo = _read(args.demo, args.robot, args.max_gap)
+    demo = _read(args)
     joints = _check_robot(demo, args.robot) if args.robot else None
     library = PrimitiveLibrary(args.library)
     parsed = parse_demonstration(demo, library, args.threshold, min_duration=args.min_duration)
