@@ -1,9 +1,20 @@
 """Benchmark: motorik.primitives.DiscreteDMP vs movement_primitives.dmp.DMP.
 
-Same demonstrations (minimum-jerk reaches, 1000 samples at 1 ms, 1-DOF and 7-DOF), 50 basis
-functions per dimension. Measures fit time, rollout time per step, step() time, reproduction
-RMSE (rollout at the demo's 1 ms step vs. the demo), and a batch of 100 rollouts vs. 100
-single ones. Prints medians (and min..max) of several runs and the ratio motorik / peer.
+Part 1, imitation of real human movement (issue 15): fitting 50 basis functions per dimension
+to 1000 samples of recorded handwriting, 2-D (each of the 30 LASA letters, demonstration 0)
+and 7-D (the x/y channels of four letters side by side, 10 combinations), in one run: fit time
+of each library (medians over repeats), the ratio motorik / peer per demo, and the
+reproduction RMSE of each (rollout at the demo's step vs. the demo). motorik's fit is timed
+"cold" (its per-length design cache cleared before every fit: what fitting demos of new
+lengths costs) and "warm" (a second demo of the same length: what a library of same-length
+demos or a re-fit costs).
+
+Part 2, the same demonstrations for both (minimum-jerk reaches, 1000 samples at 1 ms, 1-DOF
+and 7-DOF): rollout time per step, step() time, reproduction RMSE, and a batch of 100
+rollouts vs. 100 single ones.
+
+Prints medians (and min..max, or p10/p90 over demos) and the ratio motorik / peer measured in
+the same run. Timing with OPENBLAS_NUM_THREADS=1.
 
     .venv/bin/python bench/dmp.py [--repeats 7] [--no-plot]
 """
@@ -20,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from motorik.primitives import DiscreteDMP
+from motorik.primitives.imitation import trajectory_design
 
 N_SAMPLES, DT, N_BASIS, BATCH = 1000, 1e-3, 50, 100
 
@@ -46,7 +58,8 @@ def timed(fn, repeats: int, inner: int = 1):
 def peer_fit(t, y):
     from movement_primitives.dmp import DMP
 
-    d = DMP(y.shape[1], execution_time=float(t[-1]), dt=DT, n_weights_per_dim=N_BASIS)
+    # the peer integrates at its dt: the demo's own step, so that its rollout has the demo's samples
+    d = DMP(y.shape[1], execution_time=float(t[-1]), dt=float(t[1] - t[0]), n_weights_per_dim=N_BASIS)
     d.imitate(t, y)
     d.configure(start_y=y[0], goal_y=y[-1])
     return d
@@ -76,6 +89,71 @@ def fmt(x, unit):
     return f"{x[0] * scale:9.3f} ({x[1] * scale:.3g}..{x[2] * scale:.3g})"
 
 
+def real_demos():
+    """(label, t (1000,), y (1000, n)): 2-D LASA letters and 7-D side-by-side combinations."""
+    from motorik.primitives.handwriting import _raw, lasa_shapes
+
+    def resampled(name, k=0):
+        t, p = _raw(name, k)
+        t = t - t[0]
+        tu = np.linspace(0.0, t[-1], N_SAMPLES)
+        return tu, np.stack([np.interp(tu, t, c) for c in (p / 100.0).T], axis=1)  # [dm]: O(0.4)
+
+    shapes = lasa_shapes()
+    out2 = [(f"2-D {name}", *resampled(name)) for name in shapes]
+    rng = np.random.default_rng(0)
+    out7 = []
+    for c in range(10):
+        names = rng.choice(shapes, 4, replace=False)
+        parts = [resampled(nm) for nm in names]
+        t = parts[0][0]  # one clock: every letter resampled to 1000 samples over the first's duration
+        y = np.concatenate([p[1] for p in parts], axis=1)[:, :7]
+        out7.append((f"7-D {'+'.join(names)}", t, y))
+    return out2, out7
+
+
+def fit_real(R: int) -> list[dict]:
+    """Fit times and RMSEs of both libraries on the real demos (Part 1)."""
+    rows = []
+    out2, out7 = real_demos()
+    for label, t, y in out2 + out7:
+        def cold():
+            trajectory_design.cache_clear()
+            return DiscreteDMP.fit(t, y, n_basis=N_BASIS)
+
+        f_cold = timed(cold, R, 3)
+        f_warm = timed(lambda: DiscreteDMP.fit(t, y, n_basis=N_BASIS), R, 3)
+        f_peer = timed(lambda: peer_fit(t, y), R, 3)
+        dt = float(t[1] - t[0])
+        e_own = rmse(f_warm[3].rollout(dt=dt, duration=float(t[-1])).y[: len(y)], y)
+        T_peer, Y_peer = f_peer[3].open_loop()
+        Y_peer = np.column_stack([np.interp(t, np.asarray(T_peer), np.asarray(Y_peer)[:, j]) for j in range(y.shape[1])])
+        e_peer = rmse(Y_peer, y)
+        rows.append({"demo": label, "dims": y.shape[1], "cold": f_cold[0], "warm": f_warm[0], "peer": f_peer[0],
+                     "rmse_own": e_own, "rmse_peer": e_peer})
+    return rows
+
+
+def report_real(rows: list[dict]) -> None:
+    print("Part 1: imitation of recorded handwriting (LASA), 1000 samples, 50 basis functions per dimension;")
+    print("        per demo the median of the repeats; below: median [p10-p90] over demos of the per-demo values")
+    for dims in (2, 7):
+        rs = [r for r in rows if r["dims"] == dims]
+
+        def q(key, scale=1.0):
+            x = np.array([r[key] for r in rs]) * scale
+            return f"{np.median(x):.3g} [{np.percentile(x, 10):.3g}-{np.percentile(x, 90):.3g}]"
+
+        for r in rs:
+            r["ratio_cold"], r["ratio_warm"] = r["cold"] / r["peer"], r["warm"] / r["peer"]
+            r["ratio_rmse"] = r["rmse_own"] / r["rmse_peer"]
+        print(f"  {dims}-D ({len(rs)} demos)  fit [ms]: motorik cold {q('cold', 1e3)}  warm {q('warm', 1e3)}  "
+              f"movement_primitives {q('peer', 1e3)}")
+        print(f"  {dims}-D  ratio motorik / peer: cold {q('ratio_cold')}  warm {q('ratio_warm')}   "
+              f"RMSE: motorik {q('rmse_own')}  peer {q('rmse_peer')}  ratio {q('ratio_rmse')}")
+    print("  target (issue 15): fit ratio <= 0.3 on 2-D and 7-D at equal or better RMSE\n")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
@@ -88,6 +166,8 @@ def main(argv=None) -> int:
     print(f"{platform.machine()}, {platform.processor() or 'cpu'}; demo: minimum jerk, {N_SAMPLES} samples at {DT * 1e3:g} ms, "
           f"{N_BASIS} basis functions, medians (min..max) of {R} runs; peer rollout = open_loop "
           f"(its default rk4-cython step), peer step = DMP.step\n")
+    report_real(fit_real(R))
+    print("Part 2: minimum-jerk reaches, same demo for both")
     rows = []
     plots = {}
     for n in (1, 7):

@@ -7,9 +7,9 @@ import math
 import numpy as np
 
 from .basis import gaussian_basis, gaussian_features
-from . import spring
 from .derivatives import derivatives, is_uniform
 from .errors import PrimitiveError
+from .imitation import trajectory_design
 from .rollout import Rollout
 from .transformation import PHASE_EPS, TransformationSystem, VectorParameter
 from .validation import MIN_SAMPLES, count, demonstration, finite_array, positive
@@ -259,36 +259,33 @@ class DiscreteDMP(TransformationSystem):
             for i, d in enumerate(demos):
                 if not is_uniform(d[0]):
                     raise PrimitiveError(f"demonstration {i} t: method 'trajectory' needs uniform sampling; use method='derivatives'")
-        feats, targets = [], []
         K, D = dmp._K, dmp._D
+        N = dmp._nb
+        A = np.zeros((N, N))  # normal equations, summed over the demonstrations
+        rhs = np.zeros((N, n))
         for (ti, yi, ydi, yddi), d_i, y0_i, g_i in zip(demos, disp, starts, goals):
             tau_i = float(ti[-1] - ti[0])
-            p = (ti - ti[0]) / tau_i
-            s = np.exp(-dmp._alpha_s * p)
-            phi = s[:, None] * gaussian_features(p, dmp._centers, dmp._h)  # (T, N): s psi / sum psi
             a_i = np.where(scaled, d_i / np.where(scaled, dm, 1.0), 1.0)
             if method == "trajectory":
                 # y = response(g + s (y0 - g)) from rest + sum_j a theta_j response(s psi_j / sum psi)
-                dt_i = tau_i / (ti.size - 1)
-                base_u = g_i[:, None] + s[None, :] * (y0_i - g_i)[:, None]  # (n, T)
-                base, _ = spring.simulate(base_u, y0_i, 0.0, dt_i, tau_i, K, D, velocity=False)
-                resp, _ = spring.simulate(np.ascontiguousarray(phi.T), 0.0, 0.0, dt_i, tau_i, K, D, velocity=False)
-                feats.append(resp.T)
-                targets.append((yi - base.T) / a_i)
+                des = trajectory_design(ti.size, N, dmp._alpha_s, K, D)
+                target = (yi - np.outer(des.start, y0_i) - np.outer(des.goal, g_i)) / a_i
+                A += des.gram
+                rhs += des.responses @ target
                 continue
+            p = (ti - ti[0]) / tau_i
+            s = np.exp(-dmp._alpha_s * p)
+            phi = s[:, None] * gaussian_features(p, dmp._centers, dmp._h)  # (T, N): s psi / sum psi
             if ydi is None or yddi is None:
                 ydi_, yddi_ = derivatives(ti, yi, window)
                 ydi = ydi_ if ydi is None else ydi
                 yddi = yddi_ if yddi is None else yddi
             u = yi + (tau_i**2 * yddi + D * tau_i * ydi) / K  # attractor point that produces the demo (2.10)
             r = u - g_i - s[:, None] * (y0_i - g_i)  # = s * a * w(p)
-            feats.append(phi)
-            targets.append(r / a_i)
-        F = np.concatenate(feats)
-        R = np.concatenate(targets)
-        A = F.T @ F
+            A += phi.T @ phi
+            rhs += phi.T @ (r / a_i)
         A[np.diag_indices_from(A)] += regularization * np.trace(A) / A.shape[0]
-        W = np.linalg.solve(A, F.T @ R)  # (N, n)
+        W = np.linalg.solve(A, rhs)  # (N, n)
         dmp._tau = float(np.mean([d[0][-1] - d[0][0] for d in demos]))
         dmp._y0, dmp._g = y0m, gm
         dmp._ref = np.where(scaled, dm, np.nan)

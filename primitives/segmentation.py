@@ -69,13 +69,15 @@ _IMPULSE_WINDOW = 0.1  # [s] half-width around a speed minimum searched for an a
 # (logistic regression of "the boundary is within the tolerance of a true one") over real
 # handwriting sequences of the calibration shapes and synthetic strokes; the benchmark reports
 # the calibration on the other shapes.
-# a needed co-articulation candidate (one primitive misses the union) below this calibrated
-# probability is dropped; below 1/2 because a missed boundary costs the reproduction nothing
-# (the bridging primitive reproduces within tolerance) while recall is part of the score
-KEEP_PROBABILITY = 0.3
+# a needed co-articulation candidate (one primitive misses the union) is kept when its
+# calibrated probability says it is more likely right than not
+KEEP_PROBABILITY = 0.5
 CALIBRATION: dict[str, tuple[float, ...]] = {
-    "rest": (2.0, 3.0),  # (a, b) on evidence = log(duration / min_rest)
-    "coarticulation": (-2.929, 0.599, -2.213, 0.533),  # (w0, w_evidence, w_depth, w_impulse), Candidate.features
+    # (a, b) on the evidence log(duration / min_rest); every calibration rest was right: b is
+    # the log-odds of that rate with one pseudo-failure (76 of 77)
+    "rest": (0.0, 4.331),
+    # (w0, w_evidence, w_depth, w_impulse) on Candidate.features
+    "coarticulation": (-2.713, 1.115, -2.215, 1.228),
 }
 
 
