@@ -11,13 +11,19 @@ where the data need one:
    middle. A rhythmic reversal (v = 0 for an instant) is no rest: it lasts no time.
 2. *Co-articulation: model selection.* Within a movement between rests the candidates are the
    local minima of the speed (where ``d|v|/dt`` crosses zero, the tangential acceleration of
-   the proposal; a bounce is one too). Starting from all candidates, neighbouring segments
-   are merged bottom-up, cheapest first, while one primitive reproduces their union within
-   the reproduction tolerance (:mod:`.stroke_model`: a DMP of ``capacity`` basis functions,
-   tolerance ``tolerance`` of the movement's spread, plus the noise). The boundaries that
-   survive are those that no single primitive can bridge; each is then moved to where the two
-   primitives on either side reproduce the data best. Speed dips inside a stroke, which
-   human movement always has, are bridged and vanish.
+   the proposal; a bounce is one too). A candidate is kept only where the data need it: one
+   primitive fitted to the union of its two neighbouring segments misses the reproduction
+   tolerance (:mod:`.stroke_model`: a DMP of ``capacity`` basis functions, tolerance
+   ``tolerance`` of the movement's spread plus the smoothed position's own error), and, among
+   such candidates, its calibrated probability of being a boundary, a logistic function of
+   that evidence, of the depth of the speed dip and of an acceleration impulse at it (a
+   primitive's velocity is continuous: a sudden change of velocity is a hand-over), is at
+   least :data:`KEEP_PROBABILITY`. Candidates are tested shallowest dip first, so a dip inside
+   a stroke is tested while its neighbours are still short (one primitive bridges them) and a
+   junction between strokes once its neighbours have grown to the strokes; passes repeat
+   until none is dropped. Speed dips inside a stroke, which human movement always has, are
+   bridged and vanish; every tested candidate is kept in :attr:`Segmentation.candidates` with
+   its features.
 3. *Discrete vs rhythmic* by evidence: a stretch is rhythmic when its velocity, shifted by
    one period ``P`` (within ``period_range``), matches itself with a normalised
    autocorrelation of at least ``periodicity`` over at least ``min_cycles`` full periods of
@@ -35,7 +41,8 @@ where the data need one:
 Every boundary carries its raw ``evidence`` (rests: ``log(duration / min_rest)``;
 co-articulation: ``log(rmse / eps)`` of the bridging primitive; rhythmic changes: the change
 score over its threshold) and a ``confidence`` in [0, 1], a logistic function of the
-evidence whose coefficients (:data:`CALIBRATION`) were fitted on evaluation data
+evidence (co-articulation: of the three features above) whose coefficients
+(:data:`CALIBRATION`) were fitted on evaluation data
 (``bench/segment.py --calibrate``: real handwriting strokes, the shapes not used for the
 reported scores) so that a boundary of confidence ``c`` is right about ``c`` of the time;
 the benchmark reports the reliability table and the expected calibration error. Segments
@@ -407,14 +414,10 @@ def _select_coarticulation(model: StrokeModel, ma: int, mb: int, speed: np.ndarr
     """Co-articulation candidates inside the movement ``ma .. mb`` (grid indices), kept or
     not (module docstring, cue 2); ``Candidate.t`` holds the grid index here.
 
-    The candidates are the speed minima. Each is tested against the union of its current
-    neighbouring segments: its probability combines the model-selection evidence (does one
-    primitive reproduce the union?) with two kinematic cues, the depth of the speed minimum
-    (the proposal's thresholded zero velocity) and an acceleration impulse at it (a
-    primitive's velocity is continuous: a sudden change of velocity is where one primitive
-    hands over to the next); below 1/2 it is dropped. The shallowest dips are tested first,
-    so a dip inside a stroke is tested while its neighbours are short and a junction between
-    strokes once its neighbours have grown to the strokes; passes repeat until none drops.
+    Each speed minimum is tested against the union of its current neighbouring segments: it
+    is needed only when one primitive misses the union (evidence > 0), and then kept when its
+    calibrated probability (evidence, depth of the dip, acceleration impulse) reaches
+    :data:`KEEP_PROBABILITY`. Shallowest dips first; passes repeat until none is dropped.
     """
     s = speed[ma : mb + 1]
     if s.size < 3:
