@@ -75,7 +75,8 @@ _IMPULSE_WINDOW = 0.1  # [s] half-width around a speed minimum searched for an a
 # confidences are logistic functions of the evidence, fitted by `bench/segment.py --calibrate`
 # (logistic regression of "the boundary is within the tolerance of a true one") over real
 # handwriting sequences of the calibration shapes and synthetic strokes; the benchmark reports
-# the calibration on the other shapes.
+# the calibration on the other shapes (ECE 0.12 there: co-articulation boundaries of the
+# scored shapes are right less often than on the calibration shapes, so over-confident)
 # a needed co-articulation candidate (one primitive misses the union) is kept when its
 # calibrated probability says it is more likely right than not
 KEEP_PROBABILITY = 0.5

@@ -41,8 +41,7 @@ def test_parsed_skill_run_on_dart_reproduces_the_demonstration(tmp_path, graph):
     q_run = np.array([r.q for r in records])
     got = np.column_stack([np.interp(d.t, t_run, q_run[:, j]) for j in range(2)])
     rmse = float(np.sqrt(np.mean((got - d.clean) ** 2)))
-    # measured 2.9e-4 rad; tolerance of the issue 1e-2 rad over the whole demonstration, rests
-    # included: DMP
-    # reproduction plus the joint attractor's lag on DART
+    # measured 2.9e-4 rad; the issue's tolerance is 1e-2 rad over the whole demonstration, rests
+    # included (DMP reproduction plus the joint attractor's lag on DART)
     assert rmse < 1e-2, rmse
     assert records[-1].label == "end" and records[-1].done  # the sequence ran to its final mode/marking
