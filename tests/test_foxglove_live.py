@@ -265,8 +265,16 @@ def test_busy_port_is_a_located_error_and_close_stops_serving(fg):
     assert live.closed and not live.subscribed("state")
     live.state(b"{}", 0.0)  # a write after close is a no-op (a racing tick must not raise)
     live.event(b"{}", 0.0, "stopped", "")
-    with pytest.raises(OSError):
-        socket.create_connection(("127.0.0.1", port), timeout=TIMEOUT).close()
+    # the SDK stops its listener asynchronously: within a bounded time, connections are refused
+    deadline = time.monotonic() + 5.0
+    refused = False
+    while not refused and time.monotonic() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=TIMEOUT).close()
+            time.sleep(0.05)
+        except OSError:
+            refused = True
+    assert refused, f"127.0.0.1:{port} still accepts connections 5 s after close()"
     # the port is free again for the next run
     FoxgloveLive("panda", port=port).close()
 
