@@ -45,6 +45,8 @@ class RuntimeConfig:
     spin_margin : float
         Real time: sleep until this long before a tick is due, then spin [s] (a short sleep
         keeps the core and its caches warm; see ``pacing.Pacer``).
+    cpu : int or None
+        Real time: pin the loop's thread to this CPU for the run (restored after).
     core : {"auto", "compiled", "reference"}
         Who computes a tick's numbers after the graph step: the compiled core
         (runtime/control/compiled.py) or the pure-Python reference implementation; "auto"
@@ -64,6 +66,7 @@ class RuntimeConfig:
     blend_time: float = 0.05
     spin_margin: float = 2e-4
     core: str = "auto"
+    cpu: int | None = None
 
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
@@ -74,6 +77,8 @@ class RuntimeConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)
+        if self.cpu is not None and not (isinstance(self.cpu, int) and not isinstance(self.cpu, bool) and self.cpu >= 0):
+            raise RuntimeSetupError(f"config.cpu: expected a CPU index >= 0, got {self.cpu!r}", field="cpu")
         if self.core not in ("auto", "compiled", "reference"):
             raise RuntimeSetupError(f"config.core: expected 'auto', 'compiled' or 'reference', got {self.core!r}", field="core")
         if not isinstance(self.limits, bool):

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..control.errors import RuntimeSetupError
 
-__all__ = ["Pacer", "RealtimeStats", "enter_rt_priority"]
+__all__ = ["Pacer", "RealtimeStats", "enter_rt_priority", "pin_to_cpu"]
 
 
 @dataclass
@@ -20,15 +20,22 @@ class RealtimeStats:
     ticks: int = 0
     overruns: int = 0
     worst_overrun: float = 0.0
-    # start lateness of the most recent ticks [s]; bounded so a daemon running for days does not grow
+    # start lateness and compute time of the most recent ticks [s]; bounded so a daemon
+    # running for days does not grow (both come from the clock reads pacing needs anyway)
     lateness: deque = field(default_factory=lambda: deque(maxlen=600_000))
+    compute: deque = field(default_factory=lambda: deque(maxlen=600_000))
 
     def p99_jitter(self) -> float:
         return float(np.percentile(self.lateness, 99)) if self.lateness else 0.0
 
+    def compute_percentiles(self, *ps) -> tuple:
+        """Percentiles [s] of the tick's compute time (start to end of a tick)."""
+        return tuple(float(x) for x in np.percentile(self.compute, ps)) if self.compute else tuple(0.0 for _ in ps)
+
     def as_dict(self) -> dict:
+        p50, p99 = self.compute_percentiles(50, 99)
         return {"ticks": self.ticks, "overruns": self.overruns, "worst_overrun_s": self.worst_overrun,
-                "p99_jitter_s": self.p99_jitter()}
+                "p99_jitter_s": self.p99_jitter(), "compute_p50_s": p50, "compute_p99_s": p99}
 
 
 class Pacer:
@@ -39,13 +46,14 @@ class Pacer:
     longer than a period re-anchors the clock instead of bursting to catch up.
     """
 
-    __slots__ = ("dt", "stats", "start", "margin")
+    __slots__ = ("dt", "stats", "start", "margin", "_began")
 
     def __init__(self, dt: float, stats: RealtimeStats, margin: float = 2e-4):
         self.dt = float(dt)
         self.stats = stats
         self.margin = float(margin)
         self.start = time.perf_counter()
+        self._began = self.start
 
     def wait(self, k: int) -> None:
         due = self.start + k * self.dt
@@ -56,13 +64,16 @@ class Pacer:
                 pass
             now = time.perf_counter()
         self.stats.lateness.append(now - due)
+        self._began = now
         if now - due > self.dt:
             self.start = now - k * self.dt
 
     def done(self, k: int) -> None:
         stats = self.stats
         stats.ticks += 1
-        late = time.perf_counter() - (self.start + k * self.dt)
+        end = time.perf_counter()
+        stats.compute.append(end - self._began)
+        late = end - (self.start + k * self.dt)
         if late > 0:
             stats.overruns += 1
             stats.worst_overrun = max(stats.worst_overrun, late)
@@ -78,3 +89,15 @@ def enter_rt_priority(priority: int):
         raise RuntimeSetupError(f"config.rt_priority={priority}: cannot switch to SCHED_FIFO "
                                 f"({exc.strerror}); run as root or grant CAP_SYS_NICE, or leave it unset") from None
     return lambda: os.sched_setscheduler(0, *previous)
+
+
+def pin_to_cpu(cpu: int):
+    """Run this thread on ``cpu`` only (its caches stay warm, no migration between ticks);
+    return a function that restores the previous affinity."""
+    previous = os.sched_getaffinity(0)
+    try:
+        os.sched_setaffinity(0, {int(cpu)})
+    except (OSError, ValueError) as exc:
+        raise RuntimeSetupError(f"config.cpu={cpu}: cannot pin the loop to that CPU ({exc}); "
+                                f"this machine has CPUs {sorted(previous)}", field="cpu") from None
+    return lambda: os.sched_setaffinity(0, previous)

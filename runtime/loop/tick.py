@@ -46,7 +46,7 @@ from ..control.gauss import GaussSolver
 from ..control.limits import ORIGIN_NAMES, JointLimits
 from .active_skill import ActiveSkill
 from .config import RuntimeConfig
-from .pacing import Pacer, RealtimeStats, enter_rt_priority
+from .pacing import Pacer, RealtimeStats, enter_rt_priority, pin_to_cpu
 from .record import TickRecord
 from .safety import finite
 
@@ -455,6 +455,7 @@ class Runtime:
             bar = tqdm(total=None if until_done else n_max, unit="tick", mininterval=0.5, leave=False)
         pacer = Pacer(cfg.dt, self.realtime, cfg.spin_margin) if cfg.realtime else None
         restore = enter_rt_priority(cfg.rt_priority) if pacer is not None and cfg.rt_priority else None
+        unpin = pin_to_cpu(cfg.cpu) if pacer is not None and cfg.cpu is not None else None
         k = 0
         try:
             while n_max is None or k < n_max:
@@ -477,6 +478,8 @@ class Runtime:
                 bar.close()
             if restore is not None:
                 restore()
+            if unpin is not None:
+                unpin()
         return k
 
 
