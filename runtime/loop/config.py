@@ -47,6 +47,9 @@ class RuntimeConfig:
         keeps the core and its caches warm; see ``pacing.Pacer``).
     cpu : int or None
         Real time: pin the loop's thread to this CPU for the run (restored after).
+    blas_threads : int or None
+        Threads BLAS may use in this process (runtime/loop/threads.py; default 1: a tick's
+        small products lose real time to thread wake-ups); None leaves BLAS as it is.
     core : {"auto", "compiled", "reference"}
         Who computes a tick's numbers after the graph step: the compiled core
         (runtime/control/compiled.py) or the pure-Python reference implementation; "auto"
@@ -67,6 +70,7 @@ class RuntimeConfig:
     spin_margin: float = 2e-4
     core: str = "auto"
     cpu: int | None = None
+    blas_threads: int | None = 1
 
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
@@ -79,6 +83,9 @@ class RuntimeConfig:
                 raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)
         if self.cpu is not None and not (isinstance(self.cpu, int) and not isinstance(self.cpu, bool) and self.cpu >= 0):
             raise RuntimeSetupError(f"config.cpu: expected a CPU index >= 0, got {self.cpu!r}", field="cpu")
+        if self.blas_threads is not None and not (isinstance(self.blas_threads, int) and self.blas_threads >= 1):
+            raise RuntimeSetupError(f"config.blas_threads: expected None or an integer >= 1, got {self.blas_threads!r}",
+                                    field="blas_threads")
         if self.core not in ("auto", "compiled", "reference"):
             raise RuntimeSetupError(f"config.core: expected 'auto', 'compiled' or 'reference', got {self.core!r}", field="core")
         if not isinstance(self.limits, bool):

@@ -49,6 +49,7 @@ from .config import RuntimeConfig
 from .pacing import Pacer, RealtimeStats, enter_rt_priority, pin_to_cpu
 from .record import TickRecord
 from .safety import finite
+from .threads import limit_blas_threads
 
 SAFE_HOLD = "safe_hold"
 IDLE = "idle"
@@ -80,6 +81,8 @@ class Runtime:
     def __init__(self, skill, robot, *, config: RuntimeConfig | None = None, sim=None, controller_model=None,
                  q0=None, on_record: Callable | None = None, on_event: Callable | None = None):
         self.config = config or RuntimeConfig()
+        if self.config.blas_threads is not None:
+            limit_blas_threads(self.config.blas_threads)
         self.robot = robot
         self.model = controller_model or robot.model
         self.sim = sim or robot.simulation(self.config.dt)
