@@ -49,7 +49,9 @@ std::string shape_str(const py::array& a) {
 // float64 view of x (a conversion only for another dtype or a non-array); strides that Eigen
 // cannot map (negative, zero, not a multiple of 8) get a C-contiguous copy
 FloatArray as_array(py::handle x) {
-  FloatArray a = FloatArray::ensure(x);
+  // a float64 ndarray (the common case) is borrowed after a type check; anything else is
+  // converted by NumPy (PyArray_FromAny), as np.asarray(x, dtype=float) would
+  FloatArray a = FloatArray::check_(x) ? py::reinterpret_borrow<FloatArray>(x) : FloatArray::ensure(x);
   if (!a) {
     PyErr_Clear();
     raise_control_error("expected an array of numbers, got " + std::string(py::str(py::type::handle_of(x).attr("__name__"))));
@@ -198,10 +200,10 @@ class Solver {
     stack(levels, nv);
     const Bounds* bounds = nullptr;
     if (!bounds_in.is_none()) {
-      read_bound(bounds_in, "qdd_lo", nv, bounds_.qdd_lo);
-      read_bound(bounds_in, "qdd_hi", nv, bounds_.qdd_hi);
-      read_bound(bounds_in, "u_lo", m, bounds_.u_lo);
-      read_bound(bounds_in, "u_hi", m, bounds_.u_hi);
+      read_bound(bounds_in, names_.qdd_lo, nv, bounds_.qdd_lo);
+      read_bound(bounds_in, names_.qdd_hi, nv, bounds_.qdd_hi);
+      read_bound(bounds_in, names_.u_lo, m, bounds_.u_lo);
+      read_bound(bounds_in, names_.u_hi, m, bounds_.u_hi);
       bounds = &bounds_;
     }
     const MatrixMap Mm = map_matrix(M);
@@ -300,10 +302,10 @@ class Solver {
     }
   }
 
-  void read_bound(py::handle bounds, const char* name, int n, VectorXd& dst) {
+  void read_bound(py::handle bounds, const py::str& name, int n, VectorXd& dst) {
     FloatArray a = as_array(bounds.attr(name));
     if (a.ndim() != 1 || a.shape(0) != n)
-      raise_control_error(std::string("bounds.") + name + " must have shape (" + std::to_string(n) + ",), got " +
+      raise_control_error("bounds." + std::string(name) + " must have shape (" + std::to_string(n) + ",), got " +
                           shape_str(a));
     dst = map_vector(a);
   }
@@ -332,6 +334,9 @@ class Solver {
   std::vector<Item> items_;
   Bounds bounds_;
   SolveResult result_;
+  struct {  // the attribute names of a bounds object, made once
+    py::str qdd_lo{"qdd_lo"}, qdd_hi{"qdd_hi"}, u_lo{"u_lo"}, u_hi{"u_hi"};
+  } names_;
 };
 
 py::tuple solve_qp(const FloatArray& Hinv, const FloatArray& y0, const FloatArray& C, const FloatArray& d,
@@ -378,7 +383,7 @@ void bind_gauss(py::module_& m) {
                      "GaussSolver(nv, kind, W=None, actuation=None, rank_tol=1e-10, damping_eps=1e-3, fast=True, "
                      "max_rows=64): kind 'M^-2', 'M^-1', 'I', 'torque' or 'array'; W (m, m) with W W^T = N^-1 for "
                      "'torque'/'array' (GaussSolver._W). max_rows: the task rows the buffers are sized for (more grow "
-                     "them once).")
+                     "them once). One solver per thread: a solve reuses the solver's buffers.")
       .def(py::init<int, const std::string&, py::object, py::object, double, double, bool, int>(), py::arg("nv"),
            py::arg("kind"), py::arg("W") = py::none(), py::arg("actuation") = py::none(), py::arg("rank_tol") = 1e-10,
            py::arg("damping_eps") = 1e-3, py::arg("fast") = true, py::arg("max_rows") = 64)
