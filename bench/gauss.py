@@ -9,7 +9,13 @@ velocity-level QP solved with quadprog: a reference point, not a like-for-like r
 Levels: 1 = hand position (3 rows); 2 = + hand orientation (3 rows); 3 = + joint posture
 (7 rows, rank 1 in what is left). Each with the null-space law u1 = u0 + C + G.
 
-Usage: .venv/bin/python bench/gauss.py [--states 200] [--rounds 15]
+Compiled core (issue 11): the same 2- and 3-level solves by ``_core.GaussSolver`` (the C++
+port, runtime/control/core/gauss.cpp) beside the Python reference and computeAllTerms in the
+same run, without bounds, with bounds that do not bind and with bounds that bind (torque
+bounds ±tau_max and one acceleration bound inside the free solution): medians with p10/p90
+over the timing batches, and the largest difference between the two solvers on these inputs.
+
+Usage: .venv/bin/python bench/gauss.py [--states 200] [--rounds 31] [--only-core]
 Target (issue 2): a 2-level solve within 8x of computeAllTerms.
 """
 from __future__ import annotations
@@ -43,6 +49,27 @@ def _paired_us(fn, floor, calls: int, rounds: int, floor_calls: int | None = Non
             float(np.median(a / b)))
 
 
+def _paired_spread(fns, floor, calls, rounds, floor_calls):
+    """Batches of every function in ``fns`` and of ``floor``, interleaved round by round.
+
+    Returns, per function, (p10, median, p90) µs per call and the median of the per-round
+    ratios to the floor; and (p10, median, p90) µs of the floor.
+    """
+    times = [[] for _ in fns]
+    base = []
+    for _ in range(rounds):
+        t0 = time.perf_counter_ns()
+        floor(floor_calls)
+        base.append((time.perf_counter_ns() - t0) / floor_calls / 1e3)
+        for k, (fn, n) in enumerate(zip(fns, calls)):
+            t0 = time.perf_counter_ns()
+            fn(n)
+            times[k].append((time.perf_counter_ns() - t0) / n / 1e3)
+    base = np.array(base)
+    pct = lambda x: tuple(float(v) for v in np.percentile(x, [10, 50, 90]))  # noqa: E731
+    return [(pct(np.array(t)), float(np.median(np.array(t) / base))) for t in times], pct(base)
+
+
 def _version(dist: str) -> str:
     try:
         return metadata.version(dist)
@@ -54,6 +81,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--states", type=int, default=200, help="random Panda states cycled through (default 200)")
     parser.add_argument("--rounds", type=int, default=31, help="timing batches; the median is over these (default 31)")
+    parser.add_argument("--only-core", action="store_true", help="only the compiled core against the reference")
     args = parser.parse_args(argv)
 
     import pinocchio as pin
@@ -111,6 +139,8 @@ def main(argv=None) -> int:
     print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {_version('scipy')}, "
           f"pin {_version('pin')}, pin-pink {_version('pin-pink')}, quadprog {_version('quadprog')}, "
           f"motorik {_version('motorik')}; {platform.machine()} {platform.system()}")
+    if args.only_core:
+        return _compiled_core(m, inputs, floor, args.rounds)
     calls = 500
     for fn in (floor, solver_loop(GaussSolver(m.nv, "M^-2"), 2)):  # warm-up
         fn(calls)
@@ -132,6 +162,7 @@ def main(argv=None) -> int:
     worst = max(r[6] for r in two)
     print(f"\n2-level target (<= 8x computeAllTerms): M^-2 {two[0][6]:.1f}x, worst metric {worst:.1f}x -> "
           f"{'met' if worst <= 8.0 else 'NOT met'}")
+    _compiled_core(m, inputs, floor, args.rounds)
 
     # pink: one differential-IK iteration (QP with quadprog) for hand position + posture
     try:
@@ -163,6 +194,90 @@ def main(argv=None) -> int:
     print(f"  beside it, a 2-level Gauss solve (M^-2) in the same run: {s_med:.1f} us = {s_ratio:.1f}x. pink is a "
           "velocity QP (with its own kinematics), the Gauss solve a torque law on precomputed terms: "
           "a reference point, not a like-for-like ratio.")
+    return 0
+
+
+def _compiled_core(m, inputs, floor, rounds) -> int:
+    """The compiled GaussSolver against the Python reference and the floor (see the module docstring)."""
+    import types
+
+    from motorik.runtime.control import _core
+    from motorik.runtime.control.errors import ControlError
+    from motorik.runtime.control.gauss import GaussSolver
+
+    def _outcome(solver, M, F, levels, u1, bounds):
+        try:
+            return solver.solve(M, F, levels, u1, bounds)
+        except ControlError as exc:
+            return str(exc)
+
+    nv = m.nv
+    S = len(inputs)
+    print(f"\ncompiled core: _core.GaussSolver (Eigen {_core.EIGEN_VERSION}) vs the Python reference GaussSolver, "
+          "same inputs; p50 [p10, p90] us per solve over the batches, computeAllTerms in the same rounds")
+
+    def open_bounds():
+        return types.SimpleNamespace(qdd_lo=np.full(nv, -np.inf), qdd_hi=np.full(nv, np.inf),
+                                     u_lo=-np.full(nv, 1e9), u_hi=np.full(nv, 1e9))
+
+    rows = []
+    for metric in ("M^-2", "M^-1", "I"):
+        ref = GaussSolver(nv, metric)
+        core = _core.GaussSolver(ref)
+        for n_levels in (2, 3):
+            levels = [[[c] for c in cons[:n_levels]] for _, _, cons, _ in inputs]
+            # per state: bounds that bind (torque ±tau_max, joint i's acceleration below the free solution)
+            binding = []
+            for k, (M, F, _, u1) in enumerate(inputs):
+                free = ref.solve(M, F, levels[k], u1)
+                lim = open_bounds()
+                lim.u_lo[:], lim.u_hi[:] = -m.tau_max, m.tau_max
+                i = k % nv
+                lim.qdd_hi[i] = free.qdd[i] - 0.5 * abs(free.qdd[i]) - 1.0
+                binding.append(lim)
+            loose = open_bounds()
+            for label, bounds in (("no bounds", [None] * S), ("not binding", [loose] * S), ("binding", binding)):
+                # the largest difference on these inputs (relative to the scale of u and of q̈); a
+                # ControlError (the reference's false infeasibility, see the report of issue 11)
+                # in both or in one only is counted
+                du = dq = 0.0
+                limited = both_err = one_err = 0
+                for k, (M, F, _, u1) in enumerate(inputs):
+                    a, b = _outcome(ref, M, F, levels[k], u1, bounds[k]), _outcome(core, M, F, levels[k], u1, bounds[k])
+                    if isinstance(a, str) or isinstance(b, str):
+                        both_err += a == b
+                        one_err += a != b
+                        continue
+                    du = max(du, float(np.abs(a.u - b.u).max() / np.abs(a.u).max()))
+                    dq = max(dq, float(np.abs(a.qdd - b.qdd).max() / np.abs(a.qdd).max()))
+                    limited += bool(a.limited)
+
+                def loop(solver, bounds=bounds, levels=levels):
+                    def run(calls):
+                        solve = solver.solve
+                        for j in range(calls):
+                            k = j % S
+                            M, F, _, u1 = inputs[k]
+                            try:
+                                solve(M, F, levels[k], u1, bounds[k])
+                            except ControlError:  # timed like any other call; counted above
+                                pass
+                    return run
+
+                c_loop, p_loop = loop(core), loop(ref)
+                c_loop(200), p_loop(50), floor(200)  # warm-up
+                ((c, c_ratio), (p, p_ratio)), f = _paired_spread((c_loop, p_loop), floor, (1000, 100), rounds, 500)
+                rows.append((metric, n_levels, label, c, p, c_ratio, p_ratio, f, du, dq, limited, both_err, one_err))
+    print(f"{'metric':<6} {'levels':>6} {'bounds':<12} {'compiled [us]':>22} {'reference [us]':>24} {'floor [us]':>9} "
+          f"{'compiled/floor':>15} {'reference/compiled':>19} {'limited':>8} {'max diff u, qdd':>17}")
+    for metric, n_levels, label, c, p, c_ratio, p_ratio, f, du, dq, limited, both_err, one_err in rows:
+        err = (f" ControlError: {both_err} in both, {one_err} in one only" if both_err or one_err else "")
+        print(f"{metric:<6} {n_levels:>6} {label:<12} {c[1]:>7.2f} [{c[0]:5.2f}, {c[2]:5.2f}] {p[1]:>8.1f} [{p[0]:6.1f}, {p[2]:6.1f}] "
+              f"{f[1]:>9.2f} {c_ratio:>14.2f}x {p_ratio / c_ratio:>18.1f}x {limited:>5}/{S} {du:8.1e}, {dq:7.1e}{err}")
+    print("(floor: computeAllTerms p50 in the same rounds; ratios: median of the per-round ratios; 'limited': states "
+          "whose bounds changed the command; max diff: relative to the scale of u and of q-dd, over the states both "
+          "solved; a ControlError here is the reference's false infeasibility, mirrored by the port where rounding "
+          "agrees)")
     return 0
 
 
