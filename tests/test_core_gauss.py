@@ -362,6 +362,7 @@ def _messages(ref, core, *args, **kwargs):
     return out
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered in subtract:RuntimeWarning")  # the reference on NaN inputs
 def test_bad_inputs_give_the_references_messages(panda):
     rng = np.random.default_rng(9)
     M, F, Jh, J4 = random_state(panda, rng)
