@@ -111,14 +111,14 @@ def _outcome(solver, *args, **kwargs):
         return str(exc)
 
 
-def check(ref, core, tally, M, F, levels, u1=None, bounds=None, seed=0):
+def check(ref, core, tally, M, F, levels, u1=None, bounds=None, seed=0, basis_tol=0.0):
     """One case: the compiled solve against the reference (see the module docstring).
 
     An outcome is a solution or a ControlError's message. Equal messages, or u and q̈
     within 1e-10 with the same discrete outcome, pass outright; otherwise the reference is
     solved again with M changed by about one rounding error, and the compiled outcome must
     be among the reference's (solution or error, active set) with u and q̈ within 20x the
-    spread of the reference's solutions."""
+    spread of the reference's solutions (or within ``basis_tol``, where given: see its use)."""
     a = _outcome(ref, M, F, levels, u1, bounds=bounds)
     b = _outcome(core, M, F, levels, u1, bounds=bounds)
     if isinstance(a, str) and a == b:
@@ -150,7 +150,7 @@ def check(ref, core, tally, M, F, levels, u1=None, bounds=None, seed=0):
         su = max([_rel(o.u, base.u) for o in sols[1:]] + [0.0])
         sq = max([_rel(o.qdd, base.qdd) for o in sols[1:]] + [0.0])
         du, dq = _rel(b.u, base.u), _rel(b.qdd, base.qdd)
-        assert du <= max(TOL, 20 * su) and dq <= max(TOL, 20 * sq), \
+        assert du <= max(TOL, 20 * su, basis_tol) and dq <= max(TOL, 20 * sq, basis_tol), \
             f"u differs by {du:.2e} (reference spread {su:.1e}), qdd by {dq:.2e} (spread {sq:.1e})"
         assert b.rank == base.rank
         if b.active not in [o.active for o in sols]:  # then only in bounds that hold to 1e-5 in both
@@ -231,7 +231,13 @@ def test_over_actuated_equals_the_reference(panda, metric):
             i, j = rng.integers(NV), rng.integers(m)
             lim.qdd_hi[i] = a.qdd[i] - 0.2 * abs(a.qdd[i]) - 0.5
             lim.u_lo[j] = min(a.u[j] + 0.2 * abs(a.u[j]) + 0.1, 900.0)  # below u_hi
-            _, b = check(ref, core, bound_tally, M, F, levels, u1, bounds=lim, seed=s)
+            # with m > nv a level's free space is several-dimensional and Eigen's JacobiSVD and
+            # LAPACK's dgesdd pick different bases of it; the level's QP weights those directions
+            # by NULL_WEIGHT = 1e-9 against its own, so its optimum is determined to about
+            # eps / NULL_WEIGHT ~ 1e-7 relative under a change of basis (a perturbation of M does
+            # not change the basis, so the reference's spread does not show it): measured worst
+            # 4.1e-10 (seed 21); 1e-8 allowed
+            _, b = check(ref, core, bound_tally, M, F, levels, u1, bounds=lim, seed=s, basis_tol=1e-8)
             assert b.limited
     assert free_tally.spread == 0 and damped_tally.strict >= 5, (free_tally, damped_tally)
     # bounded: the last level's QP meets bound rows that are numerically zero in D's null
@@ -284,12 +290,14 @@ def test_bounded_solve_equals_the_reference(panda, metric):
     print(f"\n{metric}: {tally}")
 
 
-def test_many_active_bounds_are_where_the_reference_is_not_reproducible(panda):
+def test_many_active_bounds_are_reproducible(panda):
     """With u1 = the gravity torque and a torque bound inside the free solution, five or
-    more bounds bind; there the reference's own answer moves by more than 1e-10 under
-    one-rounding-error changes of M (shown here), and the compiled one stays within 20x."""
+    more bounds bind in most cases. Before the QP worked in unit-metric coordinates with QR steps, the
+    reference's answer moved by up to 3e-8 under one-rounding-error changes of M here (its
+    H spanned 1e9 and was squared into normal equations). Now the reference is reproducible
+    to 1e-10 under those changes and the compiled solver equals it to 1e-10 outright."""
     rng = np.random.default_rng(1)
-    tally = Tally()
+    tally, most = Tally(), 0
     for metric in ("M^-2", "M^-1", "I", "torque"):
         ref = GaussSolver(NV, metric, tau_max=panda.tau_max)
         core = _core.GaussSolver(ref)
@@ -297,9 +305,16 @@ def test_many_active_bounds_are_where_the_reference_is_not_reproducible(panda):
             M, F, levels, u1 = _bounded_problem(panda, rng, 1.0)
             levels = [levels[0], levels[2]]
             lim = _limits(panda, ref.solve(M, F, levels, u1), rng, torque_inside=True)
-            check(ref, core, tally, M, F, levels, u1, bounds=lim, seed=s)
+            a, _ = check(ref, core, tally, M, F, levels, u1, bounds=lim, seed=s)
+            assert not isinstance(a, str) and a.active, a
+            most = max(most, len(a.active))
+            for k in range(3):
+                moved = ref.solve(_perturbed(M, s + k), F, levels, u1, bounds=lim)
+                assert moved.active == a.active
+                assert _rel(moved.u, a.u) <= TOL and _rel(moved.qdd, a.qdd) <= TOL
     print(f"\n{tally}")
-    assert tally.spread >= 3 and tally.worst_spread > TOL, tally  # the finding itself
+    assert most >= 5
+    assert tally.strict == 32 and tally.spread == tally.flips == tally.errors == 0, tally
 
 
 @pytest.mark.parametrize("metric", ["M^-2", "M^-1", "I", "torque"])
@@ -341,12 +356,12 @@ def test_compiled_qp_equals_the_reference_qp():
     for _ in range(300):
         p, n = int(rng.integers(2, 8)), int(rng.integers(1, 20))
         A = rng.standard_normal((p, p))
-        Hinv = np.linalg.inv(A @ A.T + 0.1 * np.eye(p))
-        y0 = rng.standard_normal(p) * 3
-        C = rng.standard_normal((n, p))
+        T = np.linalg.inv(np.linalg.cholesky(A @ A.T + 0.1 * np.eye(p))).T  # H⁻¹ = T Tᵀ: the unit-metric problem
+        w0 = rng.standard_normal(p) * 3
+        C = rng.standard_normal((n, p)) @ T
         d = rng.standard_normal(n) + 1.0
-        y_ref, act_ref, st_ref = solve_qp(Hinv, y0, C, d)
-        y, act, st = _core.solve_qp(Hinv, y0, C, d)
+        y_ref, act_ref, st_ref = solve_qp(C, w0, d)
+        y, act, st = _core.solve_qp(C, w0, d)
         assert st == st_ref and act == act_ref
         np.testing.assert_allclose(y, y_ref, rtol=0, atol=1e-9 * (1 + np.abs(y_ref).max()))
         statuses.add(st)
@@ -391,13 +406,12 @@ def test_bad_inputs_give_the_references_messages(panda):
         assert a == b
         # a failed solve leaves nothing behind: the next good one is the reference's
         check(ref, core, Tally(), M, F, good)
-    # the reference's one silent case (reported): under M^-2 an inf in M's upper triangle
-    # reaches u = M δ but neither the Cholesky (lower triangle) nor the check of q̈ and the
-    # residual; the compiled solver mirrors it
+    # an inf in M's upper triangle reaches u = M δ but neither the Cholesky (lower triangle)
+    # nor q̈ and the residual: the finiteness check of what leaves includes u, in both solvers
     upper_inf = M.copy()
     upper_inf[0, 5] = np.inf
-    a, b = ref.solve(upper_inf, F, good), core.solve(upper_inf, F, good)
-    assert not np.all(np.isfinite(a.u)) and np.array_equal(np.isfinite(a.u), np.isfinite(b.u))
+    assert _messages(ref, core, upper_inf, F, good) == [
+        "M (mass matrix) contains NaN or inf; is the robot state (q) finite?"] * 2
     assert "leading minor 3 of 7" in _messages(ref, core, Mbad, F, good)[1]
     assert "levels[1][1].b contains NaN" in _messages(ref, core, *cases[8][:3])[1]
     # bounds: NaN (dropped from the rows, then poisons the clip) and torque bounds that cannot hold

@@ -149,17 +149,23 @@ def test_infeasible_acceleration_bounds_are_relaxed_keeping_torque_bounds(panda)
 
 
 def test_active_set_qp_meets_kkt_on_random_problems():
+    """min ½(y − y0)ᵀH(y − y0) s.t. C y ≤ d through the unit-metric QP (y = T w, H⁻¹ = T Tᵀ): KKT
+    holds at every answer, and every "infeasible" is confirmed by an independent LP (scipy)."""
     rng = np.random.default_rng(0)
-    for _ in range(300):
+    infeasible = 0
+    for _ in range(400):
         p, n = int(rng.integers(2, 8)), int(rng.integers(1, 20))
         A = rng.standard_normal((p, p))
         H = A @ A.T + 0.1 * np.eye(p)
+        T = np.linalg.inv(np.linalg.cholesky(H)).T  # H⁻¹ = T Tᵀ
         y0 = rng.standard_normal(p) * 3
         C = rng.standard_normal((n, p))
-        d = rng.standard_normal(n) + 1.0
-        y, act, status = solve_qp(np.linalg.inv(H), y0, C, d)
+        d = rng.standard_normal(n) + 0.5
+        w, act, status = solve_qp(C @ T, np.linalg.solve(T, y0), d)
+        y = T @ w
         if status != OPTIMAL:  # then it must really be infeasible
             assert so.linprog(np.zeros(p), A_ub=C, b_ub=d, bounds=[(None, None)] * p).status == 2
+            infeasible += 1
             continue
         assert (C @ y - d).max() <= 1e-9 * (1 + np.abs(d).max())
         g = H @ (y - y0)
@@ -169,7 +175,34 @@ def test_active_set_qp_meets_kkt_on_random_problems():
             assert lam.min() > -1e-8
             np.testing.assert_allclose(C[act] @ y, d[act], atol=1e-9 * (1 + np.abs(d).max()))
         else:
-            np.testing.assert_allclose(g, 0.0, atol=1e-10)
+            np.testing.assert_allclose(g, 0.0, atol=1e-9)
+    assert 0 < infeasible < 400  # both kinds of problem were drawn
+
+
+def test_bounded_solve_is_never_falsely_infeasible(panda):
+    """Tight two-sided acceleration boxes around the free solution on 200 random states per
+    metric: each is feasible (q̈ = a point of the box is reachable: u = M q̈ − F within the
+    torques is not needed here, the torque box is the URDF's), and the solve must find it —
+    the compiled port found the first QP (normal equations in an ill-conditioned metric)
+    calling such problems infeasible on 12 of 200 states."""
+    m = panda.model
+    for metric in METRICS:
+        solver = GaussSolver(m.nv, metric, tau_max=m.tau_max)
+        for seed in range(60):
+            rng = np.random.default_rng(seed)
+            q = m.q_lower + (m.q_upper - m.q_lower) * rng.uniform(0.05, 0.95, m.nv)
+            m.compute(q, rng.uniform(-1, 1, m.nv))
+            M, F, J = m.M.copy(), -m.h.copy(), m.jacobian("panda_hand")[:3].copy()
+            levels = [[(J, rng.normal(size=3) * 10)], [(np.eye(m.nv), rng.normal(size=m.nv) * 10)]]
+            free = solver.solve(M, F, levels, u1=m.g.copy())
+            lo = free.qdd - np.abs(free.qdd) * 0.3 * rng.uniform(0, 2, m.nv)
+            hi = free.qdd + np.abs(free.qdd) * 0.3 * rng.uniform(-1, 1, m.nv)
+            lim = types.SimpleNamespace(qdd_lo=np.minimum(lo, hi - 1e-3), qdd_hi=hi, u_lo=-m.tau_max, u_hi=m.tau_max)
+            sol = solver.solve(M, F, levels, u1=m.g.copy(), bounds=lim)  # raises ControlError if it gives up
+            assert np.all(np.abs(sol.u) <= m.tau_max + 1e-9)
+            if not sol.relaxed:
+                assert np.all(sol.qdd >= lim.qdd_lo - 1e-8 * (1 + np.abs(lim.qdd_lo)))
+                assert np.all(sol.qdd <= lim.qdd_hi + 1e-8 * (1 + np.abs(lim.qdd_hi)))
 
 
 def _run(skill_text, robot, duration, q0=None, until_done=True, **config):

@@ -348,7 +348,7 @@ class GaussSolver:
         res = A_all @ qdd - b_all
         # one finiteness check of what leaves (q̈ carries u, M and F; res carries A and b);
         # only if it fails are the inputs searched, so that the bad one is named
-        if not math.isfinite(float(qdd @ qdd) + float(res @ res)):
+        if not math.isfinite(float(qdd @ qdd) + float(res @ res) + float(u @ u)):
             self._raise_bad_input(M, F, levels, u1)
             raise ControlError("solver produced a non-finite command from finite inputs (ill-conditioned M?)")
         if limits is not None and not (np.all(u >= limits.u_lo) and np.all(u <= limits.u_hi)
@@ -393,6 +393,7 @@ class GaussSolver:
         W, P = self._maps(M, L, Linv, Minv)
         u1v = np.zeros(m) if u1 is None else u1
         C, d, rows = _bound_rows(W, P, u1v, qdd0, limits)
+        c_norms2 = np.einsum("ij,ij->i", C, C)
         relaxed = False
         n_levels = len(bounds)
         damping = [0.0] * n_levels
@@ -430,20 +431,29 @@ class GaussSolver:
                         lam2 = eps * eps * (1.0 - (smin / eps) ** 2)
                         damping[k] = math.sqrt(lam2)
                     V = Vt.T
-                    hinv = np.full(V.shape[1], 1.0 / (NULL_WEIGHT * scale * scale))
-                    hinv[:rank] = 1.0 / (sr * sr + lam2)
-                    Hinv = (V * hinv) @ Vt
-                    y0 = V[:, :rank] @ ((sr / (sr * sr + lam2)) * (r @ U[:, :rank]))
+                    # the QP in unit-metric coordinates w = T⁻¹ y, H⁻¹ = T Tᵀ = V diag(h) Vᵀ:
+                    # the level's own directions weighted by σ² + λ², its free ones by NULL_WEIGHT
+                    root_h = np.full(V.shape[1], 1.0 / (math.sqrt(NULL_WEIGHT) * scale))
+                    root_h[:rank] = 1.0 / np.sqrt(sr * sr + lam2)
+                    T = V * root_h
+                    w0 = np.zeros(V.shape[1])
+                    w0[:rank] = (sr / np.sqrt(sr * sr + lam2)) * (r @ U[:, :rank])  # T⁻¹ of the damped least squares
                     Vnull = V[:, rank:]
                 else:  # the last level: the Gauss metric itself, min ‖δ‖ in what is left
-                    Hinv = np.eye(free)
-                    y0 = -(delta if Z is None else Z.T @ delta)
+                    T = None
+                    w0 = -(delta if Z is None else Z.T @ delta)
                     Vnull = None
                 Cz = C if Z is None else C @ Z
                 dz = d - C @ delta
                 if solved:  # the level above met the bounds up to the QP's tolerance: from here on they hold exactly
                     np.maximum(dz, 0.0, out=dz)
-                y, _, status = solve_qp(Hinv, y0, Cz, dz)
+                    # a row this level cannot move (numerically zero in its free space) holds
+                    # whatever it does: left out, its rounding noise cannot pass for a violation
+                    movable = np.einsum("ij,ij->i", Cz, Cz) > (ZERO_ROW * ZERO_ROW) * c_norms2
+                    if not movable.all():
+                        Cz, dz = Cz[movable], dz[movable]
+                w, _, status = solve_qp(Cz if T is None else Cz @ T, w0, dz)
+                y = w if T is None else T @ w
                 solved = True
                 if status == INFEASIBLE:
                     feasible = False
@@ -465,7 +475,7 @@ class GaussSolver:
         u = np.clip(u1v + W @ delta, limits.u_lo, limits.u_hi)
         qdd = Minv @ ((u if self.actuation is None else self.actuation @ u) + F)
         res = A_all @ qdd - b_all
-        if not math.isfinite(float(qdd @ qdd) + float(res @ res)):
+        if not math.isfinite(float(qdd @ qdd) + float(res @ res) + float(u @ u)):
             raise ControlError("bounded solve produced a non-finite command")
         slack = C @ delta - d
         tol = 1e-7 * (1.0 + np.abs(d))
@@ -559,7 +569,13 @@ class GaussSolver:
                     raise ControlError(f"levels[{k}][{i}].b contains NaN or inf (a NaN state or target?)")
 
 
-NULL_WEIGHT = 1e-9  # weight of a level's free directions in its QP, relative to ‖D_k‖_F²
+# weight of a level's free directions in its QP, relative to ‖D_k‖_F²: a level gives up at most
+# O(1e-9) of its own objective to spare its free directions (strict priority to that level).
+# Each QP's H then spans ~1e9: the QP works in unit-metric coordinates with QR-based steps
+# (active_set.py) so that this does not square into its normal equations (1e-6 was tried:
+# better conditioned, but level 0 then gave up 3e-5 of its acceleration).
+NULL_WEIGHT = 1e-9
+ZERO_ROW = 1e-12  # a bound row this small in a level's free space (relative to its norm) is left out of the level's QP
 
 
 def _bound_rows(W, P, u1, qdd0, limits):
@@ -583,8 +599,9 @@ def _relax(C, d, rows, m):
     Cx = np.zeros((len(rows), m + na))
     Cx[:, :m] = C
     Cx[np.flatnonzero(acc), m + np.arange(na)] = -1.0
-    hinv = np.concatenate([np.full(m, 1.0 / RELAX_WEIGHT), np.ones(na)])
-    x, _, status = solve_qp(np.diag(hinv), np.zeros(m + na), Cx, d)
+    root_h = np.concatenate([np.full(m, 1.0 / np.sqrt(RELAX_WEIGHT)), np.ones(na)])  # H⁻¹ = diag(root_h²)
+    w, _, status = solve_qp(Cx * root_h, np.zeros(m + na), d)
+    x = root_h * w
     if status != OPTIMAL:
         raise ControlError("bounded solve: the torque bounds alone are infeasible")
     out = d.copy()

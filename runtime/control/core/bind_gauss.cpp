@@ -339,23 +339,21 @@ class Solver {
   } names_;
 };
 
-py::tuple solve_qp(const FloatArray& Hinv, const FloatArray& y0, const FloatArray& C, const FloatArray& d,
-                   py::object max_iter) {
-  if (C.ndim() != 2 || Hinv.ndim() != 2 || y0.ndim() != 1 || d.ndim() != 1 || Hinv.shape(0) != C.shape(1) ||
-      Hinv.shape(1) != C.shape(1) || y0.shape(0) != C.shape(1) || d.shape(0) != C.shape(0))
-    raise_control_error("solve_qp: Hinv must be (p, p), y0 (p,), C (n, p) and d (n,), got Hinv " + shape_str(Hinv) +
-                        ", y0 " + shape_str(y0) + ", C " + shape_str(C) + " and d " + shape_str(d));
+py::tuple solve_qp(const FloatArray& C, const FloatArray& w0, const FloatArray& d, py::object max_iter) {
+  if (C.ndim() != 2 || w0.ndim() != 1 || d.ndim() != 1 || w0.shape(0) != C.shape(1) || d.shape(0) != C.shape(0))
+    raise_control_error("solve_qp: C must be (n, p), w0 (p,) and d (n,), got C " + shape_str(C) + ", w0 " + shape_str(w0) +
+                        " and d " + shape_str(d));
   const int p = static_cast<int>(C.shape(1)), n = static_cast<int>(C.shape(0));
-  const MatrixXd H = map_matrix(Hinv), Cm = map_matrix(C);
-  const VectorXd y0v = map_vector(y0), dv = map_vector(d);
+  const MatrixXd Cm = map_matrix(C);
+  const VectorXd w0v = map_vector(w0), dv = map_vector(d);
   ActiveSetQP qp(p, n);
-  VectorXd y(p);
-  const int status = qp.solve(H, y0v, Cm, dv, y, max_iter.is_none() ? -1 : max_iter.cast<int>());
-  py::array_t<double> ya(p);
-  std::copy(y.data(), y.data() + p, ya.mutable_data());
+  VectorXd w(p);
+  const int status = qp.solve(Cm, w0v, dv, w, max_iter.is_none() ? -1 : max_iter.cast<int>());
+  py::array_t<double> wa(p);
+  std::copy(w.data(), w.data() + p, wa.mutable_data());
   py::list active;
   for (int j : qp.active()) active.append(j);
-  return py::make_tuple(ya, active, status);
+  return py::make_tuple(wa, active, status);
 }
 
 }  // namespace
@@ -402,9 +400,9 @@ void bind_gauss(py::module_& m) {
       .def_property_readonly("W", &Solver::W)
       .def_property_readonly("actuation", &Solver::actuation);
 
-  m.def("solve_qp", &solve_qp, py::arg("Hinv"), py::arg("y0"), py::arg("C"), py::arg("d"), py::kw_only(),
+  m.def("solve_qp", &solve_qp, py::arg("C"), py::arg("w0"), py::arg("d"), py::kw_only(),
         py::arg("max_iter") = py::none(),
-        "active_set.solve_qp compiled: (y (p,), active row indices, status 0 OPTIMAL / 1 INFEASIBLE / 2 MAX_ITER).");
+        "active_set.solve_qp compiled: (w (p,), active row indices, status 0 OPTIMAL / 1 INFEASIBLE / 2 MAX_ITER).");
 }
 
 }  // namespace motorik

@@ -22,6 +22,7 @@ namespace {
 
 constexpr double NULL_WEIGHT = 1e-9;   // gauss.NULL_WEIGHT: a level's free directions in its QP, relative to ‖D_k‖_F²
 constexpr double RELAX_WEIGHT = 1e-8;  // gauss.RELAX_WEIGHT: ‖δ‖² in the relaxation
+constexpr double ZERO_ROW = 1e-12;     // gauss.ZERO_ROW: a bound row this small in a level's free space is left out
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string shape(Index r, Index c) { return "(" + std::to_string(r) + ", " + std::to_string(c) + ")"; }
@@ -67,9 +68,9 @@ struct GaussCore::Impl {
 
   // the bounded path
   MatrixXd Wm, Pm;      // (m, m), (nv, m): u = u1 + W δ, q̈ = q̈0 + P δ
-  MatrixXd C, Cz, Cx;   // (nb_max, m), (nb_max, m), (nb_max, m + 2 nv)
-  MatrixXd Hinv, VS;    // (p_max, p_max), (m, m)
-  VectorXd d, dz, slack, y0, y, u1v, hinv;
+  MatrixXd C, Cz, Cx, CzT;  // (nb_max, m), (nb_max, m), (nb_max, m + 2 nv), (nb_max, m + 2 nv)
+  MatrixXd T;                // (m, m): the level's unit-metric factor, H⁻¹ = T Tᵀ
+  VectorXd d, dz, slack, y0, y, u1v, root_h, c_norms2, dzf;
   std::vector<ActiveBound> rows;
   ActiveSetQP qp;
 
@@ -101,15 +102,17 @@ struct GaussCore::Impl {
     C.resize(nb, m);
     Cz.resize(nb, m);
     Cx.resize(nb, p);
-    Hinv.resize(p, p);
-    VS.resize(m, m);
+    CzT.resize(nb, p);
+    T.resize(m, m);
     d.resize(nb);
     dz.resize(nb);
+    dzf.resize(nb);
     slack.resize(nb);
+    c_norms2.resize(nb);
     y0.resize(p);
     y.resize(p);
     u1v.resize(m);
-    hinv.resize(m);
+    root_h.resize(p);
     rows.reserve(nb);
   }
 
@@ -456,7 +459,7 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
   res.noalias() = A * qdd;
   res -= b;
   // one finiteness check of what leaves; only if it fails are the inputs searched
-  if (!std::isfinite(qdd.squaredNorm() + res.squaredNorm())) {
+  if (!std::isfinite(qdd.squaredNorm() + res.squaredNorm() + u.squaredNorm())) {
     if (name_bad_input(message_, M, F, A, b, level_end, u1)) return SOLVE_BAD_INPUT;
     message_ = "solver produced a non-finite command from finite inputs (ill-conditioned M?)";
     return SOLVE_NONFINITE;
@@ -513,6 +516,7 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
     const auto C = s.C.topRows(nb);
     auto d = s.d.head(nb);
     auto dz = s.dz.head(nb);
+    for (int i = 0; i < nb; ++i) s.c_norms2[i] = C.row(i).squaredNorm();
     for (int attempt = 0; attempt < 2; ++attempt) {
       delta.setZero();
       has_Z = false;
@@ -521,8 +525,9 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
       for (int k = 0; k <= n_levels; ++k) {
         if (free == 0) break;
         const int p = free;
-        auto Hinv = s.Hinv.topLeftCorner(p, p);
-        auto y0 = s.y0.head(p);
+        auto T = s.T.topLeftCorner(p, p);
+        bool unit = false;  // the last level: T = I
+        auto w0 = s.y0.head(p);
         const LevelSVD* lv = nullptr;
         int rank = 0;
         if (k < n_levels) {
@@ -558,37 +563,56 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
             out.damping[k] = std::sqrt(lam2);
           }
           const auto& V = l.svd.matrixV();
-          auto hv = s.hinv.head(p);
-          hv.setConstant(1.0 / (NULL_WEIGHT * scale * scale));
-          for (int i = 0; i < rank; ++i) hv[i] = 1.0 / (sv[i] * sv[i] + lam2);
-          auto VS = s.VS.topLeftCorner(p, p);
-          VS = V * hv.asDiagonal();
-          Hinv.noalias() = VS * V.transpose();
+          // the QP in unit-metric coordinates w = T⁻¹ y, H⁻¹ = T Tᵀ = V diag(h) Vᵀ
+          auto rh = s.root_h.head(p);
+          rh.setConstant(1.0 / (std::sqrt(NULL_WEIGHT) * scale));
+          for (int i = 0; i < rank; ++i) rh[i] = 1.0 / std::sqrt(sv[i] * sv[i] + lam2);
+          T = V * rh.asDiagonal();
           auto c = s.coef.head(rank);
           c.noalias() = l.svd.matrixU().leftCols(rank).transpose() * r;
-          for (int i = 0; i < rank; ++i) c[i] *= sv[i] / (sv[i] * sv[i] + lam2);
-          y0.noalias() = V.leftCols(rank) * c;
+          w0.setZero();
+          for (int i = 0; i < rank; ++i) w0[i] = sv[i] / std::sqrt(sv[i] * sv[i] + lam2) * c[i];
           lv = &l;
         } else {  // the last level: the Gauss metric itself, min ‖δ‖ in what is left
-          Hinv.setIdentity();
+          unit = true;
           if (has_Z)
-            y0.noalias() = -(s.Zc().leftCols(p).transpose() * delta);
+            w0.noalias() = -(s.Zc().leftCols(p).transpose() * delta);
           else
-            y0 = -delta;
+            w0 = -delta;
         }
         s.trow.head(nb).noalias() = C * delta;
         dz = d - s.trow.head(nb);
-        if (solved)  // the level above met the bounds up to the QP's tolerance: from here on they hold exactly
-          for (int i = 0; i < nb; ++i) dz[i] = np_max(dz[i], 0.0);
-        auto y = s.y.head(p);
-        int status;
-        if (has_Z) {
-          auto Cz = s.Cz.topLeftCorner(nb, p);
+        auto Cz = s.Cz.topLeftCorner(nb, p);
+        if (has_Z)
           Cz.noalias() = C * s.Zc().leftCols(p);
-          status = s.qp.solve(Hinv, y0, Cz, dz, y);
+        else
+          Cz = C;
+        int nf = nb;  // the rows this level's QP sees
+        if (solved) {  // the level above met the bounds up to the QP's tolerance: from here on they hold exactly
+          for (int i = 0; i < nb; ++i) dz[i] = np_max(dz[i], 0.0);
+          // a row this level cannot move (numerically zero in its free space) holds whatever
+          // it does: left out, its rounding noise cannot pass for a violation
+          nf = 0;
+          for (int i = 0; i < nb; ++i)
+            if (Cz.row(i).squaredNorm() > (ZERO_ROW * ZERO_ROW) * s.c_norms2[i]) {
+              if (nf != i) Cz.row(nf) = Cz.row(i);
+              s.dzf[nf++] = dz[i];
+            }
         } else {
-          status = s.qp.solve(Hinv, y0, C, dz, y);
+          s.dzf.head(nb) = dz;
         }
+        auto w = s.y.head(p);
+        auto CzT = s.CzT.topLeftCorner(nf, p);
+        if (unit)
+          CzT = Cz.topRows(nf);
+        else
+          CzT.noalias() = Cz.topRows(nf) * T;
+        const int status = s.qp.solve(CzT, w0, s.dzf.head(nf), w);
+        auto y = s.stepz.head(p);
+        if (unit)
+          y = w;
+        else
+          y.noalias() = T * w;
         solved = true;
         if (status == QP_INFEASIBLE) {
           feasible = false;
@@ -621,17 +645,19 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
       Cx.leftCols(m) = C;
       Cx.rightCols(na).setZero();
       for (int j = 0; j < na; ++j) Cx(n_torque + j, m + j) = -1.0;
-      auto Hx = s.Hinv.topLeftCorner(px, px);
-      Hx.setZero();
-      for (int i = 0; i < m; ++i) Hx(i, i) = 1.0 / RELAX_WEIGHT;
-      for (int i = m; i < px; ++i) Hx(i, i) = 1.0;
+      // H⁻¹ = diag(root_h²): scale the columns, solve in w, x = root_h ∘ w
+      auto rh = s.root_h.head(px);
+      rh.head(m).setConstant(1.0 / std::sqrt(RELAX_WEIGHT));
+      rh.tail(na).setOnes();
+      Cx = Cx * rh.asDiagonal();
       auto x0 = s.y0.head(px);
       x0.setZero();
       auto x = s.y.head(px);
-      if (s.qp.solve(Hx, x0, Cx, d, x) != QP_OPTIMAL) {
+      if (s.qp.solve(Cx, x0, d, x) != QP_OPTIMAL) {
         message_ = "bounded solve: the torque bounds alone are infeasible";
         return SOLVE_QP_FAILED;
       }
+      x = x.cwiseProduct(rh);
       for (int j = 0; j < na; ++j) {
         const int i = n_torque + j;
         d[i] += np_max(x[m + j], 0.0) * (1.0 + 1e-6) + 1e-9 * (1.0 + std::abs(d[i]));
@@ -651,7 +677,7 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
     qdd.noalias() = s.Minv * s.rhs;
     res.noalias() = A * qdd;
     res -= b;
-    if (!std::isfinite(qdd.squaredNorm() + res.squaredNorm())) {
+    if (!std::isfinite(qdd.squaredNorm() + res.squaredNorm() + u.squaredNorm())) {
       message_ = "bounded solve produced a non-finite command";
       return SOLVE_NONFINITE;
     }

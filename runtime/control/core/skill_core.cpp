@@ -66,7 +66,8 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::VectorXd& q, co
   u1_ += model.h;
   F_ = -model.h;
   if (limits_on_) limits_.bounds(q, qd, dt_, bounds);
-  const int status = solver_->solve(model.M, F_, A_.topRows(row), b_.head(row), level_end_, &u1_,
+  const StridedVector u1(u1_);
+  const int status = solver_->solve(model.M, F_, A_.topRows(row), b_.head(row), level_end_, &u1,
                                     limits_on_ ? &bounds : nullptr, result);
   if (status != SOLVE_OK) {
     message_ = solver_->message();
