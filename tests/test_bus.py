@@ -284,3 +284,75 @@ def test_echo_prints_samples(tmp_path):
     # byte-identical samples, in order (state is DROP: under load one may be shed in between)
     idx = [sent.index(ln.encode()) for ln in lines]
     assert idx == sorted(idx) and len(set(idx)) == 3
+
+
+def test_call_to_a_queryable_that_never_replies_is_a_timeout(pair):
+    robot, client = pair
+    held = []  # the queryable keeps its queries and never answers
+    q = robot.declare_queryable(Keys("panda").cmd("status"), held.append)
+    try:
+        with pytest.raises(CommandError, match="did not answer") as e:
+            call(client, "panda", "status", timeout=0.5)
+        assert e.value.code == "timeout"  # not a JSON decode error of zenoh's own "Timeout" reply
+    finally:
+        held.clear()
+        q.undeclare()
+
+
+def test_an_error_raised_through_a_safe_point_is_answered_at_once(pair):
+    """A handler that hands the command to another thread and re-raises its error there (as the
+    daemon's safe point does) keeps the exception in a reference cycle with its frame; the
+    query must still be finished at once, not when the client's timeout ends."""
+    robot, client = pair
+    bus = Bus(robot, "panda")
+
+    def at_safe_point(verb, body):
+        box = {}
+
+        def action():
+            try:
+                raise WireError("cmd/start: no skill loaded", code="conflict")
+            except WireError as exc:
+                box["error"] = exc
+
+        t = threading.Thread(target=action)
+        t.start()
+        t.join()
+        raise box["error"]  # box -> exception -> traceback -> this frame -> box: a cycle
+
+    bus.serve(at_safe_point, verbs=["start"])
+    import gc
+
+    gc.disable()  # the cycle must not be what finishes the query
+    try:
+        assert wait_for(lambda: bool(list(client.get(Keys("panda").cmd("start"), timeout=2.0))))
+        t0 = time.monotonic()
+        replies = list(client.get(Keys("panda").cmd("start"), payload=b"{}", timeout=10.0))
+        elapsed = time.monotonic() - t0
+    finally:
+        gc.enable()
+        bus.close()
+    assert len(replies) == 1 and replies[0].err is not None  # no second, "Timeout" reply
+    assert decode_json(replies[0].err.payload.to_bytes())["code"] == "conflict"
+    assert elapsed < 5.0, elapsed  # answered at once, not after the 10 s timeout
+
+
+def test_a_remote_listener_needs_tls_and_a_password_or_insecure(tmp_path):
+    from motorik.runtime.io.session import insecure_listeners
+
+    for kw in ({"listen": "tcp/0.0.0.0:7601", "allow_remote": True}, {"listen": "tls/0.0.0.0:7601", "allow_remote": True}):
+        with pytest.raises(WireError, match="accepts other machines without TLS and user/password authentication") as e:
+            session_config(**kw)
+        assert e.value.code == "insecure" and "--insecure" in str(e.value)
+    cfg = session_config(listen="tcp/0.0.0.0:7601", insecure=True)  # explicit: accepted, and named as insecure
+    assert insecure_listeners(cfg) == ["tcp/0.0.0.0:7601"]
+    plain = tmp_path / "plain.json5"
+    plain.write_text('{ listen: { endpoints: ["tcp/0.0.0.0:7601"] } }')
+    with pytest.raises(WireError, match="tcp/0.0.0.0:7601 accepts other machines"):
+        session_config(plain)  # a config file does not bypass it
+    secure = tmp_path / "secure.json5"
+    secure.write_text('{ listen: { endpoints: ["tls/0.0.0.0:7601"] }, transport: { link: { tls: { '
+                      'listen_certificate: "/x/robot.pem", listen_private_key: "/x/robot.key" } }, '
+                      'auth: { usrpwd: { dictionary_file: "/x/users.txt" } } } }')
+    assert insecure_listeners(session_config(secure)) == []
+    assert insecure_listeners(session_config(listen="tcp/127.0.0.1:7601")) == []

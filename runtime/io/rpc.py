@@ -20,12 +20,72 @@ from .errors import CommandError, WireError
 from .keys import Keys
 from .schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
 
-__all__ = ["Handler", "answer", "call", "query_info"]
+__all__ = ["Handler", "answer", "call", "query_info", "parse_command", "error_of", "reply_ok", "reply_error"]
 
 Handler = Callable[[str, dict], Any]
 
 _ENC_REPLY = zenoh.Encoding(encoding_of(REPLY))
 _ENC_ERROR = zenoh.Encoding(encoding_of(ERROR))
+
+
+def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None) -> tuple[str, dict, Any]:
+    """The verb, JSON body (``request_id`` removed) and request id of a command query.
+
+    Raises :class:`WireError` naming what is wrong (not JSON, not an object, a bad request
+    id, an unknown verb); its ``request_id`` attribute holds the id when it was read."""
+    key = str(query.key_expr)
+    verb = key.rsplit("/", 1)[-1]
+    raw = query.payload.to_bytes() if query.payload is not None else b""
+    body = decode_json(raw, what=f"{key}: body") if raw.strip() else {}
+    if not isinstance(body, dict):
+        raise WireError(f"{key}: body: expected a JSON object, got {type(body).__name__}")
+    rid = body.pop("request_id", None)
+    if rid is not None and not isinstance(rid, (str, int)):
+        raise WireError(f"{key}: request_id: expected a string, got {type(rid).__name__}")
+    if verbs is not None and verb not in verbs:
+        exc = WireError(f"{key}: unknown verb {verb!r}; expected one of {sorted(verbs)}", code="unknown_verb")
+        exc.request_id = rid
+        raise exc
+    return verb, body, rid
+
+
+def error_of(exc: BaseException, key: str) -> tuple[str, str]:
+    """``(code, message)`` of an error reply: a ``MotorikError``'s own code (default
+    ``bad_request``) and message, ``internal`` with the exception's type for anything else."""
+    if isinstance(exc, MotorikError):
+        return getattr(exc, "code", "bad_request"), str(exc)
+    return "internal", f"{key}: {type(exc).__name__}: {exc}"
+
+
+def reply_ok(query: zenoh.Query, request_id: Any, result: Any) -> None:
+    """Send ``{ok: true, request_id, result}`` and finish the query at once (an ``internal``
+    error reply if the result is not JSON-able)."""
+    try:
+        payload = encode_json({"ok": True, "request_id": request_id, "result": result})
+    except TypeError as exc:  # orjson.JSONEncodeError
+        reply_error(query, request_id, "internal", f"{query.key_expr}: the result is not JSON: {exc}")
+        return
+    _finish(query, lambda: query.reply(query.key_expr, payload, encoding=_ENC_REPLY))
+
+
+def reply_error(query: zenoh.Query, request_id: Any, code: str, message: str) -> None:
+    """Send ``{code, message, request_id}`` as an error reply and finish the query at once."""
+    _finish(query, lambda: query.reply_err(encode_json({"code": code, "message": message, "request_id": request_id}),
+                                           encoding=_ENC_ERROR))
+
+
+def _finish(query: zenoh.Query, send: Callable[[], None]) -> None:
+    try:
+        send()
+    except zenoh.ZError:
+        pass  # the querier went away
+    # The final "no more replies" goes out when the query is dropped. Left to the garbage
+    # collector, a query still referenced (by a traceback kept in a cycle, say) stays open and
+    # the client sees a second, "Timeout" reply when its own timeout ends: drop it now.
+    try:
+        query.drop()
+    except zenoh.ZError:
+        pass
 
 
 def answer(query: zenoh.Query, handler: Handler, verbs: Iterable[str] | None = None) -> None:
@@ -35,39 +95,21 @@ def answer(query: zenoh.Query, handler: Handler, verbs: Iterable[str] | None = N
     (``motorik.Reply``), or an error reply ``{code, message, request_id}`` (``motorik.Error``):
     code from the raised ``MotorikError`` (``exc.code``, default ``bad_request``),
     ``unknown_verb`` when `verbs` is given and does not hold the verb, ``internal`` for any
-    other exception. Never raises.
+    other exception. Never raises; the query is finished when this returns.
     """
     key = str(query.key_expr)
-    verb = key.rsplit("/", 1)[-1]
     request_id = None
     try:
-        raw = query.payload.to_bytes() if query.payload is not None else b""
-        body = decode_json(raw, what=f"{key}: body") if raw.strip() else {}
-        if not isinstance(body, dict):
-            raise WireError(f"{key}: body: expected a JSON object, got {type(body).__name__}")
-        rid = body.pop("request_id", None)
-        if rid is not None and not isinstance(rid, (str, int)):
-            raise WireError(f"{key}: request_id: expected a string, got {type(rid).__name__}")
-        request_id = rid
-        if verbs is not None and verb not in verbs:
-            raise WireError(f"{key}: unknown verb {verb!r}; expected one of {sorted(verbs)}", code="unknown_verb")
+        verb, body, request_id = parse_command(query, verbs)
         result = handler(verb, body)
         reply = encode_json({"ok": True, "request_id": request_id, "result": result})
     except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
-        if isinstance(exc, MotorikError):
-            code, message = getattr(exc, "code", "bad_request"), str(exc)
-        else:
-            code, message = "internal", f"{key}: {type(exc).__name__}: {exc}"
-        try:
-            query.reply_err(encode_json({"code": code, "message": message, "request_id": request_id}),
-                            encoding=_ENC_ERROR)
-        except zenoh.ZError:
-            pass  # the querier went away
+        code, message = error_of(exc, key)
+        request_id = getattr(exc, "request_id", request_id)
+        del exc  # no traceback (and so no frame holding the query) outlives this function
+        reply_error(query, request_id, code, message)
         return
-    try:
-        query.reply(key, reply, encoding=_ENC_REPLY)
-    except zenoh.ZError:
-        pass
+    _finish(query, lambda: query.reply(key, reply, encoding=_ENC_REPLY))
 
 
 _request_ids = itertools.count(1)
@@ -116,8 +158,24 @@ def call(
         raise CommandError(f"{key}: no reply within {timeout} s (no daemon listening, or not allowed)", code="timeout")
     if reply.ok is not None:
         return decode_json(reply.ok.payload.to_bytes(), what=f"{key}: reply").get("result")
-    err = decode_json(reply.err.payload.to_bytes(), what=f"{key}: error reply")
-    raise CommandError(err.get("message", "error"), code=err.get("code", "error"))
+    code, message = _error_reply(reply.err, key, timeout)
+    raise CommandError(message, code=code)
+
+
+def _error_reply(err: zenoh.ReplyError, key: str, timeout: float) -> tuple[str, str]:
+    """``(code, message)`` of an error reply. A motorik error is a JSON ``{code, message}``;
+    Zenoh itself answers ``Timeout`` (plain text) for a queryable that never replied."""
+    raw = err.payload.to_bytes()
+    try:
+        doc = decode_json(raw, what=f"{key}: error reply")
+    except WireError:
+        doc = None
+    if isinstance(doc, dict) and isinstance(doc.get("message"), str):
+        return str(doc.get("code", "error")), doc["message"]
+    text = raw.decode("utf-8", errors="replace").strip()
+    if text.lower() == "timeout":
+        return "timeout", f"{key}: no reply within {timeout} s (the queryable is there but did not answer)"
+    return "error", f"{key}: error reply that is not a motorik error: {text[:200]!r}"
 
 
 def _query_once(session: zenoh.Session, key: str, payload: bytes | None, timeout: float) -> zenoh.Reply | None:

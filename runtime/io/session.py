@@ -3,6 +3,12 @@
 Anything else is opt-in: a json5 config file (see ``runtime/config/README.md`` for TLS +
 user/password + access control) or ``allow_remote=True`` for a non-loopback endpoint given
 as a flag.
+
+Remote means authenticated: a session that *listens* on a non-loopback address must do so
+over TLS (``tls``/``quic`` with a listen certificate) with user/password authentication, or
+it is refused. ``insecure=True`` (``--insecure``) accepts such a listener without them, as
+an explicit choice: :func:`insecure_listeners` names them so the caller can warn at start
+and say so in ``info``.
 """
 from __future__ import annotations
 
@@ -20,7 +26,7 @@ from .keys import LOOPBACK
 from .schemas import encoding_of
 
 __all__ = ["DEFAULT_PORT", "LOOPBACK", "free_port", "endpoint", "check_endpoint", "session_config", "open_session",
-           "zenoh_encoding"]
+           "zenoh_encoding", "insecure_listeners", "listen_endpoints", "INSECURE_WARNING"]
 
 DEFAULT_PORT = 7447
 
@@ -68,6 +74,49 @@ def check_endpoint(ep: str, *, allow_remote: bool = False, field: str = "endpoin
     return ep
 
 
+_LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
+INSECURE_WARNING = ("INSECURE: listening on {eps} without TLS and user/password authentication; anyone who "
+                    "reaches this address can command the robot (--insecure)")
+
+
+def _is_loopback(host: str) -> bool:
+    return host in _LOOPBACK_HOSTS or host.startswith("127.")
+
+
+def listen_endpoints(cfg: zenoh.Config) -> list[str]:
+    """Every listen endpoint of `cfg` (a list, or per mode ``{router: [...], peer: [...]}``: the
+    session's own mode's)."""
+    value = json.loads(cfg.get_json("listen/endpoints"))
+    if isinstance(value, dict):
+        mode = json.loads(cfg.get_json("mode")) or "peer"
+        value = value.get(mode) or []
+    return [str(e) for e in value or []]
+
+
+def _set(cfg: zenoh.Config, key: str) -> bool:
+    return json.loads(cfg.get_json(key)) not in (None, "", [])
+
+
+def insecure_listeners(cfg: zenoh.Config) -> list[str]:
+    """The listen endpoints of `cfg` that accept other machines without TLS + user/password.
+
+    A listener is secure when it is on the loopback, or when it is ``tls``/``quic`` with a
+    listen certificate and key, and user/password authentication is configured (a
+    dictionary file, or a user and a password)."""
+    tls = _set(cfg, "transport/link/tls/listen_certificate") and _set(cfg, "transport/link/tls/listen_private_key")
+    auth = _set(cfg, "transport/auth/usrpwd/dictionary_file") or (
+        _set(cfg, "transport/auth/usrpwd/user") and _set(cfg, "transport/auth/usrpwd/password"))
+    out = []
+    for ep in listen_endpoints(cfg):
+        m = _ENDPOINT.match(ep)
+        if m is not None and _is_loopback(m["host"]):
+            continue
+        if m is not None and m["proto"] in ("tls", "quic") and tls and auth:
+            continue
+        out.append(ep)
+    return out
+
+
 def _as_list(x: str | Iterable[str] | None) -> list[str] | None:
     if x is None:
         return None
@@ -86,6 +135,7 @@ def session_config(
     connect: str | Iterable[str] | None = None,
     mode: str = "peer",
     allow_remote: bool = False,
+    insecure: bool = False,
 ) -> zenoh.Config:
     """Build the Zenoh config of a motorik session.
 
@@ -102,6 +152,9 @@ def session_config(
         Used when the file does not set one.
     allow_remote : bool
         Accept non-loopback endpoints in `listen`/`connect`.
+    insecure : bool
+        Accept a non-loopback listener without TLS + user/password (implies `allow_remote`);
+        without it such a listener, from a flag or a file, is refused.
 
     Safe defaults: multicast and gossip scouting off, timestamping on, no listener on any
     interface but the ones given.
@@ -129,6 +182,7 @@ def session_config(
             cfg.insert_json5(key, "false")
     if _unset(cfg, "timestamping/enabled"):
         cfg.insert_json5("timestamping/enabled", "true")
+    allow_remote = allow_remote or insecure
     listen_l, connect_l = _as_list(listen), _as_list(connect)
     if listen_l is not None:
         for ep in listen_l:
@@ -141,6 +195,12 @@ def session_config(
         for ep in connect_l:
             check_endpoint(ep, allow_remote=allow_remote, field="connect")
         cfg.insert_json5("connect/endpoints", json.dumps(connect_l))
+    exposed = insecure_listeners(cfg)
+    if exposed and not insecure:
+        raise WireError(
+            f"listen: {', '.join(exposed)} accepts other machines without TLS and user/password authentication; "
+            "give a --zenoh-config with both (see runtime/config/robot.json5), or pass --insecure to accept "
+            "unauthenticated remote commands", code="insecure", field="listen")
     return cfg
 
 
@@ -151,13 +211,14 @@ def open_session(
     connect: str | Iterable[str] | None = None,
     mode: str = "peer",
     allow_remote: bool = False,
+    insecure: bool = False,
 ) -> zenoh.Session:
     """Open a Zenoh session with :func:`session_config` (same parameters).
 
     A listener that cannot bind (port in use) raises :class:`WireError` naming the endpoint.
     Close the session with ``session.close()`` (or use it as a context manager).
     """
-    cfg = session_config(config, listen=listen, connect=connect, mode=mode, allow_remote=allow_remote)
+    cfg = session_config(config, listen=listen, connect=connect, mode=mode, allow_remote=allow_remote, insecure=insecure)
     try:
         return zenoh.open(cfg)
     except zenoh.ZError as exc:
