@@ -103,7 +103,7 @@ def test_every_truncation_reads_a_prefix_and_recovers(tmp_path):
         got = [(m.topic, m.data) for m in read_messages(torn)]
         assert got == by_file_order[: len(got)], cut
         try:
-            report = recover(torn, tmp_path / "rec.mcap")
+            report = recover(torn, tmp_path / f"rec-{cut}.mcap")
         except WireError as exc:  # cut inside the header record
             assert "nothing to recover" in str(exc) and got == [] and cut < 64, (cut, exc)
             continue
@@ -232,3 +232,119 @@ def test_sigterm_and_sigint_close_the_log_complete(tmp_path, sig):
         seqs = [json.loads(m.data)["overruns"] for _, _, m in reader.iter_messages(topics=["motorik/panda/state"])]
     # nothing lost at all (one more than the mark if the signal landed between write and mark)
     assert seqs == list(range(len(seqs))) and len(seqs) in (last_seq, last_seq + 1)
+
+
+def _chunks(path):
+    """(offset, length, messages) of every chunk of a complete log, in file order."""
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+
+    data = Path(path).read_bytes()
+    with open(path, "rb") as f:
+        indexes = make_reader(f).get_summary().chunk_indexes
+    out = []
+    for ci in indexes:
+        body = data[ci.chunk_start_offset + 9: ci.chunk_start_offset + ci.chunk_length]
+        chunk = Chunk.read(ReadDataStream(BytesIO(body)))
+        msgs = [(m.channel_id, bytes(m.data)) for m in breakup_chunk(chunk) if isinstance(m, Message)]
+        out.append((ci.chunk_start_offset, ci.chunk_length, msgs))
+    return out
+
+
+def _flip(path, offset, n=16):
+    data = bytearray(Path(path).read_bytes())
+    for i in range(offset, offset + n):
+        data[i] ^= 0xFF
+    Path(path).write_bytes(bytes(data))
+
+
+def _by_file_order(path):
+    """Messages in file order with the stock non-seeking reader, up to a torn end."""
+    from motorik.runtime.io.mcap_log import TORN_END_ERRORS
+
+    out = []
+    try:
+        for m in _file_order(path):
+            out.append((m.topic, m.data))
+    except TORN_END_ERRORS:
+        pass
+    return out
+
+
+def test_recover_keeps_every_undamaged_chunk_of_a_flipped_log(tmp_path, capsys):
+    path = tmp_path / "full.mcap"
+    _write_run(path, n=3000)  # 3000 states, 30 events (+ 30 log lines), 300 link poses: 3360 messages
+    original = _by_file_order(path)
+    chunks = _chunks(path)
+    offset, length, lost = chunks[len(chunks) // 2]
+    assert len(chunks) > 20 and len(lost) > 50
+    _flip(path, offset + length // 2)  # 16 bytes inside one chunk's compressed data
+    out = tmp_path / "rec.mcap"
+    report = recover(path, out)
+    assert report.was_complete and not report.lossless
+    (d,) = report.damage
+    assert d.offset == offset and d.length == length and d.messages == len(lost)
+    assert report.claimed_messages == len(original) == 3360 and report.lost_messages == len(lost)
+    kept = _by_file_order(out)
+    lost_set = {data for _, data in lost}
+    assert kept == [m for m in original if m[1] not in lost_set]  # every other chunk, byte for byte
+    assert "DAMAGED: kept %d of 3360 messages, %d lost" % (len(kept), len(lost)) in report.summary()
+    # the CLI says so and does not exit 0
+    assert cli(["log", "recover", str(path), str(tmp_path / "rec2.mcap")]) == 1
+    assert "DAMAGED" in capsys.readouterr().out
+    assert cli(["log", "info", str(path)]) == 1
+    text = capsys.readouterr().out
+    assert "DAMAGED: 1 damaged stretch(es), %d messages lost" % len(lost) in text and "chunk CRC mismatch" in text \
+        or "does not decompress" in text
+    # read_messages names the damage instead of returning wrong or missing data
+    with pytest.raises(WireError, match="damaged log"):
+        list(read_messages(path))
+
+
+def test_a_killed_and_damaged_log_resyncs_past_the_damage(tmp_path):
+    path = tmp_path / "full.mcap"
+    _write_run(path, n=2000)
+    chunks = _chunks(path)
+    data = path.read_bytes()
+    killed = tmp_path / "killed.mcap"
+    killed.write_bytes(data[: chunks[-1][0] + chunks[-1][1] // 2])  # cut in the last chunk: no footer, a torn tail
+    original = _by_file_order(killed)
+    k = int(len(chunks) * 0.3)
+    offset, length, lost = chunks[k]
+    _flip(killed, offset + 1)  # the chunk's length field: the scan must find the next record by itself
+    with pytest.raises(WireError, match=r"damaged log: bytes %d\.\." % offset):
+        list(read_messages(killed))
+    seen = []
+    got = [(m.topic, m.data) for m in read_messages(killed, on_damage=seen.append)]
+    lost_set = {d for _, d in lost}
+    assert got == [m for m in original if m[1] not in lost_set] and len(seen) == 1
+    report = recover(killed, tmp_path / "rec.mcap")
+    (d,) = report.damage
+    assert d.offset == offset and d.messages == len(lost) and report.lost_messages == len(lost)
+    assert report.dropped_bytes > 0 and not report.was_complete
+    assert report.messages == len(got) > 0.6 * len(original)  # everything after the damage too
+
+
+def test_log_info_names_empty_and_foreign_files(tmp_path, capsys):
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    assert cli(["log", "info", str(empty)]) == 2
+    err = capsys.readouterr().err
+    assert "empty file (0 B)" in err and "nothing to recover" in err and "recover`" not in err
+    magic = tmp_path / "magic.mcap"
+    magic.write_bytes(b"\x89MCAP0\r\n")
+    assert cli(["log", "info", str(magic)]) == 2
+    assert "an empty log, nothing to recover" in capsys.readouterr().err
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"PK\x03\x04 a zip file")
+    assert cli(["log", "info", str(junk)]) == 2
+    err = capsys.readouterr().err
+    assert "not an MCAP file" in err and "killed" not in err
+    assert cli(["log", "recover", str(junk)]) == 2
+    good = tmp_path / "good.mcap"
+    _write_run(good, n=50)
+    assert cli(["log", "info", str(good)]) == 0
+    assert capsys.readouterr().out.splitlines()[0].endswith(": complete; %d B, 57 messages, 0.049 s" % good.stat().st_size)

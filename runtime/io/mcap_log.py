@@ -31,11 +31,12 @@ import struct
 import threading
 import time
 from pathlib import Path
-from typing import IO, Any, Iterator, Mapping, NamedTuple
+from typing import IO, Any, Callable, Iterator, Mapping, NamedTuple
 
 import zstandard
 from mcap.exceptions import EndOfFile, McapError
-from mcap.reader import NonSeekingReader, make_reader
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from .errors import WireError
@@ -97,9 +98,14 @@ class McapLogger:
         Log-time origin [ns since the Unix epoch]; default: now.
     prefix : str
         Key prefix of the channels (``""`` for a live run).
+    overwrite : bool
+        Truncate an existing file (only for a name reserved empty by
+        ``storage.reserve_log_path``); by default an existing file is refused: a log never
+        overwrites another.
 
-    The write methods live inside the tick: each costs one ``add_message`` plus two clock reads;
-    they are thread-safe (a lock), so events may be logged from a command thread.
+    The write methods cost one ``add_message`` plus two clock reads; they are thread-safe (a
+    lock), so events may be logged from a command thread. A disk fault raises ``OSError``
+    from them: ``storage.GuardedLog`` turns it into a stopped log.
     """
 
     def __init__(
@@ -112,6 +118,7 @@ class McapLogger:
         flush_period: float = 0.05,
         t0_ns: int | None = None,
         prefix: str = "",
+        overwrite: bool = False,
     ):
         self.path = Path(path)
         self.keys = Keys(robot, prefix)
@@ -123,7 +130,9 @@ class McapLogger:
         self._writing = 0  # thread ident inside a write (for deferred signals)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file: IO[bytes] = open(self.path, "wb")
+            self._file: IO[bytes] = open(self.path, "wb" if overwrite else "xb")
+        except FileExistsError:
+            raise WireError(f"{self.path}: exists; a log never overwrites another (give a new path)", code="exists") from None
         except OSError as exc:
             raise WireError(f"{self.path}: cannot write the log ({exc.strerror})") from None
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
@@ -132,6 +141,7 @@ class McapLogger:
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
         self.messages = 0
+        self.flushes = 0  # chunks handed to the OS so far: everything written before is on disk
         self.closed = False
         ids = {name: self.channel(topic, schema, published=pub) for name, (topic, schema, pub) in self.keys.channels().items()}
         self.state_channel, self.events_channel = ids["state"], ids["events"]
@@ -184,6 +194,7 @@ class McapLogger:
                     self._writer.flush()
                     self._chunk_log0 = None
                     self._last_flush = now
+                    self.flushes += 1
             finally:
                 self._writing = 0
         if _PENDING and threading.current_thread() is threading.main_thread():
@@ -214,6 +225,11 @@ class McapLogger:
                 self._writer.flush()
                 self._chunk_log0 = None
                 self._last_flush = time.monotonic()
+                self.flushes += 1
+
+    def flush_due(self) -> bool:
+        """Whether the chunk in progress has been open longer than the flush period (wall clock)."""
+        return self._chunk_log0 is not None and time.monotonic() - self._last_flush >= self._flush_wall
 
     def close(self) -> None:
         """Write the summary and footer and close the file. Idempotent."""
@@ -226,6 +242,18 @@ class McapLogger:
             finally:
                 self._file.close()
                 _LOGGERS.discard(self)
+
+    def abandon(self) -> None:
+        """Close the file without a footer (after a disk fault: what reached the disk stays as it is)."""
+        self.closed = True
+        _LOGGERS.discard(self)
+        try:
+            self._file.close()
+        except OSError:
+            try:
+                os.close(self._file.fileno())
+            except (OSError, ValueError):
+                pass  # already closed: nothing more to give back
 
     def __enter__(self) -> "McapLogger":
         return self
@@ -295,51 +323,72 @@ def _channel_encoding(channel: Any, schema: Any) -> str:
     return f"application/json;{schema.name}" if schema is not None and channel.message_encoding == "json" else channel.message_encoding
 
 
-def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None) -> Iterator[LoggedMessage]:
-    """Iterate the messages of a log, complete or killed.
+def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None,
+                  on_damage: Callable[[Any], None] | None = None) -> Iterator[LoggedMessage]:
+    """Iterate the messages of a log, complete, killed or damaged.
 
-    A complete file is read with the indexed reader in log-time order; a file without footer
-    (a SIGKILLed run) with the non-seeking reader in file order, stopping quietly at the
-    truncated end. Chunks are flushed in time order, so file order is log-time order per channel.
+    A complete file is read with the indexed reader in log-time order (chunk CRCs checked); a
+    file without footer (a SIGKILLed run) by :class:`~motorik.runtime.io.mcap_scan.LogScan` in
+    file order, up to its torn end. Chunks are flushed in time order, so file order is
+    log-time order per channel.
+
+    Damage (a chunk whose CRC fails, a record that does not parse) raises :class:`WireError`
+    naming where, unless `on_damage` is given: then the scan skips every damaged stretch, calls
+    ``on_damage(damage)`` for each (a ``mcap_scan.Damage``: offset, reason, messages lost) and
+    goes on with the next intact chunk.
 
     Raises
     ------
     WireError
-        If `path` is missing or is not an MCAP file.
+        If `path` is missing, empty or not an MCAP file, or damaged (without `on_damage`).
     """
-    path = Path(path)
-    check_magic(path)
-    complete = is_complete(path)
-    with open(path, "rb") as f:
-        try:
-            if complete:
-                it = make_reader(f).iter_messages(topics=topics, log_time_order=True)
-            else:
-                it = NonSeekingReader(f).iter_messages(topics=topics, log_time_order=False)
-            for schema, channel, msg in it:
-                yield LoggedMessage(
-                    channel.topic,
-                    schema.name if schema is not None else "",
-                    _channel_encoding(channel, schema),
-                    msg.log_time,
-                    msg.publish_time,
-                    msg.sequence,
-                    bytes(msg.data),
-                )
-        except TORN_END_ERRORS as exc:
-            if complete:
-                raise WireError(f"{path}: damaged log ({exc}); try `motorik log recover {path}`") from None
-            # a killed log ends inside its last record (short read, torn chunk): everything
-            # before it was read
-            return
+    from .mcap_scan import LogScan, check_mcap_file
+
+    path = check_mcap_file(path)
+    if is_complete(path) and on_damage is None:
+        with open(path, "rb") as f:
+            try:
+                for schema, channel, msg in make_reader(f, validate_crcs=True).iter_messages(topics=topics, log_time_order=True):
+                    yield _logged(schema, channel, msg)
+            except TORN_END_ERRORS as exc:
+                raise WireError(f"{path}: damaged log ({exc}); `motorik log info {path}` says where, "
+                                f"`motorik log recover {path}` keeps every undamaged chunk") from None
+        return
+    scan = LogScan(path)
+    schemas: dict[int, Any] = {}
+    channels: dict[int, Any] = {}
+    reported = 0
+    wanted = None if topics is None else set(topics)
+    for rec in scan.records():
+        while reported < len(scan.damage):
+            d = scan.damage[reported]
+            reported += 1
+            if on_damage is None:
+                raise WireError(f"{path}: damaged log: {d.line()}; `motorik log recover {path}` keeps every undamaged "
+                                "chunk")
+            on_damage(d)
+        if isinstance(rec, Schema):
+            schemas.setdefault(rec.id, rec)
+        elif isinstance(rec, Channel):
+            channels.setdefault(rec.id, rec)
+        elif isinstance(rec, Message):
+            ch = channels.get(rec.channel_id)
+            if ch is None or (wanted is not None and ch.topic not in wanted):
+                continue
+            yield _logged(schemas.get(ch.schema_id), ch, rec)
+    for d in scan.damage[reported:]:
+        if on_damage is None:
+            raise WireError(f"{path}: damaged log: {d.line()}; `motorik log recover {path}` keeps every undamaged chunk")
+        on_damage(d)
+
+
+def _logged(schema: Any, channel: Any, msg: Any) -> LoggedMessage:
+    return LoggedMessage(channel.topic, schema.name if schema is not None else "", _channel_encoding(channel, schema),
+                         msg.log_time, msg.publish_time, msg.sequence, bytes(msg.data))
 
 
 def check_magic(path: str | os.PathLike) -> None:
-    """Raise :class:`WireError` unless `path` exists and starts with the MCAP magic."""
-    path = Path(path)
-    if not path.is_file():
-        raise WireError(f"{path}: no such log file")
-    with open(path, "rb") as f:
-        head = f.read(len(MCAP0_MAGIC))
-    if head != MCAP0_MAGIC:
-        raise WireError(f"{path}: not an MCAP file (it starts with {head[:8]!r}, expected the MCAP magic)")
+    """Raise :class:`WireError` unless `path` exists and is a (non-empty) MCAP file."""
+    from .mcap_scan import check_mcap_file
+
+    check_mcap_file(path)
