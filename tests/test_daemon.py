@@ -136,9 +136,9 @@ def test_signal_leaves_a_complete_log(tmp_path, sig):
     assert len(states) > 100
 
 
-def test_sigkill_leaves_a_readable_log_and_recover_completes_it(tmp_path):
-    from motorik.runtime.io.recover import recover
-
+def test_sigkill_of_the_loop_leaves_a_complete_log(tmp_path):
+    """The I/O process outlives a SIGKILLed loop: it drains the ring and closes the log complete
+    (SIGKILL of both, the process group, is in test_daemon_io.py: recover reads that one)."""
     proc, session = start_daemon(tmp_path)
     try:
         call(session, "panda", "load", {"path": "reach.yaml", "start": True})
@@ -149,12 +149,12 @@ def test_sigkill_leaves_a_readable_log_and_recover_completes_it(tmp_path):
         session.close()
     proc.kill()
     proc.wait()
-    assert not is_complete(log)
+    deadline = time.monotonic() + 15
+    while not is_complete(log) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert is_complete(log)
     states = [json.loads(m.data) for m in read_messages(log) if m.topic.endswith("/state")]
-    assert states
-    # at most ~100 ms of records are lost (status was read before the kill)
-    assert states[-1]["t"] >= last_t - 0.15
-    out = str(tmp_path / "recovered.mcap")
-    recover(log, out)
-    assert is_complete(out)
-    assert len([m for m in read_messages(out) if m.topic.endswith("/state")]) == len(states)
+    # nothing the loop pushed before the kill is lost (status was read before the kill; its t is
+    # the simulation time after the last tick, the record's t the time at its start)
+    assert states[-1]["t"] >= last_t - 1.5e-3
+    assert all(abs(b["t"] - a["t"] - 1e-3) < 1e-9 for a, b in zip(states, states[1:]))  # every tick, in order

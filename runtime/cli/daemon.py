@@ -10,9 +10,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", default=None, help="endpoint (default tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", default=None, help="Zenoh json5 config (opt-in: TLS, auth, ACL)")
     p.add_argument("--allow-remote", action="store_true", help="accept a non-loopback --listen endpoint (opt-in; prefer a config with TLS + auth)")
+    p.add_argument("--insecure", action="store_true",
+                   help="accept a non-loopback listener without TLS + user/password authentication (warns at start and in info)")
     p.add_argument("--skills", action="append", default=None, help="allowed skill directory (repeatable; default ./skills)")
     p.add_argument("--log-dir", default="runs", help="where each run's MCAP log goes")
     p.add_argument("--no-log", action="store_true")
+    p.add_argument("--log-min-free", type=float, default=32.0, metavar="MIB",
+                   help="free disk space [MiB] a run's log needs: start refused below it, log stopped below it (default 32)")
+    p.add_argument("--on-log-fault", choices=("continue", "hold"), default="continue",
+                   help="when a log stops (disk full or failing): the robot goes on (default) or holds with a fault")
     p.add_argument("--fast", action="store_true", help="do not pace ticks to the wall clock (tests)")
     p.add_argument("--dt", type=float, default=1e-3)
     p.add_argument("--rt-priority", type=int, default=None, metavar="P",
@@ -26,24 +32,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from motorik.robots import load_robot
-    from motorik.runtime.io import DEFAULT_PORT, endpoint, open_session
-    from motorik.runtime.service.daemon import Daemon
+    from motorik.runtime.io import DEFAULT_PORT, endpoint
+    from motorik.runtime.io.session import INSECURE_WARNING
     from motorik.runtime.loop.tick import RuntimeConfig
+    from motorik.runtime.service.daemon import Daemon
 
     robot = load_robot(args.robot)
     listen = args.listen or (None if args.zenoh_config else endpoint(DEFAULT_PORT))
-    session = open_session(args.zenoh_config, listen=listen, allow_remote=args.allow_remote)
-    try:
-        eps = [str(x) for x in session.info.locators()] if hasattr(session.info, "locators") else []
-    except Exception:  # noqa: BLE001 - only for the banner
-        eps = []
-    print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)
-    daemon = Daemon(robot, session, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
+    zenoh = {"config": args.zenoh_config, "listen": listen, "allow_remote": args.allow_remote, "insecure": args.insecure}
+    daemon = Daemon(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
                     config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
-                    state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None)
-    try:
-        daemon.serve_forever(args.duration)
-    finally:
-        session.close()
+                    state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
+                    log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault)
+    info = daemon.io.info
+    eps = info.get("locators") or []
+    print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)
+    if info.get("insecure"):
+        print("motorik daemon: WARNING: " + INSECURE_WARNING.format(eps=", ".join(info["insecure"])), file=sys.stderr, flush=True)
+    if info.get("live_url"):
+        print(f"live view: {info['live_url']}", flush=True)
+    daemon.serve_forever(args.duration)
     print("daemon stopped", file=sys.stderr, flush=True)
     return 0

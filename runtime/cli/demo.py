@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 from pathlib import Path
 
 _SKILL = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "skills",
@@ -28,12 +27,14 @@ def run(args) -> int:
     from motorik.runtime.service.resim import resimulate
     from motorik.runtime.service.run_session import run_skill_file
 
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    log = str(Path(args.out) / f"{stamp}.mcap")
-    png = str(Path(args.out) / f"{stamp}.png")
+    from motorik.runtime.io.storage import unique_log_path
+
+    log = str(unique_log_path(args.out, "demo"))  # reserved: two demos never share a file
+    png = str(Path(log).with_suffix(".png"))
     print(f"motorik demo: {os.path.relpath(args.skill)} on the simulated panda "
           f"({'fast' if args.fast else 'real time'}, DART + Pinocchio, Gauss metric M^-2)", flush=True)
-    summary = run_skill_file(args.skill, fast=args.fast, log_path=log, plot_path=png, bus=True, progress=True)
+    summary = run_skill_file(args.skill, fast=args.fast, log_path=log, plot_path=png, bus=True, progress=True,
+                             reserved_log=True)
     for line in summary.lines():
         print("  " + line)
     report = resimulate(log)

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import argparse
-import time
+import sys
 from pathlib import Path
 
 
@@ -10,9 +10,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("skill", help="skill file (YAML)")
     p.add_argument("--fast", action="store_true", help="run as fast as possible (default: real time)")
     p.add_argument("--duration", type=float, default=None, help="seconds of simulated time (default: until the skill is done, at most 60 s)")
-    p.add_argument("--log", default=None, help="MCAP log path (default: runs/<skill>-<stamp>.mcap)")
+    p.add_argument("--log", default=None, help="MCAP log path, never overwritten (default: runs/<skill>-<stamp>-<run id>.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write an MCAP log")
+    p.add_argument("--log-min-free", type=float, default=32.0, metavar="MIB",
+                   help="free disk space [MiB] a log needs: refused below it at the start, stopped below it while running (default 32)")
+    p.add_argument("--on-log-fault", choices=("continue", "hold"), default="continue",
+                   help="when the log stops (disk full or failing): the run goes on (default) or the robot holds with a fault")
     p.add_argument("--plot", default=None, help="PNG of the run (default: next to the log)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the PNG")
     p.add_argument("--metric", default="M^-2", help="Gauss metric: M^-2, M^-1, I, torque")
     p.add_argument("--dt", type=float, default=1e-3, help="tick period [s]")
     p.add_argument("--rt-priority", type=int, default=None, metavar="P",
@@ -22,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zenoh-config", default=None, help="Zenoh json5 config file (opt-in, e.g. TLS + auth)")
     p.add_argument("--no-bus", action="store_true", help="do not open a Zenoh session")
     p.add_argument("--allow-remote", action="store_true", help="accept non-loopback --listen/--connect endpoints (opt-in)")
+    p.add_argument("--insecure", action="store_true",
+                   help="accept a non-loopback listener without TLS + user/password (prints a warning; shown in info)")
     p.add_argument("--state-every", type=int, default=1, help="publish/log every n-th tick's state")
     p.add_argument("--foxglove", action="store_true", help="live view: serve the channels on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765, help="port of the live view (default 8765)")
@@ -29,18 +36,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    from motorik.runtime.io.storage import unique_log_path
     from motorik.runtime.service.run_session import run_skill_file
 
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    log = None if args.no_log else (args.log or str(Path("runs") / f"{Path(args.skill).stem}-{stamp}.mcap"))
+    log = None
+    if not args.no_log:
+        log = args.log or str(unique_log_path("runs", Path(args.skill).stem))
+    plot = None if args.no_plot else (args.plot if args.plot else (str(Path(log).with_suffix(".png")) if log else None))
+    if args.insecure:
+        print("motorik run: --insecure: a non-loopback listener accepts unauthenticated peers", file=sys.stderr, flush=True)
     summary = run_skill_file(
-        args.skill, fast=args.fast, duration=args.duration, log_path=log,
-        plot_path=args.plot if args.plot else (str(Path(log).with_suffix(".png")) if log else None),
+        args.skill, fast=args.fast, duration=args.duration, log_path=log, plot_path=plot,
         metric=args.metric, dt=args.dt, listen=args.listen, connect=args.connect, zenoh_config=args.zenoh_config,
         bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet,
         foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote, rt_priority=args.rt_priority,
+        insecure=args.insecure, log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault,
+        reserved_log=log is not None and args.log is None,
     )
     if not args.quiet:
         for line in summary.lines():
             print(line)
-    return 0 if not summary.fault else 1
+    if summary.log_incomplete:
+        print(f"motorik run: the log {log} is incomplete: {summary.log_incomplete}", file=sys.stderr)
+    return 0 if not summary.fault and not summary.log_incomplete else 1

@@ -3,9 +3,13 @@
 Rooms of this package, one job each: ``keys`` (key expressions), ``schemas`` (payloads and
 encodings), ``session`` (safe Zenoh sessions), ``rpc`` (commands: ``answer``/``call``),
 ``bus`` (one robot's publishers and queryables), ``sinks`` (a tick record -> bus/log),
-``mcap_log`` (the disk log), ``metadata`` (what a run log records about itself),
-``recover``, ``replay``, ``live`` (Foxglove live view), ``demo_mcap`` (demonstrations
-read from logs). It never imports the loop: records arrive as plain objects.
+``ring`` (the tick's shared-memory ring), ``record_codec`` (records across it), ``handoff``
+(what crosses it), ``writer`` (the tick's side of the I/O process), ``writer_main`` (the I/O
+process), ``local`` (the same in the tick's process: fast mode), ``storage`` (log names, free
+space, a log that stops on a disk fault), ``mcap_log`` (the disk log), ``mcap_scan`` (reading
+past damage), ``metadata`` (what a run log records about itself), ``recover``, ``replay``,
+``live`` (Foxglove live view), ``demo_mcap`` (demonstrations read from logs). It never
+imports the loop: records arrive as plain objects.
 
 The names below are imported on first use (Zenoh and MCAP are not loaded for a schema).
 """
@@ -20,7 +24,8 @@ _LAZY = {
     "check_endpoint": "session", "session_config": "session", "open_session": "session", "zenoh_encoding": "session",
     "Handler": "rpc", "answer": "rpc", "call": "rpc", "query_info": "rpc",
     "Bus": "bus", "state_publisher": "bus", "event_publisher": "bus",
-    "RecordSink": "sinks",
+    "RecordSink": "sinks", "WriterProcess": "writer", "LocalIO": "local",
+    "GuardedLog": "storage", "unique_log_path": "storage", "check_free_space": "storage", "LogScan": "mcap_scan",
     "McapLogger": "mcap_log", "read_messages": "mcap_log", "is_complete": "mcap_log",
     "read_metadata": "metadata", "run_metadata": "metadata",
     "recover": "recover", "Replayer": "replay", "FoxgloveLive": "live",

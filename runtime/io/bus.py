@@ -46,12 +46,15 @@ def state_publisher(session: zenoh.Session, keys: Keys, *, express: bool = True)
 
 
 def event_publisher(session: zenoh.Session, keys: Keys) -> zenoh.Publisher:
-    """Pre-declared event publisher: congestion BLOCK and reliable, so no event is lost."""
+    """Pre-declared event publisher: congestion BLOCK and reliable, so no event is lost;
+    ``express`` (sent at once, not batched: events are rare and a batch still queued when
+    the session closes would be lost)."""
     return session.declare_publisher(
         keys.events,
         encoding=zenoh_encoding(EVENT),
         congestion_control=zenoh.CongestionControl.BLOCK,
         reliability=zenoh.Reliability.RELIABLE,
+        express=True,
     )
 
 
@@ -101,6 +104,10 @@ class Bus:
         self._event_pub.put(payload)
         return payload
 
+    def publish_event_bytes(self, payload: bytes) -> None:
+        """Publish one already encoded ``motorik.Event`` (BLOCK)."""
+        self._event_pub.put(payload)
+
     # -- info ------------------------------------------------------------------------
     def info(self) -> dict[str, Any]:
         """The ``info`` document: robot, keys with kind and encoding, the schemas."""
@@ -119,7 +126,19 @@ class Bus:
                 **self._info_extra}
 
     def _on_info(self, query: zenoh.Query) -> None:
-        query.reply(self.keys.info, encode_json(self.info()), encoding=zenoh_encoding(INFO))
+        try:
+            query.reply(self.keys.info, encode_json(self.info()), encoding=zenoh_encoding(INFO))
+        finally:
+            query.drop()  # finish the query now, not when the garbage collector gets to it
+
+    def serve_queries(self, on_query: Callable[[zenoh.Query], None], *, verbs: Iterable[str]) -> None:
+        """Hand every ``cmd/<verb>`` query to ``on_query`` (on a Zenoh thread), which must
+        answer it (``rpc.reply_ok`` / ``rpc.reply_error``): the I/O process forwards commands
+        to the tick's process and answers when the reply comes back. `verbs` go into ``info``."""
+        if self._cmd_q is not None:
+            raise WireError("serve: commands are already being served on this bus")
+        self._verbs = frozenset(verbs)
+        self._cmd_q = self.session.declare_queryable(self.keys.cmd_all, on_query)
 
     # -- commands --------------------------------------------------------------------
     def serve(self, handler: Handler, *, verbs: Iterable[str] | None = None, threaded: bool = True, capacity: int = 64) -> None:

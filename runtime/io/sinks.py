@@ -1,9 +1,12 @@
 """Where tick records go: Zenoh (state, tf, events) and the MCAP log, from one encoding.
 
-A record is serialized once per tick (``StateEncoder``); the same bytes are published
-and logged, so a replayed log is byte-identical to what subscribers saw. Link poses
-(``foxglove.FrameTransforms``, for 3D viewers) are computed and sent every
-``tf_every`` ticks only: they cost a forward kinematics pass and a JSON document per link.
+A record is serialized once (``StateEncoder``); the same bytes are published and logged,
+so a replayed log is byte-identical to what subscribers saw. Link poses
+(``foxglove.FrameTransforms``, for 3D viewers) are computed and sent every ``tf_every``
+records only: they cost a forward kinematics pass and a JSON document per link.
+
+A `RecordSink` runs in the I/O process (``writer_main``, fed from the ring) in real-time
+mode, and in the tick's own process in fast mode (``local.LocalIO``): the bytes are the same.
 """
 from __future__ import annotations
 
@@ -19,10 +22,11 @@ class RecordSink:
 
     Parameters
     ----------
-    model : motorik.robots.RobotModel
-        For link poses (its Pinocchio model; a private data object is used).
+    model : motorik.robots.RobotModel or pinocchio.Model, optional
+        For link poses (its Pinocchio model; a private data object is used). None: no link
+        poses (``tf_every`` is ignored).
     bus : motorik.runtime.io.bus.Bus, optional
-    logger : motorik.runtime.io.mcap_log.McapLogger, optional
+    logger : McapLogger or storage.GuardedLog, optional
     live : motorik.runtime.io.live.FoxgloveLive, optional
         Live view: gets the same state/tf/event bytes (create it with ``t0_ns=logger.t0_ns``
         so its log times match the file's).
@@ -30,36 +34,40 @@ class RecordSink:
         Publish/log every n-th state record (1 = every tick).
     tf_every : int
         Publish/log link poses every n-th tick (0 = never).
+
+    ``publish=False`` (a replacement I/O process catching up on what its predecessor
+    published but never wrote to disk) logs without publishing.
     """
 
-    def __init__(self, model, *, bus=None, logger=None, state_every: int = 1, tf_every: int = 20,
+    def __init__(self, model=None, *, bus=None, logger=None, state_every: int = 1, tf_every: int = 20,
                  parent_frame: str = "world", live=None):
         self.bus, self.logger, self.live = bus, logger, live
         self.state_every = max(1, int(state_every))
-        self.tf_every = int(tf_every)
         self._enc = StateEncoder()
         self._n = 0
-        self._pin = model.pin_model
-        self._data = self._pin.createData()
-        self._links = [i for i, f in enumerate(self._pin.frames) if f.type == pin.FrameType.BODY]
-        self._link_names = [self._pin.frames[i].name for i in self._links]
+        self._pin = None if model is None else (model.pin_model if hasattr(model, "pin_model") else model)
+        self.tf_every = int(tf_every) if self._pin is not None else 0
+        if self._pin is not None:
+            self._data = self._pin.createData()
+            self._links = [i for i, f in enumerate(self._pin.frames) if f.type == pin.FrameType.BODY]
+            self._link_names = [self._pin.frames[i].name for i in self._links]
         self._parent = parent_frame
 
-    def __call__(self, r) -> None:
+    def __call__(self, r, publish: bool = True) -> None:
         n = self._n
         self._n = n + 1
         if n % self.state_every == 0:
             payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns)
-            if self.bus is not None:
+            if publish and self.bus is not None:
                 self.bus.publish_state(payload)
             if self.logger is not None:
                 self.logger.log_state(payload, r.t)
-            if self.live is not None:
+            if publish and self.live is not None:
                 self.live.state(payload, r.t)
         if self.tf_every and n % self.tf_every == 0:
-            self._publish_tf(r)
+            self._publish_tf(r, publish)
 
-    def _publish_tf(self, r) -> None:
+    def _publish_tf(self, r, publish: bool = True) -> None:
         pin.framesForwardKinematics(self._pin, self._data, r.q)
         oMf = self._data.oMf
         pos = np.array([oMf[i].translation for i in self._links])
@@ -67,19 +75,18 @@ class RecordSink:
         clock = self.logger if self.logger is not None else self.live  # stamps on the log-time axis
         t_ns = clock.log_time(r.t) if clock is not None else LogClock(0)(r.t)
         payload = encode_frame_transforms(t_ns, self._parent, self._link_names, pos, quat)
-        if self.bus is not None:
+        if publish and self.bus is not None:
             self.bus.publish_tf(payload)
         if self.logger is not None:
             self.logger.log_tf(payload, r.t)
-        if self.live is not None:
+        if publish and self.live is not None:
             self.live.tf(payload, r.t)
 
-    def event(self, t: float, kind: str, message: str) -> None:
-        if self.bus is not None:
-            payload = self.bus.publish_event(t, kind, message)
-        else:
-            payload = encode_event(t, kind, message)
+    def event(self, t: float, kind: str, message: str, publish: bool = True) -> None:
+        payload = encode_event(t, kind, message)
+        if publish and self.bus is not None:
+            self.bus.publish_event_bytes(payload)
         if self.logger is not None:
             self.logger.log_event(payload, t, kind=kind, message=message)
-        if self.live is not None:
+        if publish and self.live is not None:
             self.live.event(payload, t, kind, message)

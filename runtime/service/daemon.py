@@ -30,13 +30,19 @@ verb        body                                                 result
 
 Loading a skill whose name equals the running one's swaps it in without stopping the
 robot (hot reload): the new graph starts from the robot's current state at the next tick.
-Each ``start`` opens a new MCAP log under ``log_dir``; ``stop`` (and SIGINT/SIGTERM) closes
-it complete.
+Each ``start`` opens a new MCAP log under ``log_dir`` (a unique name; log times are the
+wall clock of that start); ``stop`` (and SIGINT/SIGTERM) closes it complete.
+
+I/O: in real time the daemon's only Zenoh session lives in its I/O process
+(``io.writer.WriterProcess``): the loop pushes records and events into a ring; queries
+arrive there, are parsed and checked, and reach :meth:`Daemon.handle` here on a worker
+thread; the reply goes back the same way. Given a ``session`` (tests, fast mode), the same
+happens in this process (``io.local.LocalIO``). A full or failing disk stops the log, not the
+loop (``on_log_fault``: ``continue``, or ``hold`` the robot with a fault).
 """
 from __future__ import annotations
 
 import math
-import os
 import queue
 import signal
 import threading
@@ -45,11 +51,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.bus import Bus
 from ..io.errors import WireError
-from ..io.mcap_log import McapLogger
 from ..io.metadata import run_metadata
-from ..io.sinks import RecordSink
+from ..io.storage import MIN_FREE, check_free_space, unique_log_path
 from ..loop.config import RuntimeConfig
 from ..loop.tick import IDLE, Runtime
 
@@ -69,48 +73,81 @@ def _field(body: dict, name: str, kind, verb: str, *, required=True):
 
 
 class Daemon:
-    """A robot, its runtime and its bus.
+    """A robot, its runtime and its presence on Zenoh.
 
     Parameters
     ----------
     robot : motorik.robots.Robot
-    session : zenoh.Session
-        From ``bus.open_session`` (the caller owns it).
+    session : zenoh.Session, optional
+        Publish and serve in this process on this session (the caller owns it): tests and
+        fast mode. None: start the I/O process with `zenoh`.
+    zenoh : dict, optional
+        ``{config, listen, connect, allow_remote, insecure}`` of the I/O process's session
+        (default: listen on tcp/127.0.0.1:7447).
     skill_dirs : sequence of path
         ``load {"path"}`` accepts only files inside these directories.
     log_dir : path
-        Where each run's MCAP log goes (``<log_dir>/<robot>-<stamp>.mcap``).
+        Where each run's MCAP log goes (``<log_dir>/<robot>-<timestamp>-<pid>-<n>.mcap``).
     config : RuntimeConfig
         ``realtime=True`` paces the loop to the wall clock (the default for a daemon).
+    log_min_free : int
+        [B] free space a run's log needs (``start`` is refused below it; the log stops below it).
+    on_log_fault : {"continue", "hold"}
+        What a stopped log does to the robot.
     """
 
-    def __init__(self, robot, session, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
-                 state_every: int = 1, log: bool = True, foxglove_port: int | None = None):
+    def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
+                 state_every: int = 1, log: bool = True, foxglove_port: int | None = None, zenoh: dict | None = None,
+                 log_min_free: int = MIN_FREE, on_log_fault: str = "continue"):
+        if on_log_fault not in ("continue", "hold"):
+            raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
         self.robot = robot
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
         self.log_dir = Path(log_dir)
         self.log_enabled = log
-        self.bus = Bus(session, robot.name, info={"dof": robot.model.nv, "joint_names": robot.model.joint_names,
-                                                    "verbs": list(VERBS)})
-        self.live = None
-        if foxglove_port is not None:
-            from ..io.live import FoxgloveLive
+        self.log_min_free = int(log_min_free)
+        self.on_log_fault = on_log_fault
+        self.log_fault = ""
+        info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS)}
+        if session is not None:
+            from ..io.local import LocalIO
 
-            self.live = FoxgloveLive(robot.name, port=foxglove_port)
-        self.sink = RecordSink(robot.model, bus=self.bus, state_every=state_every, live=self.live)
+            live = None
+            if foxglove_port is not None:
+                from ..io.live import FoxgloveLive
+
+                live = FoxgloveLive(robot.name, port=foxglove_port)
+            self.io = LocalIO(robot.model, robot=robot.name, session=session, info=info, verbs=VERBS,
+                              state_every=state_every, live=live, on_notice=self._on_notice)
+        else:
+            from ..io.session import DEFAULT_PORT, endpoint
+            from ..io.writer import WriterProcess
+
+            zenoh = dict(zenoh or {})
+            if not zenoh.get("config") and not zenoh.get("listen"):
+                zenoh["listen"] = endpoint(DEFAULT_PORT)
+            self.io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh, info=info, verbs=VERBS,
+                                    state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice)
         self.runtime = Runtime(None, robot, config=config or RuntimeConfig(realtime=True),
-                               on_record=self.sink, on_event=self.sink.event)
+                               on_record=self.io.record, on_event=self.io.event)
         self.loaded = None  # the skill loaded but maybe not running
         self.running = False
-        self.logger: McapLogger | None = None
         self.log_path: str | None = None
+        self.last_log: dict | None = None
         self._stop = False
         self._actions: queue.SimpleQueue = queue.SimpleQueue()
         self._loop_thread = threading.get_ident()
         import motorik.primitives  # noqa: F401 - import before serving, not inside the first command
         import motorik.tasks  # noqa: F401
 
-        self.bus.serve(self.handle, verbs=VERBS, threaded=True)
+        self.io.serve(self.handle)
+
+    def _on_notice(self, t: float, kind: str, message: str) -> None:
+        """What the I/O layer reports, at the safe point: a stopped log holds the robot if so configured."""
+        if kind == "log_stopped":
+            self.log_fault = message
+            if self.on_log_fault == "hold" and self.running:
+                self.runtime._enter_fault(f"log stopped: {message}")  # TODO(loop): a public Runtime.hold(reason)
 
     # -- commands ------------------------------------------------------------------------
     def handle(self, verb: str, body: dict):
@@ -194,18 +231,21 @@ class Daemon:
     def _open_log(self):
         if not self.log_enabled:
             return
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        path = self.log_dir / f"{self.robot.name}-{stamp}-{os.getpid()}.mcap"
-        self.logger = McapLogger(path, robot=self.robot.name,
-                                 metadata=run_metadata(self.loaded, self.runtime.config, self.runtime.sim.state()[0]))
-        self.sink.logger = self.logger
-        self.log_path = str(path)
+        rt = self.runtime
+        check_free_space(self.log_dir, self.log_min_free, field="log-dir")
+        path = unique_log_path(self.log_dir, self.robot.name)
+        t_start = rt.sim.t
+        meta = run_metadata(self.loaded, rt.config, rt.sim.state()[0])
+        meta["t_start"] = t_start  # the daemon's simulated time at this start [s]
+        # log time = wall clock of this start + (t - t_start): the daemon's uptime never shifts a log into the future
+        t0_ns = time.time_ns() - int(round(t_start * 1e9))
+        self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True)
+        self.log_fault = ""
 
     def _close_log(self):
-        if self.logger is not None:
-            self.logger.close()
-            self.sink.logger = None
-            self.logger = None
+        result = self.io.close_log()
+        if result is not None:
+            self.last_log = result
 
     def _cmd_start(self, body):
         if self.loaded is None:
@@ -301,6 +341,7 @@ class Daemon:
             self.close()
 
     def _between(self):
+        self.io.supervise()
         actions = self._actions
         while not actions.empty():
             actions.get_nowait()()
@@ -311,6 +352,4 @@ class Daemon:
 
     def close(self) -> None:
         self._close_log()
-        if self.live is not None:
-            self.live.close()
-        self.bus.close()
+        self.io.close()

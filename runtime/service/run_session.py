@@ -6,15 +6,21 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..io.sinks import RecordSink
+from ..control.errors import RuntimeSetupError
+from ..io.metadata import run_metadata
+from ..io.ring import DEFAULT_CAPACITY
+from ..io.storage import MIN_FREE
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
+
+LOG_FAULT_POLICIES = ("continue", "hold")
 
 
 @dataclass
@@ -36,6 +42,26 @@ class RunSummary:
     max_errors: dict = field(default_factory=dict)
     final_errors: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
+    notices: list = field(default_factory=list)  # (t, kind, message) the I/O layer reported: log_stopped, log_gap
+    log_result: dict | None = None  # {path, messages, records, complete, stopped}
+    io: dict = field(default_factory=dict)  # pushed/dropped records, writer restarts
+
+    @property
+    def log_incomplete(self) -> str:
+        """Why the log does not hold the whole run ("" when it does, or without a log)."""
+        if not self.log_path:
+            return ""
+        r = self.log_result or {}
+        if r.get("stopped"):
+            return r["stopped"]
+        dropped = self.io.get("dropped_records", 0)
+        if dropped:
+            return f"{dropped} records were dropped (the I/O process fell behind)"
+        if self.io.get("writer_restarts"):
+            return f"the I/O process died {self.io['writer_restarts']} time(s); the log continues in .cont files"
+        if not r.get("complete", True):
+            return "the log was not closed complete"
+        return ""
 
     def lines(self) -> list[str]:
         out = [f"skill {self.skill!r} on {self.robot}: {self.ticks} ticks, {self.t_end:.3f} s simulated in {self.wall_s:.2f} s wall "
@@ -49,8 +75,16 @@ class RunSummary:
                        f"p99 jitter {rt['p99_jitter_s'] * 1e6:.1f} us")
         if self.endpoint:
             out.append(f"published on {self.endpoint} (motorik/{self.robot}/state, events, tf)")
+        if self.io.get("writer"):
+            io = self.io
+            out.append(f"I/O process: {io['records']} records pushed, {io['dropped_records']} dropped, "
+                       f"{io['writer_restarts']} restarts")
         if self.log_path:
-            out.append(f"log: {self.log_path}")
+            r = self.log_result or {}
+            count = f" ({r['records']} records)" if r.get("records") is not None else ""
+            out.append(f"log: {self.log_path}{count}")
+            if self.log_incomplete:
+                out.append(f"LOG INCOMPLETE: {self.log_incomplete}")
         if self.plot_path:
             out.append(f"plot: {self.plot_path}")
         return out
@@ -137,78 +171,128 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    connect: str | None = None, zenoh_config: str | None = None, bus: bool = True,
                    state_every: int = 1, progress: bool = False, max_duration: float = 60.0, skill=None,
                    q0=None, foxglove_port: int | None = None, allow_remote: bool = False,
-                   rt_priority: int | None = None) -> RunSummary:
+                   rt_priority: int | None = None, insecure: bool = False, log_min_free: int = MIN_FREE,
+                   on_log_fault: str = "continue", io_process: bool | None = None,
+                   ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
+    Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
+    tick only pushes its record into a ring. Fast mode does it in this process
+    (``io.local``), unless `io_process` says otherwise. `log_min_free` [B]: the log is
+    refused before the start, and stopped while running, below this free space;
+    `on_log_fault`: ``"continue"`` (the run goes on when the log stops) or ``"hold"`` (the
+    robot goes to the safe hold with a fault). The log never overwrites a file (`reserved_log`:
+    `log_path` is an empty file this run reserved, e.g. by ``storage.unique_log_path``).
     SIGINT/SIGTERM end the run early and still close the log complete.
     """
     from motorik.robots import load_robot
     from motorik.tasks import load_skill
 
+    if on_log_fault not in LOG_FAULT_POLICIES:
+        raise RuntimeSetupError(f"on_log_fault: {on_log_fault!r}; expected one of {', '.join(LOG_FAULT_POLICIES)}")
     skill = skill if skill is not None else load_skill(skill_path)
     robot = load_robot(skill.robot)
     config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
-    session = None
-    the_bus = None
+    use_process = (not fast) if io_process is None else bool(io_process)
     endpoint_used = None
-    logger = None
     stack = contextlib.ExitStack()
+    notices: list = []
+    holder: dict = {}
+
+    def on_notice(t, kind, message):
+        notices.append((t, kind, message))
+        if progress or kind == "log_stopped":
+            print(f"motorik run: [{kind}] {message}", file=sys.stderr, flush=True)
+        rt = holder.get("rt")
+        if kind == "log_stopped" and on_log_fault == "hold" and rt is not None:
+            rt._enter_fault(f"log stopped: {message}")  # TODO(loop): a public Runtime.hold(reason)
+
     try:
+        runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
+        info = {"skill": skill.name, "dof": robot.model.nv, "joint_names": robot.model.joint_names}
         if bus:
-            from ..io.bus import Bus
-            from ..io.session import endpoint, free_port, open_session
+            from ..io.session import endpoint, free_port
 
             endpoint_used = listen or (None if (connect or zenoh_config) else endpoint(free_port()))
-            session = open_session(zenoh_config, listen=endpoint_used, connect=connect, allow_remote=allow_remote)
-            stack.callback(session.close)
-            the_bus = Bus(session, robot.name, info={"skill": skill.name, "dof": robot.model.nv,
-                                                     "joint_names": robot.model.joint_names})
-            stack.callback(the_bus.close)
-        runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
+        t0_ns = time.time_ns()
         if log_path:
-            from ..io.mcap_log import McapLogger
-            from ..io.metadata import run_metadata
+            from ..io.storage import check_free_space, reserve_log_path
 
-            logger = McapLogger(log_path, robot=robot.name, metadata=run_metadata(skill, config, runtime_q0))
-            stack.callback(logger.close)
-        live = None
-        if foxglove_port is not None:
-            from ..io.live import FoxgloveLive
+            check_free_space(log_path, log_min_free, field="--log")
+            if not reserved_log:
+                reserve_log_path(log_path, field="--log")
+        if use_process:
+            from ..io.writer import WriterProcess
 
-            live = FoxgloveLive(robot.name, port=foxglove_port, t0_ns=logger.t0_ns if logger else None)
-            stack.callback(live.close)
-            print(f"live view: {live.url}", flush=True)
-        sink = RecordSink(robot.model, bus=the_bus, logger=logger, state_every=state_every, live=live)
+            zenoh_opts = ({"config": zenoh_config, "listen": endpoint_used, "connect": connect,
+                           "allow_remote": allow_remote, "insecure": insecure} if bus else None)
+            io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh_opts, info=info, state_every=state_every,
+                               foxglove_port=foxglove_port, live_t0_ns=t0_ns, on_notice=on_notice, capacity=ring_bytes)
+        else:
+            from ..io.local import LocalIO
+
+            session = None
+            if bus:
+                from ..io.session import open_session
+
+                session = open_session(zenoh_config, listen=endpoint_used, connect=connect, allow_remote=allow_remote,
+                                       insecure=insecure)
+                stack.callback(session.close)
+            live = None
+            if foxglove_port is not None:
+                from ..io.live import FoxgloveLive
+
+                live = FoxgloveLive(robot.name, port=foxglove_port, t0_ns=t0_ns)
+            io = LocalIO(robot.model, robot=robot.name, session=session, info=info, state_every=state_every, live=live,
+                         on_notice=on_notice)
+        io_stats: dict = {}
+        stack.callback(lambda: io_stats.update(io.close()))
+        if io.info.get("live_url"):
+            print(f"live view: {io.info['live_url']}", flush=True)
+        if log_path:
+            io.open_log(log_path, run_metadata(skill, config, runtime_q0), t0_ns=t0_ns, min_free=log_min_free,
+                        reserved=True)
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
+        record_to_io = io.record
 
         def on_record(r):
-            sink(r)
+            record_to_io(r)
             trace(r)
 
         def on_event(t, kind, message):
             events.append((t, kind, message))
-            sink.event(t, kind, message)
+            io.event(t, kind, message)
 
         rt = Runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
+        holder["rt"] = rt
         stop = {"flag": False}
 
         def request_stop(*_):
             stop["flag"] = True
 
         old = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+        old[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past a file-size limit: EFBIG, not death
         stack.callback(lambda: [signal.signal(s, h) for s, h in old.items()])
         w0 = time.perf_counter()
         ticks = rt.run(duration if duration is not None else max_duration, until_done=duration is None,
-                       progress=progress, should_stop=lambda: stop["flag"])
+                       progress=progress, should_stop=lambda: stop["flag"], between_ticks=io.supervise)
         wall = time.perf_counter() - w0
+        log_result = io.close_log()
+        io.check()  # notices of the last ticks
         last = trace.last
         summary = RunSummary(skill.name, robot.name, ticks, rt.sim.t, last.label if last else "", bool(last and last.done),
                              rt.fault, wall, rt.realtime.as_dict(), log_path, None, endpoint_used,
-                             trace.max_errors, dict(last.errors) if last else {}, events)
+                             trace.max_errors, dict(last.errors) if last else {}, sorted(events + notices, key=lambda e: e[0]))
+        summary.log_result = log_result
+        summary.notices = notices
         if plot_path and trace.t:
-            plot_run(trace, plot_path, f"motorik run {skill_path}" + (" --fast" if fast else ""), robot.model.joint_names)
-            summary.plot_path = plot_path
-        return summary
+            try:
+                plot_run(trace, plot_path, f"motorik run {skill_path}" + (" --fast" if fast else ""), robot.model.joint_names)
+                summary.plot_path = plot_path
+            except OSError as exc:  # a full disk costs the plot, not the run's summary
+                print(f"motorik run: plot {plot_path} not written ({exc.strerror})", file=sys.stderr)
     finally:
         stack.close()
+    summary.io = io_stats
+    return summary

@@ -1,0 +1,133 @@
+"""Publishing and logging in the tick's own process: fast mode, tests, a daemon built on a caller's session.
+
+:class:`LocalIO` has the interface of :class:`~motorik.runtime.io.writer.WriterProcess`
+(``record``, ``event``, ``supervise``, ``open_log``, ``close_log``, ``serve``, ``stats``,
+``close``) but encodes, publishes and writes in the caller's thread. A fast-mode run has no
+deadline to protect, so the I/O process would only add a hop (and drop records when the
+tick outruns the writer). Disk faults are handled the same way (``storage.GuardedLog``): the
+log stops, a ``log_stopped`` event is published and reaches ``on_notice`` at the next safe
+point; the caller goes on.
+"""
+from __future__ import annotations
+
+import collections
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from .errors import WireError
+from .sinks import RecordSink
+from .storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
+
+__all__ = ["LocalIO"]
+
+
+class LocalIO:
+    """In-process publishing (on `session`, when given) and logging of one robot's records.
+
+    Parameters
+    ----------
+    model : RobotModel or pinocchio.Model, optional
+        For link poses (None: none).
+    session : zenoh.Session, optional
+        Publish on it (the caller owns it); None: log only.
+    info, verbs, state_every, tf_every, prefix, on_notice :
+        As for ``WriterProcess``.
+    live : FoxgloveLive, optional
+        A live view the caller started (closed by :meth:`close`).
+    """
+
+    def __init__(self, model=None, *, robot: str, session=None, info: dict | None = None, verbs=None,
+                 state_every: int = 1, tf_every: int = 20, prefix: str = "", live=None,
+                 on_notice: Callable | None = None, parent_frame: str = "world"):
+        self.robot = robot
+        self.prefix = prefix
+        self.bus = None
+        if session is not None:
+            from .bus import Bus
+
+            self.bus = Bus(session, robot, prefix=prefix, info=info)
+        self.verbs = None if verbs is None else list(verbs)
+        self.live = live
+        self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,
+                               parent_frame=parent_frame)
+        self.on_notice = on_notice
+        self._notices: collections.deque = collections.deque()
+        self.log: GuardedLog | None = None
+        self.records = 0
+        self.info: dict = {"live_url": live.url} if live is not None else {}
+        self._t = 0.0
+
+    # -- the tick's callbacks ----------------------------------------------------------
+    def record(self, r) -> None:
+        self._t = r.t
+        self.records += 1
+        self.sink(r)
+
+    def event(self, t: float, kind: str, message: str) -> None:
+        self.sink.event(t, kind, message)
+
+    def serve(self, handler: Callable[[str, dict], Any]) -> None:
+        """Answer ``cmd/<verb>`` on a Zenoh thread with ``handler(verb, body)``."""
+        if self.bus is None or self.verbs is None:
+            raise WireError("serve: commands need a session and verbs")
+        self.bus.serve(handler, verbs=self.verbs, threaded=True)
+
+    def supervise(self) -> None:
+        if self._notices:
+            self.check()
+
+    def check(self) -> None:
+        while self._notices:
+            t, kind, message = self._notices.popleft()
+            if self.on_notice is not None:
+                self.on_notice(t, kind, message)
+
+    # -- logs ----------------------------------------------------------------------------
+    def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
+                 reserved: bool = False) -> str:
+        """Start logging to `path` (free space checked, file reserved: see ``WriterProcess.open_log``)."""
+        self.close_log()
+        path = Path(path)
+        check_free_space(path, min_free)
+        if not reserved:
+            reserve_log_path(path)
+        self.log = GuardedLog(path, robot=self.robot, metadata=metadata, t0_ns=t0_ns if t0_ns is not None else time.time_ns(),
+                              prefix=self.prefix, min_free=min_free, overwrite=True, on_stop=self._log_stopped)
+        self.sink.logger = self.log
+        return str(path)
+
+    @property
+    def log_path(self) -> str | None:
+        return str(self.log.path) if self.log is not None else None
+
+    @property
+    def t0_ns(self) -> int | None:
+        return self.log.t0_ns if self.log is not None else None
+
+    def _log_stopped(self, t: float, reason: str, graceful: bool) -> None:
+        self.sink.logger = None
+        self.sink.event(t, "log_stopped", reason)  # published (the log has stopped)
+        self._notices.append((t, "log_stopped", reason))
+
+    def close_log(self, timeout: float = 10.0) -> dict | None:
+        if self.log is None:
+            return None
+        result = self.log.close()
+        self.log = None
+        self.sink.logger = None
+        return result
+
+    def stats(self) -> dict:
+        return {"records": self.records, "dropped_records": 0, "dropped_events": 0, "writer_restarts": 0,
+                "log": self.log_path}
+
+    def close(self, timeout: float = 10.0) -> dict:
+        result = self.close_log()
+        if self.live is not None:
+            self.live.close()
+        if self.bus is not None:
+            self.bus.close()
+        stats = self.stats()
+        stats["last_log"] = result
+        return stats

@@ -1,0 +1,491 @@
+"""The tick's side of the I/O process: push records and events into the ring, supervise the writer.
+
+A real-time run publishes and logs from another process (``writer_main``), so that encoding,
+Zenoh and the disk never take the tick's GIL or its time. :class:`WriterProcess` is what the
+tick's process holds: ``record``/``event`` are the `Runtime`'s ``on_record``/``on_event``
+callbacks (one ``marshal.dumps`` and one ring push, no JSON, no system call, never blocking),
+``supervise`` goes at the safe point between ticks, ``open_log``/``close_log`` start and end
+a run's log, ``serve`` answers commands that the I/O process received on Zenoh.
+
+Start method: ``subprocess.Popen([python, -m, motorik.runtime.io.writer_main])``, i.e.
+fork + exec of a fresh interpreter that inherits only the ring's memfd and one end of a
+socket pair (``pass_fds``). Nothing of the tick's process is copied (no threads of Zenoh or
+DART, no locks held mid-fork), it works the same under pytest-xdist, and unlike
+``multiprocessing``'s spawn it does not re-import the parent's ``__main__`` (a benchmark
+script, pytest's entry point) nor register the shared memory with a resource tracker that
+unlinks it when a child exits.
+
+Nothing is lost silently:
+
+- ring full (the writer fell behind): the record is dropped and counted; before the next
+  record the tick pushes a ``LOSS`` message that the writer publishes and logs as a
+  ``log_gap`` event. Events are never dropped while a bounded backlog has room.
+- the writer dies (SIGKILL, crash): ``supervise`` notices within 64 ticks, pushes a
+  ``log_stopped`` event and starts a replacement, which resumes at the first record its
+  predecessor had not written to disk (records are released only once on disk) into a
+  continuation log ``<stem>.cont<n>.mcap``; the dead writer's log is read by
+  ``motorik log recover``. Three deaths within a minute and it gives up (counted, reported).
+- the disk fails or fills: the writer stops the log (``storage.GuardedLog``), publishes a
+  ``log_stopped`` event and tells us; ``on_notice`` hands it to the service at the safe
+  point (which may hold the robot).
+"""
+from __future__ import annotations
+
+import collections
+import itertools
+import json
+import marshal
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any, Callable
+
+from motorik.errors import MotorikError
+
+from . import handoff as H
+from .errors import WireError
+from .record_codec import RecordPacker
+from .ring import DEFAULT_CAPACITY, Ring, RingProducer
+from .rpc import error_of
+from .storage import MIN_FREE, check_free_space, reserve_log_path
+
+__all__ = ["WriterProcess", "Notice"]
+
+CHECK_EVERY = 64  # ticks between two looks at the writer's health (a waitpid and a deque)
+MAX_BACKLOG = 4096  # events kept in the tick's process while the ring is full
+RESPAWN_LIMIT = 3  # writer deaths tolerated within RESPAWN_WINDOW
+RESPAWN_WINDOW = 60.0  # [s]
+
+Notice = tuple  # (t [s], kind, message): what the I/O layer reports to the service
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+def _error_class(name: str) -> type[MotorikError]:
+    if name == "LiveViewError":
+        from .live import LiveViewError
+
+        return LiveViewError
+    return WireError
+
+
+class WriterProcess:
+    """The I/O process of a real-time run or daemon, seen from the tick's process.
+
+    Parameters
+    ----------
+    robot : str
+        Robot name (the ``<robot>`` chunk of every key).
+    urdf_xml : str, optional
+        The robot's URDF text, for the link poses (``tf``); None: no link poses.
+    zenoh : dict, optional
+        ``{config, listen, connect, allow_remote, insecure}`` for ``session.open_session``;
+        None: no Zenoh session (log only). The options are checked here first, so a bad
+        endpoint is a located error before any process starts.
+    info : dict, optional
+        Extra fields of the ``info`` reply.
+    verbs : sequence of str, optional
+        Serve ``cmd/<verb>`` (answered by the handler given to :meth:`serve`).
+    state_every, tf_every : int
+        As for ``sinks.RecordSink`` (applied in the I/O process).
+    foxglove_port : int, optional
+        Serve the live view on 127.0.0.1 at this port (`live_t0_ns`: its log-time origin,
+        the run log's, so both share one time axis).
+    capacity : int
+        Ring size [B] (default 4 MiB: ~12 s of 1 kHz records).
+    on_notice : callable(t, kind, message), optional
+        Called at the safe point (from :meth:`supervise`) for what the I/O layer reports:
+        ``log_stopped`` (disk fault, writer died), ``log_gap``.
+    respawn : bool
+        Replace a writer that dies.
+    start_timeout : float
+        [s] to wait for the I/O process to be ready (Zenoh session open, live view bound).
+
+    Raises
+    ------
+    WireError, LiveViewError
+        The I/O process could not start (bad endpoint, port in use, live view port taken):
+        the same located errors as when the session was opened in-process.
+
+    Threads: :meth:`record`, :meth:`event`, :meth:`supervise`, :meth:`open_log`,
+    :meth:`close_log` and :meth:`close` belong to the thread that created the object (the
+    loop). An event from any other thread is queued and pushed by the loop at its next push.
+    """
+
+    def __init__(self, robot: str, *, urdf_xml: str | None = None, zenoh: dict | None = None, info: dict | None = None,
+                 verbs=None, state_every: int = 1, tf_every: int = 20, foxglove_port: int | None = None,
+                 prefix: str = "", capacity: int = DEFAULT_CAPACITY, on_notice: Callable | None = None,
+                 respawn: bool = True, start_timeout: float = 30.0, parent_frame: str = "world",
+                 live_t0_ns: int | None = None):
+        if zenoh is not None:
+            from .session import session_config
+
+            session_config(zenoh.get("config"), listen=zenoh.get("listen"), connect=zenoh.get("connect"),
+                           allow_remote=zenoh.get("allow_remote", False), insecure=zenoh.get("insecure", False))
+        self.robot = robot
+        self._base_cfg = {"robot": robot, "prefix": prefix, "urdf_xml": urdf_xml, "zenoh": zenoh, "info": info or {},
+                          "verbs": list(verbs) if verbs is not None else None, "state_every": int(state_every),
+                          "tf_every": int(tf_every) if urdf_xml else 0, "parent_frame": parent_frame,
+                          "foxglove": None if foxglove_port is None else {"port": int(foxglove_port), "t0_ns": live_t0_ns}}
+        self.on_notice = on_notice
+        self.respawn = respawn
+        self.start_timeout = float(start_timeout)
+        self.ring = Ring.create(capacity)
+        self.producer = RingProducer(self.ring)
+        self.packer = RecordPacker()
+        self._owner = threading.get_ident()
+        self._backlog: collections.deque = collections.deque()  # (kind, payload) waiting for ring space, in order
+        self._foreign: collections.deque = collections.deque()  # events from other threads (deque ops are atomic)
+        self._pending = False  # backlog, foreign events or a loss to report: checked on every push
+        self._loss: list | None = None  # [records, events, t_first, t_last] not yet reported
+        self.dropped_records = 0
+        self.dropped_events = 0
+        self.records = 0
+        self.restarts = 0
+        self._deaths: list[float] = []
+        self._dead = False
+        self._closing = False
+        self._t = 0.0
+        self._log: dict | None = None
+        self._cont = 0
+        self._tokens = itertools.count(1)
+        self._closed_logs: dict[int, Any] = {}
+        self._log_closed = threading.Condition()
+        self._notices: collections.deque = collections.deque()
+        self._handler = None
+        self._commands = ThreadPoolExecutor(max_workers=4, thread_name_prefix="motorik-cmd")
+        self._send_lock = threading.Lock()
+        self._ticks = 0
+        self.info: dict = {}
+        self.bye: dict | None = None
+        try:
+            self._start(resume=False)
+            self.wait_ready()
+        except BaseException:
+            self._commands.shutdown(wait=False)
+            self.ring.close()
+            raise
+
+    # -- the process -------------------------------------------------------------------
+    def _start(self, *, resume: bool) -> None:
+        ours, theirs = socket.socketpair()
+        cfg = dict(self._base_cfg, ring_fd=self.ring.fd, control_fd=theirs.fileno(), resume=resume,
+                   layout=self.packer.layout, log=self._log if resume else None)
+        env = dict(os.environ)
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.setdefault(var, "1")
+        try:
+            proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.io.writer_main"], stdin=subprocess.PIPE,
+                                    pass_fds=(self.ring.fd, theirs.fileno()), env=env)
+        finally:
+            theirs.close()
+        proc.stdin.write(json.dumps(cfg, default=str).encode())
+        proc.stdin.close()
+        self.proc = proc
+        self.conn = Connection(ours.detach())
+        self._ready = threading.Event()
+        self._fatal: tuple | None = None
+        self._reader = threading.Thread(target=self._read, args=(self.conn, proc), name="motorik-io-reader", daemon=True)
+        self._reader.start()
+
+    def wait_ready(self) -> dict:
+        """Block until the I/O process is serving (or raise its located error)."""
+        end = time.monotonic() + self.start_timeout
+        while not self._ready.wait(0.05):
+            if self._fatal is not None or self.proc.poll() is not None or time.monotonic() > end:
+                break
+        if self._fatal is not None:
+            cls, code, message = self._fatal
+            self._shutdown_process()
+            raise _error_class(cls)(message, code=code)
+        if not self._ready.is_set():
+            why = _describe_exit(self.proc.poll())
+            self._shutdown_process()
+            raise WireError(f"the I/O process did not start within {self.start_timeout} s ({why})", code="unavailable")
+        return self.info
+
+    def _read(self, conn: Connection, proc: subprocess.Popen) -> None:
+        """Reader thread: everything the I/O process sends."""
+        while True:
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError):
+                return
+            kind = msg[0]
+            if kind == "cmd":
+                self._commands.submit(self._run_command, conn, *msg[1:])
+            elif kind == "log_closed":
+                with self._log_closed:
+                    self._closed_logs[msg[1]] = msg[2]
+                    self._log_closed.notify_all()
+            elif kind == "notice":
+                self._notices.append(tuple(msg[1:]))
+            elif kind == "ready":
+                self.info = msg[1]
+                self._ready.set()
+            elif kind == "fatal":
+                self._fatal = tuple(msg[1:])
+            elif kind == "bye":
+                self.bye = msg[1]
+
+    # -- commands ----------------------------------------------------------------------
+    def serve(self, handler: Callable[[str, dict], Any]) -> None:
+        """Answer commands with ``handler(verb, body) -> result`` (on a worker thread of this
+        process, as a Zenoh callback did before; a change to the runtime goes through the
+        service's safe point). Needs ``verbs`` at construction."""
+        if self._base_cfg["verbs"] is None:
+            raise WireError("serve: this I/O process was started without verbs")
+        self._handler = handler
+
+    def _run_command(self, conn: Connection, cid: int, verb: str, body: dict) -> None:
+        handler = self._handler
+        try:
+            if handler is None:
+                raise WireError(f"cmd/{verb}: the robot is not accepting commands yet", code="unavailable")
+            reply = ("reply", cid, True, handler(verb, body), self.ring.head)
+        except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
+            reply = ("reply", cid, False, error_of(exc, f"{self.robot}/cmd/{verb}"), self.ring.head)
+            del exc
+        with self._send_lock:
+            try:
+                conn.send(reply)
+            except (OSError, ValueError):
+                pass  # the I/O process died: its client times out, a replacement is on its way
+
+    # -- the tick's callbacks ------------------------------------------------------------
+    def record(self, r) -> None:
+        """``on_record``: pack the tick's record and push it. Inside the tick: ~1-2 us."""
+        if self._pending:
+            self._flush_pending()
+            if self._backlog:  # older messages still wait for space: this record cannot pass them
+                self._lose(r.t, records=1)
+                return
+        packer = self.packer
+        if packer.layout is None:
+            self._bind(r)
+        kind, data = packer.pack(r)
+        self._t = r.t
+        if self.producer.push(kind, data):
+            self.records += 1
+        else:
+            self._lose(r.t, records=1)
+
+    def event(self, t: float, kind: str, message: str) -> None:
+        """``on_event``: push one event (kept in a bounded backlog while the ring is full)."""
+        message = str(message)
+        if len(message) > H.MAX_EVENT_TEXT:
+            message = f"{message[:H.MAX_EVENT_TEXT]}... (cut: {len(message)} characters)"
+        item = (float(t), str(kind), message)
+        if threading.get_ident() != self._owner:
+            self._foreign.append(item)
+            self._pending = True
+            return
+        self._push_event(item)
+
+    def _push_event(self, item: tuple) -> None:
+        data = marshal.dumps(item)
+        if self._pending:
+            self._flush_pending()
+        if self._backlog or not self.producer.push(H.EVENT, data):
+            if len(self._backlog) < MAX_BACKLOG:
+                self._backlog.append((H.EVENT, data))
+                self._pending = True
+            else:
+                self._lose(item[0], events=1)
+
+    def _bind(self, r) -> None:
+        layout = self.packer.bind(r)
+        self._control(H.LAYOUT, json.dumps(layout).encode())
+
+    def _control(self, kind: int, payload: bytes) -> None:
+        """A message that must not be lost: pushed in order, kept until there is room."""
+        if self._pending:
+            self._flush_pending()
+        if self._backlog or not self.producer.push(kind, payload):
+            self._backlog.append((kind, payload))
+            self._pending = True
+
+    def _lose(self, t: float, *, records: int = 0, events: int = 0) -> None:
+        self.dropped_records += records
+        self.dropped_events += events
+        self.producer.count_dropped(records, events)
+        if self._loss is None:
+            self._loss = [0, 0, t, t]
+        self._loss[0] += records
+        self._loss[1] += events
+        self._loss[3] = t
+        self._pending = True
+
+    def _flush_pending(self) -> None:
+        foreign = self._foreign
+        while foreign:
+            item = foreign.popleft()
+            if len(self._backlog) < MAX_BACKLOG:
+                self._backlog.append((H.EVENT, marshal.dumps(item)))
+            else:
+                self._lose(item[0], events=1)
+        backlog, push = self._backlog, self.producer.push
+        while backlog and push(*backlog[0]):
+            backlog.popleft()
+        if not backlog and self._loss is not None and push(H.LOSS, marshal.dumps(tuple(self._loss))):
+            self._notices.append((self._loss[3], "log_gap", H.gap_message(*self._loss)))
+            self._loss = None
+        self._pending = bool(backlog or foreign or self._loss is not None)
+
+    # -- the safe point ----------------------------------------------------------------
+    def supervise(self) -> None:
+        """At the safe point between ticks: every 64th call, look at the writer's health and
+        hand the I/O layer's notices to ``on_notice``. Cheap: a counter otherwise."""
+        self._ticks += 1
+        if self._ticks % CHECK_EVERY:
+            return
+        self.check()
+
+    def check(self) -> None:
+        """Deliver notices; replace a writer that died (see the module docstring)."""
+        if self._pending:
+            self._flush_pending()
+        if not self._dead and not self._closing and self.proc.poll() is not None:
+            self._writer_died()
+        while self._notices:
+            t, kind, message = self._notices.popleft()
+            if self.on_notice is not None:
+                self.on_notice(t, kind, message)
+
+    def _writer_died(self) -> None:
+        pid, why = self.proc.pid, _describe_exit(self.proc.returncode)
+        now = time.monotonic()
+        self._deaths = [d for d in self._deaths if now - d < RESPAWN_WINDOW] + [now]
+        old = self._log["path"] if self._log else None
+        message = f"the I/O process (pid {pid}) died ({why}) at t={self._t:.3f} s"
+        if old:
+            message += f"; its log {old} ends there (read it with `motorik log recover {old}`)"
+        if self.respawn and len(self._deaths) <= RESPAWN_LIMIT:
+            if self._log is not None:
+                self._log = self._continuation(self._log)
+                message += f"; the records not yet on disk and what follows go to {self._log['path']}"
+            self.restarts += 1
+            self._notices.append((self._t, "log_stopped", message + "; publishing resumes in a new I/O process"))
+            self.event(self._t, "log_stopped", message)  # published and logged by the replacement, in tick order
+            self._reader.join(timeout=1.0)
+            self._start(resume=True)
+        else:
+            self._dead = True
+            self._notices.append((self._t, "log_stopped", message + f"; {len(self._deaths)} deaths within "
+                                  f"{RESPAWN_WINDOW:.0f} s: no more publishing or logging in this run"))
+
+    def _continuation(self, spec: dict) -> dict:
+        p = Path(spec["path"])
+        stem = p.stem.split(".cont")[0]
+        while True:
+            self._cont += 1
+            candidate = p.with_name(f"{stem}.cont{self._cont}{p.suffix or '.mcap'}")
+            try:
+                reserve_log_path(candidate)
+                break
+            except WireError as exc:
+                if exc.code != "exists":
+                    raise
+        meta = dict(spec.get("metadata") or {}, continues=str(p))
+        return dict(spec, path=str(candidate), metadata=meta)
+
+    # -- logs ----------------------------------------------------------------------------
+    def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
+                 reserved: bool = False) -> str:
+        """Start logging every following record and event to `path` (at a safe point).
+
+        Checks the free space and reserves the file here (a located ``WireError`` before
+        anything is written: an existing file, an unwritable folder, a full disk); the I/O
+        process opens it. `t0_ns` [ns since the epoch] is the log time of simulation time 0."""
+        path = Path(path)
+        check_free_space(path, min_free)
+        if not reserved:
+            reserve_log_path(path)
+        spec = {"path": str(path), "metadata": dict(metadata or {}), "t0_ns": t0_ns if t0_ns is not None else time.time_ns(),
+                "min_free": int(min_free)}
+        self._log = spec
+        self._control(H.OPEN_LOG, json.dumps(spec, default=str).encode())
+        return str(path)
+
+    @property
+    def log_path(self) -> str | None:
+        return self._log["path"] if self._log else None
+
+    def close_log(self, timeout: float = 10.0) -> dict | None:
+        """Finish the current log and wait until the file is complete; its result
+        ``{path, messages, records, complete, stopped}`` (None without a log)."""
+        if self._log is None:
+            return None
+        path = self._log["path"]
+        token = next(self._tokens)
+        self._control(H.CLOSE_LOG, json.dumps({"token": token}).encode())
+        self._log = None
+        end = time.monotonic() + timeout
+        with self._log_closed:
+            while token not in self._closed_logs:
+                if self._pending:
+                    self._flush_pending()
+                if time.monotonic() > end or self._dead or self.proc.poll() is not None:
+                    return {"path": path, "complete": False, "messages": None, "records": None,
+                            "stopped": f"the I/O process did not confirm the close within {timeout} s "
+                                       f"({_describe_exit(self.proc.poll())})"}
+                self._log_closed.wait(0.01)
+            return self._closed_logs.pop(token) or {"path": path, "complete": False, "stopped": "no log was open"}
+
+    # -- statistics and the end ----------------------------------------------------------
+    def stats(self) -> dict:
+        return {"records": self.records, "dropped_records": self.dropped_records, "dropped_events": self.dropped_events,
+                "writer_restarts": self.restarts, "ring_bytes": self.ring.capacity, "ring_used": self.ring.used(),
+                "log": self.log_path}
+
+    def close(self, timeout: float = 10.0) -> dict:
+        """Close the log, stop the I/O process (it drains the ring first), free the ring.
+        Returns :meth:`stats` with the I/O process's own counts (``writer``)."""
+        if self._closing:
+            return self.stats()
+        result = self.close_log(timeout) if self._log is not None else None
+        self._closing = True
+        end = time.monotonic() + timeout
+        self._control(H.STOP, b"")
+        while self._pending and time.monotonic() < end and self.proc.poll() is None:
+            self._flush_pending()
+            time.sleep(0.001)
+        self._shutdown_process(max(0.1, end - time.monotonic()))
+        stats = self.stats()
+        stats["writer"] = self.bye
+        stats["last_log"] = result
+        self._commands.shutdown(wait=False, cancel_futures=True)
+        self.ring.close()
+        return stats
+
+    def _shutdown_process(self, timeout: float = 5.0) -> None:
+        try:
+            self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.terminate()
+            try:
+                self.proc.wait(3.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._reader.join(timeout=2.0)
+        try:
+            self.conn.close()
+        except OSError:
+            pass  # already closed by a dead peer

@@ -1,0 +1,372 @@
+"""The I/O process of a real-time run: drains the tick's ring, publishes on Zenoh, writes the MCAP log.
+
+Started by :class:`~motorik.runtime.io.writer.WriterProcess` as
+``python -m motorik.runtime.io.writer_main`` with the ring's memfd and one end of a control
+socket inherited (``pass_fds``) and its configuration as JSON on stdin. It owns the run's only
+Zenoh session: state/tf/events publishers, ``info``, the ``alive`` token, the command
+queryables (bodies parsed and checked here, handed to the tick's process, answered when the
+reply comes back), the live view, the link poses (Pinocchio forward kinematics) and the log.
+
+Nothing it does can stall the tick: it runs in its own process and interpreter. When it
+falls behind, the ring fills and the tick counts what it could not push; when the disk
+fails, the log stops (:class:`~motorik.runtime.io.storage.GuardedLog`) and publishing goes
+on; when the tick's process goes away (even by SIGKILL), it drains what is left in the ring,
+closes the log complete and exits. SIGINT is ignored (a terminal's Ctrl-C reaches the whole
+process group; the tick's process decides when to stop), SIGTERM without a STOP closes
+everything after a grace period, SIGXFSZ is ignored so that a file-size limit is an ``EFBIG``
+error (a stopped log), not death.
+
+A record is released from the ring only once the log has handed it to the OS, so a
+replacement for a SIGKILLed writer starts at the first record not yet on disk, and skips
+publishing what its predecessor had already published.
+"""
+from __future__ import annotations
+
+import json
+import marshal
+import os
+import signal
+import sys
+import threading
+import time
+import types
+from multiprocessing.connection import Connection
+
+from motorik.errors import MotorikError
+
+from . import handoff as H
+from .errors import WireError
+from .record_codec import RecordUnpacker
+from .ring import Ring, RingConsumer
+
+IDLE_SLEEP = 2e-4  # [s] poll period of an empty ring: adds <= ~0.25 ms to the state latency
+GRACE = 3.0  # [s] after SIGTERM without a STOP from the tick's process
+MAX_PENDING = 64  # commands waiting for the tick's reply; more get a `busy` error at once
+STALE_COMMAND = 30.0  # [s] a command without a reply from the tick's process is answered `unavailable`
+LINGER = 0.2  # [s] between the last publication and closing the session (Zenoh has no flush)
+
+
+class Writer:
+    """The drain loop and everything it feeds (one instance per I/O process)."""
+
+    def __init__(self, cfg: dict, ring: Ring, conn: Connection):
+        self.cfg = cfg
+        self.ring = ring
+        self.consumer = RingConsumer(ring)
+        self.conn = conn
+        self._send_lock = threading.Lock()
+        self.robot = cfg["robot"]
+        self.prefix = cfg.get("prefix", "")
+        self.unpacker = RecordUnpacker(cfg["layout"]) if cfg.get("layout") else None
+        self.session = self.bus = self.live = None
+        self.log = None
+        self.log_result: dict | None = None
+        self.records = self.events = self.published = 0
+        self.logged_records = 0
+        self.gaps = 0
+        self.skip_publish_until = ring.published if cfg.get("resume") else 0
+        self.t_last = 0.0
+        self.stop = False
+        self.parent_gone = False
+        self.term_at: float | None = None
+        self._pending: dict[int, object] = {}
+        self._pending_lock = threading.Lock()
+        self._next_id = 1
+        self._replies: list[tuple] = []
+        self._replies_lock = threading.Lock()
+        self._flushes = 0
+        self._next_reap = 0.0
+
+    # -- messages to the tick's process ------------------------------------------------
+    def send(self, *msg) -> None:
+        with self._send_lock:
+            try:
+                self.conn.send(msg)
+            except (OSError, ValueError):
+                self.parent_gone = True
+
+    # -- setup -------------------------------------------------------------------------
+    def open(self) -> dict:
+        cfg = self.cfg
+        info: dict = {"pid": os.getpid()}
+        z = cfg.get("zenoh")
+        if z is not None:
+            from .bus import Bus
+            from .session import INSECURE_WARNING, insecure_listeners, open_session, session_config
+
+            kw = dict(listen=z.get("listen"), connect=z.get("connect"), allow_remote=z.get("allow_remote", False),
+                      insecure=z.get("insecure", False))
+            exposed = insecure_listeners(session_config(z.get("config"), **kw))
+            self.session = open_session(z.get("config"), **kw)
+            extra = dict(cfg.get("info") or {})
+            if exposed:
+                extra["insecure"] = {"listeners": exposed, "warning": INSECURE_WARNING.format(eps=", ".join(exposed))}
+            self.bus = Bus(self.session, self.robot, prefix=self.prefix, info=extra)
+            if cfg.get("verbs") is not None:
+                self.verbs = frozenset(cfg["verbs"])
+                self.bus.serve_queries(self._on_command, verbs=self.verbs)
+            try:
+                info["locators"] = [str(x) for x in self.session.info.locators()]
+            except (AttributeError, TypeError):
+                info["locators"] = []
+            info["insecure"] = exposed
+        fox = cfg.get("foxglove")
+        if fox is not None:
+            from .live import FoxgloveLive
+
+            self.live = FoxgloveLive(self.robot, port=int(fox["port"]), prefix=self.prefix, t0_ns=fox.get("t0_ns"))
+            info["live_url"] = self.live.url
+        model = None
+        if cfg.get("tf_every", 0) and cfg.get("urdf_xml"):
+            import pinocchio as pin
+
+            model = pin.buildModelFromXML(cfg["urdf_xml"])
+        from .sinks import RecordSink
+
+        self.sink = RecordSink(model, bus=self.bus, live=self.live, state_every=cfg.get("state_every", 1),
+                               tf_every=cfg.get("tf_every", 0), parent_frame=cfg.get("parent_frame", "world"))
+        if cfg.get("log"):
+            self._open_log(cfg["log"])
+        return info
+
+    # -- commands (Zenoh threads) ---------------------------------------------------------
+    def _on_command(self, query) -> None:
+        from .rpc import error_of, parse_command, reply_error
+
+        key = str(query.key_expr)
+        rid = None
+        try:
+            verb, body, rid = parse_command(query, self.verbs)
+        except Exception as exc:  # noqa: BLE001 - nothing a client sends may kill the I/O process
+            code, message = error_of(exc, key)
+            rid = getattr(exc, "request_id", rid)
+            del exc
+            reply_error(query, rid, code, message)
+            return
+        with self._pending_lock:
+            if len(self._pending) >= MAX_PENDING:
+                busy = True
+            else:
+                busy = False
+                cid = self._next_id
+                self._next_id += 1
+                self._pending[cid] = (query, rid, time.monotonic())
+        if busy:
+            reply_error(query, rid, "busy", f"{key}: {MAX_PENDING} commands are already waiting; try again")
+            return
+        self.send("cmd", cid, verb, body)
+
+    def _answer_replies(self) -> None:
+        """Answer the replies whose ring position the drain has passed (events before replies)."""
+        from .rpc import reply_error, reply_ok
+
+        now = time.monotonic()
+        if now > self._next_reap:  # a command the tick's process never answered is not kept forever
+            self._next_reap = now + 1.0
+            with self._pending_lock:
+                stale = [cid for cid, (_, _, t) in self._pending.items() if now - t > STALE_COMMAND]
+                stale = [(cid, self._pending.pop(cid)) for cid in stale]
+            for cid, (query, rid, _) in stale:
+                reply_error(query, rid, "unavailable", f"no reply from the control loop within {STALE_COMMAND:.0f} s")
+        with self._replies_lock:
+            if not self._replies:
+                return
+            ready = [r for r in self._replies if r[4] <= self.consumer.pos]
+            self._replies = [r for r in self._replies if r[4] > self.consumer.pos]
+        for _, cid, ok, payload, _pos in ready:
+            with self._pending_lock:
+                entry = self._pending.pop(cid, None)
+            if entry is None:
+                continue
+            query, rid, _ = entry
+            if ok:
+                reply_ok(query, rid, payload)
+            else:
+                reply_error(query, rid, payload[0], payload[1])
+
+    def control_loop(self) -> None:
+        """The control socket's reader thread: replies, and the end of the tick's process."""
+        while True:
+            try:
+                msg = self.conn.recv()
+            except (EOFError, OSError):
+                self.parent_gone = True
+                return
+            if msg and msg[0] == "reply":
+                with self._replies_lock:
+                    self._replies.append(msg)
+
+    # -- the log ------------------------------------------------------------------------
+    def _open_log(self, spec: dict) -> None:
+        from .storage import GuardedLog
+
+        self._close_log()
+        try:
+            self.log = GuardedLog(spec["path"], robot=self.robot, metadata=spec.get("metadata"), t0_ns=spec.get("t0_ns"),
+                                  prefix=self.prefix, min_free=int(spec.get("min_free", 0)), overwrite=True,
+                                  on_stop=self._log_stopped)
+        except MotorikError as exc:
+            self.log = None
+            self._log_stopped(self.t_last, f"{spec.get('path')}: the log cannot be opened: {exc}", False)
+            return
+        self.sink.logger = self.log
+        self.consumer.set_log_state(H.LOG_OPEN)
+        self._flushes = self.log.flushes
+
+    def _close_log(self) -> dict | None:
+        if self.log is None:
+            return None
+        result = self.log.close()
+        result["records"] = self.logged_records
+        self.sink.logger = None
+        self.log = None
+        self.logged_records = 0
+        if not result["stopped"]:
+            self.consumer.set_log_state(H.LOG_NONE)
+        return result
+
+    def _log_stopped(self, t: float, reason: str, graceful: bool) -> None:
+        """The log stopped by itself (disk full or failing): say so on the bus, to the tick, go on."""
+        self.consumer.set_log_state(H.LOG_STOPPED)
+        if self.sink.logger is not None:
+            self.sink.logger = None
+        self._publish_event(t, "log_stopped", reason, log=False)
+        self.send("notice", t, "log_stopped", reason)
+
+    # -- the drain ----------------------------------------------------------------------
+    def _publish_event(self, t: float, kind: str, message: str, *, log: bool = True, publish: bool = True) -> None:
+        logger = self.sink.logger
+        if not log:
+            self.sink.logger = None
+        try:
+            self.sink.event(t, kind, message, publish=publish)
+        finally:
+            self.sink.logger = logger
+
+    def handle(self, kind: int, payload, end: int) -> None:
+        publish = end > self.skip_publish_until
+        if kind == H.RECORD or kind == H.RECORD_PKL:
+            r = self.unpacker.unpack(kind, payload)
+            self.records += 1
+            self.t_last = r.t
+            # a replacement writer logs what never reached the disk and publishes nothing twice
+            self.sink(r, publish)
+            if self.log is not None and self.log.active:
+                self.logged_records += 1
+        elif kind == H.EVENT:
+            t, ek, message = marshal.loads(payload)
+            self.events += 1
+            self._publish_event(t, ek, message, publish=publish)
+        elif kind == H.LAYOUT:
+            self.unpacker = RecordUnpacker(json.loads(bytes(payload)))
+        elif kind == H.OPEN_LOG:
+            self._open_log(json.loads(bytes(payload)))
+        elif kind == H.CLOSE_LOG:
+            token = json.loads(bytes(payload)).get("token")
+            result = self._close_log()
+            self.send("log_closed", token, result)
+        elif kind == H.LOSS:
+            records, events, t0, t1 = marshal.loads(payload)
+            self.gaps += 1
+            self._publish_event(t1, "log_gap", H.gap_message(records, events, t0, t1), publish=publish)
+        elif kind == H.STOP:
+            self.stop = True
+
+    def drain(self) -> int:
+        """Handle every message available now; release what is on disk. Returns how many."""
+        n = 0
+        consumer = self.consumer
+        while True:
+            batch = consumer.read(256)
+            if not batch:
+                break
+            for kind, payload, end in batch:
+                self.handle(kind, payload, end)
+                payload.release()
+                n += 1
+                if self.stop:
+                    break
+            consumer.set_published(max(self.skip_publish_until, batch[-1][2]))
+            self._release()
+            if self.stop:
+                break
+        self._answer_replies()
+        return n
+
+    def _release(self) -> None:
+        """Release the ring up to what the log has handed to the OS (everything, without a log)."""
+        log = self.log
+        if log is None or not log.active:
+            self.consumer.release(self.consumer.pos)
+        elif log.flushes != self._flushes:
+            self._flushes = log.flushes
+            self.consumer.release(self.consumer.pos)
+
+    def run(self) -> None:
+        sleep, consumer = time.sleep, self.consumer
+        while True:
+            if self.drain():
+                if self.stop:
+                    break
+                continue
+            consumer.beat(time.monotonic_ns())
+            if self.log is not None and self.log.active and self.log.logger.flush_due():
+                self.log.flush()
+                self._release()
+            if self.parent_gone and self.ring.head == consumer.pos:
+                break  # the tick's process is gone and everything it pushed is handled
+            if self.term_at is not None and time.monotonic() > self.term_at:
+                break
+            sleep(IDLE_SLEEP)
+
+    def close(self) -> dict:
+        result = self._close_log()
+        with self._pending_lock:
+            pending = list(self._pending.values())
+            self._pending.clear()
+        from .rpc import reply_error
+
+        for query, rid, _ in pending:
+            reply_error(query, rid, "unavailable", "the robot's I/O process is shutting down")
+        if self.live is not None:
+            self.live.close()
+        if self.bus is not None:
+            time.sleep(LINGER)  # let the last events leave the transmission queue before the session goes
+            self.bus.close()
+        if self.session is not None:
+            self.session.close()
+        return {"records": self.records, "events": self.events, "gaps": self.gaps, "log": result}
+
+
+def main() -> int:
+    cfg = json.loads(sys.stdin.read())
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    conn = Connection(int(cfg["control_fd"]))
+    ring = Ring.attach(int(cfg["ring_fd"]))
+    w = Writer(cfg, ring, conn)
+
+    def on_term(*_):
+        w.term_at = time.monotonic() + GRACE
+
+    signal.signal(signal.SIGTERM, on_term)
+    try:
+        info = w.open()
+    except MotorikError as exc:
+        w.send("fatal", type(exc).__name__, getattr(exc, "code", "error"), str(exc))
+        w.close()
+        return 2
+    reader = threading.Thread(target=w.control_loop, name="motorik-io-control", daemon=True)
+    reader.start()
+    w.send("ready", info)
+    try:
+        w.run()
+    finally:
+        stats = w.close()
+        w.send("bye", stats)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

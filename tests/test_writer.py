@@ -1,0 +1,133 @@
+"""The I/O process (runtime/io/writer*.py): a stalled or killed writer and a failing disk never stop the loop;
+every loss is counted and reported as an event; what was written stays readable."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+
+import pytest
+
+from motorik.robots import load_robot
+from motorik.runtime.io import Keys, endpoint, free_port, open_session
+from motorik.runtime.io.mcap_log import is_complete, read_messages
+from motorik.runtime.io.recover import recover
+from motorik.runtime.io.writer import WriterProcess
+from motorik.runtime.loop.tick import Runtime, RuntimeConfig
+from motorik.tasks import load_skill
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+REACH = os.path.join(ROOT, "skills", "reach.yaml")
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+def _states(path):
+    return [json.loads(m.data)["t"] for m in read_messages(path) if m.topic.endswith("/state")]
+
+
+def _events(path, kind=None):
+    evs = [json.loads(m.data) for m in read_messages(path) if m.topic.endswith("/events")]
+    return [e for e in evs if kind is None or e["kind"] == kind]
+
+
+def _run(panda, tmp_path, seconds, hook, *, capacity=4 * 2**20, zenoh=None):
+    """Real-time reach through a WriterProcess; ``hook(k, io, rt)`` runs at the safe point after tick k."""
+    notices = []
+    io = WriterProcess("panda", urdf_xml=panda.source.xml, zenoh=zenoh, capacity=capacity,
+                       on_notice=lambda *n: notices.append(n))
+    log = str(tmp_path / "run.mcap")
+    io.open_log(log, {"skill_source": "x"})
+    rt = Runtime(load_skill(REACH), panda, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
+    k = [0]
+
+    def between():
+        k[0] += 1
+        hook(k[0], io, rt)
+        io.supervise()
+
+    ticks = rt.run(seconds, until_done=False, between_ticks=between)
+    result = io.close_log()
+    io.check()
+    stats = io.close()
+    return ticks, result, stats, notices, log
+
+
+def test_a_stalled_writer_costs_counted_records_and_a_log_gap_event(panda, tmp_path):
+    pid = []
+
+    def stall(k, io, rt):
+        if k == 300:
+            pid.append(io.proc.pid)
+            os.kill(io.proc.pid, signal.SIGSTOP)  # the writer stops draining; the ring (64 KiB) fills
+        elif k == 1300:
+            os.kill(pid[0], signal.SIGCONT)
+
+    ticks, result, stats, notices, log = _run(panda, tmp_path, 2.5, stall, capacity=64 * 1024)
+    assert ticks == 2500  # the loop never waited for the writer
+    dropped = stats["dropped_records"]
+    assert 500 < dropped < 1000, stats  # ~1 s stalled, minus what the ring held
+    states = _states(log)
+    assert len(states) == ticks - dropped and states == sorted(states)
+    (gap,) = _events(log, "log_gap")
+    assert gap["message"].startswith(f"{dropped} records from t=") and "ring full" in gap["message"]
+    assert [n[1] for n in notices] == ["log_gap"] and is_complete(log) and result["records"] == len(states)
+
+
+def test_a_killed_writer_is_replaced_and_nothing_is_lost(panda, tmp_path):
+    port = free_port()
+    client = open_session(connect=endpoint(port))
+    heard = []  # the client's state stream: it resumes from the replacement (state is JSON, t first)
+    sub = client.declare_subscriber(Keys("panda").state, lambda s: heard.append(json.loads(s.payload.to_bytes())["t"]))
+    killed = []
+
+    def kill(k, io, rt):
+        if k == 800:
+            killed.append(io.proc.pid)
+            os.kill(io.proc.pid, signal.SIGKILL)
+
+    try:
+        ticks, result, stats, notices, log = _run(panda, tmp_path, 4.0, kill, zenoh={"listen": endpoint(port)})
+    finally:
+        sub.undeclare()
+        client.close()
+    assert ticks == 4000 and stats["writer_restarts"] == 1 and stats["dropped_records"] == 0
+    (kind, message), = [(n[1], n[2]) for n in notices]
+    assert kind == "log_stopped" and f"pid {killed[0]}" in message and "killed by SIGKILL" in message
+    # the dead writer's log is readable as it is, and recover completes it
+    assert not is_complete(log)
+    before = _states(log)
+    report = recover(log, tmp_path / "run.recovered.mcap")
+    assert report.per_topic["motorik/panda/state"] == len(before) and not report.damage
+    # the replacement logged the rest, from the first record that was not yet on disk
+    cont = result["path"]
+    assert cont == str(tmp_path / "run.cont1.mcap") and is_complete(cont)
+    after = _states(cont)
+    ticks_seen = {round(t, 6) for t in before + after}
+    assert len(ticks_seen) == ticks  # every tick is in one of the two files (a few in both)
+    assert len(before) + len(after) - ticks < 200  # the overlap is what was flushed but not yet released
+    (ev,) = _events(cont, "log_stopped")
+    assert "killed by SIGKILL" in ev["message"] and str(log) in ev["message"]
+    # publishing resumed: the client (which reconnects by itself, ~1 s) hears the replacement
+    assert heard and heard[0] < 0.8 and heard[-1] > 2.5
+
+
+def test_events_from_other_threads_reach_the_log_in_order(panda, tmp_path):
+    def poke(k, io, rt):
+        if k == 100:
+            workers = [threading.Thread(target=lambda i=i: io.event(rt.sim.t, "probe", f"thread {i}")) for i in range(5)]
+            for w in workers:
+                w.start()
+                w.join()
+        if k % 50 == 0:
+            io.event(rt.sim.t, "probe", f"loop {k}")
+
+    ticks, result, stats, notices, log = _run(panda, tmp_path, 0.5, poke)
+    probes = [e["message"] for e in _events(log, "probe")]
+    # posted from other threads before the loop's own `loop 100`: they come before it, in their order
+    assert probes[:7] == ["loop 50"] + [f"thread {i}" for i in range(5)] + ["loop 100"]
+    assert len(probes) == 15 and len(_states(log)) == ticks == 500
