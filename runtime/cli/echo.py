@@ -21,6 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="also listen on ENDPOINT")
     p.add_argument("--config", default=None, metavar="FILE.json5", help="Zenoh config file (TLS, credentials, ...)")
     p.add_argument("--allow-remote", action="store_true", help="accept non-loopback endpoints (opt-in)")
+    p.add_argument("--insecure", action="store_true",
+                   help="accept a non-loopback --listen without TLS + user/password authentication")
     p.add_argument("--timeout", type=float, default=None, metavar="S", help="exit with status 1 if nothing arrives for S seconds")
     p.add_argument("--verbose", "-v", action="store_true", help="print key, encoding and timestamp before each payload")
 
@@ -59,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
             if args.count is not None and seen >= args.count:
                 done.set()
 
-    with open_session(args.config, listen=args.listen, connect=connect, allow_remote=args.allow_remote) as session:
+    with open_session(args.config, listen=args.listen, connect=connect, allow_remote=args.allow_remote,
+                      insecure=args.insecure) as session:
         sub = session.declare_subscriber(args.key, on_sample)
         try:
             last = 0

@@ -107,7 +107,8 @@ class Ring:
         if create_capacity is not None:
             _size_segment(fd, _HEADER + create_capacity)
         size = os.fstat(fd).st_size
-        self._map = mmap.mmap(fd, size, mmap.MAP_SHARED, mmap.PROT_READ | mmap.PROT_WRITE)
+        # MAP_POPULATE: every page is mapped now, so no push in the tick takes a page fault
+        self._map = mmap.mmap(fd, size, mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0), mmap.PROT_READ | mmap.PROT_WRITE)
         self.buf = memoryview(self._map)
         self.slots = self.buf[:_HEADER].cast("Q")
         if create_capacity is not None:
