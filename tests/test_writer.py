@@ -131,3 +131,35 @@ def test_events_from_other_threads_reach_the_log_in_order(panda, tmp_path):
     # posted from other threads before the loop's own `loop 100`: they come before it, in their order
     assert probes[:7] == ["loop 50"] + [f"thread {i}" for i in range(5)] + ["loop 100"]
     assert len(probes) == 15 and len(_states(log)) == ticks == 500
+
+
+def test_a_skill_source_or_an_event_larger_than_the_ring_never_blocks_it(panda, tmp_path):
+    from motorik.runtime.io.metadata import read_metadata
+
+    big = "# " + "x" * 300_000 + "\n"  # a 300 kB skill source through a 64 KiB ring
+
+    def shout(k, io, rt):
+        if k == 10:
+            io.event(rt.sim.t, "probe", "y" * 200_000)
+
+    notices = []
+    io = WriterProcess("panda", capacity=64 * 1024, on_notice=lambda *n: notices.append(n))
+    log = str(tmp_path / "big.mcap")
+    io.open_log(log, {"skill_source": big})
+    rt = Runtime(load_skill(REACH), panda, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
+    k = [0]
+
+    def between():
+        k[0] += 1
+        shout(k[0], io, rt)
+        io.supervise()
+
+    ticks = rt.run(0.3, until_done=False, between_ticks=between)
+    io.close_log()
+    io.check()
+    stats = io.close()
+    assert stats["dropped_records"] == 0 and not notices
+    assert read_metadata(log)["skill_source"] == big
+    (ev,) = _events(log, "probe")
+    assert ev["message"].endswith("... (cut: 200000 characters)") and len(ev["message"]) < 20_000
+    assert len(_states(log)) == ticks == 300

@@ -9,7 +9,8 @@ kind             payload
 ``RECORD_PKL``   the same, pickled (a record marshal could not write)
 ``EVENT``        ``marshal((t, kind, message))``
 ``LAYOUT``       JSON: the record layout, once before the first record
-``OPEN_LOG``     JSON ``{path, metadata, t0_ns, min_free}``: later records go to this log
+``OPEN_LOG``     JSON ``{token}``: later records go to the log whose spec ``{path, metadata,
+                 t0_ns, min_free}`` came over the socket as ``("log_spec", token, spec)``
 ``CLOSE_LOG``    JSON ``{token}``: finish the log; the I/O process acknowledges with ``token``
 ``LOSS``         ``marshal((records, events, t_first, t_last))``: what the tick could not push
 ``STOP``         empty: drain, close, exit
@@ -23,7 +24,8 @@ Through the control socket (pickled tuples, both ways):
   (``log_stopped``); ``("bye", stats)`` when it exits.
 - tick -> I/O: ``("reply", id, ok, result_or_(code, message), ring_position)``: the query is
   answered once the I/O process has drained the ring up to ``ring_position``, so the events
-  a command caused are published before its reply.
+  a command caused are published before its reply; ``("log_spec", token, spec)`` before the
+  ``OPEN_LOG`` that names it (a skill's source can be larger than the ring).
 """
 from __future__ import annotations
 

@@ -229,11 +229,6 @@ class RingProducer:
         self._slots[_HEAD] = head
         return True
 
-    def fits(self, n: int) -> bool:
-        """Whether a message of `n` payload bytes fits now (at the worst wrap)."""
-        size = FRAME + ((n + 7) & ~7)
-        return 2 * size <= self._cap - (self._head - self._slots[_RELEASE])
-
     def count_dropped(self, records: int = 0, events: int = 0) -> None:
         s = self._slots
         if records:

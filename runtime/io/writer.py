@@ -56,14 +56,12 @@ from .ring import DEFAULT_CAPACITY, Ring, RingProducer
 from .rpc import error_of
 from .storage import MIN_FREE, check_free_space, reserve_log_path
 
-__all__ = ["WriterProcess", "Notice"]
+__all__ = ["WriterProcess"]
 
 CHECK_EVERY = 64  # ticks between two looks at the writer's health (a waitpid and a deque)
 MAX_BACKLOG = 4096  # events kept in the tick's process while the ring is full
 RESPAWN_LIMIT = 3  # writer deaths tolerated within RESPAWN_WINDOW
 RESPAWN_WINDOW = 60.0  # [s]
-
-Notice = tuple  # (t [s], kind, message): what the I/O layer reports to the service
 
 
 def _describe_exit(code: int | None) -> str:
@@ -148,6 +146,8 @@ class WriterProcess:
         self.start_timeout = float(start_timeout)
         self.ring = Ring.create(capacity)
         self.producer = RingProducer(self.ring)
+        # an event must fit the ring whatever its characters (4 B each in UTF-8, at worst)
+        self._text_limit = min(H.MAX_EVENT_TEXT, self.producer.max_payload // 4 - 256)
         self.packer = RecordPacker()
         self._owner = threading.get_ident()
         self._backlog: collections.deque = collections.deque()  # (kind, payload) waiting for ring space, in order
@@ -165,6 +165,7 @@ class WriterProcess:
         self._log: dict | None = None
         self._cont = 0
         self._tokens = itertools.count(1)
+        self._specs: dict[int, dict] = {}  # the latest log specs by token
         self._closed_logs: dict[int, Any] = {}
         self._log_closed = threading.Condition()
         self._notices: collections.deque = collections.deque()
@@ -186,7 +187,7 @@ class WriterProcess:
     def _start(self, *, resume: bool) -> None:
         ours, theirs = socket.socketpair()
         cfg = dict(self._base_cfg, ring_fd=self.ring.fd, control_fd=theirs.fileno(), resume=resume,
-                   layout=self.packer.layout, log=self._log if resume else None)
+                   layout=self.packer.layout, log=self._log if resume else None, specs=self._specs)
         env = dict(os.environ)
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")
@@ -289,8 +290,8 @@ class WriterProcess:
     def event(self, t: float, kind: str, message: str) -> None:
         """``on_event``: push one event (kept in a bounded backlog while the ring is full)."""
         message = str(message)
-        if len(message) > H.MAX_EVENT_TEXT:
-            message = f"{message[:H.MAX_EVENT_TEXT]}... (cut: {len(message)} characters)"
+        if len(message) > self._text_limit:
+            message = f"{message[:self._text_limit]}... (cut: {len(message)} characters)"
         item = (float(t), str(kind), message)
         if threading.get_ident() != self._owner:
             self._foreign.append(item)
@@ -420,7 +421,16 @@ class WriterProcess:
         spec = {"path": str(path), "metadata": dict(metadata or {}), "t0_ns": t0_ns if t0_ns is not None else time.time_ns(),
                 "min_free": int(min_free)}
         self._log = spec
-        self._control(H.OPEN_LOG, json.dumps(spec, default=str).encode())
+        # the spec (the skill's source may be large) travels over the socket; the ring message
+        # only says where in the stream of records the new log begins
+        token = next(self._tokens)
+        plain = json.loads(json.dumps(spec, default=str))
+        self._specs[token] = plain  # a replacement writer may meet this OPEN_LOG again: it gets them all
+        while len(self._specs) > 8:
+            self._specs.pop(next(iter(self._specs)))
+        with self._send_lock:
+            self.conn.send(("log_spec", token, plain))
+        self._control(H.OPEN_LOG, json.dumps({"token": token}).encode())
         return str(path)
 
     @property

@@ -76,6 +76,8 @@ class Writer:
         self._replies_lock = threading.Lock()
         self._flushes = 0
         self._next_reap = 0.0
+        self._specs: dict[int, dict] = {int(k): v for k, v in (cfg.get("specs") or {}).items()}
+        self._specs_ready = threading.Condition()
 
     # -- messages to the tick's process ------------------------------------------------
     def send(self, *msg) -> None:
@@ -195,6 +197,10 @@ class Writer:
             if msg and msg[0] == "reply":
                 with self._replies_lock:
                     self._replies.append(msg)
+            elif msg and msg[0] == "log_spec":
+                with self._specs_ready:
+                    self._specs[msg[1]] = msg[2]
+                    self._specs_ready.notify_all()
 
     # -- the log ------------------------------------------------------------------------
     def _open_log(self, spec: dict) -> None:
@@ -212,6 +218,12 @@ class Writer:
         self.sink.logger = self.log
         self.consumer.set_log_state(H.LOG_OPEN)
         self._flushes = self.log.flushes
+
+    def _spec(self, token: int, timeout: float = 10.0) -> dict | None:
+        """The log spec sent over the socket before its OPEN_LOG (it is on its way: wait)."""
+        with self._specs_ready:
+            self._specs_ready.wait_for(lambda: token in self._specs or self.parent_gone, timeout)
+            return self._specs.pop(token, None)
 
     def _close_log(self) -> dict | None:
         if self.log is None:
@@ -260,7 +272,12 @@ class Writer:
         elif kind == H.LAYOUT:
             self.unpacker = RecordUnpacker(json.loads(bytes(payload)))
         elif kind == H.OPEN_LOG:
-            self._open_log(json.loads(bytes(payload)))
+            token = json.loads(bytes(payload))["token"]
+            spec = self._spec(token)
+            if spec is None:
+                self._log_stopped(self.t_last, f"the log spec {token} never arrived from the tick's process", False)
+            else:
+                self._open_log(spec)
         elif kind == H.CLOSE_LOG:
             token = json.loads(bytes(payload)).get("token")
             result = self._close_log()
