@@ -163,3 +163,26 @@ def test_a_skill_source_or_an_event_larger_than_the_ring_never_blocks_it(panda, 
     (ev,) = _events(log, "probe")
     assert ev["message"].endswith("... (cut: 200000 characters)") and len(ev["message"]) < 20_000
     assert len(_states(log)) == ticks == 300
+
+
+def test_a_message_json_cannot_encode_is_cleaned_not_fatal(panda, tmp_path):
+    """A lone surrogate in a mode name or an event: JSON has no encoding for it. Were it fatal,
+    every replacement writer would meet it again and die too."""
+    import numpy as np
+
+    from motorik.runtime.loop.record import TickRecord
+
+    io = WriterProcess("panda")
+    log = str(tmp_path / "odd.mcap")
+    io.open_log(log)
+    q = np.zeros(7)
+    for i in range(50):
+        io.record(TickRecord(i * 1e-3, "mode\ud800" if i == 20 else "mode", (("p\udfff", 0.5),), q, q, q,
+                             {"p\udfff": 0.1}, 0.0, 0, 0))
+    io.event(0.05, "start", "skill 'x\ud800' started")
+    result = io.close_log()
+    stats = io.close()
+    assert stats["writer"]["bad"] == 0 and stats["writer_restarts"] == 0 and result["records"] == 50
+    states = [json.loads(m.data) for m in read_messages(log) if m.topic.endswith("/state")]
+    assert len(states) == 50 and states[20]["mode"] == "mode\\ud800" and states[0]["active"][0]["name"] == "p\\udfff"
+    assert _events(log, "start")[0]["message"] == "skill 'x\\ud800' started"

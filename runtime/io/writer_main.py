@@ -64,6 +64,7 @@ class Writer:
         self.records = self.events = self.published = 0
         self.logged_records = 0
         self.gaps = 0
+        self.bad = 0  # messages that could not be handled (reported as fault events)
         self.skip_publish_until = ring.published if cfg.get("resume") else 0
         self.t_last = 0.0
         self.stop = False
@@ -256,9 +257,43 @@ class Writer:
             self.sink.logger = logger
 
     def handle(self, kind: int, payload, end: int) -> None:
+        """One message; a message that cannot be encoded is cleaned once, then reported, never fatal.
+
+        A replacement writer would meet the same message again, so a message that killed us
+        would kill every replacement: a lone surrogate in a mode name (JSON has no encoding for
+        it), say. Such a failure is retried with every text cleaned (lone surrogates escaped);
+        what still fails is counted, printed with its traceback (a bug must show) and reported
+        as a ``fault`` event, and the drain goes on."""
+        try:
+            self._handle(kind, payload, end)
+            return
+        except (TypeError, ValueError, UnicodeError):
+            if kind in (H.RECORD, H.RECORD_PKL, H.EVENT):
+                try:
+                    self._handle(kind, payload, end, clean=True)
+                    return
+                except Exception:  # noqa: BLE001 - reported below, with its traceback
+                    pass
+        except Exception:  # noqa: BLE001 - a bug: reported below, with its traceback, and the drain goes on
+            pass
+        import traceback
+
+        self.bad += 1
+        what = traceback.format_exc(limit=4)
+        if self.bad <= 3:
+            print(f"motorik I/O process: message of kind {kind} dropped:\n{what}", file=sys.stderr, flush=True)
+        try:
+            self._publish_event(self.t_last, "fault", _clean(f"the I/O process could not handle a message (kind {kind}): "
+                                                             f"{what.strip().splitlines()[-1]}"))
+        except Exception:  # noqa: BLE001 - reporting the failure failed too: it was printed above
+            pass
+
+    def _handle(self, kind: int, payload, end: int, *, clean: bool = False) -> None:
         publish = end > self.skip_publish_until
         if kind == H.RECORD or kind == H.RECORD_PKL:
             r = self.unpacker.unpack(kind, payload)
+            if clean:
+                r = type(r)(*(_clean(v) for v in r))
             self.records += 1
             self.t_last = r.t
             # a replacement writer logs what never reached the disk and publishes nothing twice
@@ -267,6 +302,8 @@ class Writer:
                 self.logged_records += 1
         elif kind == H.EVENT:
             t, ek, message = marshal.loads(payload)
+            if clean:
+                ek, message = _clean(ek), _clean(message)
             self.events += 1
             self._publish_event(t, ek, message, publish=publish)
         elif kind == H.LAYOUT:
@@ -352,7 +389,20 @@ class Writer:
             self.bus.close()
         if self.session is not None:
             self.session.close()
-        return {"records": self.records, "events": self.events, "gaps": self.gaps, "log": result}
+        return {"records": self.records, "events": self.events, "gaps": self.gaps, "bad": self.bad, "log": result}
+
+
+def _clean(value):
+    """Texts made encodable (a lone surrogate becomes its escape ``\\udXXX``), through tuples and dicts."""
+    if isinstance(value, str):
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
+    if isinstance(value, tuple):
+        return tuple(_clean(v) for v in value)
+    if isinstance(value, list):
+        return [_clean(v) for v in value]
+    if isinstance(value, dict):
+        return {_clean(k): _clean(v) for k, v in value.items()}
+    return value
 
 
 def main() -> int:
