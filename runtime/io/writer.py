@@ -56,7 +56,7 @@ from .ring import DEFAULT_CAPACITY, Ring, RingProducer
 from .rpc import error_of
 from .storage import MIN_FREE, check_free_space, reserve_log_path
 
-__all__ = ["WriterProcess"]
+__all__ = ["WriterProcess", "io_priority"]
 
 CHECK_EVERY = 64  # ticks between two looks at the writer's health (a waitpid and a deque)
 MAX_BACKLOG = 4096  # events kept in the tick's process while the ring is full
@@ -73,6 +73,11 @@ def _describe_exit(code: int | None) -> str:
         except ValueError:
             return f"killed by signal {-code}"
     return f"exit status {code}"
+
+
+def io_priority(loop_priority: int | None) -> int | None:
+    """The I/O process's SCHED_FIFO priority for a loop at `loop_priority`: 10 below it (None: none)."""
+    return None if not loop_priority else max(1, int(loop_priority) - 10)
 
 
 def _error_class(name: str) -> type[MotorikError]:
@@ -114,6 +119,9 @@ class WriterProcess:
         Replace a writer that dies.
     start_timeout : float
         [s] to wait for the I/O process to be ready (Zenoh session open, live view bound).
+    rt_priority : int, optional
+        Run the I/O process under SCHED_FIFO at this priority (give it one below the loop's,
+        see :func:`io_priority`): under load its records still leave promptly.
 
     Raises
     ------
@@ -130,7 +138,7 @@ class WriterProcess:
                  verbs=None, state_every: int = 1, tf_every: int = 20, foxglove_port: int | None = None,
                  prefix: str = "", capacity: int = DEFAULT_CAPACITY, on_notice: Callable | None = None,
                  respawn: bool = True, start_timeout: float = 30.0, parent_frame: str = "world",
-                 live_t0_ns: int | None = None):
+                 live_t0_ns: int | None = None, rt_priority: int | None = None):
         if zenoh is not None:
             from .session import session_config
 
@@ -140,7 +148,8 @@ class WriterProcess:
         self._base_cfg = {"robot": robot, "prefix": prefix, "urdf_xml": urdf_xml, "zenoh": zenoh, "info": info or {},
                           "verbs": list(verbs) if verbs is not None else None, "state_every": int(state_every),
                           "tf_every": int(tf_every) if urdf_xml else 0, "parent_frame": parent_frame,
-                          "foxglove": None if foxglove_port is None else {"port": int(foxglove_port), "t0_ns": live_t0_ns}}
+                          "foxglove": None if foxglove_port is None else {"port": int(foxglove_port), "t0_ns": live_t0_ns},
+                          "rt_priority": rt_priority}
         self.on_notice = on_notice
         self.respawn = respawn
         self.start_timeout = float(start_timeout)

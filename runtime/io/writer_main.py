@@ -418,6 +418,16 @@ def main() -> int:
         w.term_at = time.monotonic() + GRACE
 
     signal.signal(signal.SIGTERM, on_term)
+    prio = cfg.get("rt_priority")
+    if prio:
+        # below the loop's SCHED_FIFO priority, above everything else: under load the records still
+        # leave promptly; the loop never waits on us (lock-free ring), so no priority inversion.
+        # Before the session opens: Zenoh's threads inherit it.
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(prio)))
+        except OSError as exc:
+            w.send("fatal", "WireError", "rt_priority", f"I/O process: cannot switch to SCHED_FIFO {prio} ({exc.strerror})")
+            return 2
     try:
         info = w.open()
     except MotorikError as exc:

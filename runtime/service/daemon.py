@@ -121,13 +121,14 @@ class Daemon:
                               state_every=state_every, live=live, on_notice=self._on_notice)
         else:
             from ..io.session import DEFAULT_PORT, endpoint
-            from ..io.writer import WriterProcess
+            from ..io.writer import WriterProcess, io_priority
 
             zenoh = dict(zenoh or {})
             if not zenoh.get("config") and not zenoh.get("listen"):
                 zenoh["listen"] = endpoint(DEFAULT_PORT)
             self.io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh, info=info, verbs=VERBS,
-                                    state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice)
+                                    state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice,
+                                    rt_priority=io_priority((config or RuntimeConfig(realtime=True)).rt_priority))
         self.runtime = Runtime(None, robot, config=config or RuntimeConfig(realtime=True),
                                on_record=self.io.record, on_event=self.io.event)
         self.loaded = None  # the skill loaded but maybe not running

@@ -222,12 +222,13 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             if not reserved_log:
                 reserve_log_path(log_path, field="--log")
         if use_process:
-            from ..io.writer import WriterProcess
+            from ..io.writer import WriterProcess, io_priority
 
             zenoh_opts = ({"config": zenoh_config, "listen": endpoint_used, "connect": connect,
                            "allow_remote": allow_remote, "insecure": insecure} if bus else None)
             io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh_opts, info=info, state_every=state_every,
-                               foxglove_port=foxglove_port, live_t0_ns=t0_ns, on_notice=on_notice, capacity=ring_bytes)
+                               foxglove_port=foxglove_port, live_t0_ns=t0_ns, on_notice=on_notice, capacity=ring_bytes,
+                               rt_priority=io_priority(rt_priority))
         else:
             from ..io.local import LocalIO
 
