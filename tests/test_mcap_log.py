@@ -348,3 +348,31 @@ def test_log_info_names_empty_and_foreign_files(tmp_path, capsys):
     _write_run(good, n=50)
     assert cli(["log", "info", str(good)]) == 0
     assert capsys.readouterr().out.splitlines()[0].endswith(": complete; %d B, 57 messages, 0.049 s" % good.stat().st_size)
+
+
+def test_chunk_indexes_spilled_to_disk_describe_the_chunks(tmp_path):
+    """The summary's chunk indexes (kept in a temporary file while writing, not in memory) point
+    at the chunks as written: offset, length and time span of each, in order."""
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk
+
+    from motorik.runtime.io.mcap_log import _SpilledChunkIndexes
+
+    path = tmp_path / "run.mcap"
+    with McapLogger(path, robot="panda") as lg:
+        assert isinstance(lg._writer._Writer__chunk_indices, _SpilledChunkIndexes)
+        enc, q = StateEncoder(), np.zeros(7)
+        for i in range(3000):
+            lg.log_state(enc.encode(i * 1e-3, "m", [], q, q, q, {}, 0.0, 0, i), i * 1e-3)
+    data = path.read_bytes()
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert len(summary.chunk_indexes) >= 50
+    for ci in summary.chunk_indexes:
+        assert data[ci.chunk_start_offset] == 0x06  # a chunk record starts there
+        chunk = Chunk.read(ReadDataStream(BytesIO(data[ci.chunk_start_offset + 9: ci.chunk_start_offset + ci.chunk_length])))
+        assert (chunk.message_start_time, chunk.message_end_time) == (ci.message_start_time, ci.message_end_time)
+    assert [m for m in read_messages(path)][-1].sequence == 3000
+    assert not list(tmp_path.glob(".mcap-index-*"))  # the index file never shows in the folder

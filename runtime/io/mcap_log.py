@@ -136,6 +136,7 @@ class McapLogger:
         except OSError as exc:
             raise WireError(f"{self.path}: cannot write the log ({exc.strerror})") from None
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        _spill_chunk_indexes(self._writer, self.path.parent)
         self._writer.start(profile="", library=f"motorik {versions().get('motorik', '?')}")
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -260,6 +261,68 @@ class McapLogger:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class _SpilledChunkIndexes:
+    """The mcap Writer's list of chunk indexes, kept in an unlinked temporary file.
+
+    The summary at the end of a log indexes every chunk; the stock Writer keeps one
+    ``ChunkIndex`` object per chunk in memory (~1 KB each), and a log flushed every 50 ms has
+    20 chunks a second: 0.8 MiB more per minute, without bound (the 10-minute soak showed it).
+    Here each index is serialized as it comes (~125 B) into a file beside the log (unlinked at
+    once: nothing is left behind, even after SIGKILL) and read back by ``finish``.
+    """
+
+    def __init__(self, directory: Path):
+        import tempfile
+
+        self._file = tempfile.TemporaryFile(dir=directory, prefix=".mcap-index-")
+        self._n = 0
+
+    def append(self, index) -> None:
+        from mcap.data_stream import RecordBuilder
+
+        b = RecordBuilder()
+        index.write(b)
+        self._file.write(b.end())
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __iter__(self):
+        self._file.flush()
+        self._file.seek(0)
+        data = self._file.read()
+        pos = 0
+        while pos < len(data):
+            length = struct.unpack_from("<Q", data, pos + 1)[0]
+            yield _RawRecord(data[pos:pos + 9 + length])
+            pos += 9 + length
+        self._file.close()
+
+
+class _RawRecord:
+    """A record already serialized: ``write`` copies its bytes."""
+
+    __slots__ = ("data",)
+
+    def __init__(self, data: bytes):
+        self.data = data
+
+    def write(self, stream) -> None:
+        stream.write(self.data)
+
+
+def _spill_chunk_indexes(writer: Writer, directory: Path) -> None:
+    """Give `writer` a :class:`_SpilledChunkIndexes` (its private list, checked: with another
+    mcap version that lacks it, the stock in-memory list stays)."""
+    name = "_Writer__chunk_indices"
+    if isinstance(getattr(writer, name, None), list):
+        try:
+            setattr(writer, name, _SpilledChunkIndexes(directory))
+        except OSError:
+            pass  # no temporary file beside the log: keep the indexes in memory
 
 
 def _exit_for(signum: int) -> BaseException:
