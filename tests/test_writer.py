@@ -35,11 +35,11 @@ def _events(path, kind=None):
     return [e for e in evs if kind is None or e["kind"] == kind]
 
 
-def _run(panda, tmp_path, seconds, hook, *, capacity=4 * 2**20, zenoh=None):
+def _run(panda, tmp_path, seconds, hook, *, capacity=4 * 2**20, zenoh=None, **kw):
     """Real-time reach through a WriterProcess; ``hook(k, io, rt)`` runs at the safe point after tick k."""
     notices = []
     io = WriterProcess("panda", urdf_xml=panda.source.xml, zenoh=zenoh, capacity=capacity,
-                       on_notice=lambda *n: notices.append(n))
+                       on_notice=lambda *n: notices.append(n), **kw)
     log = str(tmp_path / "run.mcap")
     io.open_log(log, {"skill_source": "x"})
     rt = Runtime(load_skill(REACH), panda, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
@@ -186,3 +186,19 @@ def test_a_message_json_cannot_encode_is_cleaned_not_fatal(panda, tmp_path):
     states = [json.loads(m.data) for m in read_messages(log) if m.topic.endswith("/state")]
     assert len(states) == 50 and states[20]["mode"] == "mode\\ud800" and states[0]["active"][0]["name"] == "p\\udfff"
     assert _events(log, "start")[0]["message"] == "skill 'x\\ud800' started"
+
+
+def test_a_writer_that_keeps_dying_is_given_up_and_the_loss_counted(panda, tmp_path):
+    killed = []
+
+    def keep_killing(k, io, rt):
+        if k >= 100 and not io._dead and io._ready.is_set() and io.proc.pid not in killed and len(killed) < 2:
+            killed.append(io.proc.pid)
+            os.kill(io.proc.pid, signal.SIGKILL)
+
+    ticks, result, stats, notices, log = _run(panda, tmp_path, 4.0, keep_killing, max_restarts=1)
+    assert ticks == 4000 and len(killed) == 2 and stats["writer_restarts"] == 1
+    stopped = [m for _, kind, m in notices if kind == "log_stopped"]
+    assert len(stopped) == 2 and "2 deaths within 60 s: no more publishing or logging" in stopped[-1]
+    assert stats["dropped_records"] > 0  # everything after the last death, counted
+    assert result["complete"] is False  # nobody left to close the last continuation

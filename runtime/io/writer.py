@@ -24,7 +24,7 @@ Nothing is lost silently:
   ``log_stopped`` event and starts a replacement, which resumes at the first record its
   predecessor had not written to disk (records are released only once on disk) into a
   continuation log ``<stem>.cont<n>.mcap``; the dead writer's log is read by
-  ``motorik log recover``. Three deaths within a minute and it gives up (counted, reported).
+  ``motorik log recover``. A fourth death within a minute and it gives up (counted, reported).
 - the disk fails or fills: the writer stops the log (``storage.GuardedLog``), publishes a
   ``log_stopped`` event and tells us; ``on_notice`` hands it to the service at the safe
   point (which may hold the robot).
@@ -116,7 +116,7 @@ class WriterProcess:
         Called at the safe point (from :meth:`supervise`) for what the I/O layer reports:
         ``log_stopped`` (disk fault, writer died), ``log_gap``.
     respawn : bool
-        Replace a writer that dies.
+        Replace a writer that dies, up to `max_restarts` times within a minute.
     start_timeout : float
         [s] to wait for the I/O process to be ready (Zenoh session open, live view bound).
     rt_priority : int, optional
@@ -138,7 +138,7 @@ class WriterProcess:
                  verbs=None, state_every: int = 1, tf_every: int = 20, foxglove_port: int | None = None,
                  prefix: str = "", capacity: int = DEFAULT_CAPACITY, on_notice: Callable | None = None,
                  respawn: bool = True, start_timeout: float = 30.0, parent_frame: str = "world",
-                 live_t0_ns: int | None = None, rt_priority: int | None = None):
+                 live_t0_ns: int | None = None, rt_priority: int | None = None, max_restarts: int = RESPAWN_LIMIT):
         if zenoh is not None:
             from .session import session_config
 
@@ -152,6 +152,7 @@ class WriterProcess:
                           "rt_priority": rt_priority}
         self.on_notice = on_notice
         self.respawn = respawn
+        self.max_restarts = int(max_restarts)
         self.start_timeout = float(start_timeout)
         self.ring = Ring.create(capacity)
         self.producer = RingProducer(self.ring)
@@ -280,7 +281,10 @@ class WriterProcess:
 
     # -- the tick's callbacks ------------------------------------------------------------
     def record(self, r) -> None:
-        """``on_record``: pack the tick's record and push it. Inside the tick: ~1-2 us."""
+        """``on_record``: pack the tick's record and push it. Inside the tick: ~2 us."""
+        if self._dead:  # no I/O process any more (it kept dying): counted, not packed
+            self._lose(r.t, records=1)
+            return
         if self._pending:
             self._flush_pending()
             if self._backlog:  # older messages still wait for space: this record cannot pass them
@@ -386,7 +390,7 @@ class WriterProcess:
         message = f"the I/O process (pid {pid}) died ({why}) at t={self._t:.3f} s"
         if old:
             message += f"; its log {old} ends there (read it with `motorik log recover {old}`)"
-        if self.respawn and len(self._deaths) <= RESPAWN_LIMIT:
+        if self.respawn and len(self._deaths) <= self.max_restarts:
             if self._log is not None:
                 self._log = self._continuation(self._log)
                 message += f"; the records not yet on disk and what follows go to {self._log['path']}"
