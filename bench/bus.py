@@ -11,6 +11,10 @@ message, MCAP write rate; each beside a floor measured in the same run.
   same bytes.
 - MCAP write: McapLogger (zstd, 50 ms chunks) vs the stock mcap Writer with its default 1 MiB
   chunks (peer) vs writing the raw bytes to a file (floor).
+- tick-side handoff: what the tick's thread pays per record, paced at 1 kHz with a consumer
+  in another process: the old in-tick publish + log (encode + Zenoh put + MCAP write), the
+  shared-memory ring (``WriterProcess.record``: marshal + push), a pipe (marshal +
+  ``os.write`` to a reader blocked in ``read``) and ``multiprocessing.Queue.put``.
 """
 from __future__ import annotations
 
@@ -198,6 +202,87 @@ def bench_mcap(n: int, dof: int) -> dict[str, tuple[float, float]]:
     return out
 
 
+_PIPE_READER = r"""
+import os, sys
+fd = int(sys.argv[1]); n = 0
+while True:
+    b = os.read(fd, 1 << 16)
+    if not b:
+        break
+    n += len(b)
+print(n)
+"""
+
+
+def _queue_reader(q) -> None:
+    while q.get() is not None:
+        pass
+
+
+def _paced(fn, n: int, period: float = 1e-3) -> np.ndarray:
+    """Per-call cost [us] of ``fn(i)`` called once per period (caches as cold as between ticks)."""
+    cost = np.empty(n)
+    start = time.monotonic()
+    for i in range(n):
+        t0 = time.perf_counter_ns()
+        fn(i)
+        cost[i] = (time.perf_counter_ns() - t0) / 1e3
+        _pace(i + 1, start, period)
+    return cost
+
+
+def bench_handoff(n: int, dof: int) -> dict[str, np.ndarray]:
+    import marshal
+    import multiprocessing as mp
+
+    from motorik.runtime.io.sinks import RecordSink
+    from motorik.runtime.io.writer import WriterProcess
+    from motorik.runtime.loop.record import TickRecord
+
+    recs = [TickRecord(i * 1e-3, "reach", (("reach", 0.5), ("keep", 1.0)), q, qd, u, {"reach": 0.1, "keep": 0.01},
+                       1e-4, 0, 0) for i, (q, qd, u) in enumerate(_records(n, dof))]
+    out: dict[str, np.ndarray] = {}
+    with tempfile.TemporaryDirectory() as d:
+        port = free_port()
+        with open_session(listen=endpoint(port)) as session:  # the old way: all of it in the tick's thread
+            proc = _spawn("zenoh", endpoint(port), n)
+            bus = Bus(session, "bench")
+            while not bus._state_pub.matching_status.matching:
+                time.sleep(0.001)
+            with McapLogger(os.path.join(d, "old.mcap"), robot="bench") as lg:
+                sink = RecordSink(None, bus=bus, logger=lg)
+                out["in-tick encode + zenoh put + MCAP write (old)"] = _paced(lambda i: sink(recs[i % len(recs)]), n)
+            proc.kill()
+            proc.wait()
+            bus.close()
+        io = WriterProcess("bench", zenoh={"listen": endpoint(free_port())})  # the ring, drained and published
+        io.open_log(os.path.join(d, "ring.mcap"))
+        out["ring: marshal + push (WriterProcess.record)"] = _paced(lambda i: io.record(recs[i % len(recs)]), n)
+        io.close()
+        r, w = os.pipe()
+        os.set_blocking(w, False)
+        reader = subprocess.Popen([sys.executable, "-c", _PIPE_READER, str(r)], pass_fds=(r,), stdout=subprocess.PIPE)
+        os.close(r)
+        fields = [f for f in TickRecord.__dataclass_fields__]
+
+        def pipe_push(i):
+            rec = recs[i % len(recs)]
+            os.write(w, marshal.dumps(tuple(getattr(rec, f) for f in fields)))
+
+        out["pipe: marshal + os.write (reader blocked in read)"] = _paced(pipe_push, n)
+        os.close(w)
+        reader.wait(30)
+        ctx = mp.get_context("spawn")
+        q = ctx.Queue()
+        consumer = ctx.Process(target=_queue_reader, args=(q,))
+        consumer.start()
+        out["multiprocessing.Queue.put (pickle, feeder thread)"] = _paced(
+            lambda i: q.put(tuple(getattr(recs[i % len(recs)], f) for f in fields)), n)
+        q.put(None)
+        consumer.join(30)
+    return out
+
+
 def _pct(a: np.ndarray) -> str:
     return f"p50 {np.percentile(a, 50):7.1f}  p99 {np.percentile(a, 99):7.1f}  max {a.max():8.1f}"
 
@@ -232,7 +317,13 @@ def main() -> int:
     for name, (mps, mbs) in m.items():
         print(f"  {name:34s} {mps:10.0f} msg/s  {mbs:7.1f} MB/s  ({floor[0] / mps:5.1f}x floor time)")
     print(f"  McapLogger file size / payload bytes: {ratio:.3f} (zstd)")
-    print(f"  headroom at 1 kHz: {m['McapLogger (zstd, 50 ms chunks)'][0] / 1000:.0f}x")
+    print(f"  headroom at 1 kHz: {m['McapLogger (zstd, 50 ms chunks)'][0] / 1000:.0f}x\n")
+    h = bench_handoff(min(n, 5000), args.dof)
+    old = h["in-tick encode + zenoh put + MCAP write (old)"]
+    print(f"tick-side handoff per record at 1 kHz, consumer in another process [us]; load average {os.getloadavg()[0]:.1f}")
+    for name, cost in h.items():
+        print(f"  {name:52s} p10 {np.percentile(cost, 10):6.2f}  p50 {np.median(cost):6.2f}  p90 "
+              f"{np.percentile(cost, 90):6.2f}  p99 {np.percentile(cost, 99):7.2f}   {np.median(cost) / np.median(old):.3f}x old")
     return 0
 
 
