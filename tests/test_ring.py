@@ -118,9 +118,13 @@ def test_a_consumer_in_another_process_sees_every_message_intact():
 class _GrownRecord(TickRecord):
     """A record with fields the tick might add: an array of another dtype, a numpy int, an object."""
 
-    limits: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(7, bool))
-    blend: int = 0
-    extra: object = None
+    test_mask: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(7, bool))
+    test_count: int = 0
+    test_extra: object = None
+
+
+def _grown(base: TickRecord, **new) -> _GrownRecord:
+    return _GrownRecord(**{f.name: getattr(base, f.name) for f in dataclasses.fields(TickRecord)}, **new)
 
 
 def _tick_record(rng, **kw):
@@ -146,23 +150,23 @@ def test_records_round_trip_with_numpy_scalars_everywhere():
 
 def test_a_new_field_crosses_without_a_change_here():
     rng = np.random.default_rng(1)
-    r = _GrownRecord(*dataclasses.astuple(_tick_record(rng))[:13], limits=np.array([1, 0, 0, 1, 0, 0, 0], bool),
-                     blend=np.int64(7))
+    r = _grown(_tick_record(rng), test_mask=np.array([1, 0, 0, 1, 0, 0, 0], bool), test_count=np.int64(7))
     packer = RecordPacker(r)
     back = RecordUnpacker(packer.layout).unpack(*packer.pack(r))
-    assert back.limits.dtype == bool and back.limits.tolist() == [True, False, False, True, False, False, False]
-    assert back.blend == 7 and type(back.blend) is int  # an np.int64 by its annotation, not read as a float
+    assert back.test_mask.dtype == bool and back.test_mask.tolist() == [True, False, False, True, False, False, False]
+    assert back.test_count == 7 and type(back.test_count) is int  # an np.int64 by its annotation, not read as a float
+    np.testing.assert_array_equal(back.q, r.q)
     # arrays inside a container (seen in the first record) arrive as lists, not as their bytes
-    r.extra = {"nested": np.arange(3.0)}
+    r.test_extra = {"nested": np.arange(3.0)}
     packer = RecordPacker(r)
-    assert packer.layout["nested"] == ["extra"]
+    assert packer.layout["nested"] == ["test_extra"]
     back = RecordUnpacker(packer.layout).unpack(*packer.pack(r))
-    assert back.extra == {"nested": [0.0, 1.0, 2.0]}
+    assert back.test_extra == {"nested": [0.0, 1.0, 2.0]}
     # an object marshal cannot write goes the slow way (pickle), and still arrives
-    r.extra = fractions.Fraction(1, 3)
+    r.test_extra = fractions.Fraction(1, 3)
     kind, data = packer.pack(r)
     assert kind == RecordPacker.PICKLE
-    assert RecordUnpacker(packer.layout).unpack(kind, data).extra == fractions.Fraction(1, 3)
+    assert RecordUnpacker(packer.layout).unpack(kind, data).test_extra == fractions.Fraction(1, 3)
 
 
 def test_bad_layouts_and_records_are_named():
@@ -172,6 +176,7 @@ def test_bad_layouts_and_records_are_named():
         RecordUnpacker({"no": "fields"})
     rng = np.random.default_rng(2)
     packer = RecordPacker(_tick_record(rng))
+    n = len(packer.layout["fields"])
     short = RecordUnpacker(dict(packer.layout, fields=packer.layout["fields"][:-1]))
-    with pytest.raises(WireError, match="13 values for 12 fields"):
+    with pytest.raises(WireError, match=f"{n} values for {n - 1} fields"):
         short.unpack(*packer.pack(_tick_record(rng)))
