@@ -15,16 +15,16 @@ primitives:
     discrete: {goal: target, duration: 2.5}
     gains: {kp: 150}
     priority: 0
-    done_when: {all: [{phase: 0.99}, {error: 0.01}]}
+    done_when: {reached: true}       # arrived: within 1 mm of the target and slower than 1 cm/s
   posture:
     joints: [0, 1, 2, 3, 4, 5, 6]
     discrete: {goal: rest, duration: 2.5}
     gains: {kp: 25}
     priority: 1
-    done_when: {phase: 0.99}
+    done_when: {phase: 0.99}         # in the reach's null space it cannot arrive exactly: its phase
   hold:
     frame: panda_hand
-    discrete: {duration: 0.5}        # its goal is the hand position at the join
+    discrete: {duration: 0.5}        # its goal is the reach's goal, set at the join
     gains: {kp: 150}
     done_when: {timeout: 1.0}
 
@@ -34,7 +34,6 @@ petri:
     reaching: {active: reach}
     posing: {active: posture}
     holding: {active: [hold, posture]}   # posture stays active across the join: not restarted
-    finished: {active: [hold, posture]}
   marking: [ready]
   transitions:
     fork: {in: ready, out: [reaching, posing]}
@@ -42,6 +41,5 @@ petri:
       in: [reaching, posing]
       out: holding
       when: {all: [{done: reach}, {done: posture}]}
-      reset: {hold: {g: "pos('panda_hand')"}}
-    settle: {in: holding, out: finished, when: {done: hold}}
-  final: [finished]
+      reset: {hold: {g: "goal('reach')"}}
+  final: [holding]                    # a final hold: the skill ends when hold (and posture) are done

@@ -11,7 +11,7 @@ primitives:
     frame: panda_hand
     discrete: {goal: goal, duration: 2.0, n_basis: 10}   # zero forcing: a smooth point-to-point move
     gains: {kp: 150}
-    done_when: {all: [{phase: 0.99}, {error: 0.01}]}
+    done_when: {reached: true}  # arrived: within 1 mm of its goal and slower than 1 cm/s
   hold:
     base: reach                 # same frame and gains ...
     discrete: {duration: 0.5}   # ... a short settle; its goal is set when it starts
@@ -24,8 +24,8 @@ automaton:
       active: [reach]
       exits:
         - to: hold
-          when: "phase('reach') > 0.95 and dist('panda_hand', goal) < 0.01"
-          reset: {hold: {g: "pos('panda_hand')"}}
+          when: {done: reach}
+          reset: {hold: {g: "goal('reach')"}}   # hold the reach's goal, not wherever the hand is
     hold:
       active: [hold]
-      final: true
+      final: true               # the skill ends when the hold is done (its timeout)

@@ -24,7 +24,7 @@ primitives:
     frame: panda_hand
     discrete: {duration: 1.2, n_basis: 10}
     gains: {kp: 200, kd: 28}
-    done_when: {all: [{phase: 0.99}, {error: 0.015}]}
+    done_when: {reached: true}  # arrived (only the last stroke waits for it: the others blend)
   to_a: {base: stroke, discrete: {goal: a, duration: 2.0}}   # ... differing in the goal
   to_b: {base: stroke, discrete: {goal: b}}
   to_c: {base: stroke, discrete: {goal: c}}
@@ -65,7 +65,7 @@ automaton:
       exits:
         - to: hold
           when: {done: to_d}
-          reset: {hold: {g: d}}      # settle exactly on the last point
+          reset: {hold: {g: "goal('to_d')"}}   # settle exactly on the last point
     hold:
       active: [hold, posture]
       final: true

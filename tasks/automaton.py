@@ -15,7 +15,7 @@ from typing import Sequence
 from .errors import Loc
 from .expr import Env, Expr
 from .graph_base import Criterion, Reset, TaskGraph, steady
-from .snapshot import Snapshot, Step
+from .snapshot import Snapshot, Step, TransitionEvent
 
 
 @dataclass(eq=False)
@@ -32,6 +32,7 @@ class Edge:
     # filled by HybridAutomaton
     _started: tuple[str, ...] = ()
     _stopped: tuple[str, ...] = ()
+    _guard_text: str = ""
 
 
 @dataclass(eq=False)
@@ -47,7 +48,8 @@ class Mode:
     final: bool = False
     loc: Loc = field(default_factory=Loc)
     _fallback: Edge | None = None
-    _steady: Step | None = None
+    _steady: Step | None = None  # this mode's Step of a tick without a switch (not complete)
+    _steady_done: Step | None = None  # the same, complete (a final mode whose primitives are done)
 
 
 class HybridAutomaton(TaskGraph):
@@ -72,10 +74,14 @@ class HybridAutomaton(TaskGraph):
         self.start = start
         for m in self.modes.values():
             m.active = self._sorted(m.active)
-            m._steady = steady(m.active, m.final, m.name)
+            m._steady = steady(m.active, False, m.name)
+            m._steady_done = steady(m.active, True, m.name) if m.final else m._steady
             edges = list(m.exits)
+            for e in edges:
+                e._guard_text = e.guard.text
             if m.on_violation is not None:
                 m._fallback = Edge(m.name, m.on_violation, m.invariant, [], (), m.loc, f"{m.name}.violated")
+                m._fallback._guard_text = f"not ({m.invariant.text})"
                 edges.append(m._fallback)
             for e in edges:
                 tgt = self.modes[e.target]
@@ -92,6 +98,7 @@ class HybridAutomaton(TaskGraph):
         self._mode = self.modes[self.start]
         self._entered = 0.0
         self._fresh = True
+        self._done_now = False
         self._ST.clear()
         self._was_done.clear()
 
@@ -105,7 +112,8 @@ class HybridAutomaton(TaskGraph):
 
     @property
     def done(self) -> bool:
-        return self._mode.final
+        """The last step completed the skill (a final mode whose primitives are done)."""
+        return self._done_now
 
     def step(self, S: Snapshot) -> Step:
         """One tick: criteria -> invariant -> first true guard (see `graph_base`).
@@ -141,9 +149,10 @@ class HybridAutomaton(TaskGraph):
                 self._expr = e.guard
                 if e.guard.fn(S, M, E):
                     return self._take(e, S, M, E, events)
+            done = self._done_now = m.final and self._complete(S, m.active)
             if events:
-                return steady(m.active, m.final, m.name, tuple(events))
-            return m._steady
+                return steady(m.active, done, m.name, tuple(events))
+            return m._steady_done if done else m._steady
         except Exception as exc:  # noqa: BLE001 - located, one error type
             raise self._fail(S, exc) from None
 
@@ -156,7 +165,8 @@ class HybridAutomaton(TaskGraph):
         resets: dict = {}
         self._eval_resets(S, S.t, S.events, m.resets, resets)
         events = tuple(sorted(S.events))
-        return Step(m.active, m.active, (), events, m.final, m.name, resets)
+        done = self._done_now = m.final and self._complete(S, m.active)
+        return Step(m.active, m.active, (), events, done, m.name, resets, self._started_event(S, m.name))
 
     def _take(self, e: Edge, S: Snapshot, M: float, E, events: list[str]) -> Step:
         tgt = self.modes[e.target]
@@ -169,4 +179,6 @@ class HybridAutomaton(TaskGraph):
         self._on_started(S, e._started)
         for p in e._stopped:
             self._was_done.pop(p, None)
-        return Step(tgt.active, e._started, e._stopped, tuple(events), tgt.final, tgt.name, resets)
+        done = self._done_now = tgt.final and self._complete(S, tgt.active)
+        fired = (TransitionEvent(S.t, e.name, e.source, e.target, e._guard_text, tgt.name),)
+        return Step(tgt.active, e._started, e._stopped, tuple(events), done, tgt.name, resets, fired)

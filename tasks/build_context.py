@@ -20,7 +20,7 @@ class BuildContext:
     def __init__(self, env: Env, P: Problems, file: str, base_dir: str):
         self.env, self.P, self.file, self.base_dir = env, P, file, base_dir
         self.kinds: dict[str, str] = {}  # primitive -> "discrete" | "rhythmic"
-        self.failed: set[str] = set()  # primitives reported broken: their uses are not errors again
+        self.failed: dict[str, Loc] = {}  # primitives reported broken (where): their uses are not errors again
 
     # -- expressions ---------------------------------------------------------------------
     def expr(self, node: Y, want: str = "bool", context: str = "guard", vec_len: int | None = None) -> Expr | None:
@@ -35,7 +35,7 @@ class BuildContext:
             return self.expr(node, "bool", context)
         leaves: list = []
         try:
-            text = criteria_text(node, self_prim, leaves)
+            text = criteria_text(node, self_prim, leaves, self.env.spaces)
             for leaf, loc, quoted in leaves:  # locate errors at the leaf that has them
                 compile_ast(leaf, expr_loc(loc, quoted), self.env, context)
             return compile_expr(text, node.loc, self.env, "bool", context)

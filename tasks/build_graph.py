@@ -33,7 +33,7 @@ class GraphBuilder:
             if pname in self.failed:
                 continue
             if pname not in prims:
-                self.P.error(f"{where}: reset of unknown primitive '{pname}'{did_you_mean(pname, prims)}", ploc)
+                self.P.error(f"{where}: reset of unknown primitive '{pname}'{did_you_mean(pname, prims, self.failed)}", ploc)
                 continue
             if not isinstance(params.v, dict) or not params.v:
                 self.P.error(f"{where}: reset of '{pname}' must be a mapping {{param: expression}}, e.g. {{g: goal_b}}", params.loc)
@@ -66,7 +66,7 @@ class GraphBuilder:
             if n in self.failed:
                 continue
             if n not in prims:
-                self.P.error(f"{where}: unknown primitive '{n}'{did_you_mean(n, prims)}", loc)
+                self.P.error(f"{where}: unknown primitive '{n}'{did_you_mean(n, prims, self.failed)}", loc)
             elif n in out:
                 self.P.error(f"{where}: primitive '{n}' listed twice", loc)
             else:

@@ -18,11 +18,11 @@ from motorik.errors import MotorikError
 from .build_context import BuildContext
 from .criteria import criteria_text
 from .errors import Loc, SkillError, did_you_mean
-from .expr import compile_expr, expr_loc
+from .expr import compile_ast, compile_expr, expr_loc
 from .graph_base import Criterion
 from .merge import resolve_bases
 from .schema import check_map
-from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec, as_gain
+from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec, as_gain, space_kind
 from .yamlsrc import Y
 
 __all__ = ["PrimitiveBuilder", "INLINE_KINDS", "InlineKind"]
@@ -79,18 +79,23 @@ class PrimitiveBuilder:
             if spec is not None:
                 out[name] = spec
                 self.env.primitives[name] = spec.dims
+                self.env.spaces[name] = space_kind(spec.space)
             else:  # reported already; known by name so that uses of it do not cascade
-                self.failed.add(name)
+                self.failed[name] = loc
                 self.env.primitives[name] = None
         # names are known only now: done('other') may refer to any primitive
         for name, e in entries.items():
             if name in out and "done_when" in e.v:
                 dw = e.v["done_when"]
                 if isinstance(dw.v, dict) or isinstance(dw.v, bool):
+                    leaves: list = []
                     try:
-                        text = criteria_text(dw, name)
+                        text = criteria_text(dw, name, leaves, self.env.spaces)
+                        for leaf, lloc, quoted in leaves:  # locate an error at the leaf that has it
+                            compile_ast(leaf, expr_loc(lloc, quoted), self.env, "done_when")
                     except SkillError as exc:
                         self.P.add(exc)
+                        self.env.done_src[name] = (False, dw.loc)  # reported once: its uses stay quiet
                         continue
                     self.env.done_src[name] = (text, dw.loc)
                 else:
@@ -114,6 +119,8 @@ class PrimitiveBuilder:
                 out[name] = Criterion(name, ex)
             except SkillError as exc:
                 self.P.add(exc)
+                # reported here once; a guard's done('name') must not report it again
+                self.env.done_src[name] = (False, src[1] if src is not None else prims[name].loc)
         return out
 
     def primitive(self, name: str, e: Y, loc: Loc) -> PrimitiveSpec | None:
@@ -183,7 +190,9 @@ class PrimitiveBuilder:
         if isinstance(node.v, str):
             c = self.env.constants.get(node.v)
             if c is None:
-                self.P.error(f"{what}: unknown constant '{node.v}'{did_you_mean(node.v, self.env.constants)}", node.loc)
+                if node.v not in self.env.failed:  # else reported at the constant already
+                    self.P.error(f"{what}: unknown constant '{node.v}'"
+                                 f"{did_you_mean(node.v, self.env.constants, self.env.failed)}", node.loc)
                 return None
             if not isinstance(c, np.ndarray):
                 self.P.error(f"{what}: constant '{node.v}' is a number, expected a vector of length {n}", node.loc)

@@ -15,7 +15,16 @@ key                in ``done_when`` of primitive p               in an edge/tran
 ``timeout: T``     ``time_active('p') >= T``                     ``time_in_mode >= T``
 ``event: name``    ``event('name')``                             same
 ``done: q``        ``done('q')`` (another primitive, or a list)  same
+``reached: true``  p is at its current goal and slow (below)     ``reached: prim`` / ``[a, b]``
+                                                                 / ``{prim: true | {tol, ...}}``
 =================  ===========================================  ==========================
+
+``reached`` means arrival: ``goal_dist('p') < tol and speed('p') < speed`` (and
+``goal_angle('p') < angle`` for a pose), with the defaults of `REACHED_DEFAULTS` by the
+primitive's space (a frame position: 1 mm and 1 cm/s; a pose: also 5 mrad; joints and
+orientations: 5 mrad and 0.05 rad/s); ``{reached: {tol: 0.002}}`` overrides some.
+Unlike ``error`` (the distance to the moving set-point), it follows the goal itself, also
+after a reset or a ``set`` moved it.
 
 Thresholds (x, e, s, T) are numbers or expressions, e.g. ``phase: "learn(switch_1, 0.9)"``.
 Each becomes one expression text; the leaves are returned too so that an error inside a
@@ -47,7 +56,18 @@ def _thr(node: Y, what: str, leaves: list[tuple[str, Loc, bool]]) -> str:
     return repr(float(node.v))
 
 
-def criteria_text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]] | None = None) -> str:
+# primitive space -> default tolerances of ``reached``: goal distance ``tol`` [m | rad], goal
+# angle ``angle`` [rad] (a pose only), speed of the space ``speed`` [m/s | rad/s]
+REACHED_DEFAULTS: dict[str, dict[str, float]] = {
+    "position": {"tol": 1e-3, "speed": 1e-2},
+    "pose": {"tol": 1e-3, "angle": 5e-3, "speed": 1e-2},
+    "orientation": {"tol": 5e-3, "speed": 5e-2},
+    "joints": {"tol": 5e-3, "speed": 5e-2},
+}
+
+
+def criteria_text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]] | None = None,
+                  spaces: dict[str, str] | None = None) -> str:
     """The expression text of a criterion (see the module table).
 
     Parameters
@@ -58,12 +78,46 @@ def criteria_text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, b
         The primitive whose ``done_when`` this is, or None in a guard.
     leaves : list, optional
         Receives ``(text, loc, quoted)`` of every expression leaf.
+    spaces : dict, optional
+        Primitive -> space kind (``"joints"``, ``"position"``, ``"orientation"``, ``"pose"``):
+        picks the defaults of ``reached``; unknown names get those of a frame position.
     """
     leaves = [] if leaves is None else leaves
-    return _text(node, self_prim, leaves)
+    return _text(node, self_prim, leaves, spaces or {})
 
 
-def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]]) -> str:
+def _reached(prim: str, opts: Y | None, space: str, leaves: list[tuple[str, Loc, bool]]) -> str:
+    """``goal_dist(p) < tol [and goal_angle(p) < angle] and speed(p) < speed``."""
+    limits = {k: repr(v) for k, v in REACHED_DEFAULTS[space].items()}
+    if opts is not None:
+        for key, val in opts.v.items():
+            kl = opts.kloc.get(key, opts.loc)
+            if key not in REACHED_DEFAULTS["pose"]:
+                raise SkillError(f"reached: unknown tolerance '{key}'{did_you_mean(key, REACHED_DEFAULTS['pose'])}; "
+                                 "allowed: tol (goal distance), angle (goal angle, a pose), speed", kl)
+            if key not in limits:
+                raise SkillError(f"reached: 'angle' applies to a primitive driving a pose; '{prim}' drives "
+                                 f"{'joints' if space == 'joints' else 'a frame ' + space} (use tol)", kl)
+            if KINDS["num"][0](val) and not val.v > 0:
+                raise SkillError(f"reached: '{key}' must be > 0, got {val.v}", val.loc)
+            limits[key] = _thr(val, f"reached {key}", leaves)
+    parts = [f"goal_dist({prim!r}) < {limits['tol']}"]
+    if "angle" in limits:
+        parts.append(f"goal_angle({prim!r}) < {limits['angle']}")
+    parts.append(f"speed({prim!r}) < {limits['speed']}")
+    return " and ".join(parts)
+
+
+def _reached_opts(node: Y, prim: str) -> Y | None:
+    """``true`` -> defaults (None); a mapping -> its tolerances; anything else is an error."""
+    if node.v is True:
+        return None
+    if isinstance(node.v, dict):
+        return node
+    raise SkillError(f"reached: for '{prim}' expected true or {{tol, angle, speed}}, got {node.kind}", node.loc)
+
+
+def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]], spaces: dict[str, str]) -> str:
     # children are wrapped by their parent (_wrap) so the top level has no outer parens
     v = node.v
     if isinstance(v, bool):
@@ -86,9 +140,9 @@ def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]]) -
         if not isinstance(arg.v, list) or not arg.v:
             raise SkillError(f"'{key}' needs a non-empty list of criteria", arg.loc)
         joiner = " and " if key == "all" else " or "
-        return joiner.join(_wrap(_text(c, self_prim, leaves)) for c in arg.v)
+        return joiner.join(_wrap(_text(c, self_prim, leaves, spaces)) for c in arg.v)
     if key == "not":
-        return f"not {_wrap(_text(arg, self_prim, leaves))}"
+        return f"not {_wrap(_text(arg, self_prim, leaves, spaces))}"
     if key == "expr":
         if not isinstance(arg.v, str):
             raise SkillError(f"'expr' needs an expression string, got {arg.kind}", arg.loc)
@@ -101,6 +155,21 @@ def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]]) -
         return " and ".join(f"{key}({n.v!r})" for n in names)
     if key == "speed":
         return f"speed() < {_thr(arg, key, leaves)}"
+    if key == "reached":
+        space = lambda p: spaces.get(p, "position")  # noqa: E731
+        if isinstance(arg.v, str) or (isinstance(arg.v, list) and arg.v):  # named primitives
+            names = [arg] if isinstance(arg.v, str) else arg.v
+            if not all(isinstance(n.v, str) and n.v for n in names):
+                raise SkillError("'reached' needs a primitive name or a list of them", arg.loc)
+            parts = [_reached(n.v, None, space(n.v), leaves) for n in names]
+            return parts[0] if len(parts) == 1 else " and ".join(f"({p})" for p in parts)
+        if self_prim is not None:  # done_when: true or this primitive's tolerances
+            return _reached(self_prim, _reached_opts(arg, self_prim), space(self_prim), leaves)
+        if not isinstance(arg.v, dict) or not arg.v:
+            raise SkillError("in a guard, 'reached' names its primitive: {reached: reach}, {reached: [a, b]} "
+                             "or {reached: {reach: {tol: 0.002}}}", arg.loc)
+        parts = [_reached(p, _reached_opts(o, p), space(p), leaves) for p, o in arg.v.items()]
+        return parts[0] if len(parts) == 1 else " and ".join(f"({p})" for p in parts)
     if key == "timeout":
         lhs = f"time_active({self_prim!r})" if self_prim is not None else "time_in_mode"
         return f"{lhs} >= {_thr(arg, key, leaves)}"

@@ -25,11 +25,13 @@ def declare_constants(node: Y | None, env: Env, P: Problems) -> dict[str, Any]:
             continue
         if isinstance(v.v, bool) or not (isinstance(v.v, (int, float)) or isinstance(v.v, list)):
             P.error(f"constant '{name}' must be a number or a list of numbers, got {v.kind}", v.loc)
+            env.failed[name] = v.loc
             continue
         if isinstance(v.v, list):
             if not v.v or not all(isinstance(i.v, (int, float)) and not isinstance(i.v, bool) and math.isfinite(i.v)
                                   for i in v.v):
                 P.error(f"constant '{name}' must be a non-empty list of finite numbers", v.loc)
+                env.failed[name] = v.loc
                 continue
             arr = np.array([float(i.v) for i in v.v])
             arr.setflags(write=False)
@@ -37,6 +39,7 @@ def declare_constants(node: Y | None, env: Env, P: Problems) -> dict[str, Any]:
         else:
             if not math.isfinite(v.v):
                 P.error(f"constant '{name}' must be finite, got {v.v}", v.loc)
+                env.failed[name] = v.loc
                 continue
             out[name] = float(v.v)
     env.constants.update(out)
@@ -56,6 +59,7 @@ def declare_learnables(node: Y | None, env: Env, P: Problems) -> None:
             continue
         if isinstance(v.v, dict):
             if not check_map(v, "learnable", f"learnable '{name}'", P) or "init" not in v.v:
+                env.failed[name] = loc
                 continue
             init = float(v.v["init"].v)
             lo = float(v.v["low"].v) if "low" in v.v else -math.inf
@@ -64,9 +68,11 @@ def declare_learnables(node: Y | None, env: Env, P: Problems) -> None:
             init, lo, hi = float(v.v), -math.inf, math.inf
         else:
             P.error(f"learnable '{name}' must be a number or {{init, low, high}}, got {v.kind}", v.loc)
+            env.failed[name] = v.loc
             continue
         if not lo <= init <= hi:
             P.error(f"learnable '{name}': init {init} outside [{lo}, {hi}]", v.loc)
+            env.failed[name] = v.loc
             continue
         env.param_info[name] = {"init": init, "low": lo, "high": hi, "loc": loc}
         env.params[name] = init

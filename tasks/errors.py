@@ -10,7 +10,7 @@ from motorik.errors import MotorikError
 
 import difflib
 from dataclasses import dataclass
-from typing import Iterable
+from typing import Iterable, Mapping
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,10 +72,27 @@ class Problem:
         return f"{where}{self.severity}: {self.message}"
 
 
-def did_you_mean(word: str, candidates: Iterable[str]) -> str:
-    """A `` (did you mean 'x'?)`` suffix when a close candidate exists, else ``""``."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in candidates], n=1, cutoff=0.6)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+def did_you_mean(word: str, candidates: Iterable[str], failed: "Mapping[str, Loc] | None" = None) -> str:
+    """A `` (did you mean 'x'?)`` suffix when a close candidate exists, else ``""``.
+
+    `failed` maps names whose own declaration has an error to where: a suggestion among
+    them says so (`` (did you mean 'x'? it has its own error at f:3:5)``), so that the user
+    is not sent to a name that does not work either."""
+    pool = [str(c) for c in candidates]
+    if failed:
+        pool += [str(f) for f in failed if f not in pool]
+    close = difflib.get_close_matches(str(word), pool, n=1, cutoff=0.6)
+    if not close:
+        return ""
+    if failed and close[0] in failed:
+        return f" (did you mean '{close[0]}'? it has its own error at {failed[close[0]]})"
+    return f" (did you mean '{close[0]}'?)"
+
+
+def cascade(name: str, loc: "Loc | None") -> SkillError:
+    """An error that reports nothing: a use of `name`, whose declaration already failed with
+    its own error; raising it stops the use from compiling without a second message."""
+    return SkillError(f"'{name}' is broken (reported at its declaration)", loc, problems=[])
 
 
 class Problems:

@@ -12,13 +12,23 @@ Names and functions over the tick's `Snapshot`:
 ``q``, ``qd``, ``q[i]``     joint positions [rad] / velocities [rad/s]
 ``phase('p')``              phase of primitive p in [0, 1]
 ``done('p')``               p's completion criterion (its ``done_when``)
-``error('p')``              tracking error of p, as reported by the runtime
+``error('p')``              tracking error of p to its *moving set-point* (the DMP's
+                            current desired value, not its goal) [m | rad]
+``goal('p')``               p's current goal: its DMP's ``g`` after resets and ``set``,
+                            a vector of p's dimensions
+``goal_dist('p')``          distance from p's space to its current goal: [m] for a frame
+                            position (a pose: its position part), [rad] for joints (the
+                            norm over p's joints) or an orientation (the angle)
+``goal_angle('p')``         rotation angle [rad] to p's goal orientation (p drives a
+                            frame orientation, alone or in a pose)
+``speed('p')``              speed of p's space: [m/s] frame position (a pose: linear),
+                            [rad/s] joints (norm) or orientation
 ``time_active('p')``        time since p was (re)started [s]
 ``pos('frame')``            frame position (3,) [m] in the base frame
 ``dist('frame', v)``        Euclidean distance [m] from the frame to v (a named
                             constant, a literal list, or another ``pos``/frame)
 ``event('name')``           the event happened this tick (external or internal)
-``speed()``                 ``norm(qd)`` [rad/s]
+``speed()``                 ``norm(qd)`` [rad/s], all joints
 ``learn(name, 0.9)``        a learnable parameter with its initial value
 ``abs min max norm``        as usual (``min``/``max`` of numbers, or of one vector)
 ==========================  ====================================================
@@ -42,7 +52,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import Loc, SkillError, did_you_mean
+from .errors import Loc, SkillError, cascade, did_you_mean
 
 MAX_LEN = 4000  # characters; longer expressions belong in Python, not in a guard
 
@@ -106,6 +116,8 @@ class Env:
     joints_used: list[tuple[int, Loc]] = field(default_factory=list)
     events_used: dict[str, Loc] = field(default_factory=dict)
     params_used: set[str] = field(default_factory=set)
+    spaces: dict[str, str] = field(default_factory=dict)  # primitive -> "joints" | "position" | "orientation" | "pose"
+    failed: dict[str, Loc] = field(default_factory=dict)  # names whose declaration has its own error
 
     def __post_init__(self) -> None:
         self._globals: dict[str, Any] = {"__builtins__": {}, **_HELPERS,
@@ -167,7 +179,8 @@ _S = ast.Name("S", ast.Load())
 _M = ast.Name("M", ast.Load())
 _E = ast.Name("E", ast.Load())
 
-_CALLS = ("phase", "done", "error", "time_active", "pos", "dist", "event", "speed", "learn", "abs", "min", "max", "norm")
+_CALLS = ("phase", "done", "error", "goal", "goal_dist", "goal_angle", "time_active", "pos", "dist", "event", "speed",
+          "learn", "abs", "min", "max", "norm")
 _NAMES = ("t", "time_in_mode", "dt_mode", "q", "qd", "inf", "pi")
 
 _FORBIDDEN = {
@@ -283,8 +296,10 @@ class _Compiler:
             return ast.Subscript(_g("_P"), ast.Constant(n), ast.Load()), NUM
         if n in _CALLS:
             raise self.fail(node, f"'{n}' is a function: call it, e.g. {n}(...)")
+        if n in self.env.failed:
+            raise cascade(n, self.where(node))
         known = [*_NAMES, *self.env.constants, *self.env.params]
-        raise self.fail(node, f"unknown name '{n}'{did_you_mean(n, known)}; known: t, time_in_mode, q, qd, "
+        raise self.fail(node, f"unknown name '{n}'{did_you_mean(n, known, self.env.failed)}; known: t, time_in_mode, q, qd, "
                               "the skill's constants and learnable parameters")
 
     def v_BoolOp(self, node: ast.BoolOp) -> tuple[ast.expr, Any]:
@@ -406,6 +421,25 @@ class _Compiler:
         self.depends = True
         return _get(_S, "errors", p, _g("_inf")), NUM
 
+    def f_goal(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        p = self.prim_arg(node)
+        self.depends = True
+        return _getitem(_S, "goals", p), Vec(self.env.primitives.get(p))
+
+    def f_goal_dist(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        p = self.prim_arg(node)
+        self.depends = True
+        return _get(_S, "goal_dist", p, _g("_inf")), NUM
+
+    def f_goal_angle(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        p = self.prim_arg(node)
+        space = self.env.spaces.get(p)
+        if space is not None and space not in ("orientation", "pose"):
+            raise self.fail(node.args[0], f"goal_angle('{p}'): '{p}' drives {'joints' if space == 'joints' else 'a frame position'}, "
+                                          "not an orientation; use goal_dist()")
+        self.depends = True
+        return _get(_S, "goal_angle", p, _g("_inf")), NUM
+
     def f_time_active(self, node: ast.Call) -> tuple[ast.expr, Any]:
         p = self.prim_arg(node)
         self.depends = True
@@ -458,8 +492,10 @@ class _Compiler:
         return ast.Compare(ast.Constant(ev), [ast.In()], [_E]), BOOL
 
     def f_speed(self, node: ast.Call) -> tuple[ast.expr, Any]:
-        self.nargs(node, 0, 0)
+        self.nargs(node, 0, 1)
         self.depends = True
+        if node.args:  # the speed of one primitive's space
+            return _get(_S, "speeds", self.prim_arg(node), _g("_inf")), NUM
         return _call("_norm", ast.Attribute(_S, "qd", ast.Load())), NUM
 
     def f_learn(self, node: ast.Call) -> tuple[ast.expr, Any]:

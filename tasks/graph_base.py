@@ -16,6 +16,12 @@ Semantics common to both (the contract the runtime relies on):
 * A primitive is ``started`` when it becomes active, or when the edge/transition lists it
   under ``restart``; one that stays active across a switch keeps running (a posture
   primitive spanning several modes is not restarted). ``stopped`` = active before, not now.
+* Completion: ``Step.done`` is true while a final mode / final marking is reached and
+  every primitive active in it is done (its completion criterion; without ``done_when``
+  the DMP's own end). A final mode thus holds until its primitives finish; one without
+  primitives completes on entry.
+* Every switch (an edge, a fired transition, a fallback, entering the start) is reported
+  in ``Step.transitions`` as a `TransitionEvent` (from, to, the guard that fired, time).
 * ``time_in_mode`` in a guard is the time since the edge's source mode (the transition's
   most recently marked input place) was entered; in an invariant, since that mode/place
   was entered; in a completion criterion, since the primitive started.
@@ -29,7 +35,7 @@ import numpy as np
 
 from .errors import InvariantViolation, SkillError
 from .expr import Env, Expr, eval_error
-from .snapshot import NO_RESETS, Snapshot, Step
+from .snapshot import NO_RESETS, NO_TRANSITIONS, Snapshot, Step, TransitionEvent
 
 
 @dataclass(eq=False)
@@ -93,6 +99,22 @@ class TaskGraph:
                 events.append(p + ".done")
             was[p] = now
 
+    def _complete(self, S: Snapshot, active: Sequence[str]) -> bool:
+        """Whether every primitive in `active` is done: its criterion as evaluated this tick
+        (False for one started this tick), else the DMP's own end flag."""
+        crit, was = self._criteria, self._was_done
+        for p in active:
+            if p in crit:
+                if not was.get(p, False):
+                    return False
+            elif not S.done.get(p, False):
+                return False
+        return True
+
+    @staticmethod
+    def _started_event(S: Snapshot, label: str) -> tuple[TransitionEvent, ...]:
+        return (TransitionEvent(S.t, "start", "", label, "start", label),)
+
     def _on_started(self, S: Snapshot, started: Sequence[str]) -> None:
         for p in started:
             self._ST[p] = S.t
@@ -139,4 +161,4 @@ class TaskGraph:
 
 
 def steady(active: tuple[str, ...], done: bool, label: str, events: tuple[str, ...] = ()) -> Step:
-    return Step(active, (), (), events, done, label, NO_RESETS)
+    return Step(active, (), (), events, done, label, NO_RESETS, NO_TRANSITIONS)

@@ -15,7 +15,7 @@ from typing import Sequence
 from .errors import Loc
 from .expr import Env, Expr
 from .graph_base import Criterion, Reset, TaskGraph, steady
-from .snapshot import Snapshot, Step
+from .snapshot import Snapshot, Step, TransitionEvent
 
 
 @dataclass(eq=False)
@@ -46,6 +46,8 @@ class Transition:
     loc: Loc = field(default_factory=Loc)
     _in: tuple[tuple[int, int], ...] = ()
     _out: tuple[tuple[int, int], ...] = ()
+    _in_label: str = ""
+    _out_label: str = ""
 
 
 class PetriNet(TaskGraph):
@@ -78,6 +80,8 @@ class PetriNet(TaskGraph):
         for tr in self.transitions:
             tr._in = tuple((self.places[n]._i, w) for n, w in tr.inputs.items())
             tr._out = tuple((self.places[n]._i, w) for n, w in tr.outputs.items())
+            tr._in_label = self._arc_label(tr.inputs)
+            tr._out_label = self._arc_label(tr.outputs)
         self.initial = self.vector(marking)
         self.finals = frozenset(self.vector(f) for f in finals)
         self._cap = tuple(p.capacity for p in self._plist)
@@ -91,6 +95,9 @@ class PetriNet(TaskGraph):
         for name, k in marking.items():
             v[self.places[name]._i] += int(k)
         return tuple(v)
+
+    def _arc_label(self, arcs: dict[str, int]) -> str:
+        return "+".join(n if w == 1 else f"{n}*{w}" for n, w in arcs.items())
 
     def marking_label(self, m: Sequence[int]) -> str:
         parts = [p.name if k == 1 else f"{p.name}*{k}" for p, k in zip(self._plist, m) if k]
@@ -120,17 +127,20 @@ class PetriNet(TaskGraph):
     def _steady(self, key: tuple[int, ...]) -> Step:
         return self._info(key)[0]
 
-    def _info(self, key: tuple[int, ...]) -> tuple[Step, tuple[Transition, ...], tuple[Place, ...]]:
-        """Per marking, computed once: its steady Step, the token-enabled transitions (guards
-        aside) and the marked places that have invariants. Keeps the tick free of scans."""
+    def _info(self, key: tuple[int, ...]) -> tuple[Step, tuple[Transition, ...], tuple[Place, ...], Step | None]:
+        """Per marking, computed once: its steady Step (not complete), the token-enabled
+        transitions (guards aside), the marked places that have invariants, and for a final
+        marking its complete steady Step (else None). Keeps the tick free of scans."""
         info = self._cache.get(key)
         if info is None:
             if len(self._cache) > 4096:  # unbounded nets: keep the cache bounded
                 self._cache.clear()
-            st = steady(self.active_of(key), key in self.finals, self.marking_label(key))
+            active, label = self.active_of(key), self.marking_label(key)
+            st = steady(active, False, label)
+            st_done = steady(active, True, label) if key in self.finals else None
             enabled = tuple(tr for tr in self.transitions if self.enabled(key, tr))
             guarded = tuple(p for p in self._plist if key[p._i] and p.invariant is not None)
-            info = self._cache[key] = (st, enabled, guarded)
+            info = self._cache[key] = (st, enabled, guarded, st_done)
         return info
 
     # -- interface -------------------------------------------------------------------
@@ -139,6 +149,7 @@ class PetriNet(TaskGraph):
         self._key = self.initial
         self._entered = [0.0] * len(self._plist)
         self._fresh = True
+        self._done_now = False
         self._ST.clear()
         self._was_done.clear()
 
@@ -152,7 +163,8 @@ class PetriNet(TaskGraph):
 
     @property
     def done(self) -> bool:
-        return self._key in self.finals
+        """The last step completed the skill (a final marking whose primitives are done)."""
+        return self._done_now
 
     def step(self, S: Snapshot) -> Step:
         """One tick: criteria -> place invariants -> all enabled, guarded transitions.
@@ -163,7 +175,7 @@ class PetriNet(TaskGraph):
         try:
             if self._fresh:
                 return self._enter_start(S)
-            before, enabled, guarded = self._info(self._key)
+            before, enabled, guarded, before_done = self._info(self._key)
             events: list[str] = []
             if S.events:
                 events.extend(sorted(S.events))
@@ -173,6 +185,7 @@ class PetriNet(TaskGraph):
             m, ent, t = self._m, self._entered, S.t
             avail = None  # tokens present at the start of the tick, made lazily
             fired: list[Transition] = []
+            switches: list[tuple[str, str, str, str]] = []  # (name, from, to, guard) in firing order
             resets: dict = {}
             marked_now: list[Place] = []
             for p in guarded:
@@ -186,6 +199,8 @@ class PetriNet(TaskGraph):
                         m[p._fb] += k
                         ent[p._fb] = t
                         marked_now.append(self._plist[p._fb])
+                        switches.append((p.name + ".violated", p.name, self._plist[p._fb].name,
+                                         f"not ({p.invariant.text})"))
             if not marked_now:
                 for tr in enabled:  # token-enabled at the start of the tick
                     if avail is not None and not self._enabled_avail(m, avail, tr):
@@ -212,13 +227,15 @@ class PetriNet(TaskGraph):
                         ent[i] = t
                         marked_now.append(self._plist[i])
                     fired.append(tr)
+                    switches.append((tr.name, tr._in_label, tr._out_label, tr.guard.text))
             if not marked_now and not fired:
+                done = self._done_now = before_done is not None and self._complete(S, before.active)
                 if events:
-                    return steady(before.active, before.done, before.label, tuple(events))
-                return before
+                    return steady(before.active, done, before.label, tuple(events))
+                return before_done if done else before
             key = tuple(m)
             self._key = key
-            after = self._steady(key)
+            after, _, _, after_done = self._info(key)
             entry: dict = {}
             for p in marked_now:
                 self._eval_resets(S, t, E, p.resets, entry)
@@ -231,7 +248,10 @@ class PetriNet(TaskGraph):
             self._on_started(S, started)
             for p in stopped:
                 self._was_done.pop(p, None)
-            return Step(after.active, started, stopped, tuple(events), after.done, after.label, entry)
+            done = self._done_now = after_done is not None and self._complete(S, after.active)
+            label = after.label
+            switched = tuple(TransitionEvent(t, n, a, b, g, label) for n, a, b, g in switches)
+            return Step(after.active, started, stopped, tuple(events), done, label, entry, switched)
         except Exception as exc:  # noqa: BLE001 - located, one error type
             raise self._fail(S, exc) from None
 
@@ -252,4 +272,6 @@ class PetriNet(TaskGraph):
         for p, k in zip(self._plist, self._m):
             if k:
                 self._eval_resets(S, S.t, S.events, p.resets, resets)
-        return Step(s.active, s.active, (), tuple(sorted(S.events)), s.done, s.label, resets)
+        done = self._done_now = self._key in self.finals and self._complete(S, s.active)
+        return Step(s.active, s.active, (), tuple(sorted(S.events)), done, s.label, resets,
+                    self._started_event(S, s.label))

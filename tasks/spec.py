@@ -94,6 +94,15 @@ class PrimitiveSpec:
                 f"weight={self.weight})")
 
 
+def space_kind(space: JointSpace | FrameSpace) -> str:
+    """``"joints"``, ``"position"``, ``"orientation"`` or ``"pose"`` (a frame's position and orientation)."""
+    if isinstance(space, JointSpace):
+        return "joints"
+    if space.position and space.orientation:
+        return "pose"
+    return "position" if space.position else "orientation"
+
+
 def as_gain(value: Any, dims: int) -> float | np.ndarray:
     """A gain as a float or a read-only (dims,) array."""
     if isinstance(value, (list, tuple, np.ndarray)):

@@ -51,8 +51,38 @@ def test_sequencing_switches_in_the_tick_the_guard_becomes_true():
     switch = next(i for i, s in enumerate(steps) if s.label == "hold")
     assert switch == int(np.argmax(phases >= 0.9))
     assert all(s.label == "reach" and not s.done for s in steps[:switch])
-    assert all(s.label == "hold" and s.done for s in steps[switch:])
+    assert all(s.label == "hold" for s in steps[switch:])
     assert sum(bool(s.started) for s in steps) == 2  # the start and the switch
+
+
+def test_a_final_mode_holds_until_its_primitives_are_done():
+    # hold: done_when timeout 0.2 s; posture has no done_when: its DMP's own end flag
+    g = loads_skill(SEQ).graph
+    g.reset()
+    steps, t = [], 0.0
+    for i in range(200):
+        t = i * 0.01
+        posture_done = t >= 1.2
+        steps.append(g.step(snap(t, min(1.0, t), done={"posture": posture_done})))
+    entered = next(i for i, s in enumerate(steps) if s.label == "hold")
+    first_done = next(i for i, s in enumerate(steps) if s.done)
+    # hold entered at t = 0.90 s; its timeout at 1.10 s; posture's end at 1.20 s: the later wins
+    assert entered == 90 and first_done == 120
+    assert not any(s.done for s in steps[:first_done]) and all(s.done for s in steps[first_done:])
+    assert g.done
+
+
+def test_a_final_mode_without_primitives_completes_on_entry():
+    sk = loads_skill(HEAD + """
+primitives:
+  reach: {frame: panda_hand, discrete: {goal: goal}}
+automaton:
+  modes:
+    a: {active: [reach], exits: [{to: end, when: "phase('reach') > 0.5"}]}
+    end: {final: true}
+""")
+    steps = run(sk.graph, [0.0, 0.6, 0.6])
+    assert [s.done for s in steps] == [False, True, True]
 
 
 def test_superposition_orders_by_priority_then_declaration():

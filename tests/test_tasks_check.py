@@ -64,7 +64,7 @@ def test_petri_reachability_deadlock_unbounded_dead_transitions():
     sk = load_skill(os.path.join(ROOT, "skills", "fork_join.yaml"))
     G, unbounded, complete = reachability(sk.graph)
     labels = {sk.graph.marking_label(m) for m in G.nodes}
-    assert labels == {"ready", "reaching+posing", "holding", "finished"} and complete and not unbounded
+    assert labels == {"ready", "reaching+posing", "holding"} and complete and not unbounded
     probs = check(HEAD + """petri:
   places: {s: null, pa: {active: a}, pb: {active: b}, end: null, never: {active: a}, lost: null}
   marking: [s]

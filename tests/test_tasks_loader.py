@@ -147,9 +147,11 @@ def _trace(sk, n=400):
     g.reset()
     out = []
     for i in range(n):
+        miss = 0.1 * max(0, 1 - i / 190)
         S = Snapshot(t=i * 0.01, phase={"reach": i / 200, "hold": 0.0},
-                     frames={"panda_hand": np.array([0.5, 0.0, 0.4 + 0.1 * max(0, 1 - i / 190)])},
-                     errors={"reach": 0.0})
+                     frames={"panda_hand": np.array([0.5, 0.0, 0.4 + miss])},
+                     errors={"reach": 0.0}, goals={"reach": np.array([0.5, 0.0, 0.4])},
+                     goal_dist={"reach": miss}, speeds={"reach": 0.0})
         s = g.step(S)
         out.append((s.active, s.started, s.stopped, s.events, s.done, s.label))
     return out
@@ -159,15 +161,18 @@ def test_builder_builds_the_same_skill_as_the_yaml():
     b = SkillBuilder("reach", robot="panda")
     b.constant("goal", [0.5, 0.0, 0.4])
     b.primitive("reach", frame="panda_hand", discrete={"goal": "goal", "duration": 2.0, "n_basis": 10},
-                gains={"kp": 150}, done_when={"all": [{"phase": 0.99}, {"error": 0.01}]})
+                gains={"kp": 150}, done_when={"reached": True})
     b.primitive("hold", base="reach", discrete={"duration": 0.5}, done_when={"timeout": 1.0})
-    b.mode("reach", active=["reach"]).edge("reach", "hold",
-                                           when="phase('reach') > 0.95 and dist('panda_hand', goal) < 0.01",
-                                           reset={"hold": {"g": "pos('panda_hand')"}})
+    b.mode("reach", active=["reach"]).edge("reach", "hold", when={"done": "reach"},
+                                           reset={"hold": {"g": "goal('reach')"}})
     b.mode("hold", active="hold", final=True)
     built = b.build()
     yaml_skill = load_skill(os.path.join(ROOT, "skills", "reach.yaml"))
-    assert _trace(built) == _trace(yaml_skill)
+    trace = _trace(built)
+    assert trace == _trace(yaml_skill)
+    labels = [s[-1] for s in trace]
+    # switched on arrival (the first tick within 1 mm: 0.1 (1 - i/190) < 1e-3 from i = 189); the final hold ended
+    assert labels.index("hold") == 189 and trace[-1][4]
     assert "reach" in built.source and built.path is None
 
 

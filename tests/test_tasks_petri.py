@@ -29,21 +29,23 @@ def test_fork_starts_both_in_one_tick_and_join_waits_for_both():
     assert s.label == "ready" and s.active == () and not s.done
     s = g.step(snap(0.001))
     assert s.label == "reaching+posing" and s.started == ("reach", "posture")
-    # reach done (phase and error) long before the posture: no join yet
-    S = snap(0.002, reach=1.0, posture=0.5)
-    S.errors = {"reach": 0.001}
+    target = sk.constants["target"]
+    # reach arrived (within 1 mm of its goal, slow) long before the posture: no join yet
+    S = snap(0.002, reach=0.9, posture=0.5)
+    S.goals, S.goal_dist, S.speeds = {"reach": target}, {"reach": 0.0005}, {"reach": 0.001}
     s = g.step(S)
     assert s.label == "reaching+posing" and s.events == ("reach.done",)
-    S = snap(0.003, reach=1.0, posture=0.995)
-    S.errors = {"reach": 0.001}
+    S = snap(0.003, reach=0.9, posture=0.995)
+    S.goals, S.goal_dist, S.speeds = {"reach": target}, {"reach": 0.0005}, {"reach": 0.001}
     s = g.step(S)
     assert s.label == "holding" and s.events == ("posture.done",)
     assert s.started == ("hold",) and s.stopped == ("reach",)  # posture continues through the join
-    np.testing.assert_array_equal(s.resets["hold"]["g"], [0.5, 0.0, 0.4])
+    np.testing.assert_array_equal(s.resets["hold"]["g"], target)  # the hold keeps the reach's goal
+    assert [tr[1:4] for tr in s.transitions] == [("join", "reaching+posing", "holding")]
     assert not s.done
-    S.t = 1.2  # hold: timeout 1.0 s since it started at t = 0.003
+    S.t = 1.2  # hold: timeout 1.0 s since it started at t = 0.003; posture done: the final hold ends
     s = g.step(S)
-    assert s.label == "finished" and s.done and s.active == ("hold", "posture")
+    assert s.label == "holding" and s.done and s.active == ("hold", "posture")
 
 
 def test_tokens_move_one_hop_per_tick_and_conflicts_go_to_the_first_transition():
@@ -79,7 +81,8 @@ petri:
     labels = [g.step(snap(i * 0.01)).label for i in range(5)]
     # feed moves one token per tick until buf is full (capacity 2), drain needs 2 tokens
     assert labels == ["src*3", "src*2+buf", "src+buf*2", "src+out", "buf+out"]
-    assert g.marking == {"buf": 1, "out": 1} and g.done
+    assert g.marking == {"buf": 1, "out": 1} and not g.done  # final, but buf's primitive a still runs
+    assert g.step(snap(0.05, a=1.0)).done and g.done
 
 
 def test_final_marking_sets_done_and_a_primitive_in_two_places_is_active_once():
@@ -95,7 +98,7 @@ petri:
     g.reset()
     s = g.step(snap(0.0))
     assert s.active == ("a", "b") and s.started == ("a", "b")
-    s = g.step(snap(0.001, b=1.0))
+    s = g.step(snap(0.001, a=1.0, b=1.0))  # a stays active across the switch, already done
     assert s.label == "z" and s.done and s.stopped == ("b",) and s.started == ()
 
 
@@ -157,4 +160,8 @@ petri:
     S = snap(0.001)
     S.q = np.full(7, 2.0)
     s = g.step(S)
-    assert s.label == "safe" and s.events == ("p.violated",) and s.stopped == ("a",) and s.done
+    assert s.label == "safe" and s.events == ("p.violated",) and s.stopped == ("a",) and not s.done
+    assert s.transitions[0][1:5] == ("p.violated", "p", "safe", "not (q[0] < 1)")
+    S = snap(0.002, b=1.0)
+    S.q = np.full(7, 2.0)
+    assert g.step(S).done  # the final place's primitive b is done

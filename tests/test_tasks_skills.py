@@ -19,6 +19,7 @@ def replay(skill, y0, dt=2e-3, t_max=12.0):
     g = skill.graph
     g.reset()
     y = np.array(y0, dtype=float)
+    yd = np.zeros(3)
     path, labels = [], []
     S = Snapshot(q=np.zeros(7), qd=np.zeros(7), errors={n: 0.0 for n in dmps})
     for k in range(int(t_max / dt)):
@@ -26,6 +27,10 @@ def replay(skill, y0, dt=2e-3, t_max=12.0):
         S.phase = {n: d.phase for n, d in dmps.items()}
         S.done = {n: d.done for n, d in dmps.items()}
         S.frames = {"panda_hand": y.copy()}
+        # perfect tracking: the hand is where its primitive's output is, moving at its speed
+        S.goals = {n: d.g for n, d in dmps.items()}
+        S.goal_dist = {n: float(np.linalg.norm(d.g - y)) for n, d in dmps.items() if n in frame_prims}
+        S.speeds = {n: float(np.linalg.norm(yd)) for n in frame_prims}
         step = g.step(S)
         for n in step.started:
             dmps[n].reset(y0=y if n in frame_prims else np.zeros(dmps[n].n_dims))
@@ -37,9 +42,9 @@ def replay(skill, y0, dt=2e-3, t_max=12.0):
             return S.t, np.array(path), labels
         hand = next(n for n in step.active if n in frame_prims)
         for n in step.active:
-            out = dmps[n].step(dt)[0]
+            out, out_d, _ = dmps[n].step(dt)
             if n == hand:
-                y = np.array(out)
+                y, yd = np.array(out), np.array(out_d)
         path.append(y.copy())
     raise AssertionError("skill did not finish")
 
@@ -68,8 +73,9 @@ def test_lower_switch_phases_coarticulate():
     sk.set_parameters({"switch_ab": 0.6, "switch_bc": 0.6, "switch_cd": 0.6})
     t_blend, p_blend, _ = replay(sk, [0.45, 0.0, 0.5])
     # to_a (tau 2.0 s), to_b and to_c (1.2 s) each hand over 40 % of their tau earlier; the
-    # last stroke ends on done(to_d) either way: exactly 0.4 (2.0 + 1.2 + 1.2) s saved, +- 1 tick
-    assert t_full - t_blend == pytest.approx(0.4 * (2.0 + 1.2 + 1.2), abs=2 * 2e-3)
+    # last stroke ends on arrival at d (reached: within 1 mm, slower than 1 cm/s), which comes
+    # a few ticks sooner or later depending on how it started: 0.4 (2.0 + 1.2 + 1.2) s saved, +- 10 ms
+    assert t_full - t_blend == pytest.approx(0.4 * (2.0 + 1.2 + 1.2), abs=1e-2)
     miss_full, miss_blend = corner_miss(p_full, sk), corner_miss(p_blend, sk)
     assert max(miss_full) < 1e-2 and min(miss_blend) > 2e-2  # the blended path cuts the corners
     assert max(miss_blend) < 0.1  # ... but still passes near them (the goals are unchanged)

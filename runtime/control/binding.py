@@ -19,6 +19,12 @@ for joints) the inverse operational-space inertia, so that the attractor pushes 
 on a surface at the kinematic target, and in free space settles ``Λ⁻¹ F / K_P`` beyond it.
 Each channel must have one value per dimension of the space.
 
+Arrival (what a primitive knows about itself, for the guard terms ``goal_dist``,
+``goal_angle``, ``speed('p')`` and ``goal``): after each advance, the distance of its space
+to the DMP's *current* goal ``g`` (read every tick, so it follows resets and ``set``), the
+rotation angle to the goal orientation, and the speed of its space. Unlike ``error`` (the
+distance to the moving set-point) these say whether the robot has arrived.
+
 Orientation: the DMP's three dimensions are a rotation vector ``r`` of the frame's world
 orientation (``R = exp(r)``); its derivatives are used as angular velocity and
 acceleration, which is exact for rotations about a fixed axis and a first-order
@@ -49,7 +55,7 @@ class BoundPrimitive:
 
     __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
-                 "_plain")
+                 "_plain", "goal", "goal_dist", "goal_angle", "speed")
 
     def __init__(self, spec, model):
         self.name = spec.name
@@ -59,6 +65,10 @@ class BoundPrimitive:
         self.weight = float(spec.weight)
         self._sqrt_w = float(np.sqrt(self.weight))
         self.error = float("inf")
+        # arrival, after each advance: goal (dims,), goal distance [m | rad], goal angle [rad]
+        # (inf without an orientation), speed of the space [m/s | rad/s]
+        self.goal = np.asarray(self.dmp.g, dtype=float)
+        self.goal_dist = self.goal_angle = self.speed = float("inf")
         kp, kd = spec.gains.kp, spec.gains.kd
         space = spec.space
         if hasattr(space, "indices"):
@@ -144,9 +154,38 @@ class BoundPrimitive:
         A, b = c.compute(model, q, qd)
         e = c.error[:3] if (self.position and self.orientation) else c.error  # [m] for a pose: its position part
         self.error = math.sqrt(e @ e)
+        self._arrival(model, q, qd)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b
         return A, b
+
+    def _arrival(self, model, q, qd) -> None:
+        """``goal``, ``goal_dist``, ``goal_angle`` and ``speed`` at the cached state (see the module doc).
+
+        The goal is read from the DMP every tick (a copy), so it follows resets and ``set``."""
+        g = self.dmp.g
+        if not self._plain:
+            g = g[self._pos]
+        self.goal = g
+        if self.kind == "joint":
+            j = self.joints
+            d, v = g - q[j], qd[j]
+            self.goal_dist, self.goal_angle, self.speed = math.sqrt(d @ d), math.inf, math.sqrt(v @ v)
+            return
+        f = self.frame
+        v = model.jacobian(f) @ qd  # [linear; angular] world-aligned (6,)
+        if self.position:
+            d = g[:3] - model.position(f)
+            self.goal_dist = math.sqrt(d @ d)  # [m]
+            self.speed = math.sqrt(v[:3] @ v[:3])  # [m/s]
+        if self.orientation:
+            r = log3(exp3(g[3:] if self.position else g) @ model.rotation(f).T)
+            self.goal_angle = math.sqrt(r @ r)  # [rad]
+            if not self.position:
+                self.goal_dist = self.goal_angle
+                self.speed = math.sqrt(v[3:] @ v[3:])  # [rad/s]
+        else:
+            self.goal_angle = math.inf
 
     def _channels(self, model, y, yd, ydd):
         """Gains from stiffness/damping channels, set-point offset from force channels; returns

@@ -181,6 +181,7 @@ class Runtime:
 
         self.skill.graph.reset()
         self._snapshot = Snapshot()
+        self._snapshot.goals.update((n, bp.goal) for n, bp in self._bound.items())  # goal('p') before p ran
         self._phase = {n: 0.0 for n in self._bound}
         self._done = {n: False for n in self._bound}
         self._errors: dict[str, float] = {}
@@ -278,6 +279,8 @@ class Runtime:
                 bound[name].apply(r)
         for name in step.events:
             self.emit("event", name)
+        for tr in step.transitions:  # mode/place switches: from, to, the guard that fired, time
+            self.emit("transition", tr.message)
         levels: list[list] = []
         last_priority = None
         gain = cfg.phase_stop_gain
@@ -287,6 +290,7 @@ class Runtime:
             coupling = gain * bp.error * bp.error if (gain and math.isfinite(bp.error)) else None
             Ab = bp.advance(cfg.dt, model, q, qd, coupling)
             self._errors[name] = bp.error
+            S.goals[name], S.goal_dist[name], S.goal_angle[name], S.speeds[name] = bp.goal, bp.goal_dist, bp.goal_angle, bp.speed
             self._phase[name] = bp.dmp.phase
             self._done[name] = bp.dmp.done
             if bp.priority != last_priority:
@@ -295,6 +299,8 @@ class Runtime:
             levels[-1].append(Ab)
         for name in step.stopped:
             self._errors.pop(name, None)
+            for arrival in (S.goal_dist, S.goal_angle, S.speeds):
+                arrival.pop(name, None)
         u1 = self.posture.u1(model, q, qd)  # (Thm 16) joint-space law in the remaining null space
         sol = self.solver.solve(model.M, -model.h, levels, u1=u1)
         damping = max(sol.damping) if sol.damping else 0.0

@@ -1,0 +1,95 @@
+"""Every shipped skill (``skills/*.yaml``) arrives: run on DART in fast mode, it completes
+without a fault and ends within 1 mm (positions) / 5 mrad (orientations) of its goals.
+
+"Its goals" are checked two ways, from the final joint positions by forward kinematics (not
+from what the runtime reports about itself):
+
+* every frame primitive still active at the end is at its DMP's current goal;
+* the hand is at the goal the skill is written for (the table `AIMS`, which must name every
+  shipped skill, so a new skill cannot slip past this test).
+
+Joint-space postures in the null space of a task (priority below it) cannot reach their
+goals exactly and are not held to the tolerance.
+"""
+import glob
+import os
+
+import numpy as np
+import pytest
+
+from motorik.robots import load_robot
+from motorik.runtime import Runtime
+from motorik.runtime.control.so3 import exp3, log3
+from motorik.runtime.loop.config import RuntimeConfig
+from motorik.tasks import FrameSpace, load_skill
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SHIPPED = sorted(glob.glob(os.path.join(ROOT, "skills", "*.yaml")))
+POSITION_TOL = 1e-3  # [m]
+ANGLE_TOL = 5e-3  # [rad]
+
+# skill -> (frame, constant naming the point the skill is meant to end at)
+AIMS = {
+    "reach": ("panda_hand", "goal"),
+    "fork_join": ("panda_hand", "target"),
+    "travelling_salesman": ("panda_hand", "d"),
+}
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return load_robot("panda")
+
+
+def test_every_shipped_skill_is_in_the_table():
+    names = {os.path.splitext(os.path.basename(p))[0] for p in SHIPPED}
+    assert names == set(AIMS), "add the new skill's aim to AIMS"
+
+
+def run_to_completion(path, robot):
+    skill = load_skill(path)
+    events = []
+    rt = Runtime(skill, robot, config=RuntimeConfig(realtime=False),
+                 on_event=lambda t, kind, msg: events.append((t, kind, msg)))
+    last = None
+
+    def keep(r):
+        nonlocal last
+        last = r
+
+    rt.on_record = keep
+    rt.run(30.0, until_done=True)
+    q, _ = rt.sim.state()
+    return skill, rt, last, np.array(q), events
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: os.path.basename(p))
+def test_shipped_skill_ends_at_its_goals(path, panda):
+    skill, rt, last, q, events = run_to_completion(path, panda)
+    assert not rt.fault and last is not None and last.done, (rt.fault, last and last.label)
+    model = panda.model
+    model.compute(q, np.zeros_like(q))
+    checked = 0
+    for name, _ in last.active:
+        spec = skill.primitives[name]
+        if not isinstance(spec.space, FrameSpace):
+            continue
+        g = np.asarray(spec.dmp.g, dtype=float)
+        frame = spec.space.frame
+        if spec.space.position:
+            miss = np.linalg.norm(g[:3] - model.position(frame))
+            assert miss < POSITION_TOL, f"{name}: {miss * 1e3:.3f} mm from its goal"
+            checked += 1
+        if spec.space.orientation:
+            r = g[3:] if spec.space.position else g
+            angle = np.linalg.norm(log3(exp3(r) @ model.rotation(frame).T))
+            assert angle < ANGLE_TOL, f"{name}: {angle * 1e3:.2f} mrad from its goal orientation"
+            checked += 1
+    assert checked, "no frame primitive active at the end"
+    frame, goal = AIMS[skill.name]
+    miss = np.linalg.norm(model.position(frame) - skill.constants[goal])
+    assert miss < POSITION_TOL, f"{skill.name}: the hand ends {miss * 1e3:.3f} mm from '{goal}'"
+    # every switch was reported as an event with the guard that fired
+    switches = [m for _, kind, m in events if kind == "transition"]
+    assert switches and switches[0].startswith("start:")
+    assert all(" when " in m for m in switches)
