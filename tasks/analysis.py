@@ -13,7 +13,8 @@ within a tick, so every marking it can reach is in this graph). From it: deadloc
 test: a marking that strictly covers one of its ancestors), dead transitions (never
 enabled), places never marked, final markings never reached.
 
-Primitives: never active anywhere; discrete primitives whose goal nothing sets.
+Primitives: never active anywhere; discrete primitives whose goal nothing sets; rhythmic
+primitives that cannot move (zero forcing weights or amplitude).
 Learnable parameters that nothing uses.
 """
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections import deque
 from typing import Any
 
 import networkx as nx
+import numpy as np
 
 from .errors import Loc, Problem
 
@@ -217,6 +219,11 @@ def _primitives(skill: Any) -> list[Problem]:
             out.append(_warn(f"primitive '{name}' is never active (no mode/place lists it)", spec.loc))
         elif spec.kind == "discrete" and not spec.goal_set:
             out.append(_warn(f"primitive '{name}' has no goal and no reset sets its 'g': it would move to zeros",
+                             spec.loc))
+        elif spec.kind == "rhythmic" and (not np.any(spec.dmp.theta) or not np.any(spec.dmp.amplitude)):
+            why = "zero forcing weights" if not np.any(spec.dmp.theta) else "amplitude 0"
+            out.append(_warn(f"rhythmic primitive '{name}' has {why}: it holds still at its anchor; give it a "
+                             "shape (shape: sine or figure_eight with an amplitude, or {demo: file.csv}) or weights",
                              spec.loc))
     return out
 

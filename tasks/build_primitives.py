@@ -21,7 +21,8 @@ from .errors import Loc, SkillError, did_you_mean
 from .expr import compile_ast, compile_expr, expr_loc
 from .graph_base import Criterion
 from .merge import resolve_bases
-from .schema import check_map
+from .rhythmic_shapes import SHAPES, demo_dmp, figure_eight_axes, shaped_dmp
+from .schema import KINDS, check_map
 from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec, as_gain, space_kind
 from .yamlsrc import Y
 
@@ -52,7 +53,7 @@ INLINE_KINDS: dict[str, InlineKind] = {
                            lambda b: "goal" in b),
     "rhythmic": InlineKind(mp.RhythmicDMP, "anchor",
                            lambda dims, nb, b, g: mp.RhythmicDMP(dims, nb, period=_number(b, "period", 1.0),
-                                                                 amplitude=_number(b, "amplitude", 1.0), g=g),
+                                                                 amplitude=b["amplitude"].plain() if "amplitude" in b else 1.0, g=g),
                            lambda b: True),
 }
 
@@ -286,6 +287,8 @@ class PrimitiveBuilder:
         if not check_map(d, src, f"{what} {src}", self.P):
             return None, False
         dv = d.v
+        if "shape" in dv:
+            return self._shaped(dv, dims, what), True
         nb = dv["n_basis"].v if "n_basis" in dv else 10
         target = self._vector(dv[spec.target], dims, f"{what} {spec.target}") if spec.target in dv else np.zeros(dims)
         theta = self._weights(dv["weights"], dims, nb, what) if "weights" in dv else None
@@ -295,6 +298,75 @@ class PrimitiveBuilder:
         if theta is not None:
             dmp.theta = theta
         return dmp, spec.goal_given(dv)
+
+    def _shaped(self, dv: dict, dims: int, what: str):
+        """A ``rhythmic:`` block with ``shape:`` (see `rhythmic_shapes`) -> its DMP, or None after reporting."""
+        P, node = self.P, dv["shape"]
+        if "weights" in dv:
+            P.error(f"{what}: give 'shape' or 'weights', not both", dv["weights"].loc)
+            return None
+        nb = dv["n_basis"].v if "n_basis" in dv else 30
+        anchor = self._vector(dv["anchor"], dims, f"{what} anchor") if "anchor" in dv else None
+        if "anchor" in dv and anchor is None:
+            return None
+        amp = np.array(dv["amplitude"].plain(), dtype=float) if "amplitude" in dv else None
+        if amp is not None and amp.ndim == 0:
+            amp = np.full(dims, float(amp))
+        if amp is not None and amp.shape != (dims,):
+            P.error(f"{what}: 'amplitude' has {amp.size} values for {dims} dimensions", dv["amplitude"].loc)
+            return None
+        if isinstance(node.v, dict):
+            return self._demo_shape(node, dv, dims, nb, anchor, amp, what)
+        shape = node.v
+        if shape not in SHAPES:
+            P.error(f"{what}: unknown shape '{shape}'{did_you_mean(shape, SHAPES)}; "
+                    f"expected {', '.join(SHAPES)} or {{demo: file.csv}}", node.loc)
+            return None
+        if amp is None:
+            P.error(f"{what}: shape '{shape}' needs 'amplitude' (its size in the primitive's space, "
+                    "[m] or [rad]; one number or one per dimension)", node.loc)
+            return None
+        if shape == "figure_eight" and figure_eight_axes(amp) is None:
+            P.error(f"{what}: figure_eight draws in two dimensions: give 'amplitude' a list with exactly two "
+                    "non-zero entries, e.g. [0, 0.1, 0.05] (y = 0.1 sin 2φ, z = 0.05 sin φ)", dv["amplitude"].loc)
+            return None
+        period = float(dv["period"].v) if "period" in dv else 1.0
+        return shaped_dmp(shape, dims, nb, period=period, amplitude=amp,
+                          anchor=anchor if anchor is not None else np.zeros(dims))
+
+    def _demo_shape(self, node: Y, dv: dict, dims: int, nb: int, anchor, amp, what: str):
+        """``shape: {demo: file[, period: T]}``: fitted to the recorded cycles (PrimitiveErrors located at the shape)."""
+        P, sv = self.P, node.v
+        unknown = [k for k in sv if k not in ("demo", "period")]
+        if unknown or "demo" not in sv:
+            where = node.kloc.get(unknown[0], node.loc) if unknown else node.loc
+            P.error(f"{what}: a demonstrated shape is {{demo: file.csv}} or {{demo: file.csv, period: T}}"
+                    + (f"; unknown key '{unknown[0]}'{did_you_mean(unknown[0], ('demo', 'period'))}" if unknown else ""),
+                    where)
+            return None
+        demo, period = sv["demo"], sv.get("period")
+        if not (isinstance(demo.v, str) and demo.v.strip()):
+            P.error(f"{what}: 'demo' must be a file name (CSV or NPZ, relative to the skill file)", demo.loc)
+            return None
+        if period is not None and not KINDS["pos"][0](period):
+            P.error(f"{what}: the demonstration's 'period' must be a positive number [s], got {period.v!r}", period.loc)
+            return None
+        path = os.path.join(self.base_dir, os.path.expanduser(demo.v))
+        if not os.path.isfile(path):
+            P.error(f"{what}: demonstration '{demo.v}' not found (looked in {self.base_dir})", demo.loc)
+            return None
+        try:
+            dmp = demo_dmp(path, dims, nb, period=None if period is None else float(period.v))
+        except MotorikError as exc:
+            P.error(f"{what}: shape demo: {exc}", demo.loc)
+            return None
+        if "period" in dv:
+            dmp.period = float(dv["period"].v)
+        if anchor is not None:
+            dmp.g, dmp.y0 = anchor, anchor
+        if amp is not None:
+            dmp.amplitude = amp
+        return dmp
 
     def _stored(self, src: str, v: dict, what: str):
         """A DMP from a primitive file or a library entry (None after reporting a problem)."""

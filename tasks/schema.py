@@ -54,6 +54,8 @@ KINDS: dict[str, tuple[Callable[[Y], bool], str]] = {
     "weights": (lambda n: _vec(n) or (isinstance(n.v, list) and len(n.v) > 0 and all(_vec(i) for i in n.v)),
                 "a list of numbers (flat theta) or one list per dimension"),
     "null_or_map": (lambda n: n.v is None or isinstance(n.v, dict), "a mapping (or nothing)"),
+    "shape": (lambda n: (isinstance(n.v, str) and n.v.strip() != "") or isinstance(n.v, dict),
+              "a shape name (sine, figure_eight) or {demo: file.csv}"),
 }
 
 # section -> {key: (kind, required, one-line doc)}
@@ -100,11 +102,14 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "weights": ("weights", False, "forcing weights; omitted = zero forcing (a smooth point-to-point move)"),
     },
     "rhythmic": {
-        "period": ("pos", False, "period [s] (default 1)"),
-        "amplitude": ("pos", False, "amplitude scale (default 1)"),
-        "anchor": ("vec_or_name", False, "the offset the oscillation is about (default zeros)"),
-        "n_basis": ("count", False, "number of basis functions (default 10)"),
-        "weights": ("weights", False, "forcing weights (required for a non-trivial rhythm)"),
+        "period": ("pos", False, "period [s] (default 1; with a demo shape: the demonstration's)"),
+        "amplitude": ("gain", False, "amplitude [m | rad] of a shape, one number or one per dimension "
+                                     "(required by sine/figure_eight; a scale of a demo or of weights, default 1)"),
+        "anchor": ("vec_or_name", False, "the centre the oscillation is about (default zeros; a demo: its mean)"),
+        "n_basis": ("count", False, "number of basis functions (default 10; 30 with a shape)"),
+        "shape": ("shape", False, "sine, figure_eight or {demo: file.csv[, period: T]}: the waveform, "
+                                  "so that no weights need computing"),
+        "weights": ("weights", False, "forcing weights (or a shape; without either the primitive does not move)"),
     },
     "gains": {
         "kp": ("gain", False, "stiffness [1/s²] (default 100)"),
