@@ -93,3 +93,22 @@ def test_shipped_skill_ends_at_its_goals(path, panda):
     switches = [m for _, kind, m in events if kind == "transition"]
     assert switches and switches[0].startswith("start:")
     assert all(" when " in m for m in switches)
+
+
+def test_transitions_are_events_in_the_log_and_its_log_panel_channel(tmp_path):
+    import json
+
+    from motorik.runtime.io.mcap_log import read_messages
+    from motorik.runtime.service.run_session import run_skill_file
+
+    log = tmp_path / "fj.mcap"
+    summary = run_skill_file(os.path.join(ROOT, "skills", "fork_join.yaml"), fast=True, bus=False, log_path=str(log))
+    assert summary.done
+    msgs = list(read_messages(log))
+    events = [json.loads(m.data) for m in msgs if m.topic == "motorik/panda/events"]
+    switches = [e["message"] for e in events if e["kind"] == "transition"]
+    assert [s.split(":")[0] for s in switches] == ["start", "fork", "join"]
+    assert switches[1].startswith("fork: ready -> reaching+posing when true (t=")
+    assert switches[2].startswith("join: reaching+posing -> holding when done('reach') and done('posture') (t=")
+    lines = [json.loads(m.data)["message"] for m in msgs if m.topic == "motorik/panda/log"]
+    assert sum(line.startswith("[transition] ") for line in lines) == 3  # a Foxglove Log panel lists them

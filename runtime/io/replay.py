@@ -1,11 +1,26 @@
-"""Replay an MCAP log on Zenoh with its original timing, under a replay prefix by default.
+"""Replay an MCAP log on Zenoh with its original timing, like ``ros2 bag play``.
 
 Every message is republished byte for byte, with the encoding it was published with, on
 ``<prefix>/<topic>`` (``replay/motorik/<robot>/state`` by default), so replayed data is never
-taken for live. The pacing follows log time: message ``i`` goes out at
-``wall0 + (log_time_i - log_time_0) / rate``; a pause shifts ``wall0`` by its length.
-Mirror channels that were never on the wire (the ``foxglove.Log`` copy of events, channel
-metadata ``published: false``) are not republished.
+taken for live. ``prefix=""`` (``--no-prefix``) republishes on the original keys and is refused
+while a live robot of that name answers (its ``motorik/<robot>/alive`` token).
+
+Pacing follows log time: message ``i`` goes out at ``wall0 + (log_time_i - log_time_0) / rate``;
+a pause shifts ``wall0`` by its length. Before the first message the player can wait for
+subscribers (``wait_for_subscribers``: that many other Zenoh sessions subscribed to one of
+the replayed keys, counted in the session's admin space) and then ``delay`` seconds, so that
+nothing is published before anyone listens.
+
+Every channel can be replayed: the ``foxglove.Log`` channel (the log's copy of the events,
+never on the wire itself) is republished *as events* (``motorik.Event`` on the events key)
+when the filter keeps it without the events channel; with both, its lines are the events'
+copies and are not sent twice.
+
+The log is read in one pass with chunk and data-section CRCs checked. A killed log (no
+footer) is replayed up to its torn end (the record being written when the writer died);
+damage anywhere else (a bad CRC, an undecodable chunk, a record that does not parse while
+the file goes on) is a `WireError` naming the byte offset and what is lost, never a replay of
+part of the file that exits as if it were whole.
 
 Control while running (queries, same reply format as ``cmd/<verb>``):
 ``<control>/pause``, ``<control>/resume``, ``<control>/status``, ``<control>/stop`` where
@@ -13,6 +28,7 @@ Control while running (queries, same reply format as ``cmd/<verb>``):
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import threading
@@ -22,14 +38,21 @@ from pathlib import Path
 from typing import Callable
 
 import zenoh
+from mcap.exceptions import McapError
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 
-from .keys import REPLAY_PREFIX
-from .rpc import answer
-from .mcap_log import LoggedMessage, read_messages
 from .errors import WireError
-from .schemas import LOG
+from .keys import REPLAY_PREFIX
+from .mcap_log import TORN_END_ERRORS, LoggedMessage, check_magic
+from .metadata import METADATA_NAME
+from .rpc import answer
+from .schemas import EVENT, LOG, encode_event, encoding_of
 
-__all__ = ["ControlKeys", "Replayer", "ReplayStats", "load_log", "replay_key", "control_key"]
+__all__ = ["ControlKeys", "Replayer", "ReplayStats", "LogContents", "load_log", "read_log", "replay_key",
+           "control_key", "enable_admin_space"]
+
+_LOG_LINE = re.compile(r"^\[([^\]]*)\] (.*)$", re.S)
 
 
 def replay_key(topic: str, prefix: str) -> str:
@@ -42,12 +65,124 @@ def control_key(prefix: str) -> str:
     return f"{prefix or REPLAY_PREFIX}/control"
 
 
+def enable_admin_space(config: zenoh.Config) -> zenoh.Config:
+    """Let a session read its own admin space (read only), which `Replayer.subscribers` needs.
+
+    The admin space lists the session's links and the key expressions its peers subscribe
+    to; remote sessions can read it too, so turn it on only for a player that waits for
+    subscribers (``--wait-for-subscribers``)."""
+    config.insert_json5("adminspace", json.dumps({"enabled": True, "permissions": {"read": True, "write": False}}))
+    return config
+
+
+# -- reading, with damage reported ------------------------------------------------------------
+@dataclass
+class LogContents:
+    """A log read in one pass: its messages in file order and what the end looked like.
+
+    ``torn_bytes`` > 0: a killed log whose last record was cut off (that many bytes at the end
+    were not readable); ``complete``: it has its footer. ``t0_ns``: the run's log-time origin
+    (metadata ``started_ns``; the first message's log time when absent)."""
+
+    messages: list[LoggedMessage]
+    complete: bool
+    torn_bytes: int
+    size: int
+    t0_ns: int | None
+
+
+def _encoding(channel: Channel, schema: Schema | None) -> str:
+    enc = channel.metadata.get("encoding") if channel.metadata else None
+    if enc:
+        return enc
+    if schema is not None and channel.message_encoding == "json":
+        return f"application/json;{schema.name}"
+    return channel.message_encoding
+
+
+def read_log(path: str | os.PathLike) -> LogContents:
+    """Every message of a log, CRCs checked; a torn end of a killed log is allowed, other damage is not.
+
+    Raises
+    ------
+    WireError
+        Missing or non-MCAP file; damage before the end: ``"<path>: damaged at byte N of M
+        (<what>): K messages readable before it; try `motorik log recover`"``.
+    """
+    path = Path(path)
+    check_magic(path)
+    size = path.stat().st_size
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    out: list[LoggedMessage] = []
+    started: int | None = None
+    complete = data_end = False
+    with open(path, "rb") as f:
+        reader = StreamReader(f, emit_chunks=True, validate_crcs=True, record_size_limit=max(size, 1 << 20))
+        records = reader.records
+        start = f.tell()
+        biggest = 0
+
+        def take(rec) -> None:
+            nonlocal started, complete, data_end
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                ch = channels.get(rec.channel_id)
+                if ch is None:
+                    raise McapError(f"message on unknown channel {rec.channel_id}")
+                sc = schemas.get(ch.schema_id)
+                out.append(LoggedMessage(ch.topic, sc.name if sc is not None else "", _encoding(ch, sc),
+                                         rec.log_time, rec.publish_time, rec.sequence, bytes(rec.data)))
+            elif isinstance(rec, Metadata) and rec.name == METADATA_NAME and "started_ns" in rec.metadata:
+                started = int(rec.metadata["started_ns"])
+            elif isinstance(rec, DataEnd):
+                data_end = True
+            elif isinstance(rec, Footer):
+                complete = True
+
+        while True:
+            start = f.tell()
+            try:
+                rec = next(records)
+                if isinstance(rec, Chunk):
+                    biggest = max(biggest, f.tell() - start)
+                    for inner in breakup_chunk(rec, validate_crc=True):
+                        take(inner)
+                else:
+                    take(rec)
+            except StopIteration:
+                break
+            except (*TORN_END_ERRORS, MemoryError) as exc:
+                if data_end:  # the data section was read whole (and its CRC checked): the rest is an index
+                    break
+                f.seek(start)
+                head = f.read(9)
+                claimed = start + 9 + int.from_bytes(head[1:9], "little") if len(head) == 9 else size + 1
+                tail = size - start
+                # a killed writer leaves at most the chunk it was writing (and its indexes) cut off
+                if claimed > size and tail <= max(4 * biggest, 1 << 20):
+                    return LogContents(out, False, tail, size, started)
+                what = str(exc) or type(exc).__name__
+                raise WireError(f"{path}: damaged at byte {start} of {size} ({what}): {len(out)} messages are "
+                                f"readable before it, {tail} bytes from there on are not; replaying part of it "
+                                f"would look whole: try `motorik log recover {path}`") from None
+    return LogContents(out, complete, 0, size, started)
+
+
+def _span(messages: list[LoggedMessage]) -> str:
+    return f"{(messages[-1].log_time - messages[0].log_time) / 1e9:.3f} s" if messages else "0 s"
+
+
 def load_log(
     path: str | os.PathLike,
     *,
     topics: str | None = None,
     start_offset: float = 0.0,
     duration: float | None = None,
+    contents: LogContents | None = None,
 ) -> list[LoggedMessage]:
     """The messages of a log to replay, in log-time order, filtered.
 
@@ -59,11 +194,14 @@ def load_log(
         Skip the first `start_offset` seconds of the log (from its first message) [s].
     duration : float, optional
         Keep only `duration` seconds from there [s].
+    contents : LogContents, optional
+        The log already read by `read_log`.
 
     Raises
     ------
     WireError
-        On a bad regex, a negative offset/duration, or an unreadable file.
+        On a bad regex, a negative offset/duration, an unreadable or damaged file, and when
+        the filter leaves nothing (naming the log's topics, or its length).
     """
     if start_offset < 0:
         raise WireError(f"--start-offset: {start_offset}; expected >= 0 seconds")
@@ -73,26 +211,52 @@ def load_log(
         pattern = re.compile(topics) if topics else None
     except re.error as exc:
         raise WireError(f"--topics: {topics!r} is not a regular expression ({exc})") from None
-    messages = list(read_messages(path))
+    messages = list((contents or read_log(path)).messages)
     if not messages:
         raise WireError(f"{path}: the log holds no messages")
-    messages.sort(key=lambda m: m.log_time)  # a killed log is in file order; stable per channel
+    messages.sort(key=lambda m: m.log_time)  # file order is chunk order; stable per channel
+    present = sorted({m.topic for m in messages})
+    if pattern is not None:
+        messages = [m for m in messages if pattern.search(m.topic)]
+        if not messages:
+            raise WireError(f"--topics {topics!r} matches none of the log's topics: {', '.join(present)}")
     t0 = messages[0].log_time + int(round(start_offset * 1e9))
     t1 = None if duration is None else t0 + int(round(duration * 1e9))
-    return [
-        m
-        for m in messages
-        if m.log_time >= t0 and (t1 is None or m.log_time < t1) and (pattern is None or pattern.search(m.topic))
-    ]
+    window = [m for m in messages if m.log_time >= t0 and (t1 is None or m.log_time < t1)]
+    if not window:
+        raise WireError(f"--start-offset {start_offset:g} s is past the end: the selected messages span "
+                        f"{_span(messages)}")
+    return window
 
 
+def _log_lines_as_events(messages: list[LoggedMessage], t0_ns: int) -> list[LoggedMessage]:
+    """``foxglove.Log`` lines -> ``motorik.Event`` messages on the events key beside the log topic."""
+    out = []
+    enc = encoding_of(EVENT)
+    for m in messages:
+        try:
+            doc = json.loads(m.data)
+            text = doc["message"]
+        except (ValueError, KeyError, TypeError):
+            raise WireError(f"{m.topic}: a foxglove.Log message at log time {m.log_time} is not a Log line") from None
+        hit = _LOG_LINE.match(text)
+        kind, message = (hit[1], hit[2]) if hit and hit[1] else ("log", text)
+        topic = m.topic[: -len("/log")] + "/events" if m.topic.endswith("/log") else m.topic + "/events"
+        data = encode_event((m.log_time - t0_ns) / 1e9, kind, message, replayed_from=m.topic)
+        out.append(LoggedMessage(topic, EVENT, enc, m.log_time, m.publish_time, m.sequence, data))
+    return out
+
+
+# -- playing ------------------------------------------------------------------------------------
 @dataclass
 class ReplayStats:
     """What a replay did."""
 
     published: int = 0
     loops: int = 0
-    wall_time: float = 0.0  # [s]
+    wall_time: float = 0.0  # [s] from run() to its end
+    paused_time: float = 0.0  # [s] of wall_time spent paused
+    waited_time: float = 0.0  # [s] of wall_time spent waiting for subscribers and the delay
     per_key: dict[str, int] = field(default_factory=dict)
     stopped: bool = False
 
@@ -113,11 +277,13 @@ class Replayer:
     Parameters
     ----------
     path : str or Path
-        The MCAP log (complete or killed).
+        The MCAP log (complete or killed; a damaged one is refused, see `read_log`).
     session : zenoh.Session
-        From :func:`motorik.runtime.io.session.open_session`; owned by the caller.
+        From :func:`motorik.runtime.io.session.open_session`; owned by the caller. For
+        ``wait_for_subscribers`` its admin space must be readable (`enable_admin_space`).
     prefix : str
-        Key prefix (default ``"replay"``; ``""`` republishes on the live keys: opt-in).
+        Key prefix (default ``"replay"``; ``""`` republishes on the original keys: refused
+        while a robot of the log answers on ``motorik/<robot>/alive``).
     rate : float
         Playback speed factor (> 0; 2 = twice as fast).
     loop : bool
@@ -126,6 +292,12 @@ class Replayer:
         See :func:`load_log`.
     start_paused : bool
         Wait for :meth:`resume` (or the ``resume`` control query) before the first message.
+    delay : float
+        Seconds to wait before the first message (after the subscribers, before a pause ends).
+    wait_for_subscribers : int
+        Publish nothing until this many other sessions subscribe to a replayed key.
+    live_check_timeout : float
+        How long [s] the liveliness query of a no-prefix replay waits for an answer.
     on_publish : callable(key, message), optional
         Called after each message is put (progress display).
     """
@@ -142,20 +314,30 @@ class Replayer:
         duration: float | None = None,
         topics: str | None = None,
         start_paused: bool = False,
+        delay: float = 0.0,
+        wait_for_subscribers: int = 0,
+        live_check_timeout: float = 1.0,
         on_publish: Callable[[str, LoggedMessage], None] | None = None,
     ):
         if not rate > 0:
             raise WireError(f"--rate: {rate}; expected a speed factor > 0")
+        if not delay >= 0:
+            raise WireError(f"--delay: {delay}; expected >= 0 seconds")
+        if isinstance(wait_for_subscribers, bool) or not isinstance(wait_for_subscribers, int) or wait_for_subscribers < 0:
+            raise WireError(f"--wait-for-subscribers: {wait_for_subscribers!r}; expected a count >= 0")
         self.path = Path(path)
         self.session = session
         self.prefix = prefix.strip("/")
         self.rate = float(rate)
         self.loop = loop
+        self.delay = float(delay)
+        self.min_subscribers = wait_for_subscribers
         self.on_publish = on_publish
-        self.messages = load_log(path, topics=topics, start_offset=start_offset, duration=duration)
-        self.messages = [m for m in self.messages if m.schema != LOG]  # mirrors, never on the wire
-        if not self.messages:
-            raise WireError(f"{path}: no message left to replay after --topics/--start-offset/--duration")
+        self.contents = read_log(path)
+        selected = load_log(path, topics=topics, start_offset=start_offset, duration=duration, contents=self.contents)
+        self.messages, self.skipped = self._resolve_mirrors(selected)
+        if not self.prefix:
+            self._refuse_live_robots(live_check_timeout)
         self._publishers: dict[str, zenoh.Publisher] = {}
         for m in self.messages:
             if m.topic not in self._publishers:
@@ -173,6 +355,32 @@ class Replayer:
         self._control: zenoh.Queryable | None = None
         self.stats = ReplayStats()
         self._position = 0
+
+    def _resolve_mirrors(self, selected: list[LoggedMessage]) -> tuple[list[LoggedMessage], dict[str, int]]:
+        """Log lines become events unless their events channel is replayed too (then they are its copies)."""
+        topics = {m.topic for m in selected}
+        keep, lines, skipped = [], [], {}
+        for m in selected:
+            if m.schema != LOG:
+                keep.append(m)
+            elif m.topic.endswith("/log") and m.topic[:-4] + "/events" in topics:
+                skipped[m.topic] = skipped.get(m.topic, 0) + 1
+            else:
+                lines.append(m)
+        if lines:
+            t0 = self.contents.t0_ns if self.contents.t0_ns is not None else selected[0].log_time
+            keep = sorted(keep + _log_lines_as_events(lines, t0), key=lambda m: m.log_time)
+        return keep, skipped
+
+    def _refuse_live_robots(self, timeout: float) -> None:
+        robots = sorted({m.topic.split("/")[1] for m in self.messages if m.topic.startswith("motorik/")
+                         and m.topic.count("/") >= 2})
+        for robot in robots:
+            key = f"motorik/{robot}/alive"
+            for reply in self.session.liveliness().get(key, timeout=timeout):
+                if reply.ok is not None:
+                    raise WireError(f"--no-prefix: robot {robot!r} is live ({key} answers); replaying on its keys "
+                                    "would mix recorded and live data: stop it, or replay under a prefix", code="conflict")
 
     # -- control ---------------------------------------------------------------------
     @property
@@ -208,6 +416,52 @@ class Replayer:
         )
         return key
 
+    # -- subscribers -----------------------------------------------------------------
+    def subscribers(self, timeout: float = 1.0) -> set[str]:
+        """Ids of the other sessions that subscribe to at least one replayed key.
+
+        Read from this session's admin space (``@/<zid>/*/subscriber/**``), which lists every
+        subscription its peers declared to it.
+
+        Raises
+        ------
+        WireError
+            When the admin space does not answer (the session was opened without
+            `enable_admin_space`).
+        """
+        me = str(self.session.zid())
+        keys = [zenoh.KeyExpr(replay_key(t, self.prefix)) for t in self._publishers]
+        found: set[str] = set()
+        answered = False
+        for reply in self.session.get(f"@/{me}/**", timeout=timeout):
+            ok = reply.ok
+            if ok is None:
+                continue
+            answered = True
+            parts = str(ok.key_expr).split("/", 4)  # @ / zid / whatami / subscriber / <key expr>
+            if len(parts) < 5 or parts[3] != "subscriber":
+                continue
+            sub = zenoh.KeyExpr(parts[4])
+            if not any(sub.intersects(k) for k in keys):
+                continue
+            try:
+                who = json.loads(ok.payload.to_bytes())
+            except ValueError:
+                continue
+            for group in ("peers", "clients", "routers"):
+                found.update(str(z) for z in who.get(group, ()) if str(z) != me)
+        if not answered:
+            raise WireError("--wait-for-subscribers needs the session's admin space "
+                            "(open it with motorik.runtime.io.replay.enable_admin_space(config))")
+        return found
+
+    def wait_for_subscribers(self, n: int, poll: float = 0.05) -> float:
+        """Block until `n` other sessions subscribe to a replayed key (or :meth:`stop`); the seconds waited."""
+        t = time.monotonic()
+        while not self._stop.is_set() and len(self.subscribers()) < n:
+            self._stop.wait(poll)
+        return time.monotonic() - t
+
     # -- running ---------------------------------------------------------------------
     def _wait_until(self, target: float) -> float:
         """Sleep until monotonic `target`, honouring pause/stop; return the time paused."""
@@ -229,29 +483,38 @@ class Replayer:
     def run(self) -> ReplayStats:
         """Publish the log (blocking) until its end, or :meth:`stop` (e.g. from another thread)."""
         start = time.monotonic()
-        self._wait_until(start)  # start paused: wait for resume
+        st = self.stats
+        if self.min_subscribers:
+            st.waited_time += self.wait_for_subscribers(self.min_subscribers)
+        if self.delay:
+            t = time.monotonic()
+            st.paused_time += self._wait_until(t + self.delay)
+            st.waited_time += time.monotonic() - t
+        st.paused_time += self._wait_until(time.monotonic())  # start paused: wait for resume
         while not self._stop.is_set():
             wall0 = time.monotonic()
             log0 = self.messages[0].log_time
             for i, m in enumerate(self.messages):
-                wall0 += self._wait_until(wall0 + (m.log_time - log0) / 1e9 / self.rate)
+                paused = self._wait_until(wall0 + (m.log_time - log0) / 1e9 / self.rate)
+                wall0 += paused
+                st.paused_time += paused
                 if self._stop.is_set():
                     break
                 self._publishers[m.topic].put(m.data)
                 self._position = i + 1
-                self.stats.published += 1
+                st.published += 1
                 key = replay_key(m.topic, self.prefix)
-                self.stats.per_key[key] = self.stats.per_key.get(key, 0) + 1
+                st.per_key[key] = st.per_key.get(key, 0) + 1
                 if self.on_publish is not None:
                     self.on_publish(key, m)
             else:
-                self.stats.loops += 1
+                st.loops += 1
                 if self.loop:
                     continue
             break
-        self.stats.stopped = self._stop.is_set()
-        self.stats.wall_time = time.monotonic() - start
-        return self.stats
+        st.stopped = self._stop.is_set()
+        st.wall_time = time.monotonic() - start
+        return st
 
     def close(self) -> None:
         """Undeclare the publishers and the control queryable."""
