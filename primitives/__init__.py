@@ -1,7 +1,7 @@
 """motorik.primitives: dynamic movement primitives (DMPs), imitation, the primitive library.
 
 Which equations is this? (Full derivation and design notes: ``FORMULATION.md`` beside this
-file; proposal section 2.3.2, reference.md section 1.)
+file; the proposal, section 2.3.2.)
 
 Discrete DMP, per dimension, one phase shared by all dimensions::
 

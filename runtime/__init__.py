@@ -1,6 +1,6 @@
 """motorik.runtime: where skills meet robots.
 
-The public face (DESIGN.md): `Runtime` (the tick loop), `gauss_solve` / `GaussSolver` and
+The public face (README.md, "Layout"): `Runtime` (the tick loop), `gauss_solve` / `GaussSolver` and
 the constraint types (`JointAttractor`, `FrameAttractor`, `Impedance`, `HybridForce`,
 `ActuationMap`, `PostureLaw`), `Daemon` (one robot commanded over Zenoh), and the `motorik`
 CLI (`motorik.runtime.cli`). `Daemon`, the bus and the logger are imported on first use:

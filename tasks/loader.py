@@ -110,6 +110,7 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     skill = Skill(name=top["skill"].v, robot=top["robot"].v, source=source, path=path,
                   description=top["description"].v if "description" in top else "",
                   primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file)
+    skill.robot_loc = top["robot"].loc
     P.items.extend(analyse(skill))
     skill.warnings = [p for p in P.items if p.severity == "warning"]
     return skill if not P.errors else None

@@ -24,6 +24,8 @@ class Skill:
     constants : dict str -> float | (n,) array
     warnings : list of Problem
         Non-fatal findings of `check` at load time.
+    robot_loc : Loc
+        Where the ``robot:`` name is written (for problems with the robot itself).
     """
 
     def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
@@ -38,6 +40,7 @@ class Skill:
         self.file = file
         self._env = env
         self._params = env.params  # shared with every compiled expression
+        self.robot_loc = Loc(file, 1, 1)
 
     # -- learnable parameters ----------------------------------------------------------
     @property

@@ -2,7 +2,7 @@
 
 Every ``import``/``from ... import`` in every module (also those inside functions: a lazy
 import is still a dependency) is resolved to an absolute module name and checked against
-DESIGN.md's table:
+the layering of README.md ("Layout"):
 
 - packages: ``primitives``, ``robots``, ``learners`` know nothing of each other (carve-out:
   ``learners/studies`` may use ``primitives``); ``tasks`` imports only ``primitives``; the

@@ -112,3 +112,21 @@ def test_transitions_are_events_in_the_log_and_its_log_panel_channel(tmp_path):
     assert switches[2].startswith("join: reaching+posing -> holding when done('reach') and done('posture') (t=")
     lines = [json.loads(m.data)["message"] for m in msgs if m.topic == "motorik/panda/log"]
     assert sum(line.startswith("[transition] ") for line in lines) == 3  # a Foxglove Log panel lists them
+
+
+def test_the_state_records_phase_runs_from_0_to_1_as_its_schema_says(panda):
+    import json
+
+    from motorik.runtime.io.schemas import STATE, StateEncoder, schema_bytes
+
+    doc = json.loads(schema_bytes(STATE))
+    assert "0 at its start -> 1 at its end" in doc["properties"]["active"]["items"]["properties"]["phase"]["description"]
+    skill = load_skill(os.path.join(ROOT, "skills", "reach.yaml"))
+    enc, phases = StateEncoder(), []
+
+    def record(r):
+        state = json.loads(enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns))
+        phases.extend(a["phase"] for a in state["active"] if a["name"] == "reach")
+
+    Runtime(skill, panda, config=RuntimeConfig(realtime=False), on_record=record).run(1.5, until_done=False)
+    assert phases[0] < 0.01 and phases[-1] > 0.5 and np.all(np.diff(phases) >= 0)

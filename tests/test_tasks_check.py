@@ -128,9 +128,37 @@ def test_cli_check_exit_codes_and_output(capsys):
     assert main(["check", bad]) == 1
     out = capsys.readouterr()
     assert f"{bad}:8:43: error: mode 'reach' exit 1: unknown target mode 'dne' (did you mean 'done'?)" in out.out
-    assert "FAILED (1 error, 0 warnings)" in out.err
+    assert "FAILED (1 error, 0 warnings)" in out.out and out.err == ""  # the verdict is output, not an error
     assert main(["check", os.path.join(ROOT, "no", "such.yaml")]) == 1
     assert "cannot read skill file" in capsys.readouterr().out
+
+
+def test_cli_check_reports_ok_on_stdout(capsys):
+    assert main(["check", os.path.join(ROOT, "skills", "reach.yaml")]) == 0
+    out = capsys.readouterr()
+    assert out.out.endswith("reach.yaml: ok (0 errors, 0 warnings)\n") and out.err == ""
+
+
+def test_cli_check_uses_the_skills_robot_for_frames_and_joints_unless_told_not_to(tmp_path, capsys):
+    f = tmp_path / "hnd.yaml"
+    f.write_text("""skill: hnd
+robot: panda
+primitives:
+  reach: {frame: panda_hnd, discrete: {goal: [0.5, 0, 0.4]}}
+  p: {joints: [0, 9], discrete: {goal: [0, 0]}}
+automaton:
+  modes:
+    a: {active: [reach, p], final: true}
+""")
+    assert main(["check", str(f)]) == 1
+    out = capsys.readouterr().out
+    assert f"{f}:4:18: error: robot 'panda' has no frame 'panda_hnd' (did you mean 'panda_hand'?)" in out
+    assert f"{f}:5:19: error: joint index 9 out of range: robot 'panda' has 7 joints (0..6)" in out
+    assert main(["check", "--no-robot", str(f)]) == 0
+    assert "ok (0 errors" in capsys.readouterr().out
+    f.write_text(f.read_text().replace("robot: panda", "robot: pandaa").replace("panda_hnd", "panda_hand").replace("9", "6"))
+    assert main(["check", str(f)]) == 1
+    assert f"{f}:2:8: error: robot 'pandaa': unknown robot 'pandaa'; the catalogue has: panda" in capsys.readouterr().out
 
 
 def test_cli_check_strict_fails_on_warnings(tmp_path, capsys):

@@ -8,7 +8,7 @@ gradient-angle: ``method,problem,seed,samples,angle_deg``), ``DIR/NAME.png`` and
 ``DIR/NAME_summary.txt`` (episodes to reach 95 % of the best achievable return).
 
 This subpackage is the one place in ``learners`` allowed to import ``motorik.primitives``
-(DESIGN.md carve-out); ``cma`` (the CMA-ES peer) is imported lazily where used.
+(the carve-out in README.md, "Layout"); ``cma`` (the CMA-ES peer) is imported lazily where used.
 """
 
 STUDY_NAMES = ("gradient-angle", "cartpole", "swingup", "dmp1d", "probability-matching", "viapoint", "power1d")

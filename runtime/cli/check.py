@@ -1,42 +1,56 @@
 """`motorik check SKILL...`: validate skill files and analyse their graphs.
 
-Prints every problem as ``file:line:col: error|warning: message`` and exits 1 if any
-file has an error (2 is reserved by the CLI for bad input it cannot read at all),
-0 otherwise. ``--strict`` also fails on warnings. Optionally validates the frames and
-joints against a robot from the catalogue (``--robot``), which imports the robot layer.
+Prints every problem as ``file:line:col: error|warning: message`` and a verdict line per file
+(``<file>: ok (0 errors, 1 warning)`` or ``FAILED``), all on stdout; exits 1 if any file has
+an error (2 is reserved by the CLI for bad input it cannot read at all), 0 otherwise.
+``--strict`` also fails on warnings.
+
+Frame names and joint indices are checked against the skill's own robot (its ``robot:``
+name, loaded from the catalogue or a URDF path, once per robot), so a misspelt frame such as
+``panda_hnd`` is an error here and not only when the skill runs; ``--no-robot`` skips that
+(no robot model is imported). ``--robot`` is accepted for scripts that still pass it.
 """
 from __future__ import annotations
 
 import argparse
-import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("skills", nargs="+", metavar="SKILL", help="skill YAML files")
     parser.add_argument("--strict", action="store_true", help="treat warnings as errors")
     parser.add_argument("--quiet", "-q", action="store_true", help="print errors only")
-    parser.add_argument("--robot", action="store_true",
-                        help="also check frame names and joint indices against the skill's robot (loads the model)")
+    robot = parser.add_mutually_exclusive_group()
+    robot.add_argument("--robot", action="store_true",
+                       help="check frame names and joint indices against the skill's robot (the default)")
+    robot.add_argument("--no-robot", action="store_true",
+                       help="do not load the skill's robot: frames and joint indices are not checked")
 
 
-def _robot_problems(skill) -> list:
-    """Frames/joints against the robot model; imported lazily (the robot layer is heavy)."""
-    from motorik.tasks import SkillError
+def _robot_problems(skill, robots: dict) -> list:
+    """Frames/joints against the skill's robot model (loaded lazily, once per name)."""
+    from motorik.errors import MotorikError
+    from motorik.robots import load_robot
+    from motorik.tasks import Problem, SkillError
 
+    name = skill.robot
+    if name not in robots:
+        try:
+            robots[name] = load_robot(name)
+        except MotorikError as exc:
+            robots[name] = exc
+    robot = robots[name]
+    if isinstance(robot, MotorikError):
+        return [Problem("error", f"robot {name!r}: {exc_text(robot)}", skill.robot_loc)]
+    model = robot.model
     try:
-        from motorik.robots import load_robot  # type: ignore[attr-defined]
-    except ImportError as exc:
-        raise SkillError(f"--robot needs motorik.robots.load_robot ({exc})")
-    robot = load_robot(skill.robot)
-    model = getattr(robot, "model", robot)
-    nq = int(getattr(model, "nq", getattr(model, "n_joints", 0)))
-    frames = getattr(model, "frame_names", None)
-    frames = frames() if callable(frames) else frames
-    try:
-        skill.validate_against(nq, frames or ())
+        skill.validate_against(model.nv, model.frame_names)
     except SkillError as exc:
         return exc.problems
     return []
+
+
+def exc_text(exc) -> str:
+    return str(exc).splitlines()[0]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,14 +58,16 @@ def run(args: argparse.Namespace) -> int:
     from motorik.tasks.loader import load_with_problems
 
     failed = False
+    robots: dict = {}
     for path in args.skills:
         skill, P = load_with_problems(path)
         problems = check(skill) if skill is not None else list(P.items)
         if skill is not None:
-            problems = sorted(set(problems) | set(P.items), key=lambda p: (p.severity != "error",
-                              p.loc.line if p.loc else 0, p.loc.col if p.loc else 0))
-            if args.robot:
-                problems = [*_robot_problems(skill), *problems]
+            problems = set(problems) | set(P.items)
+            if not args.no_robot:
+                problems |= set(_robot_problems(skill, robots))
+            problems = sorted(problems, key=lambda p: (p.severity != "error", p.loc.line if p.loc else 0,
+                                                       p.loc.col if p.loc else 0))
         n_err = sum(p.severity == "error" for p in problems)
         n_warn = len(problems) - n_err
         for p in problems:
@@ -62,5 +78,5 @@ def run(args: argparse.Namespace) -> int:
         if not args.quiet:
             verdict = "ok" if not n_err else "FAILED"
             print(f"{path}: {verdict} ({n_err} error{'s' * (n_err != 1)}, {n_warn} warning{'s' * (n_warn != 1)})",
-                  file=sys.stderr)
+                  flush=True)
     return 1 if failed else 0

@@ -71,7 +71,7 @@ _STATE_SCHEMA: dict[str, Any] = {
                 "type": "object",
                 "properties": {
                     "name": {"type": "string"},
-                    "phase": {"type": ["number", "null"], "description": "canonical phase, 1 -> 0 [-]"},
+                    "phase": {"type": ["number", "null"], "description": "progress of the primitive: 0 at its start -> 1 at its end (rhythmic: 0 -> 1 every cycle) [-]"},
                 },
                 "required": ["name", "phase"],
             },

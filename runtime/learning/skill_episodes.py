@@ -1,6 +1,6 @@
 """Skill environments for learners: a skill file as a `motorik.learners.Episodes`.
 
-A learner sees only parameter vectors and returns (DESIGN.md: a learner never imports the
+A learner sees only parameter vectors and returns (README.md, "Layout": a learner never imports the
 runtime). `SkillEpisodes` is the object the runtime hands it: each row of ``thetas`` is
 written into a fresh copy of the skill (its learnable switch phases and, optionally, the
 DMP weights of named primitives), the skill runs in fast mode on its robot through the
