@@ -1,8 +1,69 @@
-"""`motorik daemon`: one robot ticking in real time, commanded over Zenoh on loopback."""
+"""`motorik daemon`: one robot ticking in real time, commanded over Zenoh on loopback.
+
+Prints ``listening on <endpoint>`` first, then one line per command as it is answered::
+
+    14:02:07.512 load {"path": "reach.yaml", "start": true} -> ok (41.2 ms)
+    14:02:09.003 set {"primitive": "rech", ...} -> error invalid: cmd/set: field 'primitive': ...
+
+(long strings in a body, e.g. a skill's YAML text, are shortened); ``--quiet`` prints none.
+"""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+import threading
+import time
+
+_PRINT = threading.Lock()  # commands are answered on Zenoh threads: one line at a time
+
+
+def _short(body) -> str:
+    """The body as one short JSON line (strings over 40 characters shortened)."""
+    def cut(v):
+        if isinstance(v, str) and len(v) > 40:
+            return f"{v[:30]}... ({len(v)} chars)"
+        if isinstance(v, dict):
+            return {k: cut(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [cut(x) for x in v[:8]] + (["..."] if len(v) > 8 else [])
+        return v
+    text = json.dumps(cut(body), separators=(", ", ": "), default=str)
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+def command_line(verb: str, body, outcome: str, seconds: float) -> str:
+    """``HH:MM:SS.mmm <verb> <body> -> <outcome> (<ms> ms)``: what the daemon prints per command."""
+    now = time.time()
+    stamp = time.strftime("%H:%M:%S", time.localtime(now)) + f".{int(now % 1 * 1000):03d}"
+    return f"{stamp} {verb} {_short(body)} -> {outcome} ({seconds * 1e3:.1f} ms)"
+
+
+def _printing(cls):
+    """A `Daemon` subclass whose ``handle`` prints one line per command (the reply is unchanged)."""
+    from motorik.errors import MotorikError
+
+    class PrintingDaemon(cls):
+        def handle(self, verb, body):
+            t0 = time.perf_counter()
+            try:
+                result = super().handle(verb, body)
+            except MotorikError as exc:
+                code = getattr(exc, "code", "") or type(exc).__name__
+                self._say(command_line(verb, body, f"error {code}: {str(exc).splitlines()[0]}", time.perf_counter() - t0))
+                raise
+            except BaseException as exc:
+                self._say(command_line(verb, body, f"internal error {type(exc).__name__}", time.perf_counter() - t0))
+                raise
+            self._say(command_line(verb, body, "ok", time.perf_counter() - t0))
+            return result
+
+        @staticmethod
+        def _say(line: str) -> None:
+            with _PRINT:
+                print(line, flush=True)
+
+    return PrintingDaemon
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,6 +83,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foxglove", action="store_true", help="live view on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765)
     p.add_argument("--duration", type=float, default=None, help="stop after this much simulated time [s]")
+    p.add_argument("--quiet", "-q", action="store_true", help="do not print a line per command")
 
 
 def run(args) -> int:
@@ -38,7 +100,7 @@ def run(args) -> int:
     except Exception:  # noqa: BLE001 - only for the banner
         eps = []
     print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)
-    daemon = Daemon(robot, session, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
+    daemon = (Daemon if args.quiet else _printing(Daemon))(robot, session, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
                     config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
                     state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None)
     try:

@@ -1,7 +1,13 @@
-"""`motorik run SKILL.yaml`: run one skill in simulation, publish on Zenoh, log to MCAP."""
+"""`motorik run SKILL.yaml`: run one skill in simulation, publish on Zenoh, log to MCAP.
+
+The progress bar shows only when stderr is a terminal. ``--keep-open`` keeps the run up after
+the skill ends (the robot holding in real time, the bus, the ``--foxglove`` live view and the
+log going on) until Ctrl-C, so that a viewer can connect after a fast run.
+"""
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -25,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--state-every", type=int, default=1, help="publish/log every n-th tick's state")
     p.add_argument("--foxglove", action="store_true", help="live view: serve the channels on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765, help="port of the live view (default 8765)")
+    p.add_argument("--keep-open", action="store_true",
+                   help="when the skill ends, go on holding in real time (bus, live view and log stay up) until Ctrl-C")
     p.add_argument("--quiet", action="store_true")
 
 
@@ -37,8 +45,10 @@ def run(args) -> int:
         args.skill, fast=args.fast, duration=args.duration, log_path=log,
         plot_path=args.plot if args.plot else (str(Path(log).with_suffix(".png")) if log else None),
         metric=args.metric, dt=args.dt, listen=args.listen, connect=args.connect, zenoh_config=args.zenoh_config,
-        bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet,
+        # a progress bar only on a terminal: in a pipe or a file its carriage returns run into the summary
+        bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet and sys.stderr.isatty(),
         foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote, rt_priority=args.rt_priority,
+        keep_open=args.keep_open,
     )
     if not args.quiet:
         for line in summary.lines():

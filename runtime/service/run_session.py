@@ -5,6 +5,7 @@ This is what `motorik run` and `make demo` do; tests and `--resim` call it too.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import signal
 import time
 from dataclasses import dataclass, field
@@ -15,6 +16,9 @@ import numpy as np
 from ..io.sinks import RecordSink
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
+
+
+_HOLD_FOREVER = 1e9  # [s] of simulated time: "until stopped" for Runtime.run
 
 
 @dataclass
@@ -137,10 +141,13 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    connect: str | None = None, zenoh_config: str | None = None, bus: bool = True,
                    state_every: int = 1, progress: bool = False, max_duration: float = 60.0, skill=None,
                    q0=None, foxglove_port: int | None = None, allow_remote: bool = False,
-                   rt_priority: int | None = None) -> RunSummary:
+                   rt_priority: int | None = None, keep_open: bool = False) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
-    SIGINT/SIGTERM end the run early and still close the log complete.
+    SIGINT/SIGTERM end the run early and still close the log complete. ``keep_open``: when
+    the skill has ended, the robot goes on holding in real time (its final primitives at
+    their goals), publishing and logging as before, until SIGINT/SIGTERM, so that a viewer
+    can still connect to the bus or the live view.
     """
     from motorik.robots import load_robot
     from motorik.tasks import load_skill
@@ -201,6 +208,13 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         w0 = time.perf_counter()
         ticks = rt.run(duration if duration is not None else max_duration, until_done=duration is None,
                        progress=progress, should_stop=lambda: stop["flag"])
+        if keep_open and not stop["flag"]:
+            where = [f"live view {live.url}"] if live is not None else []
+            where += [f"bus {endpoint_used}"] if endpoint_used else []
+            print(f"skill {'done' if rt.skill_done else 'ended'} at t={rt.sim.t:.3f} s; holding in real time"
+                  + (f" ({', '.join(where)})" if where else "") + "; Ctrl-C to end", flush=True)
+            rt.config = dataclasses.replace(rt.config, realtime=True)  # holding is paced, even after a fast run
+            ticks += rt.run(_HOLD_FOREVER, until_done=False, should_stop=lambda: stop["flag"])
         wall = time.perf_counter() - w0
         last = trace.last
         summary = RunSummary(skill.name, robot.name, ticks, rt.sim.t, last.label if last else "", bool(last and last.done),
