@@ -279,9 +279,9 @@ def test_a_killed_log_plays_to_its_torn_end_and_a_damaged_one_is_refused(tmp_pat
     # torn: the writer died inside its last chunk
     data = killed.read_bytes()
     torn = tmp_path / "torn.mcap"
-    torn.write_bytes(data[:-150])
+    torn.write_bytes(data[: int(len(data) * 0.85)])  # inside one of the ~20 chunks (one per 20 ms of log time)
     c = read_log(torn)
-    assert 300 < len(c.messages) < 400 and c.torn_bytes > 0
+    assert 250 < len(c.messages) < 400 and c.torn_bytes > 0
     with Replayer(torn, player, rate=50.0) as rp:
         assert len(rp.messages) == len(c.messages)
     # damaged at 30 %: 16 bytes flipped inside a chunk in the middle of the file
@@ -293,6 +293,29 @@ def test_a_killed_log_plays_to_its_torn_end_and_a_damaged_one_is_refused(tmp_pat
     with pytest.raises(WireError, match=r"damaged at byte \d+ of \d+ .*: \d+ messages are readable before it, \d+ bytes "
                                         r"from there on are not; .*motorik log recover"):
         Replayer(damaged, player)
+    # a corrupted length field of a chunk in the middle: it claims to run past the end of the file like
+    # a torn record, but whole chunks follow it: damage, not a torn end
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    starts = []
+    with open(killed, "rb") as f:
+        rd = StreamReader(f, emit_chunks=True).records
+        while True:
+            pos = f.tell()
+            try:
+                rec = next(rd)
+            except (StopIteration, Exception):  # noqa: BLE001 - the killed log's end
+                break
+            if isinstance(rec, Chunk):
+                starts.append(pos)
+    assert len(starts) >= 10
+    bad = bytearray(data)
+    mid = starts[len(starts) // 2]
+    bad[mid + 1:mid + 9] = (10 ** 9).to_bytes(8, "little")
+    (tmp_path / "bad_length.mcap").write_bytes(bytes(bad))
+    with pytest.raises(WireError, match=f"damaged at byte {mid} of {len(data)}"):
+        read_log(tmp_path / "bad_length.mcap")
     # the same damage in a complete log (footer and indexes present) is refused too
     complete = bytearray((tmp_path / "open.mcap").read_bytes())
     complete[at:at + 16] = bytes(b ^ 0xFF for b in complete[at:at + 16])

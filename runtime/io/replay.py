@@ -162,14 +162,34 @@ def read_log(path: str | os.PathLike) -> LogContents:
                 head = f.read(9)
                 claimed = start + 9 + int.from_bytes(head[1:9], "little") if len(head) == 9 else size + 1
                 tail = size - start
-                # a killed writer leaves at most the chunk it was writing (and its indexes) cut off
-                if claimed > size and tail <= max(4 * biggest, 1 << 20):
+                # a killed writer leaves at most the chunk it was writing (and its indexes) cut off,
+                # and nothing readable after it; a bad length field mid-file has whole records after it
+                if claimed > size and tail <= max(4 * biggest, 1 << 20) and not _records_after(f, start + 1, size):
                     return LogContents(out, False, tail, size, started)
                 what = str(exc) or type(exc).__name__
                 raise WireError(f"{path}: damaged at byte {start} of {size} ({what}): {len(out)} messages are "
                                 f"readable before it, {tail} bytes from there on are not; replaying part of it "
                                 f"would look whole: try `motorik log recover {path}`") from None
     return LogContents(out, complete, 0, size, started)
+
+
+_OPCODES = frozenset(range(0x01, 0x11))  # MCAP record opcodes (header .. data end)
+_CHUNK = 0x06
+
+
+def _records_after(f, pos: int, size: int) -> bool:
+    """Whether a whole chunk record starts somewhere in ``[pos, size)`` and is followed by another
+    record or the end of the file: data after a damaged length field, which a torn end never has."""
+    f.seek(pos)
+    tail = f.read(size - pos)
+    i = tail.find(bytes([_CHUNK]))
+    while i >= 0:
+        if i + 9 <= len(tail):
+            end = i + 9 + int.from_bytes(tail[i + 1:i + 9], "little")
+            if end == len(tail) or (end < len(tail) and tail[end] in _OPCODES and end > i + 9 + 40):
+                return True
+        i = tail.find(bytes([_CHUNK]), i + 1)
+    return False
 
 
 def _span(messages: list[LoggedMessage]) -> str:
