@@ -53,7 +53,7 @@ class BoundPrimitive:
         Only ``nv`` and frame names are used at construction.
     """
 
-    __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame",
+    __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
                  "_plain", "goal", "goal_dist", "goal_angle", "speed")
 
@@ -77,6 +77,7 @@ class BoundPrimitive:
             self.frame = None
             self.position = self.orientation = False
             self.constraint = JointAttractor(model.nv, kp, kd, joints=self.joints)
+            self.constraint_rows = len(self.joints)
         else:
             self.kind = "frame"
             self.frame = space.frame
@@ -84,6 +85,7 @@ class BoundPrimitive:
             self.position, self.orientation = bool(space.position), bool(space.orientation)
             mode = "pose" if (self.position and self.orientation) else ("position" if self.position else "orientation")
             self.constraint = FrameAttractor(self.frame, kp, kd, mode=mode)
+            self.constraint_rows = 6 if mode == "pose" else 3
         kinds = np.array(getattr(self.dmp, "channel_kinds", None) or ("position",) * self.dmp.n_dims)
         self._pos = np.flatnonzero(kinds == "position")
         self._force = np.flatnonzero(kinds == "force")
@@ -97,6 +99,9 @@ class BoundPrimitive:
                                    f"expected 0 or {dims}")
         if len(self._damp) and not len(self._stiff):
             raise ControlError(f"primitive {self.name!r}: damping channels need stiffness channels")
+        if len(self._force) and np.ndim(self.constraint.kp) == 2:
+            raise ControlError(f"primitive {self.name!r}: force channels need a scalar or per-dimension kp (the set-point "
+                               f"offset divides by it), got a full ({len(self._pos)}, {len(self._pos)}) matrix")
         if len(self._force) and self.kind == "frame" and self.orientation:
             raise ControlError(f"primitive {self.name!r}: force channels are supported for joint and frame-position spaces")
 
@@ -154,15 +159,28 @@ class BoundPrimitive:
         A, b = c.compute(model, q, qd)
         e = c.error[:3] if (self.position and self.orientation) else c.error  # [m] for a pose: its position part
         self.error = math.sqrt(e @ e)
-        self._arrival(model, q, qd)
+        self.arrival(model, q, qd)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b
         return A, b
 
-    def _arrival(self, model, q, qd) -> None:
+    def report(self, S) -> None:
+        """Write this tick's arrival values into a `motorik.tasks.Snapshot`'s dicts (``goals``,
+        ``goal_dist``, ``goal_angle``, ``speeds``), where the guards read them next tick."""
+        n = self.name
+        S.goals[n], S.goal_dist[n], S.goal_angle[n], S.speeds[n] = self.goal, self.goal_dist, self.goal_angle, self.speed
+
+    def retract(self, S) -> None:
+        """The primitive stopped: its distance, angle and speed read as +inf again (its goal stays)."""
+        for d in (S.goal_dist, S.goal_angle, S.speeds):
+            d.pop(self.name, None)
+
+    def arrival(self, model, q, qd) -> None:
         """``goal``, ``goal_dist``, ``goal_angle`` and ``speed`` at the cached state (see the module doc).
 
-        The goal is read from the DMP every tick (a copy), so it follows resets and ``set``."""
+        `model` needs ``position(frame)``, ``rotation(frame)`` and ``jacobian(frame)`` of the
+        cached kinematics (a `RobotModel`, or `CoreKinematics` on the compiled path). The goal
+        is read from the DMP every tick (a copy), so it follows resets and ``set``."""
         g = self.dmp.g
         if not self._plain:
             g = g[self._pos]
@@ -208,3 +226,23 @@ class BoundPrimitive:
                 lam_inv = J @ np.linalg.solve(model.M, J.T)  # Λ⁻¹ = J M⁻¹ Jᵀ [1/kg]
             x_d = x_d + (lam_inv @ F) / kp  # [m] or [rad]: Λ⁻¹ F / K_P
         return x_d, yd[pos], ydd[pos]
+
+
+class CoreKinematics:
+    """``position``/``rotation``/``jacobian`` by frame name over a `CompiledModel`'s cached
+    kinematics, for `BoundPrimitive.arrival` on the compiled path (the Python model is not
+    computed every tick there)."""
+
+    __slots__ = ("_core", "_slots", "_positions")
+
+    def __init__(self, cmodel):
+        self._core, self._slots, self._positions = cmodel.core, cmodel.slots, cmodel.positions
+
+    def position(self, frame: str) -> np.ndarray:
+        return self._positions[frame]
+
+    def rotation(self, frame: str) -> np.ndarray:
+        return np.asarray(self._core.rotation(self._slots[frame]))
+
+    def jacobian(self, frame: str) -> np.ndarray:
+        return np.asarray(self._core.jacobian(self._slots[frame]))
