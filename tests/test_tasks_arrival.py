@@ -153,7 +153,7 @@ def test_a_pose_primitive_ends_within_1_mm_and_5_mrad_of_its_goal(panda):
     angle = np.linalg.norm(log3(exp3(g[3:]) @ model.rotation("panda_hand").T))
     assert miss < 1e-3 and angle < 5e-3, (miss, angle)
     # what the bound primitive reported about itself is the forward kinematics of the last tick
-    S = rt._snapshot
+    S = rt._active._snapshot
     bp = rt._bound["pose"]
     assert S.goal_dist["pose"] == bp.goal_dist and S.goal_angle["pose"] == bp.goal_angle
     assert bp.goal_dist < 1e-3 and bp.goal_angle < 5e-3 and bp.speed < 1e-2
@@ -180,7 +180,34 @@ automaton:
     q, _ = rt.sim.state()
     hand = panda.model.frame_position(q, "panda_hand")
     assert np.linalg.norm(hand - moved) < 1e-3 and np.linalg.norm(hand - sk.constants["a"]) > 0.1
-    np.testing.assert_array_equal(rt._snapshot.goals["reach"], moved)
+    np.testing.assert_array_equal(rt._active._snapshot.goals["reach"], moved)
+
+
+def test_the_compiled_core_reports_the_same_arrival_as_the_reference_path(panda):
+    from motorik.runtime.control import compiled
+
+    if not compiled.available():
+        pytest.skip(f"compiled core not built: {compiled.import_error()}")
+    path = __import__("os").path.join(__import__("os").path.dirname(__file__), "..", "skills", "fork_join.yaml")
+    from motorik.tasks import load_skill
+
+    runs = {}
+    for core in ("reference", "compiled"):
+        rt = Runtime(load_skill(path), panda, config=RuntimeConfig(realtime=False, core=core, limits=False))
+        trace = []
+        for _ in range(3800):  # the join comes at t = 3.59 s
+            rt.tick()
+            S = rt._active._snapshot
+            trace.append((S.goal_dist.get("reach", math.inf), S.speeds.get("reach", math.inf), rt._active.label))
+        assert (rt._active.compiled is not None) == (core == "compiled")
+        runs[core] = trace
+    ref, comp = runs["reference"], runs["compiled"]
+    assert [t[2] for t in ref] == [t[2] for t in comp]  # the same switches in the same ticks
+    d_ref = np.array([t[:2] for t in ref if math.isfinite(t[0])])
+    d_comp = np.array([t[:2] for t in comp if math.isfinite(t[0])])
+    assert len(d_ref) > 1000 and d_ref.shape == d_comp.shape
+    np.testing.assert_allclose(d_comp, d_ref, rtol=1e-8, atol=1e-12)
+    assert "holding" in {t[2] for t in comp}  # reach arrived (reached) on the compiled path too
 
 
 def test_joint_primitive_reports_goal_distance_and_speed_in_closed_form(panda):
