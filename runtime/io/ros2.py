@@ -1,0 +1,242 @@
+"""ROS 2 on the wire and on disk without ROS: CDR messages, their definitions and hashes, rmw_zenoh keys.
+
+motorik can mirror a run for ROS 2 tools: ``sensor_msgs/msg/JointState`` (joint positions,
+velocities, torques) and ``tf2_msgs/msg/TFMessage`` (link poses), serialized in CDR
+(little endian, the encapsulation ROS 2 uses), published on the key expressions of ROS 2's
+Zenoh middleware (rmw_zenoh, Jazzy and later) and written into an MCAP log of profile
+``ros2`` (schema encoding ``ros2msg``, message encoding ``cdr``) that ``ros2 bag`` and
+Foxglove read. Nothing here imports ROS; the tests decode with ROS 2 message libraries from
+PyPI (``rosbags``, ``mcap-ros2-support``).
+
+rmw_zenoh conventions (as of Jazzy):
+
+* data key: ``<domain_id>/<topic without its leading '/'>/<DDS type name>/<type hash>``, e.g.
+  ``0/joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_a13e...``; the hash is the
+  REP 2011 type-description hash (``RIHS01_`` + SHA-256), so a subscriber of another
+  version of the message does not match;
+* every sample carries an attachment: sequence number (int64), source timestamp (int64,
+  [ns]), source GID (16 bytes), in Zenoh's serialization format (little-endian integers,
+  the byte sequence prefixed by its length as a LEB128 varint);
+* discovery (``ros2 topic list``) reads liveliness tokens ``@ros2_lv/<domain>/<zid>/<node
+  id>/<entity id>/<kind>/<enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]`` where
+  ``/`` inside names is written ``%`` and an empty name is ``%``.
+"""
+from __future__ import annotations
+
+import struct
+from typing import Sequence
+
+import numpy as np
+
+from .errors import WireError
+
+__all__ = ["JOINT_STATE", "TF_MESSAGE", "STRING", "LOG", "TYPE_HASHES", "MSGDEFS", "dds_type", "data_key",
+           "attachment", "JointStateEncoder", "encode_tf_message", "encode_string", "encode_log",
+           "node_token", "publisher_token", "CDR_LE", "stamp"]
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+STRING = "std_msgs/msg/String"
+LOG = "rcl_interfaces/msg/Log"
+
+# REP 2011 type-description hashes (Jazzy); tests/test_ros2.py recomputes them with rosbags
+TYPE_HASHES = {
+    JOINT_STATE: "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+    TF_MESSAGE: "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+    STRING: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+    LOG: "RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac",
+}
+
+_SEP = "=" * 80
+_TIME = "int32 sec\nuint32 nanosec\n"
+_HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
+
+# the ros2msg schema text of each type: its fields, then every type it uses ("MSG: pkg/Type")
+MSGDEFS = {
+    JOINT_STATE: ("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
+                  f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
+    TF_MESSAGE: ("geometry_msgs/TransformStamped[] transforms\n"
+                 f"{_SEP}\nMSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\n"
+                 "geometry_msgs/Transform transform\n"
+                 f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"
+                 f"{_SEP}\nMSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n"
+                 f"{_SEP}\nMSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n"
+                 f"{_SEP}\nMSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n"),
+    STRING: "string data\n",
+    LOG: ("uint8 DEBUG=10\nuint8 INFO=20\nuint8 WARN=30\nuint8 ERROR=40\nuint8 FATAL=50\n"
+          "builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\nstring function\nuint32 line\n"
+          f"{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
+}
+
+CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian
+
+
+def dds_type(ros_type: str) -> str:
+    """``sensor_msgs/msg/JointState`` -> ``sensor_msgs::msg::dds_::JointState_`` (the name rmw uses)."""
+    pkg, kind, name = ros_type.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
+def _topic_ok(topic: str) -> str:
+    if not topic.startswith("/") or "//" in topic or topic.endswith("/") or not all(
+            c.isalnum() or c in "_/" for c in topic):
+        raise WireError(f"ROS 2 topic {topic!r}: expected an absolute name like '/joint_states' "
+                        "(letters, digits, '_' and '/')")
+    return topic
+
+
+def data_key(topic: str, ros_type: str, domain_id: int = 0) -> str:
+    """The rmw_zenoh key expression samples of `topic` are published on."""
+    if isinstance(domain_id, bool) or not isinstance(domain_id, int) or not 0 <= domain_id <= 232:
+        raise WireError(f"ROS 2 domain id: {domain_id!r}; expected an integer 0..232")
+    return f"{domain_id}/{_topic_ok(topic)[1:]}/{dds_type(ros_type)}/{TYPE_HASHES[ros_type]}"
+
+
+def attachment(sequence: int, timestamp_ns: int, gid: bytes) -> bytes:
+    """The rmw_zenoh sample attachment: int64 sequence number, int64 source time [ns], 16-byte GID."""
+    if len(gid) != 16:
+        raise WireError(f"GID: {len(gid)} bytes; expected 16")
+    return struct.pack("<qqB", sequence, timestamp_ns, 16) + bytes(gid)
+
+
+def stamp(t_ns: int) -> tuple[int, int]:
+    """``builtin_interfaces/Time`` ``(sec, nanosec)`` of a time in ns since the epoch."""
+    return int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)
+
+
+# -- CDR --------------------------------------------------------------------------------------
+class _Cdr:
+    """Append-only CDR (little endian) writer; alignment counts from after the encapsulation."""
+
+    __slots__ = ("buf",)
+
+    def __init__(self) -> None:
+        self.buf = bytearray(CDR_LE)
+
+    def align(self, n: int) -> None:
+        pad = (-(len(self.buf) - 4)) % n
+        if pad:
+            self.buf += b"\x00" * pad
+
+    def u32(self, v: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<I", v)
+
+    def i32(self, v: int) -> None:
+        self.align(4)
+        self.buf += struct.pack("<i", v)
+
+    def u8(self, v: int) -> None:
+        self.buf += struct.pack("<B", v)
+
+    def string(self, s: str) -> None:
+        b = s.encode("utf-8")
+        self.u32(len(b) + 1)
+        self.buf += b + b"\x00"
+
+    def f64s(self, a) -> None:
+        """A fixed run of float64 (a struct's fields): aligned to 8, no count."""
+        self.align(8)
+        self.buf += np.ascontiguousarray(a, dtype="<f8").tobytes()
+
+    def f64_seq(self, a) -> None:
+        a = np.ascontiguousarray(a, dtype="<f8")
+        self.u32(a.size)
+        if a.size:
+            self.align(8)
+            self.buf += a.tobytes()
+
+    def time(self, sec: int, nanosec: int) -> None:
+        self.i32(sec)
+        self.u32(nanosec)
+
+
+class JointStateEncoder:
+    """``sensor_msgs/msg/JointState`` CDR bytes for fixed joint names (made once, per tick cheap).
+
+    Parameters
+    ----------
+    names : sequence of str
+        Joint names in the model's ``q`` order.
+    frame_id : str
+        The header's frame (ROS leaves it empty for joint states).
+    """
+
+    def __init__(self, names: Sequence[str], frame_id: str = ""):
+        self.names = [str(n) for n in names]
+        self.frame_id = frame_id
+
+    def encode(self, sec: int, nanosec: int, position, velocity, effort) -> bytes:
+        """(n,) arrays [rad | m], [rad/s | m/s], [N m | N] -> CDR bytes."""
+        w = _Cdr()
+        w.time(sec, nanosec)
+        w.string(self.frame_id)
+        w.u32(len(self.names))
+        for n in self.names:
+            w.string(n)
+        for a in (position, velocity, effort):
+            w.f64_seq(a)
+        return bytes(w.buf)
+
+
+def encode_tf_message(sec: int, nanosec: int, parent: str, children: Sequence[str], positions, quaternions) -> bytes:
+    """``tf2_msgs/msg/TFMessage`` CDR bytes: one ``TransformStamped`` per child frame.
+
+    positions (k, 3) [m] and quaternions (k, 4) ``(x, y, z, w)`` of each child in `parent`.
+    """
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    Q = np.asarray(quaternions, dtype=float).reshape(-1, 4)
+    if not len(children) == len(P) == len(Q):
+        raise WireError(f"TFMessage: {len(children)} frames, {len(P)} positions, {len(Q)} rotations")
+    w = _Cdr()
+    w.u32(len(children))
+    for name, p, q in zip(children, P, Q):
+        w.time(sec, nanosec)
+        w.string(parent)
+        w.string(str(name))
+        w.f64s(p)
+        w.f64s(q)
+    return bytes(w.buf)
+
+
+def encode_string(text: str) -> bytes:
+    """``std_msgs/msg/String`` CDR bytes."""
+    w = _Cdr()
+    w.string(text)
+    return bytes(w.buf)
+
+
+_LEVELS = {"fault": 40, "error": 40, "hold": 30, "overrun": 30, "warning": 30, "debug": 10}
+
+
+def encode_log(sec: int, nanosec: int, kind: str, message: str, name: str) -> bytes:
+    """``rcl_interfaces/msg/Log`` CDR bytes for one event (``/rosout``: rqt_console, Foxglove's Log panel)."""
+    w = _Cdr()
+    w.time(sec, nanosec)
+    w.u8(_LEVELS.get(kind, 20))
+    w.string(name)
+    w.string(f"[{kind}] {message}")
+    w.string("")
+    w.string("")
+    w.u32(0)
+    return bytes(w.buf)
+
+
+# -- discovery --------------------------------------------------------------------------------
+_QOS_DEFAULT = "1:2:1,10:,:,:,,"  # reliable, volatile, keep last 10, default deadline/lifespan/liveliness
+
+
+def _mangle(name: str) -> str:
+    return name.replace("/", "%") if name else "%"
+
+
+def node_token(domain_id: int, zid: str, node_id: int, node: str, namespace: str = "") -> str:
+    """The liveliness token that makes a node visible to ``ros2 node list``."""
+    return f"@ros2_lv/{domain_id}/{zid}/{node_id}/{node_id}/NN/%/{_mangle(namespace)}/{node}"
+
+
+def publisher_token(domain_id: int, zid: str, node_id: int, entity_id: int, node: str, topic: str, ros_type: str,
+                    namespace: str = "", qos: str = _QOS_DEFAULT) -> str:
+    """The liveliness token of a publisher (``ros2 topic list`` / ``info``)."""
+    return (f"@ros2_lv/{domain_id}/{zid}/{node_id}/{entity_id}/MP/%/{_mangle(namespace)}/{node}/"
+            f"{_mangle(_topic_ok(topic))}/{dds_type(ros_type)}/{TYPE_HASHES[ros_type]}/{qos}")
