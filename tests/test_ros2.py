@@ -88,6 +88,9 @@ def test_rmw_zenoh_keys_attachment_and_tokens():
     # Zenoh's serializer: int64 LE, int64 LE, then the byte sequence with its LEB128 length
     assert len(att) == 33 and att[:8] == (42).to_bytes(8, "little") and att[16] == 16 and att[17:] == gid
     assert int.from_bytes(att[8:16], "little", signed=True) == 1_700_000_000_000_000_123
+    import zenoh.ext as zx  # what rmw_zenoh's zenoh::ext::Serializer writes, by zenoh's own serializer
+
+    assert att == zx.z_serialize((zx.Int64(42), zx.Int64(1_700_000_000_000_000_123), gid)).to_bytes()
     tok = ros2.publisher_token(0, "abc", 1, 2, "motorik_panda", "/joint_states", ros2.JOINT_STATE)
     assert tok.startswith("@ros2_lv/0/abc/1/2/MP/%/%/motorik_panda/%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_")
     assert ros2.node_token(0, "abc", 1, "motorik_panda") == "@ros2_lv/0/abc/1/1/NN/%/%/motorik_panda"
