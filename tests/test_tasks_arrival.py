@@ -293,3 +293,34 @@ automaton:
     assert any(m.startswith("15: unknown name 'targt' (did you mean 'target'? it has its own error at <string>:4:11)")
                for m in messages), messages
     assert not any("switch_bc" in m.split("expression")[0] or "'target2'" in m for m in messages)
+
+
+def test_frame_primitive_reports_goal_distance_angle_and_speed_in_closed_form(panda):
+    from motorik.runtime.control.binding import BoundPrimitive
+
+    model = panda.model
+    q, qd = np.asarray(model.q_rest, dtype=float), np.linspace(-0.3, 0.4, 7)
+    model.compute(q, qd)
+    R, p = model.rotation("panda_hand").copy(), model.position("panda_hand").copy()
+    axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
+    goal_r = log3(exp3(0.3 * axis) @ R)  # the goal orientation: 0.3 rad about `axis` from the current one
+    goal_p = p + np.array([0.03, -0.04, 0.0])  # 5 cm away
+    sk = loads_skill(f"""
+skill: f
+robot: panda
+primitives:
+  pose: {{frame: panda_hand, orientation: true, discrete: {{goal: {[*goal_p.tolist(), *goal_r.tolist()]}}}}}
+  turn: {{frame: panda_hand, position: false, orientation: true, discrete: {{goal: {goal_r.tolist()}}}}}
+automaton:
+  modes:
+    go: {{active: [pose, turn], final: true}}
+""")
+    v = model.jacobian("panda_hand") @ qd
+    for name in ("pose", "turn"):
+        bp = BoundPrimitive(sk.primitives[name], model)
+        bp.arrival(model, q, qd)
+        assert bp.goal_angle == pytest.approx(0.3, abs=1e-12)
+        if name == "pose":
+            assert bp.goal_dist == pytest.approx(0.05, abs=1e-12) and bp.speed == pytest.approx(np.linalg.norm(v[:3]), abs=1e-12)
+        else:  # orientation only: the distance is the angle, the speed the angular one
+            assert bp.goal_dist == bp.goal_angle and bp.speed == pytest.approx(np.linalg.norm(v[3:]), abs=1e-12)

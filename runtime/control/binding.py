@@ -42,6 +42,8 @@ from .constraints.joint_attractor import JointAttractor
 from .so3 import exp3, log3
 from .errors import ControlError
 
+_dist, _hypot = math.dist, math.hypot
+
 
 class BoundPrimitive:
     """A `PrimitiveSpec` of a skill bound to a robot model (lives in the tick).
@@ -55,7 +57,7 @@ class BoundPrimitive:
 
     __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
-                 "_plain", "goal", "goal_dist", "goal_angle", "speed")
+                 "_plain", "goal", "goal_dist", "goal_angle", "speed", "_goal_key", "_goal_R")
 
     def __init__(self, spec, model):
         self.name = spec.name
@@ -69,6 +71,7 @@ class BoundPrimitive:
         # (inf without an orientation), speed of the space [m/s | rad/s]
         self.goal = np.asarray(self.dmp.g, dtype=float)
         self.goal_dist = self.goal_angle = self.speed = float("inf")
+        self._goal_key, self._goal_R = None, np.eye(3)  # the goal orientation's matrix, cached
         kp, kd = spec.gains.kp, spec.gains.kd
         space = spec.space
         if hasattr(space, "indices"):
@@ -180,28 +183,35 @@ class BoundPrimitive:
 
         `model` needs ``position(frame)``, ``rotation(frame)`` and ``jacobian(frame)`` of the
         cached kinematics (a `RobotModel`, or `CoreKinematics` on the compiled path). The goal
-        is read from the DMP every tick (a copy), so it follows resets and ``set``."""
+        is read from the DMP every tick (a copy), so it follows resets and ``set``. Lives in
+        the tick: the small vectors go through Python floats (``math.dist``/``hypot``), several
+        times faster than numpy on 3-vectors; the goal's rotation matrix is kept until the
+        goal changes."""
         g = self.dmp.g
         if not self._plain:
             g = g[self._pos]
         self.goal = g
         if self.kind == "joint":
             j = self.joints
-            d, v = g - q[j], qd[j]
-            self.goal_dist, self.goal_angle, self.speed = math.sqrt(d @ d), math.inf, math.sqrt(v @ v)
+            self.goal_dist = _dist(g.tolist(), q[j].tolist())  # [rad]
+            self.speed = _hypot(*qd[j].tolist())  # [rad/s]
+            self.goal_angle = math.inf
             return
         f = self.frame
-        v = model.jacobian(f) @ qd  # [linear; angular] world-aligned (6,)
+        v = (model.jacobian(f) @ qd).tolist()  # [linear; angular] world-aligned
         if self.position:
-            d = g[:3] - model.position(f)
-            self.goal_dist = math.sqrt(d @ d)  # [m]
-            self.speed = math.sqrt(v[:3] @ v[:3])  # [m/s]
+            self.goal_dist = _dist(g[:3].tolist(), model.position(f).tolist())  # [m]
+            self.speed = _hypot(v[0], v[1], v[2])  # [m/s]
         if self.orientation:
-            r = log3(exp3(g[3:] if self.position else g) @ model.rotation(f).T)
-            self.goal_angle = math.sqrt(r @ r)  # [rad]
+            key = tuple(g[3:].tolist() if self.position else g.tolist())
+            if key != self._goal_key:
+                self._goal_key, self._goal_R = key, exp3(np.array(key))
+            # rotation angle of R_g Rᵀ from its trace: cos θ = (tr - 1) / 2
+            c = (float(np.einsum("ij,ij->", self._goal_R, model.rotation(f))) - 1.0) * 0.5
+            self.goal_angle = math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))  # [rad]
             if not self.position:
                 self.goal_dist = self.goal_angle
-                self.speed = math.sqrt(v[3:] @ v[3:])  # [rad/s]
+                self.speed = _hypot(v[3], v[4], v[5])  # [rad/s]
         else:
             self.goal_angle = math.inf
 
