@@ -46,9 +46,10 @@ from ..control.gauss import GaussSolver
 from ..control.limits import ORIGIN_NAMES, JointLimits
 from .active_skill import ActiveSkill
 from .config import RuntimeConfig
-from .pacing import Pacer, RealtimeStats, enter_rt_priority
+from .pacing import Pacer, RealtimeStats, enter_rt_priority, pin_to_cpu
 from .record import TickRecord
 from .safety import finite
+from .threads import limit_blas_threads
 
 SAFE_HOLD = "safe_hold"
 IDLE = "idle"
@@ -80,6 +81,8 @@ class Runtime:
     def __init__(self, skill, robot, *, config: RuntimeConfig | None = None, sim=None, controller_model=None,
                  q0=None, on_record: Callable | None = None, on_event: Callable | None = None):
         self.config = config or RuntimeConfig()
+        if self.config.blas_threads is not None:
+            limit_blas_threads(self.config.blas_threads)
         self.robot = robot
         self.model = controller_model or robot.model
         self.sim = sim or robot.simulation(self.config.dt)
@@ -455,6 +458,7 @@ class Runtime:
             bar = tqdm(total=None if until_done else n_max, unit="tick", mininterval=0.5, leave=False)
         pacer = Pacer(cfg.dt, self.realtime, cfg.spin_margin) if cfg.realtime else None
         restore = enter_rt_priority(cfg.rt_priority) if pacer is not None and cfg.rt_priority else None
+        unpin = pin_to_cpu(cfg.cpu) if pacer is not None and cfg.cpu is not None else None
         k = 0
         try:
             while n_max is None or k < n_max:
@@ -477,6 +481,8 @@ class Runtime:
                 bar.close()
             if restore is not None:
                 restore()
+            if unpin is not None:
+                unpin()
         return k
 
 
