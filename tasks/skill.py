@@ -26,6 +26,8 @@ class Skill:
         Non-fatal findings of `check` at load time.
     limits : LimitsSpec or None
         The skill's ``limits:`` block (joint limits tighter than the robot's), unmerged.
+    robot_loc : Loc
+        Where the ``robot:`` name is written (for problems with the robot itself).
     """
 
     def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
@@ -41,6 +43,7 @@ class Skill:
         self.limits = limits
         self._env = env
         self._params = env.params  # shared with every compiled expression
+        self.robot_loc = Loc(file, 1, 1)
 
     # -- learnable parameters ----------------------------------------------------------
     @property

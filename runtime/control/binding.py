@@ -19,6 +19,12 @@ for joints) the inverse operational-space inertia, so that the attractor pushes 
 on a surface at the kinematic target, and in free space settles ``Λ⁻¹ F / K_P`` beyond it.
 Each channel must have one value per dimension of the space.
 
+Arrival (what a primitive knows about itself, for the guard terms ``goal_dist``,
+``goal_angle``, ``speed('p')`` and ``goal``): after each advance, the distance of its space
+to the DMP's *current* goal ``g`` (read every tick, so it follows resets and ``set``), the
+rotation angle to the goal orientation, and the speed of its space. Unlike ``error`` (the
+distance to the moving set-point) these say whether the robot has arrived.
+
 Orientation: the DMP's three dimensions are a rotation vector ``r`` of the frame's world
 orientation (``R = exp(r)``); its derivatives are used as angular velocity and
 acceleration, which is exact for rotations about a fixed axis and a first-order
@@ -36,6 +42,8 @@ from .constraints.joint_attractor import JointAttractor
 from .so3 import exp3, log3
 from .errors import ControlError
 
+_dist, _hypot = math.dist, math.hypot
+
 
 class BoundPrimitive:
     """A `PrimitiveSpec` of a skill bound to a robot model (lives in the tick).
@@ -49,7 +57,7 @@ class BoundPrimitive:
 
     __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
-                 "_plain")
+                 "_plain", "goal", "goal_dist", "goal_angle", "speed", "_goal_key", "_goal_R")
 
     def __init__(self, spec, model):
         self.name = spec.name
@@ -59,6 +67,11 @@ class BoundPrimitive:
         self.weight = float(spec.weight)
         self._sqrt_w = float(np.sqrt(self.weight))
         self.error = float("inf")
+        # arrival, after each advance: goal (dims,), goal distance [m | rad], goal angle [rad]
+        # (inf without an orientation), speed of the space [m/s | rad/s]
+        self.goal = np.asarray(self.dmp.g, dtype=float)
+        self.goal_dist = self.goal_angle = self.speed = float("inf")
+        self._goal_key, self._goal_R = None, np.eye(3)  # the goal orientation's matrix, cached
         kp, kd = spec.gains.kp, spec.gains.kd
         space = spec.space
         if hasattr(space, "indices"):
@@ -149,9 +162,58 @@ class BoundPrimitive:
         A, b = c.compute(model, q, qd)
         e = c.error[:3] if (self.position and self.orientation) else c.error  # [m] for a pose: its position part
         self.error = math.sqrt(e @ e)
+        self.arrival(model, q, qd)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b
         return A, b
+
+    def report(self, S) -> None:
+        """Write this tick's arrival values into a `motorik.tasks.Snapshot`'s dicts (``goals``,
+        ``goal_dist``, ``goal_angle``, ``speeds``), where the guards read them next tick."""
+        n = self.name
+        S.goals[n], S.goal_dist[n], S.goal_angle[n], S.speeds[n] = self.goal, self.goal_dist, self.goal_angle, self.speed
+
+    def retract(self, S) -> None:
+        """The primitive stopped: its distance, angle and speed read as +inf again (its goal stays)."""
+        for d in (S.goal_dist, S.goal_angle, S.speeds):
+            d.pop(self.name, None)
+
+    def arrival(self, model, q, qd) -> None:
+        """``goal``, ``goal_dist``, ``goal_angle`` and ``speed`` at the cached state (see the module doc).
+
+        `model` needs ``position(frame)``, ``rotation(frame)`` and ``jacobian(frame)`` of the
+        cached kinematics (a `RobotModel`, or `CoreKinematics` on the compiled path). The goal
+        is read from the DMP every tick (a copy), so it follows resets and ``set``. Lives in
+        the tick: the small vectors go through Python floats (``math.dist``/``hypot``), several
+        times faster than numpy on 3-vectors; the goal's rotation matrix is kept until the
+        goal changes."""
+        g = self.dmp.g
+        if not self._plain:
+            g = g[self._pos]
+        self.goal = g
+        if self.kind == "joint":
+            j = self.joints
+            self.goal_dist = _dist(g.tolist(), q[j].tolist())  # [rad]
+            self.speed = _hypot(*qd[j].tolist())  # [rad/s]
+            self.goal_angle = math.inf
+            return
+        f = self.frame
+        v = (model.jacobian(f) @ qd).tolist()  # [linear; angular] world-aligned
+        if self.position:
+            self.goal_dist = _dist(g[:3].tolist(), model.position(f).tolist())  # [m]
+            self.speed = _hypot(v[0], v[1], v[2])  # [m/s]
+        if self.orientation:
+            key = tuple(g[3:].tolist() if self.position else g.tolist())
+            if key != self._goal_key:
+                self._goal_key, self._goal_R = key, exp3(np.array(key))
+            # rotation angle of R_g Rᵀ from its trace: cos θ = (tr - 1) / 2
+            c = (float(np.einsum("ij,ij->", self._goal_R, model.rotation(f))) - 1.0) * 0.5
+            self.goal_angle = math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))  # [rad]
+            if not self.position:
+                self.goal_dist = self.goal_angle
+                self.speed = _hypot(v[3], v[4], v[5])  # [rad/s]
+        else:
+            self.goal_angle = math.inf
 
     def _channels(self, model, y, yd, ydd):
         """Gains from stiffness/damping channels, set-point offset from force channels; returns
@@ -174,3 +236,23 @@ class BoundPrimitive:
                 lam_inv = J @ np.linalg.solve(model.M, J.T)  # Λ⁻¹ = J M⁻¹ Jᵀ [1/kg]
             x_d = x_d + (lam_inv @ F) / kp  # [m] or [rad]: Λ⁻¹ F / K_P
         return x_d, yd[pos], ydd[pos]
+
+
+class CoreKinematics:
+    """``position``/``rotation``/``jacobian`` by frame name over a `CompiledModel`'s cached
+    kinematics, for `BoundPrimitive.arrival` on the compiled path (the Python model is not
+    computed every tick there)."""
+
+    __slots__ = ("_core", "_slots", "_positions")
+
+    def __init__(self, cmodel):
+        self._core, self._slots, self._positions = cmodel.core, cmodel.slots, cmodel.positions
+
+    def position(self, frame: str) -> np.ndarray:
+        return self._positions[frame]
+
+    def rotation(self, frame: str) -> np.ndarray:
+        return np.asarray(self._core.rotation(self._slots[frame]))
+
+    def jacobian(self, frame: str) -> np.ndarray:
+        return np.asarray(self._core.jacobian(self._slots[frame]))

@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from ..control.binding import CoreKinematics
+
 __all__ = ["ActiveSkill", "SkillStep"]
 
 
@@ -67,6 +69,8 @@ class ActiveSkill:
         self._positions: dict[str, np.ndarray] = {}
         self.label = ""
         self.done = False
+        self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
+        self._kinematics = CoreKinematics(self.compiled[0]) if self.compiled else None  # arrival, compiled path
 
     def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
                 emit) -> SkillStep:
@@ -96,6 +100,8 @@ class ActiveSkill:
                 bound[name].apply(r)
         for name in step.events:
             emit("event", name)
+        for tr in step.transitions:  # mode/place switches: from, to, the guard that fired, time
+            emit("transition", tr.message)
         levels: list[list] = []
         last_priority = None
         gain = phase_stop_gain
@@ -105,6 +111,7 @@ class ActiveSkill:
             coupling = gain * bp.error * bp.error if (gain and math.isfinite(bp.error)) else None
             Ab = bp.advance(dt, model, q, qd, coupling)
             self.errors[name] = bp.error
+            bp.report(S)  # goal, goal distance/angle, speed for the guards
             self.phase[name] = bp.dmp.phase
             self._done[name] = bp.dmp.done
             if bp.priority != last_priority:
@@ -113,6 +120,7 @@ class ActiveSkill:
             levels[-1].append(Ab)
         for name in step.stopped:
             self.errors.pop(name, None)
+            bound[name].retract(S)
         return SkillStep(levels, active, step.events)
 
     def control_compiled(self, t: float, q, qd, model, external: frozenset, emit):
@@ -146,6 +154,8 @@ class ActiveSkill:
                 core.sync(name)
         for name in step.events:
             emit("event", name)
+        for tr in step.transitions:
+            emit("transition", tr.message)
         active = step.active
         idx = self._index_cache.get(active)
         if idx is None:
@@ -156,7 +166,10 @@ class ActiveSkill:
             self.phase[n] = float(phase[i])
             self._done[n] = bool(done_flags[i])
             self.errors[n] = float(err[i])
+            bound[n].arrival(self._kinematics, q, qd)  # from the core's kinematics of this tick's state
+            bound[n].report(S)
         for name in step.stopped:
             self.errors.pop(name, None)
+            bound[name].retract(S)
             core.stop(name)
         return u, active, step.events

@@ -5,6 +5,7 @@ This is what `motorik run` and `make demo` do; tests and `--resim` call it too.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import signal
 import sys
 import time
@@ -21,6 +22,9 @@ from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
 
 LOG_FAULT_POLICIES = ("continue", "hold")
+
+
+_HOLD_FOREVER = 1e9  # [s] of simulated time: "until stopped" for Runtime.run
 
 
 @dataclass
@@ -173,7 +177,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    q0=None, foxglove_port: int | None = None, allow_remote: bool = False,
                    rt_priority: int | None = None, insecure: bool = False, log_min_free: int = MIN_FREE,
                    on_log_fault: str = "continue", io_process: bool | None = None,
-                   ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False) -> RunSummary:
+                   ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False,
+                   keep_open: bool = False) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
@@ -183,7 +188,10 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     `on_log_fault`: ``"continue"`` (the run goes on when the log stops) or ``"hold"`` (the
     robot goes to the safe hold with a fault). The log never overwrites a file (`reserved_log`:
     `log_path` is an empty file this run reserved, e.g. by ``storage.unique_log_path``).
-    SIGINT/SIGTERM end the run early and still close the log complete.
+    SIGINT/SIGTERM end the run early and still close the log complete. ``keep_open``: when
+    the skill has ended, the robot goes on holding in real time (its final primitives at
+    their goals), publishing and logging as before, until SIGINT/SIGTERM, so that a viewer
+    can still connect to the bus or the live view.
     """
     from motorik.robots import load_robot
     from motorik.tasks import load_skill
@@ -278,6 +286,14 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         w0 = time.perf_counter()
         ticks = rt.run(duration if duration is not None else max_duration, until_done=duration is None,
                        progress=progress, should_stop=lambda: stop["flag"], between_ticks=io.supervise)
+        if keep_open and not stop["flag"]:
+            where = [f"live view {io.info['live_url']}"] if io.info.get("live_url") else []
+            where += [f"bus {endpoint_used}"] if endpoint_used else []
+            print(f"skill {'done' if rt.skill_done else 'ended'} at t={rt.sim.t:.3f} s; holding in real time"
+                  + (f" ({', '.join(where)})" if where else "") + "; Ctrl-C to end", flush=True)
+            rt.config = dataclasses.replace(rt.config, realtime=True)  # holding is paced, even after a fast run
+            ticks += rt.run(_HOLD_FOREVER, until_done=False, should_stop=lambda: stop["flag"],
+                            between_ticks=io.supervise)
         wall = time.perf_counter() - w0
         log_result = io.close_log()
         io.check()  # notices of the last ticks
