@@ -86,6 +86,7 @@ class DiscreteDMP(TransformationSystem):
     def tau(self, value) -> None:
         self._tau = positive(value, "tau")
         self._dirty = True
+        self._param_version += 1
 
     y0 = VectorParameter("Start (n,), a copy; settable (reset() also sets it).")
     g = VectorParameter("Goal (n,), a copy; settable any time, also during an execution.")

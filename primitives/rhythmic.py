@@ -75,6 +75,7 @@ class RhythmicDMP(TransformationSystem):
     def period(self, value) -> None:
         self._period = positive(value, "period")
         self._dirty = True
+        self._param_version += 1
 
     @property
     def tau(self) -> float:

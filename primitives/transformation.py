@@ -46,6 +46,7 @@ class VectorParameter:
 
     def __set__(self, obj, value) -> None:
         setattr(obj, self._attr, obj._vector(value, self._name))
+        obj._param_version += 1
         if self._derived:
             obj._params_changed()
 
@@ -79,6 +80,7 @@ class TransformationSystem:
         self._wfull[:, self._n] = 1.0
         self._p = 0.0
         self._dirty = True
+        self._param_version = 0  # counts parameter sets (see param_version)
         self._feat_key = None
         self._feat = None
 
@@ -150,6 +152,13 @@ class TransformationSystem:
         """Called by every setter: recompute derived arrays, recompute u_k at the next step."""
         self._derive()
         self._dirty = True
+        self._param_version += 1
+
+    @property
+    def param_version(self) -> int:
+        """A counter that grows whenever a parameter (g, y0, tau, period, theta, ...) is set:
+        a copy of the parameters elsewhere (the compiled tick core) is stale when it changed."""
+        return self._param_version
 
     # --- state ---------------------------------------------------------------------------
     @property

@@ -131,6 +131,7 @@ class CompiledSkill:
         if limits is not None:
             self.core.set_limits(limits.q_lower, limits.q_upper, limits.qd_max, limits.tau_max, limits.braking)
         self.index: dict[str, int] = {}
+        self.versions: list[int] = [-1] * len(bound)  # the DMP's param_version last copied, per index
         for name, bp in bound.items():
             self.index[name] = self._add(bp, cmodel, nv)
         self.names = list(bound)
@@ -155,6 +156,7 @@ class CompiledSkill:
         return i
 
     def _set_dmp(self, i: int, bp) -> None:
+        self.versions[i] = bp.dmp.param_version
         k = bp.dmp.step_parameters(self.dt)
         self.core.set_dmp(i, k["rhythmic"], k["E"], k["W"], k["anchor"], k["Mp"], k["m_u1"], k["phase_tau"],
                           k["alpha_s"], k["n_cycles"])
@@ -172,6 +174,15 @@ class CompiledSkill:
     def sync(self, name: str) -> None:
         """A reset changed the primitive's parameters on its DMP (``g``, ``tau``, ...): copy them."""
         self._set_dmp(self.index[name], self.bound[name])
+
+    def sync_changed(self, names) -> None:
+        """Copy the parameters of those primitives whose DMP was changed since the last copy
+        (a goal or duration set between ticks: the daemon's ``set``, a user's ``dmp.g = ...``)."""
+        index, bound, versions = self.index, self.bound, self.versions
+        for name in names:
+            i = index[name]
+            if bound[name].dmp.param_version != versions[i]:
+                self._set_dmp(i, bound[name])
 
     def gains(self, name: str):
         """``(kp, kd)`` the primitive's attractor uses now (stiffness/damping channels drive them)."""

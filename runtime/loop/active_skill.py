@@ -157,6 +157,7 @@ class ActiveSkill:
         for tr in step.transitions:
             emit("transition", tr.message)
         active = step.active
+        core.sync_changed(active)
         idx = self._index_cache.get(active)
         if idx is None:
             idx = self._index_cache[active] = [index[n] for n in active]
