@@ -5,11 +5,22 @@
 >>> robot.model.nv
 7
 >>> sim = robot.simulation(dt=1e-3)
+
+A world with objects and a wrist force/torque sensor:
+
+>>> from motorik.robots import SceneObject, ForceTorqueSensorSpec
+>>> scene = [SceneObject("ground", "plane"),
+...          SceneObject("ball", "sphere", size=(0.04,), mass=0.15, position=(0.6, 0.0, 0.04))]
+>>> sim = robot.simulation(1e-3, scene=scene, sensors=[ForceTorqueSensorSpec("wrist", "panda_hand")])
 """
 from .catalogue import CATALOGUE
+from .contacts import ContactReader
 from .errors import RobotError
 from .model import RobotModel
 from .robot import Robot, load_robot
+from .scene import SHAPES, SceneObject
+from .sensors import ForceTorqueSensor, ForceTorqueSensorSpec
 from .simulation import GRAVITY, Simulation
 
-__all__ = ["CATALOGUE", "GRAVITY", "Robot", "RobotError", "RobotModel", "Simulation", "load_robot"]
+__all__ = ["CATALOGUE", "GRAVITY", "SHAPES", "ContactReader", "ForceTorqueSensor", "ForceTorqueSensorSpec", "Robot",
+           "RobotError", "RobotModel", "SceneObject", "Simulation", "load_robot"]

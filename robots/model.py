@@ -193,5 +193,32 @@ class RobotModel:
         scaled.q_rest = self.q_rest.copy()
         return scaled
 
+    def with_tools(self, tools) -> "RobotModel":
+        """A copy with rigid tools welded to its links (`SceneObject` s with ``attach``).
+
+        Each tool's inertia (uniform density, the same numbers DART uses) is added to the
+        joint that moves its link, and a frame named after the tool is added at its pose, so
+        ``position("bat")`` is the tool's origin. Returns ``self`` for no tools.
+        """
+        if not tools:
+            return self
+        from .scene import object_inertia, rpy_matrix  # the scene module computes inertias with DART's shapes
+
+        model = pin.Model(self.pin_model)
+        for tool in tools:
+            if tool.attach not in self._frame_ids:
+                raise RobotError(f"tool '{tool.name}': robot '{self.name}' has no link '{tool.attach}'")
+            if tool.name in self._frame_ids:
+                raise RobotError(f"tool '{tool.name}': the robot already has a frame of that name")
+            link = model.frames[self._frame_ids[tool.attach]]
+            placement = link.placement * pin.SE3(rpy_matrix(tool.rpy), np.array(tool.position, dtype=float))
+            mass, inertia = object_inertia(tool)
+            frame = pin.Frame(tool.name, link.parentJoint, self._frame_ids[tool.attach], placement, pin.FrameType.BODY,
+                              pin.Inertia(mass, np.zeros(3), inertia))
+            model.addFrame(frame, True)  # True: append the frame's inertia to its joint
+        out = RobotModel(model, self.name)
+        out.q_rest = self.q_rest.copy()
+        return out
+
     def __repr__(self) -> str:
         return f"RobotModel({self.name!r}, nv={self.nv}, joints={self.joint_names})"

@@ -38,11 +38,19 @@ class Robot:
             self.model.q_rest = np.array(q_rest, dtype=float)
         self.end_effector = end_effector or self.model.frame_names[-1]
 
-    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False) -> Simulation:
-        """A new DART world with this robot at ``q_rest``, at rest. See ``Simulation``."""
-        sim = Simulation(self.source, self.model.joint_names, self.model.tau_max, dt, joint_damping=joint_damping)
+    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=()) -> Simulation:
+        """A new DART world with this robot at ``q_rest``, at rest, and the ``scene``'s objects
+        and ``sensors`` (see ``Simulation``)."""
+        sim = Simulation(self.source, self.model.joint_names, self.model.tau_max, dt, joint_damping=joint_damping,
+                         scene=scene, sensors=sensors)
         sim.set_state(self.model.q_rest, np.zeros(self.model.nv))
         return sim
+
+    def tool_model(self, scene) -> RobotModel:
+        """The robot's model with the objects of ``scene`` attached to its links (tools) added:
+        their inertia joins the link's, and each becomes a frame of its name, so the controller
+        knows the bat it swings exactly as DART simulates it. The model itself if none is attached."""
+        return self.model.with_tools([o for o in scene if getattr(o, "attach", "")])
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, urdf={self.urdf_path!r}, nv={self.model.nv})"

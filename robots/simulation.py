@@ -5,6 +5,14 @@ actuators). By default the world is the exact rigid-body model: joint damping, C
 friction and spring stiffness that a URDF may declare are set to zero, so DART's forward
 dynamics equal Pinocchio's ABA to round-off. ``joint_damping=True`` keeps the URDF's
 damping and friction: an honest, stated model error between plant and controller.
+
+A world may also hold a *scene* (`SceneObject` s: ground, tables, boxes, balls, tools
+welded to a link) and wrist force/torque *sensors*; DART then simulates contact (FCL on
+primitive shapes, Dantzig LCP with Coulomb friction and restitution). After every step the
+contacts are read once (`contacts`: who touches whom, forces), the sensors update, and
+object poses are cheap reads (`object_pose`, `object_states`). Without a scene nothing of
+this runs and the world is exactly the robot alone. DART's sleeping of resting bodies is
+switched off: a box at rest on a table still reports its weight.
 """
 from __future__ import annotations
 
@@ -13,7 +21,10 @@ import math
 import numpy as np
 import dartpy as dart
 
+from .contacts import ContactReader
 from .errors import RobotError
+from .scene import SceneBuilder, SceneObject, isometry, rpy_matrix
+from .sensors import ForceTorqueSensor, ForceTorqueSensorSpec
 from .urdf_source import UrdfSource
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2]
@@ -34,10 +45,14 @@ class Simulation:
         Time step [s].
     joint_damping : bool
         Keep the URDF's joint damping and friction (default: exact model, none).
+    scene : sequence of SceneObject
+        Objects besides the robot (default none: the robot alone in empty space).
+    sensors : sequence of ForceTorqueSensorSpec
+        Wrist force/torque sensors on robot links.
     """
 
     def __init__(self, source: UrdfSource, joint_names: list[str], tau_max: np.ndarray, dt: float = 1e-3,
-                 joint_damping: bool = False):
+                 joint_damping: bool = False, scene=(), sensors=()):
         if not (np.isfinite(dt) and dt > 0):
             raise RobotError(f"simulation time step dt must be positive, got {dt!r}")
         loader = dart.utils.DartLoader()
@@ -76,6 +91,181 @@ class Simulation:
         self.tau_max = np.asarray(tau_max, dtype=float).copy()
         self.clamp_count = 0  # ticks in which at least one torque was clamped
         self._u = np.zeros(self.nv)
+        self.objects: dict = {}  # name -> scene.BuiltObject
+        self.sensors: dict[str, ForceTorqueSensor] = {}
+        self.contacts: ContactReader | None = None
+        if scene or sensors:
+            self._build_scene(list(scene), list(sensors))
+
+    # -- the scene -----------------------------------------------------------------------
+    def _build_scene(self, scene: list, sensors: list) -> None:
+        world = self.world
+        detector = dart.collision.FCLCollisionDetector()
+        detector.setPrimitiveShapeType(dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE)
+        world.getConstraintSolver().setCollisionDetector(detector)
+        sleep = world.getDeactivationOptions()  # a copy: set it back
+        sleep.mEnabled = False  # resting bodies keep reporting their contact forces
+        world.setDeactivationOptions(sleep)
+        builder = SceneBuilder(world, self.skeleton)
+        for obj in scene:
+            builder.add(obj)
+        self.objects = builder.objects
+        self._free = [b for b in self.objects.values() if b.spec.free]
+        for b in self.objects.values():
+            # a primitive free object's joint positions are [rotation vector; world position]
+            b.fast = b.spec.free and b.spec.shape not in ("urdf", "sdf", "mesh")
+            if b.spec.fixed:
+                T = b.body.getWorldTransform()
+                b.fixed_pose = (np.array(T.translation()), np.array(T.rotation()))
+        # object_states: fixed rows once; free primitives from joint positions; the rest from transforms
+        self._states = np.zeros((len(self.objects), 13))
+        self._fast_rows, self._moving_rows = [], []
+        for i, b in enumerate(self.objects.values()):
+            if b.spec.fixed:
+                T = b.body.getWorldTransform()
+                q = T.quaternion()
+                self._states[i, :7] = (*T.translation(), q.x(), q.y(), q.z(), q.w())
+            elif b.fast:
+                self._fast_rows.append((i, b.skeleton))
+            else:
+                self._moving_rows.append((i, b.body))
+        groups = {}
+        for spec in sensors:
+            if not isinstance(spec, ForceTorqueSensorSpec):
+                raise RobotError(f"sensors must be ForceTorqueSensorSpec instances, got {type(spec).__name__}")
+            if spec.name in self.sensors or spec.name in self.objects or spec.name in builder.links:
+                raise RobotError(f"sensor '{spec.name}': the name is already taken by a sensor, object or robot link")
+            body = builder.links.get(spec.link)
+            if body is None:
+                raise RobotError(f"sensor '{spec.name}': '{spec.link}' is not a link of the robot; "
+                                 f"links: {', '.join(builder.links)}")
+            measured = self._subtree_names(body)
+            self.sensors[spec.name] = ForceTorqueSensor(spec, body, measured)
+            groups[spec.name] = measured
+        self.contacts = ContactReader(world, builder.shape_owner, groups)
+        self._sensor_list = list(self.sensors.values())
+
+    def _subtree_names(self, body) -> frozenset[str]:
+        """Names of ``body`` and every body below it in the robot's tree (links and tools)."""
+        out, stack = set(), [body]
+        while stack:
+            b = stack.pop()
+            out.add(b.getName())
+            stack.extend(b.getChildBodyNode(i) for i in range(b.getNumChildBodyNodes()))
+        return frozenset(out)
+
+    @property
+    def object_names(self) -> list[str]:
+        """Scene object names in declaration order."""
+        return list(self.objects)
+
+    def _object(self, name: str):
+        try:
+            return self.objects[name]
+        except KeyError:
+            raise RobotError(f"no scene object '{name}'; objects: {', '.join(self.objects) or 'none'}") from None
+
+    def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) [m] and rotation (3, 3) of object ``name``'s frame."""
+        b = self._object(name)
+        if b.spec.fixed:
+            return b.fixed_pose[0].copy(), b.fixed_pose[1].copy()
+        T = b.body.getWorldTransform()
+        return np.array(T.translation()), np.array(T.rotation())
+
+    def object_position(self, name: str) -> np.ndarray:
+        """World position (3,) [m] of object ``name``'s frame (a new array; ~1 us for a free object)."""
+        b = self._object(name)
+        if b.fast:
+            return b.skeleton.getPositions()[3:]
+        if b.spec.fixed:
+            return b.fixed_pose[0].copy()
+        return np.array(b.body.getWorldTransform().translation())
+
+    def object_velocity(self, name: str) -> np.ndarray:
+        """World linear (3,) [m/s] and angular (3,) [rad/s] velocity of the object's frame, (6,)."""
+        b = self._object(name).body
+        return np.concatenate((b.getLinearVelocity(), b.getAngularVelocity()))
+
+    def object_states(self) -> np.ndarray:
+        """Every object's state, (k, 13): position (3,) [m], quaternion (x, y, z, w), linear (3,)
+        [m/s] and angular (3,) [rad/s] velocity, world frame, rows in `object_names` order
+        (a new array; fixed objects' rows are computed once)."""
+        out = self._states.copy()
+        sqrt, sin, cos = math.sqrt, math.sin, math.cos
+        for i, skel in self._fast_rows:
+            x = skel.getPositions().tolist()  # [rotation vector; position]
+            w = skel.getVelocities().tolist()  # [angular; linear], world axes (DART 6.20's free joint)
+            r0, r1, r2 = x[0], x[1], x[2]
+            angle = sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            k = sin(angle / 2) / angle if angle > 1e-12 else 0.5
+            out[i] = (x[3], x[4], x[5], r0 * k, r1 * k, r2 * k, cos(angle / 2), w[3], w[4], w[5], w[0], w[1], w[2])
+        for i, body in self._moving_rows:  # tools and file objects: from DART's transforms
+            T = body.getWorldTransform()
+            q = T.quaternion()
+            out[i, 0:3] = T.translation()
+            out[i, 3:7] = (q.x(), q.y(), q.z(), q.w())
+            out[i, 7:10] = body.getLinearVelocity()
+            out[i, 10:13] = body.getAngularVelocity()
+        return out
+
+    def objects_finite(self) -> bool:
+        """Every free object's positions and velocities are finite (no contact explosion)."""
+        for b in self._free if self.objects else ():
+            s = b.skeleton
+            if not (math.isfinite(float(np.sum(s.getPositions()))) and math.isfinite(float(np.sum(s.getVelocities())))):
+                return False
+        return True
+
+    def set_object_pose(self, name: str, position, rpy=(0.0, 0.0, 0.0), velocity=None) -> None:
+        """Put a free object at ``position`` (3,) [m] with orientation ``rpy`` [rad], moving with
+        ``velocity`` (6,) [linear m/s; angular rad/s] in the world frame (default at rest)."""
+        b = self._object(name)
+        if not b.spec.free:
+            raise RobotError(f"scene object '{name}' is {'fixed' if b.spec.fixed else 'attached'}; only free objects can be moved")
+        p = np.asarray(position, dtype=float)
+        r = np.asarray(rpy, dtype=float)
+        if p.shape != (3,) or r.shape != (3,) or not (np.isfinite(p).all() and np.isfinite(r).all()):
+            raise RobotError(f"set_object_pose('{name}'): position and rpy must be 3 finite numbers each")
+        joint = b.body.getParentJoint()
+        joint.setPositions(np.array(dart.dynamics.FreeJoint.convertToPositions(isometry(p, rpy_matrix(r)))))
+        s = b.skeleton
+        s.setVelocities(np.zeros(s.getNumDofs()))
+        if velocity is not None:
+            v = np.asarray(velocity, dtype=float)
+            if v.shape != (6,) or not np.isfinite(v).all():
+                raise RobotError(f"set_object_pose('{name}'): velocity must be 6 finite numbers")
+            joint.setVelocities(np.concatenate((v[3:], v[:3])))  # DART 6.20's free joint: [angular; linear], world axes
+
+    def reset_scene(self) -> None:
+        """Free objects back to their declared poses at rest; sensors re-seeded; contacts forgotten."""
+        for b in self._free if self.objects else ():
+            b.skeleton.setPositions(b.q0)
+            b.skeleton.setVelocities(np.zeros(b.skeleton.getNumDofs()))
+        for s in self.sensors.values():
+            s.reset()
+        if self.contacts is not None:
+            self.contacts.clear()
+
+    def penetrations(self, tolerance: float = 1e-3) -> list[tuple[str, str, float]]:
+        """Pairs of scene names that interpenetrate deeper than ``tolerance`` [m] in the current
+        state, as ``(a, b, depth)`` sorted by name (resting contact, depth ~0, is not listed)."""
+        if self.contacts is None:
+            return []
+        group = self.world.getConstraintSolver().getCollisionGroup()
+        option = dart.collision.CollisionOption()
+        option.maxNumContacts = 1000
+        result = dart.collision.CollisionResult()
+        group.collide(option, result)
+        owner = self.contacts.owner
+        deepest: dict[tuple[str, str], float] = {}
+        for i in range(result.getNumContacts()):
+            c = result.getContact(i)
+            a = owner.get(c.collisionObject1.getShapeFrame().getName(), "")
+            b = owner.get(c.collisionObject2.getShapeFrame().getName(), "")
+            key = (a, b) if a < b else (b, a)
+            deepest[key] = max(deepest.get(key, 0.0), float(c.penetrationDepth))
+        return sorted((a, b, d) for (a, b), d in deepest.items() if d > tolerance)
 
     @property
     def t(self) -> float:
@@ -126,6 +316,11 @@ class Simulation:
             self.clamp_count += 1
         self.skeleton.setForces(self._to_dart(self._u))
         self.world.step()
+        contacts = self.contacts
+        if contacts is not None:
+            contacts.update()
+            for sensor in self._sensor_list:
+                sensor.update(contacts)
         return clamped
 
     # dynamics as DART sees them, in the model's joint order (for cross-checks)
