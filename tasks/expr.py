@@ -14,9 +14,17 @@ Names and functions over the tick's `Snapshot`:
 ``done('p')``               p's completion criterion (its ``done_when``)
 ``error('p')``              tracking error of p, as reported by the runtime
 ``time_active('p')``        time since p was (re)started [s]
-``pos('frame')``            frame position (3,) [m] in the base frame
-``dist('frame', v)``        Euclidean distance [m] from the frame to v (a named
-                            constant, a literal list, or another ``pos``/frame)
+``pos('frame')``            frame position (3,) [m] in the base frame; a scene
+                            object's name gives the object's position
+``dist('frame', v)``        Euclidean distance [m] from the frame (or object) to v (a
+                            named constant, a literal list, or another ``pos``/frame)
+``contact('a', 'b')``       scene objects (or a sensor: everything beyond its link)
+                            a and b touch; ``contact('a')``: a touches anything
+``force('s')``              contact force (3,) [N], world axes: measured by sensor s,
+                            or the net contact force on object s (what the world
+                            exerts on it: pressing down on a table reads +z)
+``torque('s')``             the matching torque (3,) [N m] about the sensor's link
+                            origin or the object's frame origin
 ``event('name')``           the event happened this tick (external or internal)
 ``speed()``                 ``norm(qd)`` [rad/s]
 ``learn(name, 0.9)``        a learnable parameter with its initial value
@@ -106,6 +114,10 @@ class Env:
     joints_used: list[tuple[int, Loc]] = field(default_factory=list)
     events_used: dict[str, Loc] = field(default_factory=dict)
     params_used: set[str] = field(default_factory=set)
+    scene: dict[str, str] | None = None  # scene name -> "object" | "sensor"; None: the skill has no scene
+    objects_used: dict[str, Loc] = field(default_factory=dict)
+    forces_used: dict[str, Loc] = field(default_factory=dict)
+    contacts_used: dict[str, Loc] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self._globals: dict[str, Any] = {"__builtins__": {}, **_HELPERS,
@@ -167,7 +179,8 @@ _S = ast.Name("S", ast.Load())
 _M = ast.Name("M", ast.Load())
 _E = ast.Name("E", ast.Load())
 
-_CALLS = ("phase", "done", "error", "time_active", "pos", "dist", "event", "speed", "learn", "abs", "min", "max", "norm")
+_CALLS = ("phase", "done", "error", "time_active", "pos", "dist", "event", "speed", "learn", "abs", "min", "max", "norm",
+          "contact", "force", "torque")
 _NAMES = ("t", "time_in_mode", "dt_mode", "q", "qd", "inf", "pi")
 
 _FORBIDDEN = {
@@ -426,29 +439,79 @@ class _Compiler:
         self.params |= sub.params
         return sub.tree, BOOL
 
+    def place(self, name: str, where: Loc) -> ast.expr:
+        """The position of a frame, or of a scene object (``Snapshot.objects``) of that name."""
+        scene = self.env.scene
+        if scene is not None and scene.get(name) == "object":
+            self.env.objects_used.setdefault(name, where)
+            return _getitem(_S, "objects", name)
+        self.env.frames_used.setdefault(name, where)
+        return _getitem(_S, "frames", name)
+
+    def scene_arg(self, node: ast.Call, i: int, kinds: tuple[str, ...]) -> str:
+        """A quoted scene name of one of ``kinds`` ("object", "sensor") as argument ``i``."""
+        what = " or ".join(f"a scene {k}" for k in kinds)
+        name = self.str_arg(node, i, what)
+        scene = self.env.scene
+        if scene is None:
+            raise self.fail(node, f"{node.func.id}() needs a world: the skill declares no 'scene:'")
+        if scene.get(name) not in kinds:
+            known = [n for n, k in scene.items() if k in kinds]
+            if not scene:  # the scene itself is broken (reported): do not cascade
+                return name
+            raise self.fail(node.args[i], f"unknown {what.replace('a scene ', '')} '{name}'{did_you_mean(name, known)}; "
+                                          f"the scene has: {', '.join(known) or 'none'}")
+        return name
+
     def f_pos(self, node: ast.Call) -> tuple[ast.expr, Any]:
         self.nargs(node, 1, 1)
         fr = self.str_arg(node, 0, "a frame name")
-        self.env.frames_used.setdefault(fr, self.where(node.args[0]))
         self.depends = True
-        return _getitem(_S, "frames", fr), Vec(3)
+        return self.place(fr, self.where(node.args[0])), Vec(3)
+
+    def f_contact(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        self.nargs(node, 1, 2)
+        names = [self.scene_arg(node, i, ("object", "sensor")) for i in range(len(node.args))]
+        for i, n in enumerate(names):
+            self.env.contacts_used.setdefault(n, self.where(node.args[i]))
+        self.depends = True
+        if len(names) == 2:
+            a, b = sorted(names)
+            if a == b:
+                raise self.fail(node, f"contact('{a}', '{b}'): an object does not touch itself")
+            key: ast.expr = _g(self.env.hoist((a, b)))
+        else:
+            key = ast.Constant(names[0])
+        return ast.Compare(key, [ast.In()], [ast.Attribute(_S, "contacts", ast.Load())]), BOOL
+
+    def _wrench(self, node: ast.Call, attr: str) -> tuple[ast.expr, Any]:
+        self.nargs(node, 1, 1)
+        name = self.scene_arg(node, 0, ("sensor", "object"))
+        self.env.forces_used.setdefault(name, self.where(node.args[0]))
+        self.depends = True
+        return _getitem(_S, attr, name), Vec(3)
+
+    def f_force(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        return self._wrench(node, "forces")
+
+    def f_torque(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        return self._wrench(node, "torques")
 
     def f_dist(self, node: ast.Call) -> tuple[ast.expr, Any]:
         self.nargs(node, 2, 2)
         fr = self.str_arg(node, 0, "a frame name")
-        self.env.frames_used.setdefault(fr, self.where(node.args[0]))
+        first = self.place(fr, self.where(node.args[0]))
         self.depends = True
         other = node.args[1]
         if isinstance(other, ast.Constant) and isinstance(other.value, str):
-            self.env.frames_used.setdefault(other.value, self.where(other))
-            b: ast.expr = _getitem(_S, "frames", other.value)
+            b: ast.expr = self.place(other.value, self.where(other))
         else:
             b, k = self.visit(other)
             if not (isinstance(k, Vec) and k.n in (3, None)):
                 raise self.fail(other, "dist() needs a 3-vector goal (a named constant, [x, y, z] or pos('frame'))")
             if isinstance(b, ast.Name) and isinstance(self.env._globals.get(b.id), np.ndarray):
                 b = _g(self.env.hoist(tuple(self.env._globals[b.id].tolist())))  # a constant goal
-        return _call("_dist", _getitem(_S, "frames", fr), b), NUM
+        return _call("_dist", first, b), NUM
 
     def f_event(self, node: ast.Call) -> tuple[ast.expr, Any]:
         self.nargs(node, 1, 1)

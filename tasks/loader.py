@@ -1,7 +1,8 @@
 """YAML skill files -> validated `Skill` objects (the format is in FORMAT.md).
 
 Stages: parse (located YAML, ``yamlsrc``) -> schema (keys, types, ``schema``) -> ``base:``
-merges (``merge``) -> declarations (``declarations``) -> primitives (``build_primitives``)
+merges (``merge``) -> declarations (``declarations``) -> the world (``scene``, so that
+guards can name its objects) -> primitives (``build_primitives``)
 -> graph (``build_graph``) -> structural analysis (``analysis``). Problems are collected
 across stages where the loader can go on, and the load fails if there is any error:
 nothing is ever dropped with a warning.
@@ -17,6 +18,7 @@ from .build_primitives import PrimitiveBuilder
 from .declarations import declare_constants, declare_learnables
 from .errors import Loc, Problems, SkillError
 from .expr import Env
+from .scene import build_scene
 from .schema import check_map
 from .skill import Skill
 from .yamlsrc import Y, parse_yaml
@@ -91,6 +93,9 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     env = Env()
     constants = declare_constants(top.get("constants"), env, P)
     declare_learnables(top.get("learnable"), env, P)
+    scene = build_scene(top.get("scene"), P, base_dir)
+    if "scene" in top:
+        env.scene = scene.names if scene is not None else {}  # a broken scene: its names are unknown, not absent
     ctx = BuildContext(env, P, file, base_dir)
     pb = PrimitiveBuilder(ctx)
     prims = pb.primitives(top.get("primitives"))
@@ -109,7 +114,7 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
         return None
     skill = Skill(name=top["skill"].v, robot=top["robot"].v, source=source, path=path,
                   description=top["description"].v if "description" in top else "",
-                  primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file)
+                  primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file, scene=scene)
     P.items.extend(analyse(skill))
     skill.warnings = [p for p in P.items if p.severity == "warning"]
     return skill if not P.errors else None

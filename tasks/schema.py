@@ -54,6 +54,12 @@ KINDS: dict[str, tuple[Callable[[Y], bool], str]] = {
     "weights": (lambda n: _vec(n) or (isinstance(n.v, list) and len(n.v) > 0 and all(_vec(i) for i in n.v)),
                 "a list of numbers (flat theta) or one list per dimension"),
     "null_or_map": (lambda n: n.v is None or isinstance(n.v, dict), "a mapping (or nothing)"),
+    "map_or_file": (lambda n: isinstance(n.v, dict) or (isinstance(n.v, str) and n.v.strip() != ""),
+                    "a mapping or the name of a file holding one"),
+    "triple": (lambda n: isinstance(n.v, list) and len(n.v) == 3 and all(_is_num(i.v) for i in n.v),
+               "a list of 3 numbers"),
+    "color": (lambda n: isinstance(n.v, list) and len(n.v) in (3, 4) and all(_is_num(i.v) for i in n.v),
+              "a list of 3 or 4 numbers (r, g, b[, a] in [0, 1])"),
 }
 
 # section -> {key: (kind, required, one-line doc)}
@@ -67,6 +73,33 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "primitives": ("map", True, "name -> primitive"),
         "automaton": ("map", False, "the graph as a hybrid automaton (exactly one of automaton / petri)"),
         "petri": ("map", False, "the graph as a Petri net"),
+        "scene": ("map_or_file", False, "the world: {objects, sensors}, or a scene file holding that mapping"),
+    },
+    "scene": {
+        "objects": ("map", False, "name -> object (ground, table, box, ball, tee, a tool attached to a link)"),
+        "sensors": ("map", False, "name -> wrist force/torque sensor"),
+    },
+    "object": {
+        "shape": ("str", False, "box, sphere, cylinder, capsule, plane, mesh, urdf or sdf (default: from the file's extension)"),
+        "size": ("any", False, "a box's edge lengths [x, y, z] [m]"),
+        "radius": ("any", False, "a sphere's, cylinder's or capsule's radius [m]"),
+        "length": ("any", False, "a cylinder's or capsule's length along its z axis [m]"),
+        "scale": ("any", False, "a mesh's scale factors [sx, sy, sz] (default 1)"),
+        "file": ("str", False, "mesh (.stl .obj .dae .ply .off), URDF or SDF file, relative to the file declaring it"),
+        "mass": ("any", False, "[kg], > 0 for an object that moves (not for planes and URDF/SDF files)"),
+        "position": ("triple", False, "[m] of the object's frame (centre of a primitive), in the world or the attach link"),
+        "rpy": ("triple", False, "roll, pitch, yaw [rad] about fixed x, y, z (URDF convention)"),
+        "friction": ("any", False, "Coulomb coefficient >= 0 (default 1; two shapes combine by the minimum)"),
+        "restitution": ("any", False, "in [0, 1] (default 0; two shapes combine by the product)"),
+        "fixed": ("bool", False, "welded to the world (default: true for a plane, else false)"),
+        "attach": ("str", False, "robot link the object is welded to (a tool such as a bat or a sponge)"),
+        "color": ("color", False, "[r, g, b] or [r, g, b, a] in [0, 1], for viewers"),
+    },
+    "sensor": {
+        "link": ("str", True, "robot link the sensor sits on; it measures the contacts of everything beyond it"),
+        "noise_force": ("nonneg", False, "standard deviation of the force noise per axis [N] (default 0)"),
+        "noise_torque": ("nonneg", False, "standard deviation of the torque noise per axis [N m] (default 0)"),
+        "seed": ("int", False, "seed of the noise generator (default 0)"),
     },
     "learnable": {
         "init": ("num", True, "initial value"),

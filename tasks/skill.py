@@ -22,13 +22,15 @@ class Skill:
         In declaration order.
     graph : HybridAutomaton | PetriNet
     constants : dict str -> float | (n,) array
+    scene : SceneSpec or None
+        The world the skill acts in (``scene:``), or None for empty space.
     warnings : list of Problem
         Non-fatal findings of `check` at load time.
     """
 
     def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
                  primitives: dict[str, PrimitiveSpec], graph: Any, env: Env, constants: dict[str, Any],
-                 warnings: list[Problem], file: str):
+                 warnings: list[Problem], file: str, scene: Any = None):
         self.name, self.robot, self.source, self.path = name, robot, source, path
         self.description = description
         self.primitives = primitives
@@ -36,6 +38,7 @@ class Skill:
         self.constants = constants
         self.warnings = warnings
         self.file = file
+        self.scene = scene
         self._env = env
         self._params = env.params  # shared with every compiled expression
 
@@ -94,6 +97,21 @@ class Skill:
         return frozenset(i for i, _ in self._env.joints_used)
 
     @property
+    def objects_used(self) -> frozenset[str]:
+        """Scene objects whose positions expressions read (``pos('ball')``): ``Snapshot.objects``."""
+        return frozenset(self._env.objects_used)
+
+    @property
+    def forces_used(self) -> frozenset[str]:
+        """Sensors and objects whose contact force/torque expressions read: ``Snapshot.forces``/``torques``."""
+        return frozenset(self._env.forces_used)
+
+    @property
+    def contacts_used(self) -> frozenset[str]:
+        """Scene names whose contacts expressions test (``contact('hand', 'table')``): ``Snapshot.contacts``."""
+        return frozenset(self._env.contacts_used)
+
+    @property
     def events_used(self) -> frozenset[str]:
         """Event names guards listen to (external ones come from the daemon)."""
         return frozenset(self._env.events_used)
@@ -122,6 +140,13 @@ class Skill:
         for f, loc in self._env.frames_used.items():
             if f not in frames:
                 P.error(f"robot '{self.robot}' has no frame '{f}'{did_you_mean(f, frames)}", loc)
+        if self.scene is not None:  # tools and sensors sit on robot links
+            for item, key in [*((o, "attach") for o in self.scene.objects if o.attach),
+                              *((s, "link") for s in self.scene.sensors)]:
+                link = getattr(item, key)
+                if link not in frames:
+                    P.error(f"scene '{item.name}': robot '{self.robot}' has no link '{link}'{did_you_mean(link, frames)}",
+                            item.locs.get(key, item.loc))
         P.raise_if_errors()
 
     def __repr__(self) -> str:

@@ -39,6 +39,14 @@ class Snapshot:
         entries read as +inf (never "converged").
     events : frozenset of str
         External events that arrived since the previous tick.
+    objects : dict str -> (3,) array
+        World positions [m] of at least ``Skill.objects_used`` (scene objects).
+    contacts : frozenset
+        Who touches whom after the last physics step: sorted name pairs ``(a, b)`` and every
+        single name in contact (objects, and sensors for the bodies beyond their links).
+    forces, torques : dict str -> (3,) array
+        Contact force [N] and torque [N m], world axes, of at least ``Skill.forces_used``:
+        a sensor's measurement, or the net contact wrench on an object.
     """
 
     t: float = 0.0
@@ -49,6 +57,10 @@ class Snapshot:
     frames: dict[str, np.ndarray] = field(default_factory=dict)
     errors: dict[str, float] = field(default_factory=dict)
     events: frozenset[str] = frozenset()
+    objects: dict[str, np.ndarray] = field(default_factory=dict)
+    contacts: frozenset = frozenset()
+    forces: dict[str, np.ndarray] = field(default_factory=dict)
+    torques: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class Step(NamedTuple):
