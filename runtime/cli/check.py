@@ -3,7 +3,9 @@
 Prints every problem as ``file:line:col: error|warning: message`` and exits 1 if any
 file has an error (2 is reserved by the CLI for bad input it cannot read at all),
 0 otherwise. ``--strict`` also fails on warnings. Optionally validates the frames and
-joints against a robot from the catalogue (``--robot``), which imports the robot layer.
+joints against a robot from the catalogue (``--robot``), which imports the robot layer;
+with a ``scene:`` it then also builds the world in DART (tool and sensor links, files DART
+cannot read, objects that start interpenetrating).
 """
 from __future__ import annotations
 
@@ -16,7 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strict", action="store_true", help="treat warnings as errors")
     parser.add_argument("--quiet", "-q", action="store_true", help="print errors only")
     parser.add_argument("--robot", action="store_true",
-                        help="also check frame names and joint indices against the skill's robot (loads the model)")
+                        help="also check frame names and joint indices against the skill's robot (loads the model), "
+                             "and build its scene in DART")
 
 
 def _robot_problems(skill) -> list:
@@ -36,6 +39,10 @@ def _robot_problems(skill) -> list:
         skill.validate_against(nq, frames or ())
     except SkillError as exc:
         return exc.problems
+    if getattr(skill, "scene", None) is not None:
+        from motorik.runtime.control.scene_binding import scene_problems
+
+        return scene_problems(robot, skill)
     return []
 
 

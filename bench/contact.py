@@ -1,0 +1,127 @@
+"""What contact costs: the DART step of the T-ball world against the robot alone, same run.
+
+Three worlds, each stepped with the same computed-torque swing (joint 1 sweeps from -1.2 to
++1.2 rad in 1 s through the ball, the other joints hold the swing posture of
+`skills/scenes/tball.yaml`; the torque is computed outside the timed region):
+
+* ``empty``  - the Panda alone (``robot.simulation``), the floor every world pays;
+* ``tball``  - the T-ball scene (ground, tee, ball, bat on the hand): contact detection on
+  every step (the ball rests on its tee, then is hit and flies), the contact readout
+  (`ContactReader.update`) included, as in every step of a skill with a scene;
+* ``tball+read`` - the same plus what a tick reads of the world (object states of all
+  objects and the net contact wrench on the ball).
+
+Blocks of the three alternate so that machine load hits all alike. Prints medians with
+p10/p90 per step, the ratio to ``empty`` (target: ``tball`` <= 2x), and where the ball went.
+
+Usage: OPENBLAS_NUM_THREADS=1 python bench/contact.py [--reps 7] [--steps 1500]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SCENE = os.path.join(HERE, "..", "skills", "scenes", "tball.yaml")
+POSTURE = np.array([0.0, 0.4, 0.0, -1.4, 0.0, 3.37, 0.785])
+
+
+def _scene_skill(scene_path: str):
+    from motorik.tasks import loads_skill
+
+    text = f"""skill: tball_bench
+robot: panda
+scene: {os.path.abspath(scene_path)}
+primitives:
+  hold: {{joints: [0, 1, 2, 3, 4, 5, 6], discrete: {{goal: {POSTURE.tolist()}}}}}
+automaton:
+  modes:
+    hold: {{active: [hold], final: true}}
+"""
+    return loads_skill(text, "<bench>")
+
+
+def _swing(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Desired (q, qd, qdd) of the swing at time t [s]: minimum-jerk q1 from -1.2 to 1.2 rad in 1 s."""
+    T, a, b = 1.0, -1.2, 1.2
+    s = min(max(t / T, 0.0), 1.0)
+    q = POSTURE.copy()
+    qd = np.zeros(7)
+    qdd = np.zeros(7)
+    q[0] = a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    qd[0] = (b - a) / T * (30 * s**2 - 60 * s**3 + 30 * s**4)
+    qdd[0] = (b - a) / T**2 * (60 * s - 180 * s**2 + 120 * s**3)
+    return q, qd, qdd
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=7, help="alternating blocks per world")
+    ap.add_argument("--steps", type=int, default=1500, help="steps per block (1 ms each: the swing and the flight)")
+    args = ap.parse_args(argv)
+
+    import dartpy
+    import pinocchio
+
+    from motorik.robots import load_robot
+    from motorik.runtime.control.scene_binding import build_world, robot_scene
+
+    robot = load_robot("panda")
+    skill = _scene_skill(SCENE)
+    objects, _ = robot_scene(skill.scene)
+    model = robot.tool_model(objects)  # the controller knows the bat
+    start = _swing(0.0)[0]
+
+    def fresh(kind):
+        sim = robot.simulation(1e-3) if kind == "empty" else build_world(robot, skill, 1e-3)
+        sim.set_state(start)
+        return sim
+
+    def block(sim, read: bool) -> list[int]:
+        sim.set_state(start)
+        if sim.objects:
+            sim.reset_scene()
+        out = []
+        kp, kd = 400.0, 40.0
+        for k in range(args.steps):
+            q, qd = sim.state()
+            qr, qdr, qddr = _swing(k * 1e-3)
+            model.compute(q, qd)
+            u = model.M @ (qddr + kd * (qdr - qd) + kp * (qr - q)) + model.h
+            t0 = time.perf_counter_ns()
+            sim.step(u)
+            if read:
+                sim.object_states()
+                sim.contacts.wrench_on(("ball",), sim.object_position("ball"))
+            out.append(time.perf_counter_ns() - t0)
+        return out
+
+    worlds = {"empty": (fresh("empty"), False), "tball": (fresh("tball"), False), "tball+read": (fresh("tball"), True)}
+    samples = {k: [] for k in worlds}
+    contacts = []
+    landing = None
+    for rep in range(args.reps):
+        for name, (sim, read) in worlds.items():
+            samples[name] += block(sim, read)
+            if name == "tball":
+                contacts.append(sim.contacts.count)
+                landing = sim.object_position("ball")
+    print(f"bench/contact.py: dartpy {dartpy.__version__}, pinocchio {pinocchio.__version__}, "
+          f"{args.reps} x {args.steps} steps per world, dt = 1 ms, OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
+    floor = float(np.median(samples["empty"]))
+    print(f"{'world':<12} {'median us':>10} {'p10 us':>8} {'p90 us':>8} {'p99 us':>8} {'x empty':>8}")
+    for name, s in samples.items():
+        a = np.array(s) / 1e3
+        print(f"{name:<12} {np.median(a):10.1f} {np.percentile(a, 10):8.1f} {np.percentile(a, 90):8.1f} "
+              f"{np.percentile(a, 99):8.1f} {np.median(a) / (floor / 1e3):8.2f}")
+    ratio = float(np.median(samples["tball"])) / floor
+    print(f"contact adds {ratio:.2f}x to the DART step of the empty world (target <= 2x): {'MET' if ratio <= 2 else 'NOT MET'}")
+    print(f"after each swing: ball at {np.round(landing, 3).tolist()} m, {contacts[-1]} contact points in the last step")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
