@@ -60,6 +60,8 @@ KINDS: dict[str, tuple[Callable[[Y], bool], str]] = {
                "a list of 3 numbers"),
     "color": (lambda n: isinstance(n.v, list) and len(n.v) in (3, 4) and all(_is_num(i.v) for i in n.v),
               "a list of 3 or 4 numbers (r, g, b[, a] in [0, 1])"),
+    "per_joint": (lambda n: _is_num(n.v) or _vec(n) or (isinstance(n.v, dict) and len(n.v) > 0 and all(_is_num(i.v) for i in n.v.values())),
+                  "a number, a list with one number per joint, or {joint_name: number}"),
 }
 
 # section -> {key: (kind, required, one-line doc)}
@@ -74,6 +76,17 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "automaton": ("map", False, "the graph as a hybrid automaton (exactly one of automaton / petri)"),
         "petri": ("map", False, "the graph as a Petri net"),
         "scene": ("map_or_file", False, "the world: {objects, sensors}, or a scene file holding that mapping"),
+        "limits": ("map", False, "joint limits tighter than the robot's URDF: position {lower, upper}, velocity, torque, braking"),
+    },
+    "limits": {
+        "position": ("map", False, "{lower, upper} [rad or m] per joint"),
+        "velocity": ("per_joint", False, "|qd| bound [rad/s or m/s] per joint"),
+        "torque": ("per_joint", False, "|u| bound [N m or N] per joint"),
+        "braking": ("per_joint", False, "deceleration [rad/s² or m/s²] the position limits assume for stopping"),
+    },
+    "position_limits": {
+        "lower": ("per_joint", False, "lower position bound per joint"),
+        "upper": ("per_joint", False, "upper position bound per joint"),
     },
     "scene": {
         "objects": ("map", False, "name -> object (ground, table, box, ball, tee, a tool attached to a link)"),

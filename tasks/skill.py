@@ -26,11 +26,13 @@ class Skill:
         The world the skill acts in (``scene:``), or None for empty space.
     warnings : list of Problem
         Non-fatal findings of `check` at load time.
+    limits : LimitsSpec or None
+        The skill's ``limits:`` block (joint limits tighter than the robot's), unmerged.
     """
 
     def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
                  primitives: dict[str, PrimitiveSpec], graph: Any, env: Env, constants: dict[str, Any],
-                 warnings: list[Problem], file: str, scene: Any = None):
+                 warnings: list[Problem], file: str, limits=None, scene: Any = None):
         self.name, self.robot, self.source, self.path = name, robot, source, path
         self.description = description
         self.primitives = primitives
@@ -39,6 +41,7 @@ class Skill:
         self.warnings = warnings
         self.file = file
         self.scene = scene
+        self.limits = limits
         self._env = env
         self._params = env.params  # shared with every compiled expression
 
