@@ -220,6 +220,7 @@ class BuiltObject:
     q0: np.ndarray | None = None  # initial free-joint positions (6,) of a free object
     fast: bool = False  # a primitive free object: pose straight from its joint positions
     fixed_pose: tuple | None = None  # (position, rotation) of a fixed object, read once
+    quarantined: bool = False  # taken out after a contact explosion (Simulation.quarantine)
 
 
 class SceneBuilder:

@@ -211,11 +211,33 @@ class Simulation:
 
     def objects_finite(self) -> bool:
         """Every free object's positions and velocities are finite (no contact explosion)."""
+        return not self.non_finite_objects()
+
+    def non_finite_objects(self) -> list[str]:
+        """Names of the free objects whose state is not finite (a contact explosion)."""
+        out = []
         for b in self._free if self.objects else ():
             s = b.skeleton
             if not (math.isfinite(float(np.sum(s.getPositions()))) and math.isfinite(float(np.sum(s.getVelocities())))):
-                return False
-        return True
+                out.append(b.spec.name)
+        return out
+
+    def quarantine(self, name: str) -> None:
+        """Take an exploded object out of the simulation: back at its declared pose, immobile,
+        colliding with nothing, so that its NaNs cannot reach the robot (`reset_scene` undoes it)."""
+        b = self._object(name)
+        if not b.spec.free:
+            raise RobotError(f"quarantine('{name}'): only free objects move and can explode")
+        s = b.skeleton
+        s.setPositions(b.q0)
+        s.setVelocities(np.zeros(s.getNumDofs()))
+        s.setMobile(False)
+        for body in b.bodies:
+            for i in range(body.getNumShapeNodes()):
+                node = body.getShapeNode(i)
+                if node.hasCollisionAspect():
+                    node.getCollisionAspect().setCollidable(False)
+        b.quarantined = True
 
     def set_object_pose(self, name: str, position, rpy=(0.0, 0.0, 0.0), velocity=None) -> None:
         """Put a free object at ``position`` (3,) [m] with orientation ``rpy`` [rad], moving with
@@ -242,6 +264,14 @@ class Simulation:
         for b in self._free if self.objects else ():
             b.skeleton.setPositions(b.q0)
             b.skeleton.setVelocities(np.zeros(b.skeleton.getNumDofs()))
+            if getattr(b, "quarantined", False):
+                b.skeleton.setMobile(True)
+                for body in b.bodies:
+                    for i in range(body.getNumShapeNodes()):
+                        node = body.getShapeNode(i)
+                        if node.hasCollisionAspect():
+                            node.getCollisionAspect().setCollidable(True)
+                b.quarantined = False
         for s in self.sensors.values():
             s.reset()
         if self.contacts is not None:

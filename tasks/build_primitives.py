@@ -19,6 +19,7 @@ from .build_context import BuildContext
 from .criteria import criteria_text
 from .errors import Loc, SkillError, did_you_mean
 from .expr import compile_expr, expr_loc
+from .force_spec import parse_force
 from .graph_base import Criterion
 from .merge import resolve_bases
 from .schema import check_map
@@ -170,6 +171,7 @@ class PrimitiveBuilder:
                 gains = Gains(as_gain(kp, dims), as_gain(kd, dims))
         priority = v["priority"].v if "priority" in v else 0
         weight = float(v["weight"].v) if "weight" in v else 1.0
+        force = parse_force(v["force"], space, self.env, P, what) if "force" in v else None
         # the DMP
         dmp, kind, goal_set = None, None, False
         if space is not None:
@@ -177,7 +179,7 @@ class PrimitiveBuilder:
         if len(P.errors) > n_err or dmp is None:
             return None
         self.kinds[name] = kind
-        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set)
+        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set, force=force)
 
     def _vector(self, node: Y, n: int, what: str) -> np.ndarray | None:
         if isinstance(node.v, str):

@@ -72,6 +72,8 @@ class PrimitiveSpec:
     goal_set : bool
         Whether the skill gives its DMP a goal (inline ``goal:``, a file or library entry,
         or a reset of ``g``); `check` warns about a discrete primitive whose goal nothing sets.
+    force : ForceSpec or None
+        The primitive presses on the world through a force law (``force:``, tasks/force_spec.py).
     """
 
     name: str
@@ -84,6 +86,7 @@ class PrimitiveSpec:
     loc: Loc = field(default_factory=Loc)
     done_when: str = ""
     goal_set: bool = True
+    force: Any = None
 
     @property
     def dims(self) -> int:

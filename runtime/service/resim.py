@@ -18,7 +18,7 @@ from ..io.keys import Keys
 from ..io.mcap_log import read_messages
 from ..io.metadata import read_metadata
 from ..loop.config import RuntimeConfig
-from ..loop.tick import Runtime
+from ..learning.world_runtime import make_runtime
 
 
 @dataclass
@@ -74,7 +74,7 @@ def resimulate(path) -> ResimReport:
     if not logged:
         raise WireError(f"{path}: no records on {topic}")
     records = []
-    rt = Runtime(skill, robot, config=logged_config(cfg), q0=np.asarray(meta["q0"], dtype=float),
+    rt = make_runtime(skill, robot, config=logged_config(cfg), q0=np.asarray(meta["q0"], dtype=float),
                  on_record=records.append)
     # the logged records may be decimated (--state-every); match them by time
     by_t = {round(r["t"], 9): r for r in logged}

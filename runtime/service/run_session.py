@@ -14,7 +14,7 @@ import numpy as np
 
 from ..io.sinks import RecordSink
 from ..loop.config import RuntimeConfig
-from ..loop.tick import Runtime
+from ..learning.world_runtime import make_runtime
 
 
 @dataclass
@@ -190,7 +190,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             events.append((t, kind, message))
             sink.event(t, kind, message)
 
-        rt = Runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
+        # a skill with a scene gets its world (objects, contact, sensors, pressing primitives)
+        rt = make_runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
         stop = {"flag": False}
 
         def request_stop(*_):
