@@ -16,7 +16,8 @@ attached object, in the link's frame. A primitive shape is centred on its frame;
 cylinder or capsule runs along the frame's z axis. A ``plane`` is the half space below its
 frame's x-y plane (built as a 40 m x 40 m x 0.2 m slab whose top face lies in that plane).
 Inertias assume uniform density (DART's ``computeInertia`` of the shape, or of the bounding
-box for a mesh). Friction is Coulomb's coefficient [-]; DART combines two touching shapes'
+box for a mesh). A capsule collides as a cylinder with two end spheres (DART 6.20's FCL
+detector has no capsule). Friction is Coulomb's coefficient [-]; DART combines two touching shapes'
 coefficients by their minimum, restitution by their product.
 """
 from __future__ import annotations
@@ -285,7 +286,15 @@ class SceneBuilder:
         if obj.fixed:
             mass, inertia = 1.0, np.eye(3)  # immobile: any valid inertia
         body.setInertia(dart.dynamics.Inertia(mass, [0.0, 0.0, 0.0], inertia))
-        self._shape_node(body, shape, obj, obj.name)
+        if obj.shape == "capsule":
+            # FCL (DART 6.20) cannot collide a CapsuleShape: a cylinder and two end spheres
+            r, length = obj.size
+            self._shape_node(body, dart.dynamics.CylinderShape(r, length), obj, obj.name)
+            for i, z in enumerate((length / 2, -length / 2)):
+                node = self._shape_node(body, dart.dynamics.SphereShape(r), obj, f"{obj.name}/end{i}")
+                node.setRelativeTranslation([0.0, 0.0, z])
+        else:
+            self._shape_node(body, shape, obj, obj.name)
         built = BuiltObject(obj, body, skel, [body])
         if obj.free:
             self.world.addSkeleton(skel)

@@ -285,6 +285,7 @@ class Simulation:
         group = self.world.getConstraintSolver().getCollisionGroup()
         option = dart.collision.CollisionOption()
         option.maxNumContacts = 1000
+        option.collisionFilter = dart.collision.BodyNodeCollisionFilter()  # as the constraint solver: no self pairs
         result = dart.collision.CollisionResult()
         group.collide(option, result)
         owner = self.contacts.owner
@@ -293,6 +294,8 @@ class Simulation:
             c = result.getContact(i)
             a = owner.get(c.collisionObject1.getShapeFrame().getName(), "")
             b = owner.get(c.collisionObject2.getShapeFrame().getName(), "")
+            if a == b:  # shapes of one object (a capsule's parts)
+                continue
             key = (a, b) if a < b else (b, a)
             deepest[key] = max(deepest.get(key, 0.0), float(c.penetrationDepth))
         return sorted((a, b, d) for (a, b), d in deepest.items() if d > tolerance)

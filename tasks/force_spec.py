@@ -6,7 +6,7 @@
       frame: panda_hand
       rhythmic: {period: 2.0, weights: ...}    # the motion in the surface's plane
       force:
-        law: hybrid          # hybrid (4.37-4.40) or impedance (4.32-4.33)
+        law: hybrid          # hybrid (4.37-4.40), impedance (4.32-4.33) or push
         sensor: hand         # the scene's force/torque sensor that closes the loop
         normal: [0, 0, 1]    # the surface normal, world axes, pointing away from the surface
         target: 10           # [N] the force the robot presses with, along -normal (or a learnable's name)
@@ -19,6 +19,8 @@ surface point where the primitive started. ``impedance``: the frame behaves like
 the surface so that the steady contact force is ``target``, and the measured force as
 ``F_C`` (``mass`` must exceed the arm's apparent mass along the normal for that loop to be
 stable; default 10 kg).
+``push``: the DMP drives the frame in all directions (a stroke that pushes an object) and
+pressing with ``target`` along ``-normal`` is superimposed on it (runtime/control/force_binding.py).
 Only frame-position primitives can press.
 """
 from __future__ import annotations
@@ -32,7 +34,7 @@ from .yamlsrc import Y
 
 __all__ = ["ForceSpec", "LAWS", "parse_force"]
 
-LAWS = ("hybrid", "impedance")
+LAWS = ("hybrid", "impedance", "push")
 
 
 @dataclass(frozen=True)

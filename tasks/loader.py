@@ -16,8 +16,9 @@ from .build_context import BuildContext
 from .build_graph import GraphBuilder
 from .build_primitives import PrimitiveBuilder
 from .declarations import declare_constants, declare_learnables
-from .errors import Loc, Problems, SkillError
+from .errors import Loc, Problems, SkillError, did_you_mean
 from .expr import Env
+from .learning_spec import parse_learning
 from .limits import parse_limits
 from .scene import build_scene
 from .schema import check_map
@@ -98,9 +99,15 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     scene = build_scene(top.get("scene"), P, base_dir)
     if "scene" in top:
         env.scene = scene.names if scene is not None else {}  # a broken scene: its names are unknown, not absent
+    learning = parse_learning(top.get("learning"), env, P)
     ctx = BuildContext(env, P, file, base_dir)
     pb = PrimitiveBuilder(ctx)
     prims = pb.primitives(top.get("primitives"))
+    if learning is not None and prims is not None:  # the primitives whose weights are learned exist
+        wnode = top["learning"].v.get("weights")
+        for w in learning.weights:
+            if w not in prims:
+                P.error(f"learning: 'weights' names no primitive '{w}'{did_you_mean(w, prims)}", wnode.loc)
     criteria = pb.criteria(prims)
     graph = None
     if len(graphs) == 1 and prims is not None:
@@ -117,7 +124,7 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     skill = Skill(name=top["skill"].v, robot=top["robot"].v, source=source, path=path,
                   description=top["description"].v if "description" in top else "",
                   primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file,
-                  limits=limits, scene=scene)
+                  limits=limits, scene=scene, learning=learning)
     P.items.extend(analyse(skill))
     skill.warnings = [p for p in P.items if p.severity == "warning"]
     return skill if not P.errors else None

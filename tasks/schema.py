@@ -76,6 +76,7 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "automaton": ("map", False, "the graph as a hybrid automaton (exactly one of automaton / petri)"),
         "petri": ("map", False, "the graph as a Petri net"),
         "scene": ("map_or_file", False, "the world: {objects, sensors}, or a scene file holding that mapping"),
+        "learning": ("map", False, "how `motorik learn` refines the skill in its world: {reward, weights, start, ...}"),
         "limits": ("map", False, "joint limits tighter than the robot's URDF: position {lower, upper}, velocity, torque, braking"),
     },
     "limits": {
@@ -87,6 +88,13 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
     "position_limits": {
         "lower": ("per_joint", False, "lower position bound per joint"),
         "upper": ("per_joint", False, "upper position bound per joint"),
+    },
+    "learning": {
+        "reward": ("map", True, "what an episode scores: {kind: ball_distance|tumble, ...} (tasks/learning_spec.py)"),
+        "weights": ("names", False, "also learn these primitives' DMP weights"),
+        "weight_span": ("pos", False, "each weight explores within +- this of its value in the file (default 0.5)"),
+        "start": ("vec_or_name", False, "episodes start at rest in this posture (a constant's name or a list)"),
+        "max_duration": ("pos", False, "simulated time limit of an episode [s] (default 5)"),
     },
     "scene": {
         "objects": ("map", False, "name -> object (ground, table, box, ball, tee, a tool attached to a link)"),
@@ -141,7 +149,7 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "force": ("map", False, "press on the world: {law, sensor, normal, target, ...} (tasks/force_spec.py)"),
     },
     "force": {
-        "law": ("str", False, "hybrid (4.37-4.40, default) or impedance (4.32-4.33)"),
+        "law": ("str", False, "hybrid (4.37-4.40, default), impedance (4.32-4.33) or push (a stroke with a force on it)"),
         "sensor": ("str", True, "the scene's force/torque sensor whose measurement closes the loop"),
         "normal": ("any", False, "surface normal [x, y, z], world axes, away from the surface (default [0, 0, 1])"),
         "target": ("any", True, "force [N] pressed along -normal, or the name of a learnable"),

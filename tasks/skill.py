@@ -24,6 +24,8 @@ class Skill:
     constants : dict str -> float | (n,) array
     scene : SceneSpec or None
         The world the skill acts in (``scene:``), or None for empty space.
+    learning : LearningSpec or None
+        How `motorik learn` refines it in its world (``learning:``: reward, weights, start).
     warnings : list of Problem
         Non-fatal findings of `check` at load time.
     limits : LimitsSpec or None
@@ -32,7 +34,7 @@ class Skill:
 
     def __init__(self, *, name: str, robot: str, source: str, path: str | None, description: str,
                  primitives: dict[str, PrimitiveSpec], graph: Any, env: Env, constants: dict[str, Any],
-                 warnings: list[Problem], file: str, limits=None, scene: Any = None):
+                 warnings: list[Problem], file: str, limits=None, scene: Any = None, learning: Any = None):
         self.name, self.robot, self.source, self.path = name, robot, source, path
         self.description = description
         self.primitives = primitives
@@ -41,6 +43,7 @@ class Skill:
         self.warnings = warnings
         self.file = file
         self.scene = scene
+        self.learning = learning
         self.limits = limits
         self._env = env
         self._params = env.params  # shared with every compiled expression

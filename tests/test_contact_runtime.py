@@ -151,3 +151,32 @@ def test_a_force_block_needs_a_scene():
     text = press_skill().replace(SCENE, "").replace("contact('hand', 'table')", "t > 1")
     with pytest.raises(SkillError, match="needs a world with a force sensor"):
         loads_skill(text, "<press>")
+
+
+def test_a_run_logs_the_world_for_a_3d_panel(tmp_path):
+    """motorik run of a skill with a scene: the MCAP log has the objects' frames on tf (the
+    ball where it rests) and a foxglove.SceneUpdate with one entity per object."""
+    import json
+
+    from motorik.runtime.io.mcap_log import read_messages
+    from motorik.runtime.service.run_session import run_skill_file
+
+    path = tmp_path / "press.yaml"
+    path.write_text(press_skill())
+    log = tmp_path / "run.mcap"
+    summary = run_skill_file(str(path), fast=True, duration=0.3, log_path=str(log), plot_path=None, bus=False,
+                             progress=False)
+    assert not summary.fault
+    frames, scenes = {}, []
+    for m in read_messages(str(log)):
+        if m.topic.endswith("/tf"):
+            for tr in json.loads(m.data)["transforms"]:
+                frames[tr["child_frame_id"]] = tr["translation"]
+        elif m.topic.endswith("/scene"):
+            scenes.append(json.loads(m.data))
+    assert {"table", "sponge", "ball", "panda_hand"} <= set(frames)
+    np.testing.assert_allclose([frames["ball"][k] for k in "xyz"], [0.75, 0.3, 0.48], atol=1e-3)
+    entities = {e["id"]: e for e in scenes[0]["entities"]}
+    assert set(entities) == {"table", "sponge", "ball"}
+    assert entities["ball"]["spheres"][0]["size"]["x"] == pytest.approx(0.06)
+    assert entities["table"]["cubes"][0]["size"] == {"x": 0.7, "y": 0.9, "z": 0.05}

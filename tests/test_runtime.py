@@ -205,7 +205,9 @@ def test_shipped_skills_run_to_completion(panda):
         skill = load_skill(path)
         if skill.robot != "panda":
             continue
-        rt = Runtime(skill, panda)
+        from motorik.runtime.learning.world_runtime import make_runtime
+
+        rt = make_runtime(skill, panda)  # a skill with a scene runs in its world
         n = rt.run(20.0)
         r = rt.tick()
         assert not r.fault, f"{path}: {r.fault}"

@@ -225,3 +225,35 @@ def test_motorik_check_with_robot_builds_the_world(tmp_path, capsys):
     assert main(["check", "--robot", str(path)]) == 1
     out = capsys.readouterr().out
     assert f"{path}:7:5: error: scene objects 'ball' and 'table' interpenetrate by 20.0 mm" in out
+
+
+LEARN_OK = """learning:
+  reward: {kind: ball_distance, object: ball, direction: [0, 1], contacts: [[sponge, table]], contact_penalty: 1}
+  weights: [reach]
+  start: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+"""
+
+
+def test_the_learning_block_parses_into_plain_data(tmp_path):
+    skill = load(skill_text() + LEARN_OK, tmp_path)
+    spec = skill.learning
+    assert spec.reward == {"kind": "ball_distance", "object": "ball", "direction": (0.0, 1.0),
+                           "contacts": (("sponge", "table"),), "contact_penalty": 1.0}
+    assert spec.weights == ("reach",) and spec.start[3] == -2.356 and spec.max_duration == 5.0
+
+
+@pytest.mark.parametrize("change,marker,message", [
+    (("kind: ball_distance", "kind: ball_distanse"), "ball_distanse", "unknown kind 'ball_distanse' (did you mean 'ball_distance'?)"),
+    (("object: ball", "object: bal"), "bal,", "'object' must be a scene object"),
+    (("direction: [0, 1]", "directon: [0, 1]"), "directon", "takes no 'directon' (did you mean 'direction'?)"),
+    (("[[sponge, table]]", "[[sponge, tabel]]"), "[sponge, tabel]", "names 'tabel', which the scene lacks"),
+    (("weights: [reach]", "weights: [reech]"), "[reech]", "'weights' names no primitive 'reech' (did you mean 'reach'?)"),
+    (("start: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]", "start: rest"), "rest\n", "'start' names no vector constant 'rest'"),
+])
+def test_a_broken_learning_block_is_located(tmp_path, change, marker, message):
+    text = skill_text() + LEARN_OK.replace(*change)
+    line, col = where(text, marker)
+    exc, path = error_at(text, tmp_path)
+    assert message in str(exc), str(exc)
+    assert any(p.loc == Loc(path, line, col) and message in p.message for p in exc.problems), \
+        [str(p) for p in exc.problems]

@@ -19,7 +19,7 @@ def test_shipped_skills_load_and_check_clean(path):
     assert sk.robot == "panda" and sk.path == path
     assert [p for p in check(path) if p.severity == "error"] == []
     assert sk.warnings == []
-    assert sk.frames_used == {"panda_hand"}
+    assert sk.frames_used <= {"panda_hand"}  # the T-ball swing is joint space only
     assert sk.joints_used <= set(range(7))
     sk.validate_against(7, ["panda_link0", "panda_hand"])
 

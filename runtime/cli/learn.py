@@ -9,6 +9,10 @@ a `LearningSession` runs ``ask``/``evaluate``/``tell`` for ``--iterations`` upda
 
 Written under ``--out DIR``: ``learning_curve.csv`` and ``learning_curve.png`` (return per
 update: of the noise-free mean unless ``--no-eval``, else the mean over the rollouts),
+A skill with a ``learning:`` block is learned in its world instead (runtime/cli/learn_world.py:
+its own reward, DMP weights and start posture). ``--ray local|ADDRESS`` runs the episodes on
+Ray (``motorik[distributed]``).
+
 ``session.pkl`` (a second call with the same DIR resumes), ``<skill>.learned.yaml`` (the
 source with the learnable ``init:`` values replaced by the learned ones, validated by
 loading it), ``<skill>.learned_weights.npz`` when weights were learned, and ``result.json``
@@ -52,6 +56,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-duration", type=float, default=20.0, help="episode time limit [s] (default 20)")
     p.add_argument("--dt", type=float, default=1e-3, help="tick period [s]")
     p.add_argument("--no-eval", action="store_true", help="do not run the noise-free mean after each update")
+    p.add_argument("--ray", default=None, metavar="ADDRESS",
+                   help="run the episodes on Ray: 'local' (a private instance on 127.0.0.1) or a cluster address "
+                        "(pip install 'motorik[distributed]'); the same per-rollout seeds give the same results")
     for name, default, unit in (("w-time", 1.0, "1/s"), ("w-via", 1000.0, "1/m² or 1/rad²"),
                                 ("w-error", 100.0, "1/(m² s)"), ("w-acc", 1e-3, "s³/rad²"), ("w-torque", 0.0, "1/(N² m² s)"),
                                 ("fault-penalty", 100.0, ""), ("unfinished-penalty", 50.0, "")):
@@ -84,6 +91,14 @@ def _fmt(names, values) -> str:
 
 
 def run(args) -> int:
+    from .learn_world import has_learning, run_world
+
+    if has_learning(args.skill):  # the skill says what to learn and how to score it, in its world
+        return run_world(args, _algorithm)
+    return _run_skill(args)
+
+
+def _run_skill(args) -> int:
     from motorik.learners import BoundedSearch, LearningSession
     from motorik.runtime.learning.skill_episodes import SkillEpisodes, SkillReward
     from motorik.tasks import learned_skill_source, loads_skill
@@ -102,6 +117,11 @@ def run(args) -> int:
     with SkillEpisodes(args.skill, primitives=args.weights, reward=reward, max_duration=args.max_duration,
                        dt=args.dt, workers=args.workers, seed=args.seed) as episodes:
         ro = episodes.rollout
+        if args.ray:  # the same episodes, run as Ray tasks (same per-rollout seeds as serial and the pool)
+            from motorik.learners.ray_episodes import RayEpisodes
+
+            episodes.close()
+            episodes._inner = RayEpisodes(ro, returns_only=True, seed=args.seed, address=args.ray)
         names, low, high, theta0 = ro.names, ro.low, ro.high, ro.theta0
         span = high - low
         scale = np.where(np.isfinite(span), span, np.maximum(np.abs(theta0), 1.0))

@@ -42,7 +42,14 @@ Both laws also hold the frame's orientation where the primitive started (three m
 the orientation law of `FrameAttractor` with ``ORIENTATION_KP``/``KD``): a sponge dragged with
 friction would otherwise tilt onto an edge and chatter.
 
-The primitive's ``error`` is the tracking error in the plane [m].
+``push`` — the DMP drives the frame in all three directions (it pushes an object along a
+stroke, as in box tumbling) and the force is superimposed on that motion: ``−(J M⁻¹ Jᵀ n) F``
+added to the attractor's rows, the acceleration that pressing with ``F`` along ``−n`` would
+cause in free space; so where the object resists, the hand presses on it with ``F`` more
+than the attractor alone would. The measured force corrects ``F`` (integral, as for
+``hybrid``) only while there is contact (``F_meas > 0.1 F_d``).
+
+The primitive's ``error`` is the tracking error in the plane [m] (all three directions for ``push``).
 """
 from __future__ import annotations
 
@@ -111,7 +118,7 @@ class ForcePrimitive:
         self._integral = 0.0
         self._x_s = np.zeros(3)
         kp, kd = spec.gains.kp, spec.gains.kd
-        if self.law == "hybrid":
+        if self.law in ("hybrid", "push"):
             self.constraint = FrameAttractor(self.frame, kp, kd, mode="position")
             self.contact = HybridForce(self.frame, [self.n], [self.target], np.zeros(3), kp=f.kp, kd=f.kd)
         else:
@@ -134,7 +141,7 @@ class ForcePrimitive:
         self.dmp.reset(y0=x, yd0=xd)
         self._x_s = np.array(x)
         self.orient.set_target(None, np.array(model.rotation(self.frame)), self._zero3, self._zero3, check=False)
-        if self.law == "hybrid":
+        if self.law in ("hybrid", "push"):
             self.contact.x_s = self._x_s
         else:
             J = model.jacobian(self.frame)[:3]
@@ -161,6 +168,9 @@ class ForcePrimitive:
             self._hybrid(dt, model, q, qd, y, yd, ydd)
             W = self.sensor.wrench.copy()
             W[:3] -= n * self.force_meas  # friction and moments: what the model lacks (4.31)
+        elif self.law == "push":
+            self._push(dt, model, q, qd, y, yd, ydd)
+            W = None
         else:
             self._impedance(model, q, qd, y, yd, ydd, F_sensor)
             W = None  # the impedance law takes the measured force itself (F_C)
@@ -190,6 +200,21 @@ class ForcePrimitive:
         w = np.linalg.solve(model.M, J.T @ self.n)  # M⁻¹ Jᵀ n
         rows[2] = A_phi[0]
         b[2] = b_phi[0] - (self.n @ J @ w) * F  # the force as free-space acceleration: −(nᵀ Λ⁻¹ n) F
+
+    def _push(self, dt, model, q, qd, y, yd, ydd):
+        F_d = self.target
+        if self.force_meas > 0.1 * F_d:  # in contact: correct the force on what is measured
+            self._integral = min(max(self._integral + self.gain * (F_d - self.force_meas) * dt, -F_d), F_d)
+        F = self.force_cmd = F_d + self._integral
+        att = self.constraint
+        att.set_target(y, None, yd, ydd, check=False)
+        A_att, b_att = att.compute(model, q, qd)
+        e = att.error
+        self.error = math.sqrt(e @ e)
+        J = model.jacobian(self.frame)[:3]
+        w = np.linalg.solve(model.M, J.T @ self.n)
+        self._rows[:3] = A_att
+        self._b[:3] = b_att - (J @ w) * F  # pressing with F along −n, superimposed on the stroke
 
     def _impedance(self, model, q, qd, y, yd, ydd, F_sensor):
         n, T = self.n, self.T

@@ -36,7 +36,7 @@ from .errors import WireError
 
 __all__ = [
     "WireError",
-    "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO",
+    "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO", "SCENE_UPDATE",
     "SCHEMAS", "encoding_of", "schema_name_of_encoding", "schema_bytes",
     "StateEncoder", "encode_event", "encode_frame_transforms", "encode_log",
     "encode_json", "decode_json",
@@ -48,6 +48,7 @@ STATE = "motorik.State"
 EVENT = "motorik.Event"
 FRAME_TRANSFORMS = "foxglove.FrameTransforms"
 LOG = "foxglove.Log"
+SCENE_UPDATE = "foxglove.SceneUpdate"
 REPLY = "motorik.Reply"
 ERROR = "motorik.Error"
 INFO = "motorik.Info"
@@ -198,6 +199,42 @@ _INFO_SCHEMA: dict[str, Any] = {
     "required": ["robot", "keys", "schemas"],
 }
 
+_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
+_POSE = {"title": "foxglove.Pose", "type": "object", "properties": {
+    "position": {"title": "foxglove.Vector3", **_VEC3},
+    "orientation": {"title": "foxglove.Quaternion", "type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}}}
+_COLOR = {"title": "foxglove.Color", "type": "object", "properties": {k: {"type": "number"} for k in "rgba"}}
+_PRIMITIVE = {"type": "object", "properties": {"pose": _POSE, "size": {"title": "foxglove.Vector3", **_VEC3},
+                                               "color": _COLOR}}
+
+# Foxglove's foxglove.SceneUpdate, the fields motorik writes (entities of cubes, spheres, cylinders
+# attached to the object frames of the tf channel): what a 3D panel draws the scene from.
+_SCENE_UPDATE_SCHEMA: dict[str, Any] = {
+    "title": SCENE_UPDATE,
+    "description": "An update to the entities displayed in a 3D scene",
+    "type": "object",
+    "properties": {
+        "deletions": {"type": "array", "items": {"type": "object"}},
+        "entities": {
+            "type": "array",
+            "items": {
+                "title": "foxglove.SceneEntity",
+                "type": "object",
+                "properties": {
+                    "timestamp": _TIME,
+                    "frame_id": {"type": "string"},
+                    "id": {"type": "string"},
+                    "lifetime": _TIME,
+                    "frame_locked": {"type": "boolean"},
+                    "cubes": {"type": "array", "items": {"title": "foxglove.CubePrimitive", **_PRIMITIVE}},
+                    "spheres": {"type": "array", "items": {"title": "foxglove.SpherePrimitive", **_PRIMITIVE}},
+                    "cylinders": {"type": "array", "items": {"title": "foxglove.CylinderPrimitive", **_PRIMITIVE}},
+                },
+            },
+        },
+    },
+}
+
 SCHEMAS: dict[str, dict[str, Any]] = {
     STATE: _STATE_SCHEMA,
     EVENT: _EVENT_SCHEMA,
@@ -206,6 +243,7 @@ SCHEMAS: dict[str, dict[str, Any]] = {
     REPLY: _REPLY_SCHEMA,
     ERROR: _ERROR_SCHEMA,
     INFO: _INFO_SCHEMA,
+    SCENE_UPDATE: _SCENE_UPDATE_SCHEMA,
 }
 
 

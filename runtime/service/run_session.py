@@ -181,10 +181,19 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         sink = RecordSink(robot.model, bus=the_bus, logger=logger, state_every=state_every, live=live)
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
+        # the world's objects: their frames on tf and their shapes as a scene update (runtime/io/scene_view.py)
+        scene = None
+        if getattr(skill, "scene", None) is not None:
+            from ..control.scene_binding import robot_scene
+            from ..io.scene_view import SceneSink
+
+            scene = SceneSink(robot_scene(skill.scene)[0], robot.name, bus=the_bus, logger=logger, live=live)
 
         def on_record(r):
             sink(r)
             trace(r)
+            if scene is not None:
+                scene(r)
 
         def on_event(t, kind, message):
             events.append((t, kind, message))

@@ -1,0 +1,113 @@
+"""The world on the wire: object poses on ``tf``, the objects' shapes as ``foxglove.SceneUpdate``.
+
+`SceneSink` is an ``on_record`` companion of `RecordSink` for runs whose records carry the
+world (``record.objects``, (k, 13): position, quaternion x y z w, velocities; see
+runtime/learning/world_runtime.py). Every ``tf_every`` records it publishes and logs the
+objects' frames (``world`` -> object name) on the ``tf`` channel, next to the robot's links;
+the first record and then every ``scene_every`` seconds of log time it logs a
+``foxglove.SceneUpdate`` on ``motorik/<robot>/scene`` (MCAP and live view): one entity per
+object, attached to its frame, as a cube, sphere or cylinder of its size and colour (a
+plane as a 4 m x 4 m slab, a capsule as its cylinder and end spheres, a file object as its
+bounding box is not known here and is drawn as a small marker cube). A 3D panel then shows
+the ball fly and the box tip.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .keys import LogClock
+from .schemas import SCENE_UPDATE, encode_frame_transforms, encode_json
+
+__all__ = ["SceneSink", "scene_entities"]
+
+
+def _stamp(t_ns: int) -> dict:
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def _pose(z: float = 0.0) -> dict:
+    return {"position": {"x": 0.0, "y": 0.0, "z": z}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+
+def scene_entities(objects, t_ns: int) -> list[dict]:
+    """One ``foxglove.SceneEntity`` (dict) per object spec (fields as ``motorik.robots.SceneObject``)."""
+    out = []
+    for o in objects:
+        r, g, b, a = (tuple(o.color) + (1.0,))[:4] if len(o.color) == 3 else tuple(o.color)
+        color = {"r": r, "g": g, "b": b, "a": a}
+        e = {"timestamp": _stamp(t_ns), "frame_id": o.name, "id": o.name, "lifetime": {"sec": 0, "nsec": 0},
+             "frame_locked": True, "cubes": [], "spheres": [], "cylinders": []}
+        s = tuple(o.size)
+        if o.shape == "box":
+            e["cubes"].append({"pose": _pose(), "size": dict(zip("xyz", s)), "color": color})
+        elif o.shape == "sphere":
+            e["spheres"].append({"pose": _pose(), "size": dict(zip("xyz", (2 * s[0],) * 3)), "color": color})
+        elif o.shape in ("cylinder", "capsule"):
+            e["cylinders"].append({"pose": _pose(), "size": {"x": 2 * s[0], "y": 2 * s[0], "z": s[1]}, "color": color})
+            if o.shape == "capsule":
+                for z in (s[1] / 2, -s[1] / 2):
+                    e["spheres"].append({"pose": _pose(z), "size": dict(zip("xyz", (2 * s[0],) * 3)), "color": color})
+        elif o.shape == "plane":
+            e["cubes"].append({"pose": _pose(-0.005), "size": {"x": 4.0, "y": 4.0, "z": 0.01}, "color": color})
+        else:
+            e["cubes"].append({"pose": _pose(), "size": {"x": 0.05, "y": 0.05, "z": 0.05}, "color": color})
+        out.append(e)
+    return out
+
+
+class SceneSink:
+    """Publishes and logs the world of `WorldTickRecord` s (see the module docstring).
+
+    Parameters
+    ----------
+    objects : sequence of SceneObject-like
+        The scene's objects in the simulation's order (rows of ``record.objects``).
+    robot : str
+    bus, logger, live : optional
+        As for `RecordSink` (the bus gets the object frames on ``tf``; the scene update goes
+        to the log and the live view).
+    tf_every : int
+        Object frames every n-th record.
+    scene_every : float
+        Re-send the scene update this often [s of log time] (late-joining viewers).
+    """
+
+    def __init__(self, objects, robot: str, *, bus=None, logger=None, live=None, tf_every: int = 10,
+                 scene_every: float = 2.0, parent_frame: str = "world"):
+        self.objects = list(objects)
+        self.names = [o.name for o in self.objects]
+        self.bus, self.logger, self.live = bus, logger, live
+        self.tf_every = max(1, int(tf_every))
+        self.scene_every = float(scene_every)
+        self._parent = parent_frame
+        self._n = 0
+        self._last_scene = None
+        self._topic = f"motorik/{robot}/scene"
+        self._channel = logger.channel(self._topic, SCENE_UPDATE, published=False) if logger is not None else None
+
+    def _clock(self):
+        clock = self.logger if self.logger is not None else self.live
+        return clock.log_time if clock is not None else LogClock(0)
+
+    def __call__(self, r) -> None:
+        objects = getattr(r, "objects", None)
+        n = self._n
+        self._n = n + 1
+        if objects is None or not len(objects):
+            return
+        t_ns = self._clock()(r.t)
+        if self._last_scene is None or r.t - self._last_scene >= self.scene_every:
+            self._last_scene = r.t
+            payload = encode_json({"deletions": [], "entities": scene_entities(self.objects, t_ns)})
+            if self.logger is not None:
+                self.logger.write(self._channel, payload, t_ns)
+        if n % self.tf_every == 0:
+            states = np.asarray(objects)
+            payload = encode_frame_transforms(t_ns, self._parent, self.names, states[:, 0:3], states[:, 3:7])
+            if self.bus is not None:
+                self.bus.publish_tf(payload)
+            if self.logger is not None:
+                self.logger.log_tf(payload, r.t)
+            if self.live is not None:
+                self.live.tf(payload, r.t)

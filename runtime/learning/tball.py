@@ -1,0 +1,215 @@
+"""T-ball (proposal Fig. 3.9): imitate a teacher's swing, then learn to hit the ball far.
+
+The teacher's demonstration (`teacher_swing`) is a joint-space swing of the Panda holding a
+bat, minimum jerk from the wind-up posture through the ball to the follow-through, 2.2 s
+long; the teacher swung for a lower tee, so at the ball the bat passes ``TEACHER_HIGH`` rad of
+shoulder higher than it should. Its DMP (`imitation`: joints 0-5, five basis
+functions each, fixed amplitude) is what `skills/tball.yaml` holds; run as is, the bat
+grazes the top of the ball and it barely leaves the tee — imitation alone fails.
+
+`motorik learn skills/tball.yaml --algo enac|power|pibb` (or this study) refines the
+swing's 30 DMP weights and its duration (a learnable of the skill); the return is the
+ball's flight along +y (`learning:` of the skill) minus effort and contact/limit penalties.
+
+The study runs every algorithm for ``--seeds`` seeds and ``--rollouts`` rollouts each,
+records the distance of the noise-free mean after every update, and writes under ``--out``:
+``tball_learning.csv`` (algo, seed, rollouts, distance), ``tball_learning.png`` (median and
+range over seeds vs rollouts), and ``tball.learned.yaml`` (the best learned skill, weights
+written into the file) with ``result.json``. Target: the learned swing sends the ball at
+least 3x as far as the imitation within 500 rollouts, median over 5 seeds.
+
+Usage: python -m motorik.runtime.learning.tball [--seeds 5] [--rollouts 500] [--workers 2]
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import time
+
+import numpy as np
+
+SKILL = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "skills", "tball.yaml"))
+WINDUP = np.array([-1.2, 0.4, 0.0, -1.4, 0.0, 3.37, 0.785])  # [rad] the bat horizontal, wound back
+FOLLOW = np.array([1.2, 0.4, 0.0, -1.4, 0.0, 3.37, 0.785])  # through the ball (q1 = 0) to the follow-through
+SWING_JOINTS = (0, 1, 2, 3, 4, 5)
+N_BASIS = 5
+SWING_TIME = 2.2  # [s]
+TEACHER_HIGH = -0.05  # [rad] of shoulder (joint 2) at the ball: the bat passes ~5 cm above its centre
+ALGOS = ("enac", "power", "pibb")
+
+__all__ = ["teacher_swing", "imitation", "learn_tball", "main"]
+
+
+def teacher_swing(dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """The teacher's demonstration: ``(t (T,) [s], q (T, 7) [rad])``."""
+    t = np.arange(0.0, SWING_TIME + dt / 2, dt)
+    s = t / SWING_TIME
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    q = WINDUP + np.outer(mj, FOLLOW - WINDUP)
+    q[:, 1] += TEACHER_HIGH * np.exp(-(((s - 0.5) / 0.15) ** 2))
+    return t, q
+
+
+def imitation():
+    """The swing DMP fitted to the teacher (joints `SWING_JOINTS`, fixed amplitude)."""
+    from motorik.primitives import DiscreteDMP
+
+    t, q = teacher_swing()
+    return DiscreteDMP.fit(t, q[:, list(SWING_JOINTS)], n_basis=N_BASIS, goal_scaling=False)
+
+
+def _algorithm(name: str, theta0, sigma, K: int, seed: int, lr: float):
+    from motorik.learners import PIBB, EpisodicPolicyGradient, RewardWeightedEM
+
+    if name == "power":
+        return RewardWeightedEM(theta0, sigma, n_samples=K, n_best=K, weighting="exp", adapt_sigma=True,
+                                n_best_sigma=K, seed=seed)
+    if name == "enac":
+        return EpisodicPolicyGradient(theta0, sigma, estimator="enac", n_samples=max(K, 2), learning_rate=lr,
+                                      step="fisher", seed=seed)
+    return PIBB(theta0, np.diag(sigma**2), n_samples=max(K, 2), eliteness=10.0, covar_update="decay", decay=0.9,
+                seed=seed)
+
+
+def learn_tball(algo: str, seed: int, *, rollouts: int = 500, batch: int | None = None, sigma: float = 0.15,
+                lr: float = 1.0, workers: int = 1, ray: str | None = None, skill_path: str = SKILL, progress=None):
+    """Learn the T-ball swing with one algorithm and seed.
+
+    Returns ``(curve, theta, rollout)``: curve = list of (rollouts used, distance of the mean
+    [m], return of the mean), the learned parameters (P,), the `WorldRollout`.
+    """
+    from motorik.learners import BoundedSearch
+
+    from .world_episodes import WorldEpisodes, WorldRollout
+
+    rollout = WorldRollout(skill_path)
+    P = rollout.n_params
+    K = batch or {"enac": P + 2, "power": 10, "pibb": 10}[algo]
+    span = rollout.high - rollout.low
+    sig = sigma * np.where(np.isfinite(span), span, 1.0) / 2  # a fraction of each half-range
+    learner = BoundedSearch(_algorithm(algo, rollout.theta0, sig, K, seed, lr), rollout.low, rollout.high)
+    first = rollout.run(rollout.theta0)
+    curve = [(0, first.terms.get("distance", 0.0), first.ret)]
+    used = 0
+    with WorldEpisodes(rollout, workers=workers, seed=seed, ray=ray) as episodes:
+        while used + K <= rollouts:
+            thetas = learner.ask()
+            returns = episodes.evaluate(thetas)
+            learner.tell(returns)
+            used += len(thetas)
+            mean = rollout.run(rollout.clip(learner.theta))
+            curve.append((used, mean.terms.get("distance", 0.0), mean.ret))
+            if progress is not None:
+                progress(algo, seed, used, mean)
+    return curve, rollout.clip(learner.theta), rollout
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--algos", default=",".join(ALGOS))
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--rollouts", type=int, default=500)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--ray", default=None, help="run the episodes on Ray: 'local' or a cluster address")
+    ap.add_argument("--out", default=os.path.join("runs", "tball"))
+    args = ap.parse_args(argv)
+    from tqdm import tqdm
+
+    from motorik.tasks import loads_skill
+
+    from .world_episodes import weights_source
+
+    os.makedirs(args.out, exist_ok=True)
+    algos = [a for a in args.algos.split(",") if a]
+    rows, finals, best = [], {}, None
+    w0 = time.perf_counter()
+    bar = tqdm(total=len(algos) * args.seeds * args.rollouts, unit="rollout", mininterval=2.0)
+    last = {}
+
+    def progress(algo, seed, used, mean):
+        bar.update(used - last.get((algo, seed), 0))
+        last[(algo, seed)] = used
+        bar.set_postfix_str(f"{algo} seed {seed}: {mean.terms.get('distance', 0):.2f} m")
+
+    imitation_distance = None
+    for algo in algos:
+        for seed in range(args.seeds):
+            curve, theta, rollout = learn_tball(algo, seed, rollouts=args.rollouts, workers=args.workers, ray=args.ray,
+                                                progress=progress)
+            imitation_distance = curve[0][1]
+            rows += [(algo, seed, n, d, r) for n, d, r in curve]
+            finals[(algo, seed)] = max(d for _, d, _ in curve)
+            if best is None or curve[-1][1] > best[0]:
+                best = (curve[-1][1], algo, seed, theta, rollout)
+    bar.close()
+    wall = time.perf_counter() - w0
+    with open(os.path.join(args.out, "tball_learning.csv"), "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["algo", "seed", "rollouts", "distance_m", "return"])
+        w.writerows([(a, s, n, f"{d:.4f}", f"{r:.4f}") for a, s, n, d, r in rows])
+    _plot(rows, algos, imitation_distance, os.path.join(args.out, "tball_learning.png"),
+          f"python -m motorik.runtime.learning.tball --seeds {args.seeds} --rollouts {args.rollouts}")
+    # the best learned skill, as a self-contained YAML (its weights written into the file)
+    dist, algo, seed, theta, rollout = best
+    k = len(rollout.param_names)
+    from motorik.tasks import learned_skill_source
+
+    text = learned_skill_source(rollout.source, dict(zip(rollout.param_names, theta[:k].tolist())), rollout.file)
+    weights, j = {}, k
+    for p, size in rollout.weight_prims:
+        weights[p] = theta[j: j + size]
+        j += size
+    text = (f"# learned by python -m motorik.runtime.learning.tball ({algo}, seed {seed}, {args.rollouts} rollouts): "
+            f"ball flight {imitation_distance:.3f} m -> {dist:.3f} m\n" + weights_source(text, weights, rollout.file))
+    learned_path = os.path.join(args.out, "tball.learned.yaml")
+    loads_skill(text, name=learned_path, base_dir=os.path.dirname(SKILL))  # it loads
+    with open(learned_path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    summary = {}
+    for algo in algos:
+        last_d = [[d for a, s, n, d, _ in rows if a == algo and s == seed][-1] for seed in range(args.seeds)]
+        med = float(np.median(last_d))
+        summary[algo] = {"final_distance_per_seed": last_d, "median": med,
+                         "ratio_to_imitation": med / imitation_distance if imitation_distance > 0 else float("inf")}
+    result = {"imitation_distance": imitation_distance, "rollouts": args.rollouts, "seeds": args.seeds,
+              "algos": summary, "best": {"algo": algo, "seed": seed, "distance": dist}, "wall_s": wall}
+    with open(os.path.join(args.out, "result.json"), "w", encoding="utf-8") as fh:
+        json.dump(result, fh, indent=2)
+    print(f"imitation: the ball flies {imitation_distance:.3f} m")
+    for algo, s in summary.items():
+        ok = s["ratio_to_imitation"] >= 3.0
+        print(f"{algo}: after {args.rollouts} rollouts, median over {args.seeds} seeds {s['median']:.3f} m = "
+              f"{s['ratio_to_imitation']:.1f}x the imitation (target >= 3x: {'MET' if ok else 'NOT MET'}); per seed "
+              + ", ".join(f"{d:.2f}" for d in s["final_distance_per_seed"]))
+    print(f"{wall:.0f} s wall; wrote {args.out}/tball_learning.csv, tball_learning.png, tball.learned.yaml, result.json")
+    return 0
+
+
+def _plot(rows, algos, imitation_distance, path, command):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for algo in algos:
+        seeds = sorted({s for a, s, *_ in rows if a == algo})
+        curves = [[(n, d) for a, s, n, d, _ in rows if a == algo and s == seed] for seed in seeds]
+        n = np.array([x for x, _ in curves[0]])
+        D = np.array([[d for _, d in c][: len(n)] for c in curves])
+        line, = ax.plot(n, np.median(D, axis=0), label=f"{algo} (median of {len(seeds)} seeds)")
+        ax.fill_between(n, D.min(axis=0), D.max(axis=0), color=line.get_color(), alpha=0.15)
+    ax.axhline(imitation_distance, color="k", ls=":", label="imitation")
+    ax.axhline(3 * imitation_distance, color="k", ls="--", lw=0.7, label="3x imitation")
+    ax.set(xlabel="rollouts", ylabel="ball flight along +y [m]", title="T-ball: learning the swing (Fig. 3.9)")
+    ax.legend(fontsize=8)
+    fig.suptitle(command, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
