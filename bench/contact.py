@@ -2,7 +2,7 @@
 
 Three worlds, each stepped with the same computed-torque swing (joint 1 sweeps from -1.2 to
 +1.2 rad in 1 s through the ball, the other joints hold the swing posture of
-`skills/scenes/tball.yaml`; the torque is computed outside the timed region):
+`skills/tball.yaml`; the torque is computed outside the timed region):
 
 * ``empty``  - the Panda alone (``robot.simulation``), the floor every world pays;
 * ``tball``  - the T-ball scene (ground, tee, ball, bat on the hand): contact detection on
@@ -25,23 +25,8 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-SCENE = os.path.join(HERE, "..", "skills", "scenes", "tball.yaml")
+SKILL = os.path.join(HERE, "..", "skills", "tball.yaml")
 POSTURE = np.array([0.0, 0.4, 0.0, -1.4, 0.0, 3.37, 0.785])
-
-
-def _scene_skill(scene_path: str):
-    from motorik.tasks import loads_skill
-
-    text = f"""skill: tball_bench
-robot: panda
-scene: {os.path.abspath(scene_path)}
-primitives:
-  hold: {{joints: [0, 1, 2, 3, 4, 5, 6], discrete: {{goal: {POSTURE.tolist()}}}}}
-automaton:
-  modes:
-    hold: {{active: [hold], final: true}}
-"""
-    return loads_skill(text, "<bench>")
 
 
 def _swing(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,8 +54,10 @@ def main(argv=None) -> int:
     from motorik.robots import load_robot
     from motorik.runtime.control.scene_binding import build_world, robot_scene
 
+    from motorik.tasks import load_skill
+
     robot = load_robot("panda")
-    skill = _scene_skill(SCENE)
+    skill = load_skill(SKILL)
     objects, _ = robot_scene(skill.scene)
     model = robot.tool_model(objects)  # the controller knows the bat
     start = _swing(0.0)[0]
