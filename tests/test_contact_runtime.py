@@ -180,3 +180,15 @@ def test_a_run_logs_the_world_for_a_3d_panel(tmp_path):
     assert set(entities) == {"table", "sponge", "ball"}
     assert entities["ball"]["spheres"][0]["size"]["x"] == pytest.approx(0.06)
     assert entities["table"]["cubes"][0]["size"] == {"x": 0.7, "y": 0.9, "z": 0.05}
+
+
+def test_a_push_superimposes_its_force_on_the_stroke(panda):
+    """law: push — a stroke that ends 1 cm inside the table presses with what its attractor
+    gives (~4.8 N, target 0); with a target of 6 N superimposed, the loop on the measured force
+    makes the contact force 6 N whatever the stroke contributes."""
+    text = press_skill("push", "6").replace('reset: {press: {g: "pos(\'panda_hand\')"}}',
+                                            'reset: {press: {g: "pos(\'panda_hand\') - [0, 0, 0.01]"}}')
+    _, _, _, F6 = run_press(panda, text)
+    _, _, _, F0 = run_press(panda, text.replace("target: 6", "target: 0"))
+    assert abs(F6[-500:].mean() - 6.0) < 0.05
+    assert abs(F0[-500:].mean() - 6.0) > 1.0 and F0[-500:].mean() > 1.0  # the stroke alone presses, but not 6 N

@@ -45,9 +45,10 @@ friction would otherwise tilt onto an edge and chatter.
 ``push`` — the DMP drives the frame in all three directions (it pushes an object along a
 stroke, as in box tumbling) and the force is superimposed on that motion: ``−(J M⁻¹ Jᵀ n) F``
 added to the attractor's rows, the acceleration that pressing with ``F`` along ``−n`` would
-cause in free space; so where the object resists, the hand presses on it with ``F`` more
-than the attractor alone would. The measured force corrects ``F`` (integral, as for
-``hybrid``) only while there is contact (``F_meas > 0.1 F_d``).
+cause in free space; where the object resists, the hand presses on it with ``F`` beyond what
+the attractor alone gives. While there is contact (``F_meas > 0.1 F_d``) the measured force
+corrects ``F`` (integral, as for ``hybrid``), so a steady contact settles at ``target``
+whatever the stroke itself presses with.
 
 The primitive's ``error`` is the tracking error in the plane [m] (all three directions for ``push``).
 """
@@ -120,8 +121,9 @@ class ForcePrimitive:
         kp, kd = spec.gains.kp, spec.gains.kd
         if self.law in ("hybrid", "push"):
             self.constraint = FrameAttractor(self.frame, kp, kd, mode="position")
+        if self.law == "hybrid":
             self.contact = HybridForce(self.frame, [self.n], [self.target], np.zeros(3), kp=f.kp, kd=f.kd)
-        else:
+        elif self.law == "impedance":
             self.constraint = Impedance(self.frame, f.mass, f.damping, f.stiffness, mode="position")
             self._mass, self._stiffness = float(f.mass), float(f.stiffness)
             self._depth = self.target / f.stiffness  # [m] normal set-point into the surface (set at start)
@@ -141,9 +143,9 @@ class ForcePrimitive:
         self.dmp.reset(y0=x, yd0=xd)
         self._x_s = np.array(x)
         self.orient.set_target(None, np.array(model.rotation(self.frame)), self._zero3, self._zero3, check=False)
-        if self.law in ("hybrid", "push"):
+        if self.law == "hybrid":
             self.contact.x_s = self._x_s
-        else:
+        elif self.law == "impedance":
             J = model.jacobian(self.frame)[:3]
             lam_n = 1.0 / float(self.n @ J @ np.linalg.solve(model.M, J.T @ self.n))  # [kg]
             self._depth = self.target * (lam_n + self._mass) / (self._stiffness * lam_n)
