@@ -52,15 +52,18 @@ class WorldTickRecord(TickRecord):
 
 
 class _WorldActiveSkill(ActiveSkill):
-    """An `ActiveSkill` whose snapshot also carries the world (hook: before ``control``)."""
+    """An `ActiveSkill` whose snapshot also carries the world (hook: before the graph step,
+    on the reference and on the compiled path). ``readout`` is set by `WorldRuntime._install`."""
 
-    def __init__(self, skill, bound, limits, readout: SceneReadout):
-        super().__init__(skill, bound, limits)
-        self.readout = readout
+    readout: SceneReadout
 
     def control(self, t, q, qd, model, dt, phase_stop_gain, external, emit):
         self.readout.fill(self._snapshot)  # the snapshot begin() made; control() fills the rest
         return super().control(t, q, qd, model, dt, phase_stop_gain, external, emit)
+
+    def control_compiled(self, t, q, qd, model, external, emit):
+        self.readout.fill(self._snapshot)
+        return super().control_compiled(t, q, qd, model, external, emit)
 
 
 def scene_key(scene) -> tuple:
@@ -104,9 +107,12 @@ class WorldRuntime(Runtime):
         return bound
 
     def _install(self, skill, bound) -> None:
-        # Runtime._install with the world's ActiveSkill (hook: the ActiveSkill the tick runs)
-        self._active = _WorldActiveSkill(skill, bound, self._skill_limits(skill), SceneReadout(skill, self.sim))
-        self._restart = True
+        # Runtime._install (its choice of the compiled or the reference path kept), then the
+        # ActiveSkill it made reads the world too (hook: the ActiveSkill the tick runs)
+        super()._install(skill, bound)
+        act = self._active
+        act.__class__ = _WorldActiveSkill
+        act.readout = SceneReadout(skill, self.sim)
 
     # -- faults and resets -----------------------------------------------------------------
     def tick(self):
