@@ -14,7 +14,7 @@ def rollout(tmp_path_factory):
     robot = load_robot("panda")
     path = segmented_skill(str(out), robot)
     skill = load_skill(path)
-    assert len([n for n in skill.primitives]) == 4  # four strokes found in the demonstration
+    assert len([n for n, p in skill.primitives.items() if "stroke" in n and not n.endswith("_hold")]) == 4  # four strokes
     return WorldRollout(learning_skill(path, str(out / "learn.yaml")))
 
 
@@ -35,7 +35,7 @@ def test_the_imitation_stops_and_cutting_corners_is_faster(rollout):
     (co-articulation, Fig. 2.3)."""
     names = rollout.names
     assert names[:4] == ["switch_1", "switch_2", "switch_3", "switch_4"]
-    assert {"tau_1", "rest_1", "tau_4"} <= set(names)
+    assert {"tau_1", "rest_1", "tau_4", "rest_5"} <= set(names)  # rests: the leading one, three stops, the trailing one
     base = rollout.run(rollout.theta0)
     assert base.terms["done"] and max(base.terms["via"]) < 2e-3
     theta = rollout.theta0.copy()

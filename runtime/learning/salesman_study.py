@@ -89,12 +89,10 @@ def segmented_skill(out: str, robot) -> str:
 
 
 def learning_skill(path: str, out_path: str) -> str:
-    """The segmented skill made learnable in its transitions and strokes, plus a ``learning:``
-    block (written to ``out_path``): each stroke's duration ``tau_k`` (reset on entry) and the
-    demonstrated stop after it, ``rest_k`` (the guard waits ``switch_k * tau_k + rest_k``),
-    join the switch phases ``switch_k`` that `motorik segment` wrote."""
-    import re
-
+    """The segmented skill made learnable in its strokes and rests, plus a ``learning:`` block
+    (written to ``out_path``): each stroke's duration ``tau_k`` (a reset of its ``tau`` on the
+    edge that starts it) and each demonstrated rest, ``rest_k`` (the timeout of the hold mode
+    `motorik segment` wrote for it), join the switch phases ``switch_k`` it declared."""
     import yaml
 
     from motorik.tasks import load_skill
@@ -102,29 +100,34 @@ def learning_skill(path: str, out_path: str) -> str:
     sk = load_skill(path)
     spec = yaml.safe_load(sk.source)
     modes = spec["automaton"]["modes"]
+    prims = spec["primitives"]
     learnable = spec.setdefault("learnable", {})
     order = [spec["automaton"]["start"]]
     while True:
         exits = modes[order[-1]].get("exits") or []
         nxt = exits[0]["to"] if exits else None
-        if nxt is None or nxt == "end":
+        if nxt is None or nxt == "end" or nxt in order:
             break
         order.append(nxt)
-    wait = re.compile(r"phase\('(\w+)'\) >= (switch_\d+) and time_in_mode >= switch_\d+ \* ([0-9.e+-]+) \+ ([0-9.e+-]+)")
-    for k, name in enumerate(order, start=1):
-        T = float(spec["primitives"][name]["duration"])
-        learnable[f"tau_{k}"] = {"init": T, "low": round(0.5 * T, 6), "high": round(1.5 * T, 6)}
-        reset = {name: {"tau": f"tau_{k}"}}
-        if k == 1:
-            modes[name]["reset"] = reset
-        else:
-            modes[order[k - 2]]["exits"][0]["reset"] = reset
-        guard = modes[name]["exits"][0]["when"]
-        m = wait.fullmatch(guard) if isinstance(guard, str) else None
-        if m:
-            rest = float(m[4])
-            learnable[f"rest_{k}"] = {"init": rest, "low": 0.0, "high": rest}
-            modes[name]["exits"][0]["when"] = f"phase('{m[1]}') >= {m[2]} and time_in_mode >= {m[2]} * tau_{k} + rest_{k}"
+    n_stroke = n_rest = 0
+    for i, name in enumerate(order):
+        mode = modes[name]
+        prim = mode["active"][0]
+        if "file" in prims.get(prim, {}):  # a stroke: its duration
+            n_stroke += 1
+            T = float(prims[prim]["duration"])
+            learnable[f"tau_{n_stroke}"] = {"init": T, "low": round(0.5 * T, 6), "high": round(1.5 * T, 6)}
+            reset = {prim: {"tau": f"tau_{n_stroke}"}}
+            if i == 0:
+                mode["reset"] = reset
+            else:
+                modes[order[i - 1]]["exits"][0]["reset"] = reset
+        guard = mode["exits"][0]["when"] if mode.get("exits") else None
+        if isinstance(guard, dict) and set(guard) == {"timeout"} and isinstance(guard["timeout"], (int, float)):
+            n_rest += 1  # a demonstrated rest: how long to hold it
+            rest = float(guard["timeout"])
+            learnable[f"rest_{n_rest}"] = {"init": rest, "low": 0.0, "high": rest}
+            mode["exits"][0]["when"] = {"timeout": f"rest_{n_rest}"}
     spec["constants"] = {k: list(v) for k, v in POINTS.items()}
     spec["learning"] = {"reward": {"kind": "tour", "frame": "panda_hand", "points": list("abcd"), **REWARD},
                         "max_duration": 15.0}
