@@ -74,7 +74,7 @@ def _algorithm(name: str, theta0, sigma, K: int, seed: int, lr: float):
 
 
 def learn_tball(algo: str, seed: int, *, rollouts: int = 500, batch: int | None = None, sigma: float = 0.15,
-                lr: float = 1.0, workers: int = 1, ray: str | None = None, skill_path: str = SKILL, progress=None):
+                lr: float = 0.5, workers: int = 1, ray: str | None = None, skill_path: str = SKILL, progress=None):
     """Learn the T-ball swing with one algorithm and seed.
 
     Returns ``(curve, theta, rollout)``: curve = list of (rollouts used, distance of the mean
@@ -112,6 +112,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--rollouts", type=int, default=500)
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--lr", type=float, default=0.5,
+                    help="enac: the step's KL size (fixed-length step in the Fisher metric; 1.0 jumped off the hit)")
     ap.add_argument("--ray", default=None, help="run the episodes on Ray: 'local' or a cluster address")
     ap.add_argument("--out", default=os.path.join("runs", "tball"))
     args = ap.parse_args(argv)
@@ -137,7 +139,7 @@ def main(argv=None) -> int:
     for algo in algos:
         for seed in range(args.seeds):
             curve, theta, rollout = learn_tball(algo, seed, rollouts=args.rollouts, workers=args.workers, ray=args.ray,
-                                                progress=progress)
+                                                lr=args.lr, progress=progress)
             imitation_distance = curve[0][1]
             rows += [(algo, seed, n, d, r) for n, d, r in curve]
             finals[(algo, seed)] = max(d for _, d, _ in curve)
@@ -150,7 +152,7 @@ def main(argv=None) -> int:
         w.writerow(["algo", "seed", "rollouts", "distance_m", "return"])
         w.writerows([(a, s, n, f"{d:.4f}", f"{r:.4f}") for a, s, n, d, r in rows])
     _plot(rows, algos, imitation_distance, os.path.join(args.out, "tball_learning.png"),
-          f"python -m motorik.runtime.learning.tball --seeds {args.seeds} --rollouts {args.rollouts}")
+          f"python -m motorik.runtime.learning.tball --seeds {args.seeds} --rollouts {args.rollouts} --lr {args.lr}")
     # the best learned skill, as a self-contained YAML (its weights written into the file)
     dist, algo, seed, theta, rollout = best
     k = len(rollout.param_names)
