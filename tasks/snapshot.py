@@ -53,6 +53,14 @@ class Snapshot:
     speeds : dict str -> float
         Speed of each active primitive's space: [m/s] for a frame position (a pose: the
         linear part), [rad/s] for joints (norm) and orientations. Missing entries read as +inf.
+    objects : dict str -> (3,) array
+        World positions [m] of at least ``Skill.objects_used`` (scene objects).
+    contacts : frozenset
+        Who touches whom after the last physics step: sorted name pairs ``(a, b)`` and every
+        single name in contact (objects, and sensors for the bodies beyond their links).
+    forces, torques : dict str -> (3,) array
+        Contact force [N] and torque [N m], world axes, of at least ``Skill.forces_used``:
+        a sensor's measurement, or the net contact wrench on an object.
     """
 
     t: float = 0.0
@@ -67,6 +75,10 @@ class Snapshot:
     goal_dist: dict[str, float] = field(default_factory=dict)
     goal_angle: dict[str, float] = field(default_factory=dict)
     speeds: dict[str, float] = field(default_factory=dict)
+    objects: dict[str, np.ndarray] = field(default_factory=dict)
+    contacts: frozenset = frozenset()
+    forces: dict[str, np.ndarray] = field(default_factory=dict)
+    torques: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class TransitionEvent(NamedTuple):

@@ -8,7 +8,9 @@ an error (2 is reserved by the CLI for bad input it cannot read at all), 0 other
 Frame names and joint indices are checked against the skill's own robot (its ``robot:``
 name, loaded from the catalogue or a URDF path, once per robot), so a misspelt frame such as
 ``panda_hnd`` is an error here and not only when the skill runs; ``--no-robot`` skips that
-(no robot model is imported). ``--robot`` is accepted for scripts that still pass it.
+(no robot model is imported). With a ``scene:`` the robot check also builds the world in
+DART (tool and sensor links, files DART cannot read, objects that start interpenetrating).
+``--robot`` is accepted for scripts that still pass it.
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", "-q", action="store_true", help="print errors only")
     robot = parser.add_mutually_exclusive_group()
     robot.add_argument("--robot", action="store_true",
-                       help="check frame names and joint indices against the skill's robot (the default)")
+                       help="check frame names and joint indices against the skill's robot and build its scene in DART (the default)")
     robot.add_argument("--no-robot", action="store_true",
                        help="do not load the skill's robot: frames and joint indices are not checked")
 
@@ -46,6 +48,10 @@ def _robot_problems(skill, robots: dict) -> list:
         skill.validate_against(model.nv, model.frame_names)
     except SkillError as exc:
         return exc.problems
+    if getattr(skill, "scene", None) is not None:
+        from motorik.runtime.control.scene_binding import scene_problems
+
+        return scene_problems(robot, skill)
     return []
 
 

@@ -170,6 +170,25 @@ class GuardedLog:
     def log_tf(self, payload: bytes, t: float) -> None:
         self._guard(self.logger.log_tf, payload, t)
 
+    def channel(self, topic: str, schema: str, *, published: bool = True) -> int:
+        """The logger's channel id for `topic` (see ``McapLogger.channel``); -1 once the log stopped."""
+        if not self.active:
+            return -1
+        try:
+            return self.logger.channel(topic, schema, published=published)
+        except OSError as exc:
+            self._fail(_reason(exc, self.path))
+            return -1
+
+    def write(self, channel_id: int, payload: bytes, log_time_ns: int) -> None:
+        """One message on a channel of `channel`, at `log_time_ns` [ns]; nothing after a stop."""
+        if not self.active or channel_id < 0:
+            return
+        try:
+            self.logger.write(channel_id, payload, log_time_ns)
+        except OSError as exc:
+            self._fail(_reason(exc, self.path))
+
     def log_event(self, payload: bytes, t: float, *, kind: str | None = None, message: str | None = None) -> None:
         if not self.active:
             return

@@ -19,7 +19,7 @@ from ..io.metadata import run_metadata
 from ..io.ring import DEFAULT_CAPACITY
 from ..io.storage import MIN_FREE
 from ..loop.config import RuntimeConfig
-from ..loop.tick import Runtime
+from ..learning.world_runtime import make_runtime
 
 LOG_FAULT_POLICIES = ("continue", "hold")
 
@@ -201,7 +201,10 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     skill = skill if skill is not None else load_skill(skill_path)
     robot = load_robot(skill.robot)
     config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
-    use_process = (not fast) if io_process is None else bool(io_process)
+    # a skill with a scene publishes and logs its objects from this process (io.scene_view over
+    # LocalIO): the I/O process's ring carries the robot's records, not the world's (yet)
+    has_scene = getattr(skill, "scene", None) is not None
+    use_process = (not fast and not has_scene) if io_process is None else bool(io_process)
     endpoint_used = None
     stack = contextlib.ExitStack()
     notices: list = []
@@ -264,16 +267,27 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
         record_to_io = io.record
+        # the world's objects: their frames on tf and their shapes as a scene update (runtime/io/scene_view.py)
+        scene = None
+        if getattr(skill, "scene", None) is not None:
+            from ..control.scene_binding import robot_scene
+            from ..io.scene_view import SceneSink
+
+            scene = SceneSink(robot_scene(skill.scene)[0], robot.name, bus=getattr(io, "bus", None),
+                              logger=getattr(io, "log", None), live=getattr(io, "live", None))
 
         def on_record(r):
             record_to_io(r)
             trace(r)
+            if scene is not None:
+                scene(r)
 
         def on_event(t, kind, message):
             events.append((t, kind, message))
             io.event(t, kind, message)
 
-        rt = Runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
+        # a skill with a scene gets its world (objects, contact, sensors, pressing primitives)
+        rt = make_runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
         holder["rt"] = rt
         stop = {"flag": False}
 
