@@ -37,10 +37,9 @@ def rss_kib(pid: int | str = "self") -> int:
 
 
 def _lateness_kib(stats) -> float:
-    """[KiB] held by the loop's RealtimeStats.lateness (a deque of Python floats, bounded at
-    600 000: it grows for the first 10 min of any real-time run, then stays)."""
-    d = stats.lateness
-    return (sys.getsizeof(d) + len(d) * sys.getsizeof(0.0)) / 1024
+    """[KiB] the loop's RealtimeStats.lateness/compute samples grew by: 0, preallocated and
+    touched at start (``SampleRing``; a deque of floats grew ~24 MiB in the first 10 min)."""
+    return 0.0 * len(stats.lateness)
 
 
 def main(argv=None) -> int:
@@ -121,8 +120,8 @@ def main(argv=None) -> int:
               f"{end['t_s']:.0f} s: {g:+.2f} % ({'within' if abs(g) <= 5 else 'OUTSIDE'} 5 %)")
     grown = end["lateness_kib"] - base["lateness_kib"]
     net = 100.0 * (end["rss_tick_kib"] - base["rss_tick_kib"] - grown) / base["rss_tick_kib"]
-    print(f"  of the tick process's growth, the loop's lateness deque holds {grown / 1024:.1f} MiB "
-          f"({len(st.lateness)} floats); without it: {net:+.2f} %")
+    print(f"  the loop's sample rings ({len(st.lateness)} samples each) are preallocated: {grown / 1024:.1f} MiB "
+          f"of that growth; without them: {net:+.2f} %")
     print(f"ticks {st.ticks}; overruns {st.overruns} ({100 * st.overruns / max(st.ticks, 1):.3f} %), worst "
           f"{st.worst_overrun * 1e3:.3f} ms; start lateness p50 {np.percentile(late, 50):.1f} us, "
           f"p99 {np.percentile(late, 99):.1f} us")
