@@ -1,20 +1,28 @@
-"""Tick-time breakdown of the runtime on `panda` with a two-level stack, beside the floor.
+"""The tick as it runs in production, beside the physics floor, and a stage breakdown that adds up.
 
-Floor (the physics a 1 kHz tick cannot avoid), measured in the same run:
-Pinocchio ``computeAllTerms`` + one DART ``world.step``.
+Floor (the physics a 1 kHz tick cannot avoid), measured in the same run, in rounds
+interleaved with the runtime's: Pinocchio ``computeAllTerms`` + one DART ``world.step``.
 
-Stages timed inside real ticks (the skill is `skills/fork_join.yaml`: a hand position reach
-at priority 0 and a joint posture primitive at priority 1, i.e. a two-level stack):
-graph step, primitives (DMP steps), constraints, solver, sim step, publish (Zenoh, loopback
-peer, subscriber in another process), log (MCAP, in the tick: a zstd chunk every 50 ms).
+Production pass (nothing wrapped): each skill runs in real time at 1 kHz exactly as
+``motorik run`` runs it — the compiled core where the skill allows it, joint limits on,
+records pushed into the shared-memory ring, the I/O process (``io.writer``) publishing on a
+loopback Zenoh peer and writing the MCAP log, a subscriber in a third process. The tick's
+compute time is what the pacer's own clock reads give (``RealtimeStats.compute``: start to
+end of each tick). When the skill ends it is restarted, so every tick is a controlled one.
 
-Usage: python bench/tick.py [--ticks N] [--skill PATH]
+Stage pass (separate, instrumented, fast mode, same skill and path): the tick, and inside
+it the graph step, the model (Pinocchio terms + frames), the core's numeric work (DMP steps,
+rows, limits, null-space law, Gauss solve), the DART step and the record push, each timed
+per tick; "other" is the tick minus their sum (bookkeeping in Python), so the rows add up to
+the instrumented tick, whose median is printed beside the production one.
+
+Usage: python bench/tick.py [--seconds 10] [--skills fork_join travelling_salesman] [--rounds 5]
+Prints medians with p10/p90 and the ratio to the floor (target: tick <= 6x floor).
 """
 from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 import tempfile
 import time
@@ -25,114 +33,180 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from _subscriber import CountingSubscriber  # noqa: E402
 
+SKILLS = os.path.join(HERE, "..", "skills")
 
 
-def _timed(fn, bucket):
-    def wrapper(*a, **k):
+def _q(a, p):
+    return float(np.percentile(np.asarray(a, dtype=float), p))
+
+
+def _row(name, a_us, floor_us, width=22):
+    med, p10, p90 = _q(a_us, 50), _q(a_us, 10), _q(a_us, 90)
+    return f"{name:<{width}} {med:>8.1f} [{p10:>7.1f}, {p90:>7.1f}]  {med / floor_us:>6.2f}x"
+
+
+def floor_round(robot, n):
+    """``n`` (computeAllTerms, DART step) pairs on the rest posture; returns their sums [us]."""
+    import pinocchio as pin
+
+    m = robot.model
+    sim = robot.simulation(1e-3)
+    q, qd = m.q_rest.copy(), np.zeros(m.nv)
+    u = m.gravity(q)
+    out = np.empty(n)
+    for i in range(n):
         t0 = time.perf_counter_ns()
-        out = fn(*a, **k)
-        bucket.append(time.perf_counter_ns() - t0)
-        return out
-    return wrapper
+        pin.computeAllTerms(m.pin_model, m.data, q, qd)
+        t1 = time.perf_counter_ns()
+        sim.skeleton.setForces(u)
+        t2 = time.perf_counter_ns()
+        sim.world.step()
+        t3 = time.perf_counter_ns()
+        out[i] = (t1 - t0 + t3 - t2) / 1e3
+    return out
+
+
+def production_round(robot, skill_path, seconds, endpoint_str, log_path):
+    """One real-time run with the production I/O; returns (compute [us], stats dict, path taken)."""
+    from motorik.runtime.io.metadata import run_metadata
+    from motorik.runtime.io.writer import WriterProcess
+    from motorik.runtime.loop.config import RuntimeConfig
+    from motorik.runtime.loop.tick import Runtime
+    from motorik.tasks import load_skill
+
+    skill = load_skill(skill_path)
+    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"connect": endpoint_str}, state_every=1)
+    try:
+        rt = Runtime(skill, robot, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
+        io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
+        n_total = int(round(seconds / rt.config.dt))
+        k = 0
+        while k < n_total:
+            k += rt.run((n_total - k) * rt.config.dt, until_done=True, between_ticks=io.supervise)
+            if k < n_total:
+                rt.restart()
+        path = rt.config.core
+        compute = np.asarray(rt.realtime.compute, dtype=float) * 1e6
+        stats = rt.realtime.as_dict()
+        log = io.close_log()
+    finally:
+        io_stats = io.close()
+    return compute, stats, path, log, io_stats
+
+
+def stage_round(robot, skill_path, n):
+    """``n`` instrumented fast-mode ticks; returns {stage: per-tick [us]}."""
+    from motorik.runtime.io.writer import WriterProcess
+    from motorik.runtime.loop.config import RuntimeConfig
+    from motorik.runtime.loop.tick import Runtime
+    from motorik.tasks import load_skill
+
+    skill = load_skill(skill_path)
+    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=None, state_every=1)
+    stages = ("graph", "model", "core", "sim", "push")
+    acc = dict.fromkeys(stages, 0)
+
+    def timed(obj, attr, key):
+        fn = getattr(obj, attr)
+
+        def wrapper(*a, **kw):
+            t0 = time.perf_counter_ns()
+            out = fn(*a, **kw)
+            acc[key] += time.perf_counter_ns() - t0
+            return out
+        setattr(obj, attr, wrapper)
+
+    try:
+        rt = Runtime(skill, robot, config=RuntimeConfig(realtime=False), on_record=io.record, on_event=io.event)
+        rt.on_record = io.record
+        timed(rt, "on_record", "push")
+        timed(rt.sim, "step", "sim")
+        timed(skill.graph, "step", "graph")
+        act = rt._active
+        if act.compiled is not None:
+            timed(act.compiled[0], "compute", "model")
+            timed(act.compiled[1], "tick", "core")
+        else:  # the reference path: the model, then the solver (DMP steps fall into "other")
+            timed(rt.model, "compute", "model")
+            timed(rt.solver, "solve", "core")
+        out = {k: np.empty(n) for k in stages + ("tick",)}
+        for i in range(n):
+            for key in stages:
+                acc[key] = 0
+            t0 = time.perf_counter_ns()
+            rec = rt.tick()
+            out["tick"][i] = (time.perf_counter_ns() - t0) / 1e3
+            for key in stages:
+                out[key][i] = acc[key] / 1e3
+            io.supervise()
+            if rec.done:
+                rt.restart()
+        out["other"] = out["tick"] - sum(out[k] for k in stages)
+        return out, ("compiled" if act.compiled is not None else "reference")
+    finally:
+        io.close()
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--ticks", type=int, default=3000)
-    ap.add_argument("--skill", default=os.path.join(HERE, "..", "skills", "fork_join.yaml"))
+    ap.add_argument("--seconds", type=float, default=10.0, help="real-time seconds per skill per round")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--skills", nargs="+", default=["fork_join", "travelling_salesman"])
+    ap.add_argument("--stage-ticks", type=int, default=3000)
     args = ap.parse_args(argv)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
     import dartpy
     import pinocchio as pin
     import zenoh
 
     from motorik.robots import load_robot
-    from motorik.runtime.io import Bus, endpoint, free_port, open_session
-    from motorik.runtime.io.mcap_log import McapLogger
-    from motorik.runtime.loop.tick import Runtime, RuntimeConfig
-    from motorik.runtime.io.sinks import RecordSink
-    from motorik.tasks import load_skill
+    from motorik.runtime.io import endpoint, free_port, open_session
 
     robot = load_robot("panda")
-    skill = load_skill(args.skill)
-
-    # --- floor ---------------------------------------------------------------------------
-    m = robot.model
-    sim = robot.simulation(1e-3)
-    q, qd = m.q_rest.copy(), np.zeros(m.nv)
-    floor_pin, floor_dart = [], []
-    for _ in range(args.ticks):
-        t0 = time.perf_counter_ns()
-        pin.computeAllTerms(m.pin_model, m.data, q, qd)
-        t1 = time.perf_counter_ns()
-        sim.step(m.gravity(q))
-        t2 = time.perf_counter_ns()
-        floor_pin.append(t1 - t0)
-        floor_dart.append(t2 - t1)
-    # the gravity() call above is not part of the DART step: time the bare step too
-    floor_dart = []
-    u = m.gravity(q)
-    for _ in range(args.ticks):
-        sim.skeleton.setForces(u)
-        t0 = time.perf_counter_ns()
-        sim.world.step()
-        floor_dart.append(time.perf_counter_ns() - t0)
-    floor = statistics.median(floor_pin) + statistics.median(floor_dart)
-
-    # --- the runtime, instrumented -----------------------------------------------------------
     port = free_port()
-    session = open_session(listen=endpoint(port))
-    counter = CountingSubscriber(endpoint(port))  # a viewer in another process (see _subscriber.py)
+    peer = open_session(listen=endpoint(port))  # the loopback router the I/O process and the viewer meet at
+    counter = CountingSubscriber(endpoint(port))
     time.sleep(0.3)
-    bus = Bus(session, "panda")
-    tmp = tempfile.mkdtemp()
-    logger = McapLogger(os.path.join(tmp, "bench.mcap"), robot="panda", metadata={"skill_source": skill.source})
-    sink_pub = RecordSink(robot.model, bus=bus, tf_every=0)
-    sink_log = RecordSink(robot.model, logger=logger, tf_every=0)
-    b = {k: [] for k in ("tick", "graph", "primitives", "constraints", "solver", "sim", "publish", "log")}
-
-    def on_record(r):
-        t0 = time.perf_counter_ns()
-        sink_pub(r)
-        t1 = time.perf_counter_ns()
-        sink_log(r)
-        b["publish"].append(t1 - t0)
-        b["log"].append(time.perf_counter_ns() - t1)
-
-    rt = Runtime(skill, robot, config=RuntimeConfig(), on_record=on_record)
-    rt.solver.solve = _timed(rt.solver.solve, b["solver"])
-    rt.sim.step = _timed(rt.sim.step, b["sim"])
-    graph = skill.graph
-    graph.step = _timed(graph.step, b["graph"])
-    for bp in rt._bound.values():
-        bp.dmp.step = _timed(bp.dmp.step, b["primitives"])
-        bp.constraint.compute = _timed(bp.constraint.compute, b["constraints"])
-    per_tick_prims, per_tick_cons = [], []
-    for _ in range(args.ticks):
-        n_p, n_c = len(b["primitives"]), len(b["constraints"])
-        t0 = time.perf_counter_ns()
-        rt.tick()
-        b["tick"].append(time.perf_counter_ns() - t0)
-        per_tick_prims.append(sum(b["primitives"][n_p:]))
-        per_tick_cons.append(sum(b["constraints"][n_c:]))
-    b["primitives"], b["constraints"] = per_tick_prims, per_tick_cons
-    logger.close()
-    mcap_bytes = os.path.getsize(os.path.join(tmp, "bench.mcap"))
-    bus.close()
-    session.close()
-    received = [counter.stop()]
-
-    med = {k: statistics.median(v) / 1e3 for k, v in b.items() if v}
-    print(f"motorik tick breakdown on panda, skill {os.path.basename(args.skill)}, {args.ticks} ticks")
-    print(f"versions: pin {pin.__version__}, dartpy {getattr(dartpy, '__version__', '?')}, zenoh {zenoh.__version__ if hasattr(zenoh, '__version__') else '?'}, numpy {np.__version__}")
-    print(f"floor: computeAllTerms {statistics.median(floor_pin) / 1e3:.1f} us + DART step {statistics.median(floor_dart) / 1e3:.1f} us = {floor / 1e3:.1f} us")
-    print(f"{'stage':<12} {'median us':>10} {'x floor':>8}")
-    for k in ("graph", "primitives", "constraints", "solver", "sim", "publish", "log", "tick"):
-        if k in med:
-            print(f"{k:<12} {med[k]:>10.1f} {med[k] * 1e3 / floor:>8.2f}")
-    print(f"full tick (incl. publish + log): {med['tick']:.1f} us = {med['tick'] * 1e3 / floor:.2f}x floor (target <= 6x); "
-          f"1 kHz budget used {med['tick'] / 10:.0f} %")
-    print(f"subscriber (another process) received {received[0]} of {args.ticks} states; MCAP {mcap_bytes / args.ticks:.0f} B/tick")
+    tmp = tempfile.mkdtemp(prefix="motorik-bench-")
+    print(f"motorik tick on panda; pin {pin.__version__}, dartpy {getattr(dartpy, '__version__', '?')}, "
+          f"zenoh {getattr(zenoh, '__version__', '?')}, numpy {np.__version__}; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+    try:
+        for name in args.skills:
+            path = os.path.join(SKILLS, f"{name}.yaml")
+            floors, ticks, overruns, n_ticks, taken, logged = [], [], 0, 0, "", 0
+            for r in range(args.rounds):
+                floors.append(floor_round(robot, 2000))
+                compute, stats, taken, log, _ = production_round(robot, path, args.seconds, endpoint(port),
+                                                                 os.path.join(tmp, f"{name}-{r}.mcap"))
+                ticks.append(compute)
+                overruns += stats["overruns"]
+                n_ticks += stats["ticks"]
+                logged += int((log or {}).get("records", 0))
+            floors.append(floor_round(robot, 2000))
+            floor = np.concatenate(floors)
+            tick = np.concatenate(ticks)
+            f50 = _q(floor, 50)
+            stage, stage_path = stage_round(robot, path, args.stage_ticks)
+            print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
+                  f"(stage pass: {stage_path!r})")
+            print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
+            print(_row("floor (cAT + DART)", floor, f50))
+            print(_row("production tick", tick, f50) + f"   p99 {_q(tick, 99):.1f} us; target <= 6x: "
+                  + ("met" if _q(tick, 50) <= 6 * f50 else "NOT met"))
+            print(f"  overruns {overruns} of {n_ticks} ticks ({100 * overruns / max(n_ticks, 1):.2f} %); "
+                  f"records logged {logged} of {n_ticks}")
+            print("stage pass (instrumented; rows add up to its tick):")
+            for key in ("graph", "model", "core", "sim", "push", "other", "tick"):
+                print("  " + _row(key, stage[key], f50, width=20))
+            total = sum(_q(stage[k], 50) for k in ("graph", "model", "core", "sim", "push", "other"))
+            print(f"  sum of stage medians {total:.1f} us vs instrumented tick median {_q(stage['tick'], 50):.1f} us "
+                  f"(medians of a sum and a sum of medians differ by the spread only)")
+    finally:
+        received = counter.stop()
+        peer.close()
+    print(f"\nsubscriber (another process) received {received} states in all")
     return 0
 
 

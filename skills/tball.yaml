@@ -63,10 +63,12 @@ primitives:
         - [0.0, 0.0, 0.0, 0.0, 0.0]
         - [0.0, 0.0, 0.0, 0.0, 0.0]
     gains: {kp: 400, kd: 40}
+    done_when: {reached: true}         # the skill ends at rest in the follow-through
   wrist:                               # the flange roll only turns the bat about its axis: held
     joints: [6]
     discrete: {goal: [0.785], duration: 0.5}
     gains: {kp: 400, kd: 40}
+    done_when: {reached: true}
 
 automaton:
   start: windup

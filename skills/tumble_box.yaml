@@ -60,6 +60,7 @@ primitives:
     frame: panda_hand
     discrete: {duration: 0.6}
     gains: {kp: 200, kd: 28}
+    done_when: {reached: true}        # the skill ends when the hand has arrived
   posture:
     joints: [0, 1, 2, 3, 4, 5, 6]
     discrete: {goal: rest, duration: 1.0}

@@ -5,8 +5,13 @@ without a fault and ends within 1 mm (positions) / 5 mrad (orientations) of its 
 from what the runtime reports about itself):
 
 * every frame primitive still active at the end is at its DMP's current goal;
+* every joint primitive still active at the end and not below a task (a posture in a task's
+  null space) is at its goal;
 * the hand is at the goal the skill is written for (the table `AIMS`, which must name every
-  shipped skill, so a new skill cannot slip past this test).
+  shipped skill, so a new skill cannot slip past this test; None for a skill whose end is a
+  posture, e.g. the T-ball's follow-through, or a point relative to where contact happened).
+
+Skills with a scene run in their world (`make_runtime`), as ``motorik run`` runs them.
 
 Joint-space postures in the null space of a task (priority below it) cannot reach their
 goals exactly and are not held to the tolerance.
@@ -19,6 +24,7 @@ import pytest
 
 from motorik.robots import load_robot
 from motorik.runtime import Runtime
+from motorik.runtime.learning.world_runtime import make_runtime
 from motorik.runtime.control.so3 import exp3, log3
 from motorik.runtime.loop.config import RuntimeConfig
 from motorik.tasks import FrameSpace, load_skill
@@ -33,6 +39,9 @@ AIMS = {
     "reach": ("panda_hand", "goal"),
     "fork_join": ("panda_hand", "target"),
     "travelling_salesman": ("panda_hand", "d"),
+    "tball": None,  # joint space: the follow-through posture
+    "wipe_table": None,  # the lift's goal is 0.1 m above where the wiping ended
+    "tumble_box": None,  # the withdrawal is relative to where the push ended
 }
 
 
@@ -49,8 +58,8 @@ def test_every_shipped_skill_is_in_the_table():
 def run_to_completion(path, robot):
     skill = load_skill(path)
     events = []
-    rt = Runtime(skill, robot, config=RuntimeConfig(realtime=False),
-                 on_event=lambda t, kind, msg: events.append((t, kind, msg)))
+    rt = make_runtime(skill, robot, config=RuntimeConfig(realtime=False),
+                      on_event=lambda t, kind, msg: events.append((t, kind, msg)))
     last = None
 
     def keep(r):
@@ -70,9 +79,15 @@ def test_shipped_skill_ends_at_its_goals(path, panda):
     model = panda.model
     model.compute(q, np.zeros_like(q))
     checked = 0
+    top = min((skill.primitives[n].priority for n, _ in last.active), default=0)
     for name, _ in last.active:
         spec = skill.primitives[name]
         if not isinstance(spec.space, FrameSpace):
+            if spec.priority == top:  # a joint task (not a posture below one)
+                j = np.asarray(spec.space.indices, dtype=int)
+                miss = np.abs(np.asarray(spec.dmp.g, dtype=float) - q[j]).max()
+                assert miss < ANGLE_TOL, f"{name}: {miss * 1e3:.2f} mrad from its goal"
+                checked += 1
             continue
         g = np.asarray(spec.dmp.g, dtype=float)
         frame = spec.space.frame
@@ -85,10 +100,11 @@ def test_shipped_skill_ends_at_its_goals(path, panda):
             angle = np.linalg.norm(log3(exp3(r) @ model.rotation(frame).T))
             assert angle < ANGLE_TOL, f"{name}: {angle * 1e3:.2f} mrad from its goal orientation"
             checked += 1
-    assert checked, "no frame primitive active at the end"
-    frame, goal = AIMS[skill.name]
-    miss = np.linalg.norm(model.position(frame) - skill.constants[goal])
-    assert miss < POSITION_TOL, f"{skill.name}: the hand ends {miss * 1e3:.3f} mm from '{goal}'"
+    assert checked, "no primitive checked at the end"
+    if AIMS[skill.name] is not None:
+        frame, goal = AIMS[skill.name]
+        miss = np.linalg.norm(model.position(frame) - skill.constants[goal])
+        assert miss < POSITION_TOL, f"{skill.name}: the hand ends {miss * 1e3:.3f} mm from '{goal}'"
     # every switch was reported as an event with the guard that fired
     switches = [m for _, kind, m in events if kind == "transition"]
     assert switches and switches[0].startswith("start:")

@@ -45,7 +45,25 @@ from .errors import ControlError
 _dist, _hypot = math.dist, math.hypot
 
 
-class BoundPrimitive:
+class ArrivalReport:
+    """What every bound primitive tells the guards after its advance: ``goal`` (dims,),
+    ``goal_dist`` [m | rad], ``goal_angle`` [rad] and ``speed`` [m/s | rad/s] (see the module doc)."""
+
+    __slots__ = ()
+
+    def report(self, S) -> None:
+        """Write this tick's arrival values into a `motorik.tasks.Snapshot`'s dicts (``goals``,
+        ``goal_dist``, ``goal_angle``, ``speeds``), where the guards read them next tick."""
+        n = self.name
+        S.goals[n], S.goal_dist[n], S.goal_angle[n], S.speeds[n] = self.goal, self.goal_dist, self.goal_angle, self.speed
+
+    def retract(self, S) -> None:
+        """The primitive stopped: its distance, angle and speed read as +inf again (its goal stays)."""
+        for d in (S.goal_dist, S.goal_angle, S.speeds):
+            d.pop(self.name, None)
+
+
+class BoundPrimitive(ArrivalReport):
     """A `PrimitiveSpec` of a skill bound to a robot model (lives in the tick).
 
     Parameters
@@ -166,17 +184,6 @@ class BoundPrimitive:
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b
         return A, b
-
-    def report(self, S) -> None:
-        """Write this tick's arrival values into a `motorik.tasks.Snapshot`'s dicts (``goals``,
-        ``goal_dist``, ``goal_angle``, ``speeds``), where the guards read them next tick."""
-        n = self.name
-        S.goals[n], S.goal_dist[n], S.goal_angle[n], S.speeds[n] = self.goal, self.goal_dist, self.goal_angle, self.speed
-
-    def retract(self, S) -> None:
-        """The primitive stopped: its distance, angle and speed read as +inf again (its goal stays)."""
-        for d in (S.goal_dist, S.goal_angle, S.speeds):
-            d.pop(self.name, None)
 
     def arrival(self, model, q, qd) -> None:
         """``goal``, ``goal_dist``, ``goal_angle`` and ``speed`` at the cached state (see the module doc).

@@ -55,10 +55,13 @@ def bounded() -> bool:
 def supports(bp) -> bool:
     """Whether the core computes this bound primitive's constraint (joint and frame attractors
     with their channels); a skill with any other constraint runs on the reference path."""
+    from .binding import BoundPrimitive
     from .constraints.frame_attractor import FrameAttractor
     from .constraints.joint_attractor import JointAttractor
 
-    return type(bp.constraint) in (JointAttractor, FrameAttractor)
+    # exactly a BoundPrimitive: a pressing primitive (force_binding) has an attractor too, but
+    # its law (hybrid/impedance rows, the measured force) lives only in the reference path
+    return type(bp) is BoundPrimitive and type(bp.constraint) in (JointAttractor, FrameAttractor)
 
 
 def _gain(g):

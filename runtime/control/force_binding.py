@@ -58,6 +58,7 @@ import math
 
 import numpy as np
 
+from .binding import ArrivalReport
 from .constraints.frame_attractor import FrameAttractor
 from .constraints.hybrid_force import HybridForce
 from .constraints.impedance import Impedance
@@ -77,7 +78,7 @@ def tangent_basis(n: np.ndarray) -> np.ndarray:
     return np.vstack((t1, np.cross(n, t1)))
 
 
-class ForcePrimitive:
+class ForcePrimitive(ArrivalReport):
     """A frame-position primitive that presses on the world (lives in the tick).
 
     Parameters
@@ -102,6 +103,10 @@ class ForcePrimitive:
         self._sqrt_w = math.sqrt(self.weight)
         self.frame = spec.space.frame
         self.law = f.law
+        # arrival (ArrivalReport): of the frame's position, like a frame-position BoundPrimitive
+        self.goal = np.asarray(self.dmp.g, dtype=float)
+        self.goal_dist = self.speed = math.inf
+        self.goal_angle = math.inf
         sensor = getattr(sim, "sensors", {}).get(f.sensor)
         if sensor is None:
             raise ControlError(f"primitive {self.name!r}: the world has no force sensor {f.sensor!r}")
@@ -162,6 +167,10 @@ class ForcePrimitive:
         """Step the DMP by ``dt`` [s] and return this tick's rows ``(A (6, nv), b (6,))``: three
         of the law (plane and normal, or the impedance), three holding the orientation."""
         y, yd, ydd = self.dmp.step(dt, coupling)
+        x, xd = self.current(model, q, qd)
+        self.goal = self.dmp.g
+        self.goal_dist = math.dist(self.goal.tolist(), x.tolist())  # [m]
+        self.speed = math.hypot(*xd.tolist())  # [m/s]
         n = self.n
         F_sensor = self.sensor.force  # [N] what the world exerts on the hand and its tool
         self.force_meas = float(n @ F_sensor)
