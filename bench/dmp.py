@@ -1,4 +1,4 @@
-"""Benchmark: motorik.primitives.DiscreteDMP vs movement_primitives.dmp.DMP.
+"""Benchmark: motorik.primitives.DiscreteDMP / QuaternionDMP vs movement_primitives' DMP / CartesianDMP.
 
 Part 1, imitation of real human movement (issue 15): fitting 50 basis functions per dimension
 to 1000 samples of recorded handwriting, 2-D (each of the 30 LASA letters, demonstration 0)
@@ -13,10 +13,16 @@ Part 2, the same demonstrations for both (minimum-jerk reaches, 1000 samples at 
 and 7-DOF): rollout time per step, step() time, reproduction RMSE, and a batch of 100
 rollouts vs. 100 single ones.
 
+Part 3, orientation (issue 12): ten pose demos (minimum-jerk position reach, a 2.5 rad turn about
+a wobbling axis), motorik's DiscreteDMP for the position with QuaternionDMP for the orientation
+against movement_primitives' CartesianDMP (Ude et al. 2014): fit, rollout and step() time,
+position RMSE and RMS orientation angle error; plus one demo turning 4 rad (its start more
+than π from the goal).
+
 Prints medians (and min..max, or p10/p90 over demos) and the ratio motorik / peer measured in
 the same run. Timing with OPENBLAS_NUM_THREADS=1.
 
-    .venv/bin/python bench/dmp.py [--repeats 7] [--no-plot]
+    .venv/bin/python bench/dmp.py [--repeats 7] [--no-plot] [--part all|1|2|3]
 """
 
 from __future__ import annotations
@@ -154,10 +160,116 @@ def report_real(rows: list[dict]) -> None:
     print("  target (issue 15): fit ratio <= 0.3 on 2-D and 7-D at equal or better RMSE\n")
 
 
+# -- Part 3: orientation, QuaternionDMP (+ DiscreteDMP for the position) vs CartesianDMP ------------
+def pose_demo(seed: int, turn: float = 2.5):
+    """A 1 s pose demo at 1 ms: a minimum-jerk reach of the position and a rotation of ``turn``
+    rad about an axis that wobbles (so the angular velocity turns), from a random start."""
+    from motorik.primitives.rotations import quat_from_rotvec, quat_multiply
+
+    rng = np.random.default_rng(100 + seed)
+    t = np.arange(N_SAMPLES) * DT
+    s = t / t[-1]
+    sm = 10 * s**3 - 15 * s**4 + 6 * s**5
+    a, b = rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.5, 0.5, 3)
+    x = a + (b - a) * sm[:, None]
+    axis0 = rng.standard_normal(3)
+    wob = rng.standard_normal((2, 3))
+    axis = axis0 + 0.4 * np.sin(3 * s)[:, None] * wob[0] + 0.3 * np.cos(2 * s)[:, None] * wob[1]
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    q = quat_multiply(quat_from_rotvec(rng.standard_normal(3)), quat_from_rotvec((turn * sm)[:, None] * axis))
+    return t, x, q
+
+
+def own_pose_fit(t, x, q):
+    from motorik.primitives import QuaternionDMP
+
+    return DiscreteDMP.fit(t, x, n_basis=N_BASIS), QuaternionDMP.fit(t, q, n_basis=N_BASIS)
+
+
+def peer_pose_fit(t, x, q):
+    from movement_primitives.dmp import CartesianDMP
+
+    d = CartesianDMP(execution_time=float(t[-1]), dt=float(t[1] - t[0]), n_weights_per_dim=N_BASIS)
+    d.imitate(t, np.hstack((x, q)))
+    d.configure(start_y=np.hstack((x[0], q[0])), goal_y=np.hstack((x[-1], q[-1])))
+    return d
+
+
+def own_pose_steps(pos, ori, n):
+    pos.reset()
+    ori.reset()
+    for _ in range(n):
+        a = pos.step(DT)
+        b = ori.step(DT)
+    return a, b
+
+
+def peer_pose_steps(d, y0, n):
+    d.reset()
+    y, yd = y0.copy(), np.zeros(6)
+    for _ in range(n):
+        y, yd = d.step(y, yd)
+    return y
+
+
+def orientation_part(R: int) -> None:
+    """Pose demos for both: fit, rollout, step() and reproduction error of position and orientation."""
+    from motorik.primitives.rotations import angle_between
+
+    print("Part 3: orientation (issue 12): motorik DiscreteDMP (position) + QuaternionDMP (orientation) vs")
+    print("        movement_primitives CartesianDMP (Ude et al. 2014; its default cython quaternion step),")
+    print(f"        pose demos of {N_SAMPLES} samples at {DT * 1e3:g} ms, {N_BASIS} basis functions per dimension;")
+    print("        per demo the median of the repeats; below: median [p10-p90] over 10 demos")
+    rows = []
+    for seed in range(10):
+        t, x, q = pose_demo(seed)
+        f_own = timed(lambda: own_pose_fit(t, x, q), R, 3)
+        f_peer = timed(lambda: peer_pose_fit(t, x, q), R, 3)
+        pos, ori = f_own[3]
+        peer = f_peer[3]
+        r_own = timed(lambda: (pos.rollout(dt=DT, duration=float(t[-1])), ori.rollout(dt=DT, duration=float(t[-1]))), R, 5)
+        r_peer = timed(lambda: peer.open_loop(), R, 1)
+        s_own = timed(lambda: own_pose_steps(pos, ori, 1000), R)
+        s_peer = timed(lambda: peer_pose_steps(peer, np.hstack((x[0], q[0])), 1000), max(3, R // 2))
+        rp, ro = r_own[3]
+        Yp = np.asarray(r_peer[3][1])[: len(t)]
+        rows.append({"fit": f_own[0], "fit_peer": f_peer[0], "roll": r_own[0], "roll_peer": r_peer[0],
+                     "step": s_own[0] / 1000, "step_peer": s_peer[0] / 1000,
+                     "pos": rmse(rp.y, x), "pos_peer": rmse(Yp[:, :3], x),
+                     "ang": float(np.sqrt(np.mean(angle_between(ro.q, q) ** 2))),
+                     "ang_peer": float(np.sqrt(np.mean(angle_between(Yp[:, 3:] / np.linalg.norm(Yp[:, 3:], axis=1,
+                                                                                                 keepdims=True), q) ** 2)))})
+
+    def q_(key, scale=1.0):
+        v = np.array([r[key] for r in rows]) * scale
+        return f"{np.median(v):.3g} [{np.percentile(v, 10):.3g}-{np.percentile(v, 90):.3g}]"
+
+    for r in rows:
+        for k in ("fit", "roll", "step", "pos", "ang"):
+            r[k + "_ratio"] = r[k] / r[k + "_peer"]
+    for label, key, scale in (("fit [ms]", "fit", 1e3), ("rollout of the demo [ms]", "roll", 1e3),
+                              ("step() per call [us]", "step", 1e6), ("position RMSE [m]", "pos", 1.0),
+                              ("orientation RMS angle [rad]", "ang", 1.0)):
+        print(f"  {label:<28} motorik {q_(key, scale):>26}  peer {q_(key + '_peer', scale):>26}  "
+              f"ratio {q_(key + '_ratio')}")
+    # a demonstration that swings more than π away from its goal (4 rad in all)
+    t, x, q = pose_demo(0, turn=4.0)
+    pos, ori = own_pose_fit(t, x, q)
+    peer = peer_pose_fit(t, x, q)
+    Yp = np.asarray(peer.open_loop()[1])[: len(t)]
+    own_err = float(np.sqrt(np.mean(angle_between(ori.rollout(dt=DT, duration=float(t[-1])).q, q) ** 2)))
+    peer_err = float(np.sqrt(np.mean(angle_between(Yp[:, 3:] / np.linalg.norm(Yp[:, 3:], axis=1, keepdims=True), q) ** 2)))
+    print(f"  a 4 rad turn (start more than π from the goal): orientation RMS angle motorik {own_err:.3g} rad, "
+          f"peer {peer_err:.3g} rad")
+    print("  target (issue 12): fit and step ratio <= 1 at equal or better accuracy (ratio <= 1)\n")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--part", choices=("all", "1", "2", "3"), default="all",
+                    help="1 = real handwriting, 2 = minimum-jerk reaches, 3 = orientation (default all)")
     args = ap.parse_args(argv)
     R = args.repeats
     print("bench/dmp.py: DiscreteDMP vs movement_primitives DMP")
@@ -166,7 +278,14 @@ def main(argv=None) -> int:
     print(f"{platform.machine()}, {platform.processor() or 'cpu'}; demo: minimum jerk, {N_SAMPLES} samples at {DT * 1e3:g} ms, "
           f"{N_BASIS} basis functions, medians (min..max) of {R} runs; peer rollout = open_loop "
           f"(its default rk4-cython step), peer step = DMP.step\n")
-    report_real(fit_real(R))
+    if args.part in ("all", "3"):
+        orientation_part(R)
+    if args.part == "3":
+        return 0
+    if args.part in ("all", "1"):
+        report_real(fit_real(R))
+    if args.part == "1":
+        return 0
     print("Part 2: minimum-jerk reaches, same demo for both")
     rows = []
     plots = {}

@@ -52,6 +52,8 @@ Public API::
     DiscreteDMP.fit(t, y, n_basis=50, yd=None, ydd=None, *, channels=None, goal_scaling="auto")
     RhythmicDMP(n_dims, n_basis=50, *, period=1.0, amplitude=1.0, g=None, ...)
     RhythmicDMP.fit(t, y, period=None, n_basis=50, ...)
+    QuaternionDMP(n_basis=50, *, tau=1.0, q0=None, g=None, ...)   orientation on SO(3) (quaternion.py)
+    QuaternionDMP.fit(t, q (T, 4)); dmp.step(dt) -> (q, omega, omega_dot)
     dmp.step(dt, coupling=None) -> (y, yd, ydd); dmp.reset(y0=None, yd0=None)
     dmp.rollout(dt=1e-3, duration=None) -> Rollout; dmp.rollout_batch(thetas=None, goals=None, ...)
     save_primitive(path, dmp); load_primitive(path)
@@ -64,20 +66,28 @@ from .discrete import DiscreteDMP
 from .errors import PrimitiveError
 from .library import PrimitiveLibrary, normalised_shape, shape_distance
 from .period import estimate_period
+from .quaternion import OrientationRollout, QuaternionDMP, goal_chart, goal_chart_change, goal_chart_orientation
 from .rhythmic import RhythmicDMP
 from .rollout import Rollout
+from .rotations import QuaternionWarning
 from .serialization import FORMAT, VERSION, load_primitive, save_primitive
 
 __all__ = [
     "CHANNEL_KINDS",
     "DiscreteDMP",
     "FORMAT",
+    "OrientationRollout",
     "PrimitiveError",
     "PrimitiveLibrary",
+    "QuaternionDMP",
+    "QuaternionWarning",
     "RhythmicDMP",
     "Rollout",
     "VERSION",
     "estimate_period",
+    "goal_chart",
+    "goal_chart_change",
+    "goal_chart_orientation",
     "load_primitive",
     "normalised_shape",
     "save_primitive",

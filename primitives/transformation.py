@@ -157,6 +157,17 @@ class TransformationSystem:
         """Current ``(y, yd)``, each (n,), copies."""
         return self._X[0].copy(), self._X[1].copy()
 
+    def set_state(self, y, yd) -> None:
+        """Move the current state to ``(y, yd)`` (each (n,)) without touching the phase.
+
+        For a change of coordinates during an execution (an orientation primitive whose goal
+        moves re-expresses its state about the new goal, :mod:`.quaternion`); the attractor
+        point is recomputed at the current phase by the next :meth:`step`.
+        """
+        self._X[0] = self._vector(y, "y")
+        self._X[1] = self._vector(yd, "yd")
+        self._dirty = True
+
     def _reset_state(self, y0: np.ndarray, yd0: np.ndarray) -> None:
         self._X[0] = y0
         self._X[1] = yd0

@@ -24,8 +24,9 @@ class JointSpace:
 class FrameSpace:
     """The primitive drives a frame in the base frame.
 
-    dims = 3 if position (x, y, z [m]) + 3 if orientation (rotation vector [rad] of the
-    frame's orientation, as the runtime defines it); position comes first.
+    dims = 3 if position (x, y, z [m]) + 3 if orientation (the goal chart ``g + log(exp(g)ᵀ R)``
+    of the frame's orientation about its goal rotation vector ``g`` [rad], see
+    motorik.primitives.quaternion); position comes first.
     """
 
     frame: str

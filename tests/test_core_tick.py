@@ -5,7 +5,8 @@ constraints, GaussSolver) and once with ``core="compiled"`` (runtime/control/cor
 same random start, and compares every tick's command, state, mode, limits and errors: equal
 to 1e-10 relative. Cases cover every metric, 1-3 priority levels, every constraint the core
 computes (joint, frame position / orientation / pose, weighted superposition, stiffness and
-force channels, a rhythmic primitive), phase stopping, mid-run resets, a hot-swap blend, and
+force channels, a rhythmic primitive), phase stopping, mid-run resets (of an orientation goal too), a
+hot-swap blend, and
 active joint limits. The model terms (M, h, g, J, J̇q̇, poses) are compared on random states
 directly.
 """
@@ -88,6 +89,28 @@ automaton:
 """
 
 
+ORIENTATION_RESET = """
+skill: turn
+robot: panda
+primitives:
+  keep:
+    frame: panda_hand
+    discrete: {goal: [0.32, 0.02, 0.57], duration: 0.5}
+  turn:
+    frame: panda_hand
+    position: false
+    orientation: true
+    discrete: {goal: [-2.9, 0.3, 0.1], duration: 0.5, n_basis: 3, weights: [[0.1, -0.1, 0.05], [0, 0.2, 0], [0.1, 0, 0]]}
+    priority: 1
+automaton:
+  modes:
+    go:
+      active: [keep, turn]
+      exits: [{to: move, when: "phase('turn') > 0.4", reset: {turn: {g: "[0.2, -3.1, 0.0]"}}}]
+    move: {active: [keep, turn], final: true}
+"""
+
+
 @pytest.fixture(scope="module")
 def panda():
     return load_robot("panda")
@@ -164,6 +187,16 @@ def test_three_levels_with_resets_and_weights_equal_the_reference(panda, metric)
     assert any(r.label == "move" for r in a)  # the reset edge fired
 
 
+@pytest.mark.parametrize("metric", ("M^-2", "I"))
+def test_an_orientation_goal_reset_equals_the_reference(panda, metric):
+    """The goal of an orientation primitive moves mid-run: both paths re-express the DMP state
+    about the new goal (binding.rechart) and go on equal."""
+    a, b, _, _ = _pair(lambda: loads_skill(ORIENTATION_RESET), panda, 450, q0=_random_q0(panda, 5), metric=metric,
+                       limits=False)
+    _assert_equal(a, b)
+    assert any(r.label == "move" for r in a)
+
+
 def test_rhythmic_and_two_levels_equal_the_reference(panda):
     a, b, _, _ = _pair(lambda: loads_skill(RHYTHMIC), panda, 600, q0=_random_q0(panda, 3), limits=False)
     _assert_equal(a, b)
@@ -199,9 +232,9 @@ def test_hot_swap_blend_equals_the_reference(panda):
 @pytest.mark.skipif(not compiled_core.bounded(), reason="the compiled solver has no bounds yet")
 @pytest.mark.parametrize("metric", METRICS)
 def test_active_limits_equal_the_reference(panda, metric):
-    from test_limits import TILT
+    from test_limits import WHIRL
 
-    a, b, ea, eb = _pair(lambda: loads_skill(TILT), panda, 1500, q0=_random_q0(panda, 4), metric=metric)
+    a, b, ea, eb = _pair(lambda: loads_skill(WHIRL), panda, 1500, q0=_random_q0(panda, 4), metric=metric)
     _assert_equal(a, b, rel=1e-9)
     assert any(r.limits for r in a)
     assert [e for e in ea if e[0] == "limit"] == [e for e in eb if e[0] == "limit"]

@@ -6,10 +6,14 @@ Properties (each could fail):
   (scipy SLSQP) finds under the same bounds, and a lower level never changes what level 0
   achieves;
 - the dual active-set QP satisfies the KKT conditions on random problems;
-- the arm-spinning tilt skill (issue 11) stays inside every position, velocity and torque
-  limit on DART and reports which limits bound; a start outside the box comes back inside
-  without exceeding the velocity limit; a skill's tighter limits hold and wider ones are a
-  located error.
+- a fast whirl of the hand (3 rad in 1 s; without limits joint 7 reaches 2.1x its velocity
+  limit) stays inside every position, velocity and torque limit on DART and reports which
+  limits bound; a start outside the box comes back inside without exceeding the velocity
+  limit; a skill's tighter limits hold and wider ones are a located error.
+
+Issue 11 found the limits with a 0.24 rad tilt that turned the hand ~6 rad the long way
+round; orientation primitives now take the short way (issue 12, tests/test_orientation.py),
+so that tilt no longer comes near a limit and the whirl below takes its place here.
 """
 from __future__ import annotations
 
@@ -49,6 +53,28 @@ automaton:
   modes:
     go: {active: [keep, tilt], exits: [{to: end, when: {done: tilt}}]}
     end: {active: [keep, tilt], final: true}
+"""
+
+WHIRL = """
+skill: whirl
+robot: panda
+description: Turn the hand 3 rad about the vertical in 1 s (from Rx(pi) to Rz(3) Rx(pi)), keeping its position.
+primitives:
+  keep:
+    frame: panda_hand
+    discrete: {goal: [0.30689, 0.0, 0.59028], duration: 1.0}
+    gains: {kp: 150}
+  whirl:
+    frame: panda_hand
+    position: false
+    orientation: true
+    discrete: {goal: [-0.22223, -3.13372, 0.0], duration: 1.0}
+    gains: {kp: 100}
+    priority: 1
+automaton:
+  modes:
+    go: {active: [keep, whirl], exits: [{to: end, when: {done: whirl}}]}
+    end: {active: [keep, whirl], final: true}
 """
 
 REACH = """
@@ -183,10 +209,10 @@ def _run(skill_text, robot, duration, q0=None, until_done=True, **config):
     return rt, records, events, q, qd, u
 
 
-def test_the_arm_spinning_tilt_stays_inside_every_limit(panda):
-    """Issue 11's skill: without limits joint 5 reached 5.3 rad/s (limit 2.61)."""
+def test_a_fast_whirl_of_the_hand_stays_inside_every_limit(panda):
+    """Without limits joint 7 reaches 2.1x its velocity limit (2.61 rad/s)."""
     m = panda.model
-    _, records, events, q, qd, u = _run(TILT, panda, 4.0)
+    _, records, events, q, qd, u = _run(WHIRL, panda, 2.0)
     assert not records[-1].fault
     assert np.all(np.abs(qd) <= m.qd_max * (1 + 1e-12))
     assert np.all(q <= m.q_upper) and np.all(q >= m.q_lower)
@@ -194,7 +220,7 @@ def test_the_arm_spinning_tilt_stays_inside_every_limit(panda):
     assert any(r.limits for r in records)
     assert any(k == "limit" and "velocity" in msg for _, k, msg in events)
     # the same run without limits is the finding itself
-    _, _, _, _, qd_free, _ = _run(TILT, panda, 4.0, limits=False)
+    _, _, _, _, qd_free, _ = _run(WHIRL, panda, 2.0, limits=False)
     assert np.any(np.abs(qd_free) > m.qd_max)
 
 
@@ -222,16 +248,16 @@ def test_a_start_outside_the_box_comes_back_at_the_limit_rate(panda):
 
 
 def test_skill_limits_tighten_and_wider_ones_are_located_errors(panda):
-    _, _, _, _, qd, _ = _run(TILT + "limits:\n  velocity: 0.5\n", panda, 1.0)
+    _, _, _, _, qd, _ = _run(WHIRL + "limits:\n  velocity: 0.5\n", panda, 1.0)
     assert np.abs(qd).max() <= 0.5 * (1 + 1e-12)
     with pytest.raises(MotorikError, match=r"<string>:\d+:\d+: limits velocity of 'panda_joint1' = 9 is wider"):
-        Runtime(loads_skill(TILT + "limits:\n  velocity: {panda_joint1: 9}\n"), panda)
+        Runtime(loads_skill(WHIRL + "limits:\n  velocity: {panda_joint1: 9}\n"), panda)
     with pytest.raises(MotorikError, match=r"no joint 'panda_joint9'.*did you mean"):
-        Runtime(loads_skill(TILT + "limits:\n  torque: {panda_joint9: 9}\n"), panda)
+        Runtime(loads_skill(WHIRL + "limits:\n  torque: {panda_joint9: 9}\n"), panda)
     with pytest.raises(MotorikError, match="3 values for a robot with 7 joints"):
-        Runtime(loads_skill(TILT + "limits:\n  torque: [1, 2, 3]\n"), panda)
+        Runtime(loads_skill(WHIRL + "limits:\n  torque: [1, 2, 3]\n"), panda)
     with pytest.raises(MotorikError, match="expected a positive bound"):
-        loads_skill(TILT + "limits:\n  braking: -1\n")
+        loads_skill(WHIRL + "limits:\n  braking: -1\n")
 
 
 def test_urdf_without_limits_is_said_and_the_skills_are_used(tmp_path):

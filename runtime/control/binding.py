@@ -19,11 +19,15 @@ for joints) the inverse operational-space inertia, so that the attractor pushes 
 on a surface at the kinematic target, and in free space settles ``Λ⁻¹ F / K_P`` beyond it.
 Each channel must have one value per dimension of the space.
 
-Orientation: the DMP's three dimensions are a rotation vector ``r`` of the frame's world
-orientation (``R = exp(r)``); its derivatives are used as angular velocity and
-acceleration, which is exact for rotations about a fixed axis and a first-order
-approximation otherwise (documented model error, small for the slow orientation changes
-primitives describe).
+Orientation (``motorik.primitives.quaternion``): the DMP's three orientation dimensions are
+the *goal chart* ``y = g + log(exp(g)ᵀ R)`` of the frame's world orientation ``R``, with ``g``
+the goal rotation vector the skill gives (the DMP's own goal for those dimensions). A start
+enters as the shortest rotation to the goal (``|y − g| <= π``, whichever rotation vector
+writes the goal: ``±π`` about an axis give the same movement), the desired orientation is
+``R_d = exp(g) exp(y − g)``, and its angular velocity and acceleration are exact
+(``ω = R_d J_r(ρ) ẏ``, ``ω̇ = R_d (J_r ÿ + J̇_r ẏ)``, ``ρ = y − g``). A reset of ``g`` during
+an execution re-expresses the DMP's state and start about the new goal (`rechart`): the
+desired orientation and angular velocity do not jump.
 """
 from __future__ import annotations
 
@@ -31,9 +35,11 @@ import math
 
 import numpy as np
 
+from motorik.primitives import goal_chart, goal_chart_change, goal_chart_orientation
+from motorik.primitives.rotations import matrix_from_rotvec
+
 from .constraints.frame_attractor import FrameAttractor
 from .constraints.joint_attractor import JointAttractor
-from .so3 import exp3, log3
 from .errors import ControlError
 
 
@@ -49,7 +55,7 @@ class BoundPrimitive:
 
     __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
-                 "_plain")
+                 "_plain", "_ori", "_ori_dims", "_goal_key", "_G")
 
     def __init__(self, spec, model):
         self.name = spec.name
@@ -94,6 +100,14 @@ class BoundPrimitive:
                                f"offset divides by it), got a full ({len(self._pos)}, {len(self._pos)}) matrix")
         if len(self._force) and self.kind == "frame" and self.orientation:
             raise ControlError(f"primitive {self.name!r}: force channels are supported for joint and frame-position spaces")
+        # the orientation part: rows of the kinematic (y, ẏ, ÿ) and DMP dimensions (goal chart)
+        self._ori = None
+        self._ori_dims = None
+        if self.kind == "frame" and self.orientation:
+            self._ori = slice(3, 6) if self.position else slice(0, 3)
+            self._ori_dims = self._pos[self._ori]
+        self._goal_key = None  # the goal rotation vector exp(g) was last computed for
+        self._G = None
 
     # -- the current value of the primitive's space ------------------------------------
     def current(self, model, q, qd) -> tuple[np.ndarray, np.ndarray]:
@@ -106,9 +120,10 @@ class BoundPrimitive:
         if self.position:
             parts_x.append(model.position(self.frame))
             parts_v.append(v[:3])
-        if self.orientation:
-            parts_x.append(log3(model.rotation(self.frame)))
-            parts_v.append(v[3:])
+        if self.orientation:  # the goal chart of the current orientation: the short way to the goal
+            y, yd = goal_chart(self.dmp.g[self._ori_dims], model.rotation(self.frame), v[3:])
+            parts_x.append(y)
+            parts_v.append(yd)
         return np.concatenate(parts_x), np.concatenate(parts_v)
 
     def start(self, model, q, qd, resets) -> None:
@@ -124,13 +139,47 @@ class BoundPrimitive:
             self.apply(resets)
 
     def apply(self, resets) -> None:
-        """Apply reset values ``{"g": (dims,), "tau": s, ...}`` to the DMP."""
+        """Apply reset values ``{"g": (dims,), "tau": s, ...}`` to the DMP.
+
+        A new goal of an orientation primitive re-expresses the DMP's state and start about
+        it (`rechart`), so that the desired orientation does not jump."""
         for key, value in resets.items():
             if key == "g" and not self._plain and np.size(value) == len(self._pos):
                 g = self.dmp.g  # a kinematic goal (e.g. pos('panda_hand')) moves the position dims only
                 g[self._pos] = value
                 value = g
+            if key == "g" and self._ori_dims is not None:
+                old = self.dmp.g
+                setattr(self.dmp, key, value)
+                y, yd = self.rechart(old, *self.dmp.state)
+                y0, _ = self.rechart(old, self.dmp.y0, np.zeros(self.dmp.n_dims))
+                self.dmp.y0 = y0
+                self.dmp.set_state(y, yd)
+                continue
             setattr(self.dmp, key, value)
+
+    def rechart(self, g_old, y, yd) -> tuple[np.ndarray, np.ndarray]:
+        """A DMP state ``(y, ẏ)`` (n_dims,) whose orientation dimensions are in the goal chart of
+        ``g_old`` (n_dims,) moved to the chart of the DMP's current goal (same orientation and
+        angular velocity); the other dimensions unchanged. Identity for other primitives."""
+        if self._ori_dims is None:
+            return y, yd
+        d = self._ori_dims
+        g_new = self.dmp.g
+        g_old = np.asarray(g_old, dtype=float)
+        if np.array_equal(g_old[d], g_new[d]):
+            return y, yd
+        y, yd = np.array(y, dtype=float), np.array(yd, dtype=float)
+        y[d], yd[d] = goal_chart_change(g_old[d], g_new[d], y[d], yd[d])
+        return y, yd
+
+    def _goal_rotation(self, g_ori: np.ndarray) -> np.ndarray:
+        """``exp(g)`` (3, 3) of the orientation goal, recomputed only when the goal changed."""
+        key = (float(g_ori[0]), float(g_ori[1]), float(g_ori[2]))
+        if key != self._goal_key:
+            self._G = matrix_from_rotvec(g_ori)
+            self._goal_key = key
+        return self._G
 
     def advance(self, dt: float, model, q, qd, coupling=None) -> tuple[np.ndarray, np.ndarray]:
         """Step the DMP by ``dt`` [s] and return this tick's constraint ``(A, b)`` weighted for its level."""
@@ -140,12 +189,16 @@ class BoundPrimitive:
             y, yd, ydd = self._channels(model, y, yd, ydd)
         if self.kind == "joint":
             c.set_target(y, yd, ydd, check=False)
-        elif self.position and self.orientation:
-            c.set_target(y[:3], exp3(y[3:]), yd, ydd, check=False)
-        elif self.position:
-            c.set_target(y, None, yd, ydd, check=False)
+        elif self.orientation:
+            o = self._ori
+            g_ori = self.dmp.g[self._ori_dims]
+            R_d, w_d, wd_d = goal_chart_orientation(g_ori, y[o], yd[o], ydd[o], self._goal_rotation(g_ori))
+            if self.position:
+                c.set_target(y[:3], R_d, np.concatenate((yd[:3], w_d)), np.concatenate((ydd[:3], wd_d)), check=False)
+            else:
+                c.set_target(None, R_d, w_d, wd_d, check=False)
         else:
-            c.set_target(None, exp3(y), yd, ydd, check=False)
+            c.set_target(y, None, yd, ydd, check=False)
         A, b = c.compute(model, q, qd)
         e = c.error[:3] if (self.position and self.orientation) else c.error  # [m] for a pose: its position part
         self.error = math.sqrt(e @ e)

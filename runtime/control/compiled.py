@@ -170,8 +170,18 @@ class CompiledSkill:
         self.core.start(i, y, yd)
 
     def sync(self, name: str) -> None:
-        """A reset changed the primitive's parameters on its DMP (``g``, ``tau``, ...): copy them."""
-        self._set_dmp(self.index[name], self.bound[name])
+        """A reset changed the primitive's parameters on its DMP (``g``, ``tau``, ...): copy them.
+
+        An orientation primitive's state, which the core owns while it runs, is re-expressed
+        about a new goal as `BoundPrimitive.rechart` does on the reference path."""
+        bp, i = self.bound[name], self.index[name]
+        if bp._ori_dims is None:
+            self._set_dmp(i, bp)
+            return
+        g_old = self.core.anchor(i)
+        y, yd = self.core.state(i)
+        self._set_dmp(i, bp)
+        self.core.set_state(i, *bp.rechart(g_old, y, yd))
 
     def gains(self, name: str):
         """``(kp, kd)`` the primitive's attractor uses now (stiffness/damping channels drive them)."""

@@ -118,6 +118,20 @@ void bind_tick(py::module_& m) {
              s.phase(i) = 0.0;
              s.done(i) = false;
            })
+      .def("state", [](SkillCore& s, int i) {
+        const DmpKernel& k = s.primitive(i).dmp;
+        return py::make_tuple(Eigen::VectorXd(k.X.row(0).transpose()), Eigen::VectorXd(k.X.row(1).transpose()));
+      }, "The primitive's DMP state (y, yd) while it runs in the core")
+      .def("set_state",
+           [](SkillCore& s, int i, const Eigen::VectorXd& y, const Eigen::VectorXd& yd) {
+             DmpKernel& k = s.primitive(i).dmp;
+             if (y.size() != k.n || yd.size() != k.n) throw std::invalid_argument("set_state: y and yd must have n_dims values");
+             k.X.row(0) = y.transpose();
+             k.X.row(1) = yd.transpose();
+             k.dirty = true;  // as TransformationSystem.set_state: the phase is kept
+           }, "Move the DMP state without touching the phase (an orientation goal's re-charting)")
+      .def("anchor", [](SkillCore& s, int i) { return Eigen::VectorXd(s.primitive(i).dmp.X.row(3).transpose()); },
+           "The DMP's anchor (its goal) the core steps with")
       .def("stop", [](SkillCore& s, int i) { s.error(i) = std::numeric_limits<double>::infinity(); })
       .def("set_gains", [](SkillCore& s, int i, py::object kp, py::object kd) {
         PrimitiveCore& p = s.primitive(i);

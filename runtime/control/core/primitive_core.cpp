@@ -73,18 +73,30 @@ void PrimitiveCore::rows(const ModelCore& model, const Eigen::VectorXd& q, const
       e_ = y_ - model.position[slot];
       b = ydd_ + kd_t.apply(yd_ - J.topRows(3) * qd) + kp_t.apply(e_) - jd.head(3);  // (4.27)
       error = std::sqrt(e_.dot(e_));
-    } else if (space == ORIENTATION) {
-      A = J.bottomRows(3);
-      e_ = log3(exp3(y_) * model.rotation[slot].transpose());
-      b = ydd_ + kd_t.apply(yd_ - J.bottomRows(3) * qd) + kp_t.apply(e_) - jd.tail(3);
-      error = std::sqrt(e_.dot(e_));
-    } else {  // POSE: linear rows first
-      A = J;
-      e_.resize(6);
-      e_.head(3) = y_.head(3) - model.position[slot];
-      e_.tail(3) = log3(exp3(Eigen::Vector3d(y_.tail(3))) * model.rotation[slot].transpose());
-      b = ydd_ + kd_t.apply(yd_ - J * qd) + kp_t.apply(e_) - jd;
-      error = std::sqrt(e_.head(3).dot(e_.head(3)));  // [m] for a pose: its position part
+    } else {
+      // the orientation dimensions are the goal chart y = g + log(exp(g)ᵀ R) (binding.py): the
+      // desired orientation, angular velocity and acceleration come back from it exactly
+      const int o = space == POSE ? 3 : 0;
+      const Eigen::Vector3d g(dmp.X(3, pos_idx[o]), dmp.X(3, pos_idx[o + 1]), dmp.X(3, pos_idx[o + 2]));
+      Eigen::Vector3d w_d, wd_d;
+      const Eigen::Matrix3d R_d = goal_chart_orientation(g, Eigen::Vector3d(y_.segment(o, 3)),
+                                                         Eigen::Vector3d(yd_.segment(o, 3)),
+                                                         Eigen::Vector3d(ydd_.segment(o, 3)), w_d, wd_d);
+      yd_.segment(o, 3) = w_d;
+      ydd_.segment(o, 3) = wd_d;
+      if (space == ORIENTATION) {
+        A = J.bottomRows(3);
+        e_ = log3(R_d * model.rotation[slot].transpose());
+        b = ydd_ + kd_t.apply(yd_ - J.bottomRows(3) * qd) + kp_t.apply(e_) - jd.tail(3);
+        error = std::sqrt(e_.dot(e_));
+      } else {  // POSE: linear rows first
+        A = J;
+        e_.resize(6);
+        e_.head(3) = y_.head(3) - model.position[slot];
+        e_.tail(3) = log3(R_d * model.rotation[slot].transpose());
+        b = ydd_ + kd_t.apply(yd_ - J * qd) + kp_t.apply(e_) - jd;
+        error = std::sqrt(e_.head(3).dot(e_.head(3)));  // [m] for a pose: its position part
+      }
     }
   }
   if (sqrt_w != 1.0) {
