@@ -1,10 +1,16 @@
-"""The Table 4.1 study, short: one fast cycle (4 s) after a one-cycle ramp, DART plant."""
+"""The Table 4.1 study, short: one fast cycle (4 s) after a half-cycle ramp, DART plant.
+
+The model-error table runs here on 2 draws at 4 s per cycle and asserts what the full study
+(`motorik figure-eight --draws 10`, both speeds) states: N = M⁻² comes out best.
+"""
 import numpy as np
 import pytest
 
 from motorik.robots import load_robot
 from motorik.runtime.cli import main
 from motorik.runtime.studies.figure_eight import FigureEight, run_study
+from motorik.runtime.studies.model_error import ModelError
+from motorik.runtime.studies.model_error_study import run_model_error_study
 
 
 @pytest.fixture(scope="module")
@@ -67,3 +73,36 @@ def test_cli_runs_a_tiny_study_and_rejects_bad_arguments(capsys):
     assert code == 0 and "N=M^-2" in out and "exact fast" in out
     assert main(["figure-eight", "--cycles", "0", "--quiet"]) == 2
     assert capsys.readouterr().err.startswith("motorik: figure-eight: --cycles >= 1")
+    assert main(["figure-eight", "--draws", "-1", "--quiet"]) == 2
+    assert "--draws >= 0" in capsys.readouterr().err
+
+
+def test_non_uniform_model_errors_put_resolved_acceleration_first(panda, tmp_path):
+    """Per-link errors, friction and a payload (2 draws, fast): M^-2 < M^-1 < I in every draw, as in
+    the proposal's Table 4.1, and no run leaves the velocity limits."""
+    study = run_model_error_study(panda, draws=2, periods=(4.0,), cycles=1, warmup_cycles=0.5, exact=False,
+                                  progress=False)
+    assert study.m2_best()
+    for s in study.seeds:
+        r = [study.runs[(s, 4.0, m)]["rms"] for m in ("M^-2", "M^-1", "I")]
+        assert r[0] < r[1] < r[2]
+        assert 1e-3 < r[0] < 0.05  # [m] a mm-scale error, as on the real arm
+    assert max(r["speed_limit_ratio"] for r in study.runs.values()) < 1.0
+    table = study.table()
+    assert "M^-2 comes out best" in table and "paper fast" in table and "0.0140" in table
+    paths = study.save(str(tmp_path), "pytest")
+    assert paths[1].endswith(".png") and open(paths[1], "rb").read(4) == b"\x89PNG"
+
+
+def test_a_model_error_draw_is_reproducible_and_perturbs_every_link(panda):
+    m = panda.model
+    a, b = ModelError().draw(m, 7), ModelError().draw(m, 7)
+    np.testing.assert_array_equal(a.mass, b.mass)
+    ctrl = a.controller(m)
+    masses = np.array([ctrl.pin_model.inertias[i].mass / m.pin_model.inertias[i].mass for i in range(1, 8)])
+    np.testing.assert_allclose(masses, a.mass)
+    assert np.all(np.abs(masses - 1) <= 0.2) and np.ptp(masses) > 0.05  # non-uniform
+    true = a.true_model(m)
+    true.compute(m.q_rest, np.zeros(7))
+    m.compute(m.q_rest, np.zeros(7))
+    assert not np.allclose(true.g, m.g)  # the payload weighs

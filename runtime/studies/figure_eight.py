@@ -5,7 +5,15 @@ and one set of null-space gains for all metrics, the null-space law
 ``u0 = M (K_P0 (q_rest − q) − K_D0 q̇)`` and compensation ``u1 = u0 + C + G``; the metrics
 ``N = M⁻²`` (4.28), ``M⁻¹`` (4.29) and ``I`` (4.30); the figure-eight at 8 s and 4 s per
 cycle. The plant is DART; the controller uses either the exact Pinocchio model or one
-whose link masses and inertias are scaled (``with_inertia_scaled``).
+whose link masses and inertias are scaled (``with_inertia_scaled``), or any model given
+(`runtime/studies/model_error.py` draws non-uniform errors; model learning plugs in a
+learned one).
+
+The null-space law is selectable (runtime/control/nullspace.py): ``"proposal"`` is the law
+above, projected by each metric's own projector; with it ``N = I`` is not dissipative and
+the redundant joints run away. ``"passive"`` (the default) projects the same PD onto the
+task's null space with the minimum-norm projector first, which makes its null-space
+acceleration the same under every metric.
 
 A uniform inertia scale ``s`` makes the controller's ``M̂ = s M`` and ``ĥ = s h``; every
 metric's projector is invariant to it, so each metric commands ``s`` times its exact-model
@@ -27,9 +35,10 @@ import numpy as np
 
 from motorik.robots import RobotError
 
-from ..control.constraints import FrameAttractor, PostureLaw
+from ..control.constraints import FrameAttractor
 from ..control.errors import ControlError
 from ..control.gauss import GaussSolver
+from ..control.nullspace import null_space_law
 
 FRAME = "panda_hand"
 METRICS = ("M^-2", "M^-1", "I")
@@ -41,12 +50,19 @@ DIVERGED_SPEED = 1e3  # [rad/s] a joint this fast means the closed loop has blow
 
 @dataclass(frozen=True)
 class Gains:
-    """The gains shared by every metric (Sec. 4.4: "all three controllers are assigned the same gains")."""
+    """The gains shared by every metric (Sec. 4.4: "all three controllers are assigned the same gains").
+
+    The null space gets the task's gains (Sec. 4.4 gives no values). With the passive law and
+    the earlier (25, 10), ``N = I`` stays bounded on the exact model but its wrist reaches 2.0x
+    the velocity limit at 4 s per cycle (the metric's own redundancy resolution drives the
+    null space, a drift of ``N_E J_G# ẍ*``): (400, 40) holds it to 0.24x. The proposal's law
+    diverges for ``N = I`` at either, and faster with the stiffer gains.
+    """
 
     kp: float = 400.0  # task K_P [1/s²]
     kd: float = 40.0  # task K_D [1/s] (critically damped)
-    kp0: float = 25.0  # null-space K_P0 [1/s²]
-    kd0: float = 10.0  # null-space K_D0 [1/s]
+    kp0: float = 400.0  # null-space K_P0 [1/s²]
+    kd0: float = 40.0  # null-space K_D0 [1/s] (critically damped; the task's gains)
 
 
 @dataclass(frozen=True)
@@ -145,7 +161,8 @@ class Track:
 
 def track(robot, metric: str, period: float, *, cycles: int = 2, warmup_cycles: float = 1.0,
           inertia_scale: float = 1.0, model_label: str = "exact", dt: float = 1e-3,
-          gains: Gains = Gains(), plant=None) -> Track:
+          gains: Gains = Gains(), plant=None, controller=None, null_space: str = "passive",
+          observer=None) -> Track:
     """Simulate the figure-eight under one metric and controller model.
 
     Parameters
@@ -164,21 +181,33 @@ def track(robot, metric: str, period: float, *, cycles: int = 2, warmup_cycles: 
     dt : float
         Control and simulation step [s].
     plant : Simulation, optional
-        A DART world to reuse (it is reset to the rest posture).
+        A DART world to reuse (it is reset to the rest posture), e.g. one with friction and
+        a payload (`model_error.ModelError.plant`).
+    controller : model, optional
+        The controller's model (``compute``, ``M``, ``h``, frame kinematics); default the
+        true model scaled by ``inertia_scale``.
+    null_space : {"passive", "proposal"}
+        The null-space law (runtime/control/nullspace.py).
+    observer : callable(q, qd, u, qd_next), optional
+        Called after every simulation step with the state, the command and the next
+        velocity (online model learning).
 
     Returns
     -------
     Track
     """
     true_model = robot.model
-    ctrl = true_model if inertia_scale == 1.0 else true_model.with_inertia_scaled(inertia_scale)
+    if controller is not None:
+        ctrl = controller
+    else:
+        ctrl = true_model if inertia_scale == 1.0 else true_model.with_inertia_scaled(inertia_scale)
     sim = robot.simulation(dt=dt) if plant is None else plant
     q_rest = true_model.q_rest
     sim.set_state(q_rest, np.zeros(true_model.nv))
     ctrl.compute(q_rest, np.zeros(true_model.nv))
     ref = FigureEight(center=ctrl.position(FRAME).copy(), period=period, ramp=warmup_cycles * period)
     task = FrameAttractor(FRAME, kp=gains.kp, kd=gains.kd, mode="position")
-    posture = PostureLaw(q_rest, gains.kp0, gains.kd0)
+    posture = null_space_law(null_space, q_rest, gains.kp0, gains.kd0)
     solver = GaussSolver(true_model.nv, metric)
     steps = int(round((warmup_cycles + cycles) * period / dt))
     t = np.arange(steps) * dt
@@ -211,11 +240,13 @@ def track(robot, metric: str, period: float, *, cycles: int = 2, warmup_cycles: 
         task.x_d, task.xd_d, task.xdd_d = xd, vd, ad  # hot path: skip set_target's checks
         A, b = task.compute(ctrl, q, qd)
         try:
-            sol = solver.solve(ctrl.M, -ctrl.h, [[(A, b)]], posture.u1(ctrl, q, qd))
+            sol = solver.solve(ctrl.M, -ctrl.h, [[(A, b)]], posture.u1(ctrl, q, qd, A))
             x[i] = ctrl.position(FRAME)
             x_ref[i] = xd
             if sim.step(sol.u).any():
                 clamped += 1
+            if observer is not None:
+                observer(q, qd, np.clip(sol.u, -sim.tau_max, sim.tau_max), sim.state()[1])
         except (ControlError, RobotError):
             # the closed loop blew up (e.g. a runaway null space); keep what came before
             diverged_at = float(t[i])
@@ -238,6 +269,7 @@ class StudyResult:
     models: tuple = ()
     periods: tuple = ()
     metrics: tuple = ()
+    null_space: str = "passive"
 
     def rms(self, model: str, period: float, metric: str) -> float:
         return self.tracks[(model, period, metric)].rms
@@ -258,8 +290,8 @@ class StudyResult:
         def row(label, cells):
             return f"{label:<8}" + "".join(f"  {c:>{w}}" for c, w in zip(cells, widths))
 
-        lines = ["RMS task error [m] of the Panda hand on the figure-eight (Table 4.1; paper = real Sarcos arm)",
-                 row("metric", heads + paper_heads)]
+        lines = [f"RMS task error [m] of the Panda hand on the figure-eight (Table 4.1; paper = real Sarcos arm); "
+                 f"null-space law: {self.null_space}", row("metric", heads + paper_heads)]
         for metric in self.metrics:
             cells = []
             for m in self.models:
@@ -271,10 +303,11 @@ class StudyResult:
                 cells += [f"{PAPER_RMS[metric][PERIODS.index(p)]:.4f}" for p in self.periods]
             lines.append(row("N=" + metric, cells))
         lines.append("")
-        lines.append("null space: max |qd| [rad/s] / max |q - q_rest| [rad] over each run")
+        lines.append("null space: max |qd| [rad/s] / max |q - q_rest| [rad] / max |qd_j| / qd_max_j over each run")
         lines.append(row("metric", heads))
         for metric in self.metrics:
-            cells = [("div " if tr.diverged_at is not None else "") + f"{tr.max_joint_speed:.3g}/{tr.max_posture_error:.3g}"
+            cells = [("div " if tr.diverged_at is not None else "")
+                     + f"{tr.max_joint_speed:.3g}/{tr.max_posture_error:.3g}/{tr.speed_limit_ratio:.2g}"
                      for tr in (self.tracks[(m, p, metric)] for m in self.models for p in self.periods)]
             lines.append(row("N=" + metric, cells))
         clamps = sum(tr.clamped_steps for tr in self.tracks.values())
@@ -318,9 +351,10 @@ class StudyResult:
                     ax.set_ylabel("z [m]")
                     ax.set_title(f"{name} plane, {period:g} s per cycle")
                     ax.legend(fontsize=7)
-            fig.suptitle(f"{command}\nPanda hand figure-eight, controller model: {model}", fontsize=10)
+            fig.suptitle(f"{command}\nPanda hand figure-eight, controller model: {model}, null-space law: {self.null_space}",
+                         fontsize=10)
             fig.tight_layout()
-            path = os.path.join(outdir, f"paths_{_slug(model)}.png")
+            path = os.path.join(outdir, f"paths_{_slug(model)}_{self.null_space}.png")
             fig.savefig(path, dpi=110)
             plt.close(fig)
             paths.append(path)
@@ -338,7 +372,7 @@ class StudyResult:
             ax.legend(fontsize=7)
         fig.suptitle(command, fontsize=10)
         fig.tight_layout()
-        path = os.path.join(outdir, "error.png")
+        path = os.path.join(outdir, f"error_{self.null_space}.png")
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
@@ -351,7 +385,7 @@ def _slug(label: str) -> str:
 
 def run_study(robot=None, *, periods=PERIODS, metrics=METRICS, models=(("exact", 1.0), ("inertia +30%", 1.3)),
               cycles: int = 2, warmup_cycles: float = 1.0, dt: float = 1e-3, gains: Gains = Gains(),
-              progress: bool = True) -> StudyResult:
+              progress: bool = True, null_space: str = "passive") -> StudyResult:
     """Run every (model, period, metric) combination; see ``track`` for the parameters.
 
     Parameters
@@ -362,18 +396,21 @@ def run_study(robot=None, *, periods=PERIODS, metrics=METRICS, models=(("exact",
         Controller models; the plant is always the exact model.
     progress : bool
         Show a tqdm bar over the runs.
+    null_space : {"passive", "proposal"}
+        The null-space law of every run.
     """
     if robot is None:
         from motorik.robots import load_robot
 
         robot = load_robot("panda")
-    result = StudyResult(models=tuple(m for m, _ in models), periods=tuple(periods), metrics=tuple(metrics))
+    result = StudyResult(models=tuple(m for m, _ in models), periods=tuple(periods), metrics=tuple(metrics),
+                         null_space=null_space)
     combos = [(label, scale, p, metric) for label, scale in models for p in periods for metric in metrics]
     from tqdm import tqdm
 
     plant = robot.simulation(dt=dt)
-    for label, scale, period, metric in tqdm(combos, desc="figure-eight runs", disable=not progress):
+    for label, scale, period, metric in tqdm(combos, desc=f"figure-eight runs ({null_space})", disable=not progress):
         result.tracks[(label, period, metric)] = track(robot, metric, period, cycles=cycles, warmup_cycles=warmup_cycles,
                                                        inertia_scale=scale, model_label=label, dt=dt, gains=gains,
-                                                       plant=plant)
+                                                       plant=plant, null_space=null_space)
     return result

@@ -26,10 +26,15 @@ class PostureLaw:
         self.kp = as_gain(kp, n, "PostureLaw.kp")
         self.kd = as_gain(kd, n, "PostureLaw.kd")
 
-    def u0(self, model, q, qd) -> np.ndarray:
-        """``M (K_P0 (q_rest − q) − K_D0 q̇)`` (nv,) [N m]."""
-        return model.M @ (apply_gain(self.kp, self.q_rest - q) - apply_gain(self.kd, qd))
+    def _pd(self, q, qd) -> np.ndarray:
+        """``K_P0 (q_rest − q) − K_D0 q̇`` (nv,) [rad/s²]."""
+        return apply_gain(self.kp, self.q_rest - q) - apply_gain(self.kd, qd)
 
-    def u1(self, model, q, qd) -> np.ndarray:
+    def u0(self, model, q, qd, A=None) -> np.ndarray:
+        """``M (K_P0 (q_rest − q) − K_D0 q̇)`` (nv,) [N m]. ``A`` (the task rows) is not used: the
+        solver projects this law with the metric's own projector (see runtime/control/nullspace.py)."""
+        return model.M @ self._pd(q, qd)
+
+    def u1(self, model, q, qd, A=None) -> np.ndarray:
         """``u0 + C q̇ + G`` (nv,) [N m]: the Sec. 4.4 joint-space law with compensation."""
         return self.u0(model, q, qd) + model.h
