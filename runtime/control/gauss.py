@@ -116,6 +116,11 @@ class GaussSolver:
     actuation : ndarray, shape (nv, m), optional
         The map ``D`` of an over-actuated plant, ``D u = M q̈ + C q̇ + G`` (4.18). Only
         actuator-space metrics (``"I"``, ``"torque"``, an (m, m) array) make sense then.
+    underactuated : bool
+        Accept a ``D`` without full row rank (a zero row for each passive joint, proposal
+        4.5.2 item 2: "part of the system becomes a constraint"). A level is then met as far
+        as the actuators reach it through the inertial coupling ``A M⁻¹ D``; what they cannot
+        reach is solved in least squares and shows in ``GaussSolution.residual``.
     rank_tol : float
         Singular values below ``rank_tol * ‖D_k‖_F`` count as zero: that direction is already
         fixed by a higher level (or the rows are dependent) and is not inverted.
@@ -137,7 +142,7 @@ class GaussSolver:
     levels, never over joints.
     """
 
-    def __init__(self, nv: int, metric="M^-2", *, tau_max=None, actuation=None,
+    def __init__(self, nv: int, metric="M^-2", *, tau_max=None, actuation=None, underactuated: bool = False,
                  rank_tol: float = 1e-10, damping_eps: float = 1e-3, fast: bool = True):
         self.nv = int(nv)
         self.fast = bool(fast)
@@ -153,8 +158,9 @@ class GaussSolver:
                 raise ControlError(f"actuation: the map D must have shape ({self.nv}, m), got {actuation.shape}")
             if not np.all(np.isfinite(actuation)):
                 raise ControlError("actuation: the map D contains NaN or inf")
-            if np.linalg.matrix_rank(actuation) < self.nv:
-                raise ControlError(f"actuation: the map D {actuation.shape} must have full row rank {self.nv} (every joint actuated)")
+            if not underactuated and np.linalg.matrix_rank(actuation) < self.nv:
+                raise ControlError(f"actuation: the map D {actuation.shape} must have full row rank {self.nv} (every joint "
+                                   f"actuated); pass underactuated=True for a plant with passive joints")
         self.actuation = actuation
         self.m = self.nv if actuation is None else actuation.shape[1]
         self._W = None  # constant factor W (W Wᵀ = N⁻¹) for constant metrics
