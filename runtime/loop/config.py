@@ -22,6 +22,13 @@ class RuntimeConfig:
         Gauss metric: ``"M^-2"``, ``"M^-1"``, ``"I"``, ``"torque"`` or an SPD array.
     posture_kp, posture_kd : float
         Null-space PD to the rest posture [1/s², 1/s] (the joint-space law u0, Thm 16).
+    null_space : {"proposal", "passive"}
+        How that PD enters (runtime/control/nullspace.py): "proposal" (Sec. 4.4, projected by
+        the metric's own projector; not dissipative for ``N = I``) or "passive" (projected onto
+        the tasks' null space with the minimum-norm projector first: passive under every
+        metric). The same command for ``N = M⁻²``. The compiled core computes only "proposal":
+        with "passive" every skill runs on the reference path (``config.core`` becomes
+        "reference", ``Runtime.reference_reason`` says why, and so does a "core" event).
     hold_kd : float
         Damping of the safe hold [1/s]: ``u = G − hold_kd M q̇``.
     clamp_storm : int
@@ -64,6 +71,7 @@ class RuntimeConfig:
     blend_time: float = 0.05
     spin_margin: float = 2e-4
     core: str = "auto"
+    null_space: str = "proposal"
 
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
@@ -76,5 +84,8 @@ class RuntimeConfig:
                 raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)
         if self.core not in ("auto", "compiled", "reference"):
             raise RuntimeSetupError(f"config.core: expected 'auto', 'compiled' or 'reference', got {self.core!r}", field="core")
+        if self.null_space not in ("proposal", "passive"):
+            raise RuntimeSetupError(f"config.null_space: expected 'proposal' or 'passive', got {self.null_space!r}",
+                                    field="null_space", value=self.null_space, expected="'proposal' or 'passive'")
         if not isinstance(self.limits, bool):
             raise RuntimeSetupError(f"config.limits: expected true or false, got {self.limits!r}", field="limits")

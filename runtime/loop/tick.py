@@ -12,8 +12,9 @@ One tick (``Runtime.tick``), in this order and nothing else:
    one period and yields its constraint ``(A, b)``;
 5. the constraints are stacked by priority (0 highest, equal numbers share a level) and
    solved by the Gauss principle under metric N, with the joint-space law
-   ``u1 = C q̇ + G + M (K_P (q_rest − q) − K_D q̇)`` in the remaining null space (Thm 16), all
-   inside the joint limits (the highest priority); during a hot-swap blend the old skill's
+   ``u1 = C q̇ + G + M (K_P (q_rest − q) − K_D q̇)`` in the remaining null space (Thm 16;
+   ``config.null_space="passive"`` projects the PD onto the tasks' null space first,
+   runtime/control/nullspace.py, on the reference path only), all inside the joint limits (the highest priority); during a hot-swap blend the old skill's
    stack is solved too and the commands are blended;
 6. the torques go to DART; one `TickRecord` is produced.
 
@@ -40,7 +41,7 @@ import numpy as np
 
 from ..control import compiled as compiled_core
 from ..control.binding import BoundPrimitive
-from ..control.constraints.posture import PostureLaw
+from ..control.nullspace import null_space_law, stacked_rows
 from ..control.errors import ControlError, RuntimeSetupError
 from ..control.gauss import GaussSolver
 from ..control.limits import ORIGIN_NAMES, JointLimits
@@ -90,13 +91,24 @@ class Runtime:
         self.on_record = on_record
         self.on_event = on_event
         self.q_rest = np.asarray(self.model.q_rest, dtype=float).copy()
-        self.posture = PostureLaw(self.q_rest, self.config.posture_kp, self.config.posture_kd)
+        self.posture = null_space_law(self.config.null_space, self.q_rest, self.config.posture_kp, self.config.posture_kd)
+        self._rows_for_posture = self.config.null_space == "passive"  # the passive law projects with the task rows
         self._q0 = self.q_rest.copy() if q0 is None else np.asarray(q0, dtype=float).copy()
         self.realtime = RealtimeStats()
         if self.config.core == "compiled" and not compiled_core.available():
             raise RuntimeSetupError(f"config.core='compiled': the compiled core is not available "
                                     f"({compiled_core.import_error()}); rebuild with make, or use core='reference'")
         self.compiled = self.config.core != "reference" and compiled_core.available()
+        # why the current skill runs on the reference path although the core is built (a
+        # config the core cannot compute, or a skill whose constraints it cannot): kept in
+        # `reference_reason` and said once, as a "core" event at the next tick
+        self._config_reason = ""
+        if self.compiled and self._rows_for_posture:
+            self.compiled = False
+            self._config_reason = (f"config.null_space={self.config.null_space!r}: the compiled core computes only "
+                                   f"the proposal's null-space law; every skill runs on the reference path")
+        self._core_notes = [self._config_reason] if self._config_reason else []
+        self.reference_reason = self._config_reason
         # the path actually taken goes into the config (and so into a log's metadata: --resim
         # takes the same one and reproduces the run exactly)
         self.config = dataclasses.replace(self.config, core="compiled" if self.compiled else "reference")
@@ -173,13 +185,26 @@ class Runtime:
     def _install(self, skill, bound) -> None:
         limits = self._skill_limits(skill)
         compiled = None
-        if (self.compiled and all(compiled_core.supports(bp) for bp in bound.values())
-                and (not self.config.limits or compiled_core.bounded())):
-            cfg = self.config
-            frames = [bp.frame for bp in bound.values() if bp.frame is not None] + sorted(getattr(skill, "frames_used", ()))
-            cmodel = compiled_core.CompiledModel(self.model, frames)
-            compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
-                                                            cfg.phase_stop_gain, limits if cfg.limits else None))
+        reason = ""
+        if self.compiled:
+            unsupported = sorted(name for name, bp in bound.items() if not compiled_core.supports(bp))
+            if unsupported:
+                reason = (f"skill {skill.name!r}: primitive(s) {', '.join(unsupported)} use constraints the compiled "
+                          f"core does not compute; this skill runs on the reference path")
+            elif self.config.limits and not compiled_core.bounded():
+                reason = (f"skill {skill.name!r}: the compiled core does not enforce joint limits; this skill runs "
+                          f"on the reference path")
+            if reason:
+                self._core_notes.append(reason)
+            else:
+                cfg = self.config
+                frames = [bp.frame for bp in bound.values() if bp.frame is not None] + sorted(getattr(skill, "frames_used", ()))
+                cmodel = compiled_core.CompiledModel(self.model, frames)
+                compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
+                                                                cfg.phase_stop_gain, limits if cfg.limits else None))
+        if self._config_reason:
+            reason = self._config_reason
+        self.reference_reason = reason
         self._active = ActiveSkill(skill, bound, limits, compiled)
         self._restart = True
 
@@ -280,6 +305,10 @@ class Runtime:
         if self._pending_skill is not None:
             self._swap_in(*self._pending_skill)
             self._pending_skill = None
+        if self._core_notes:
+            for note in self._core_notes:
+                self.emit("core", note)
+            self._core_notes = []
         if self._restart and not self.fault and self._active is not None:
             self._active.begin()
             self._restart = False
@@ -350,7 +379,8 @@ class Runtime:
         else:
             external = frozenset()
         step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, external, self.emit)
-        u1 = self.posture.u1(model, q, qd)  # (Thm 16) joint-space law in the remaining null space
+        # (Thm 16) joint-space law in the remaining null space
+        u1 = self.posture.u1(model, q, qd, stacked_rows(step.levels) if self._rows_for_posture else None)
         F = -model.h
         sol = self.solver.solve(model.M, F, step.levels, u1=u1, bounds=bounds)
         u = sol.u
@@ -359,7 +389,8 @@ class Runtime:
             # the old skill keeps running (silently) until the blend is over; its command is
             # solved inside the new skill's limits, so every blended command stays inside too
             old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet)
-            sol_old = self.solver.solve(model.M, F, old.levels, u1=u1, bounds=bounds)
+            u1_old = self.posture.u1(model, q, qd, stacked_rows(old.levels)) if self._rows_for_posture else u1
+            sol_old = self.solver.solve(model.M, F, old.levels, u1=u1_old, bounds=bounds)
             self._blend_k += 1
             beta = self._blend_k / self._blend_n
             u = (1.0 - beta) * sol_old.u + beta * u
