@@ -64,6 +64,7 @@ class PrimitiveBuilder:
         self.ctx = ctx
         self.env, self.P, self.base_dir = ctx.env, ctx.P, ctx.base_dir
         self.kinds, self.failed = ctx.kinds, ctx.failed
+        self._orientation_space = False  # the primitive being built drives an orientation
 
     def primitives(self, node: Y | None) -> dict[str, PrimitiveSpec] | None:
         if node is None:
@@ -154,6 +155,8 @@ class PrimitiveBuilder:
             else:
                 space = FrameSpace(v["frame"].v, pos, ori)
                 self.env.frames_used.setdefault(v["frame"].v, v["frame"].loc)
+        # a goal one value too long for an orientation space is most likely a quaternion (the hint in _vector)
+        self._orientation_space = space is not None and bool(getattr(space, "orientation", False))
         # gains, priority, weight
         gains = Gains()
         if "gains" in v and check_map(v["gains"], "gains", f"{what} gains", P):
@@ -192,7 +195,12 @@ class PrimitiveBuilder:
         else:
             arr = np.array([float(i.v) for i in node.v])
         if arr.shape != (n,):
-            self.P.error(f"{what}: expected {n} values (the primitive's space has {n} dimensions), got {arr.size}", node.loc)
+            hint = ""
+            if self._orientation_space and arr.size == n + 1:
+                hint = ("; an orientation is given as a rotation vector (3 values: axis times angle [rad], after "
+                        "the position if both), not as a quaternion")
+            self.P.error(f"{what}: expected {n} values (the primitive's space has {n} dimensions), got {arr.size}{hint}",
+                         node.loc)
             return None
         return arr
 

@@ -174,6 +174,32 @@ def test_bad_quaternions_are_normalised_or_refused():
         d.g = quat_from_rotvec([0.1, 0.2, 0.3]) * (1 + 1e-12)  # round-off: silently normalised
 
 
+def test_a_quaternion_goal_in_a_skill_is_a_located_error_that_says_rotation_vector():
+    from motorik.tasks import SkillError, loads_skill
+
+    text = """
+skill: tilt
+robot: panda
+primitives:
+  pose:
+    frame: panda_hand
+    orientation: true
+    discrete: {goal: [0.4, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0], duration: 1.0}
+automaton:
+  start: pose
+  modes:
+    pose: {active: [pose], final: true}
+"""
+    with pytest.raises(SkillError, match=r"<string>:8:22: primitive 'pose' goal: expected 6 values .* got 7; "
+                                         r"an orientation is given as a rotation vector") as e:
+        loads_skill(text)
+    assert e.value.line == 8
+    # the same count mismatch on a joint primitive gets no orientation hint
+    joints = text.replace("frame: panda_hand\n    orientation: true", "joints: [0, 1, 2, 3, 4, 5]")
+    with pytest.raises(SkillError, match=r"expected 6 values \(the primitive's space has 6 dimensions\), got 7$"):
+        loads_skill(joints)
+
+
 # -- on the robot --------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def panda():
