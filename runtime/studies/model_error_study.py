@@ -7,6 +7,15 @@ task error per metric and speed as the median [p10–p90] over the draws, beside
 Table 4.1 (real Sarcos arm) and the exact-model floor (exact model, ideal plant), how often each
 metric was the best of a draw, and its per-draw ratio to ``N = M⁻²``. The verdict line says
 plainly whether ``M⁻²`` comes out best.
+
+Measured (``motorik figure-eight --draws 10 --cycles 1 --model-error 1``, passive null-space
+law, seeds 0-9, 8 s and 4 s per cycle, 1 warm-up cycle; 2-core machine under a load of ~2):
+RMS median [p10–p90] slow / fast: ``M⁻²`` 4.7 [4.0–5.7] / 4.7 [3.9–5.7] mm, ``M⁻¹`` 4.9
+[4.1–5.7] / 4.9 [4.1–5.8] mm, ``I`` 5.2 [4.2–6.0] / 5.1 [4.2–6.1] mm; ``M⁻²`` best in 10/10
+draws at both speeds; per-draw ratios ``M⁻¹/M⁻²`` 1.041 [1.026–1.043] / 1.047 [1.027–1.059],
+``I/M⁻²`` 1.077 [1.047–1.128] / 1.085 [1.065–1.149]; no run diverged, largest
+``|q̇_j|/q̇_max_j`` 0.86. The ordering is the proposal's (12.2 < 12.6 < 13.0 mm slow) with gaps of the
+same size (here 4-9 %, there 3-8 %); the errors are ~2.6x smaller than on the real Sarcos arm.
 """
 from __future__ import annotations
 
