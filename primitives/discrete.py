@@ -195,19 +195,29 @@ class DiscreteDMP(TransformationSystem):
         c = np.ascontiguousarray
         return Rollout(r.t, c(r.y[0]), c(r.yd[0]), c(r.ydd[0]), r.phase)
 
-    def rollout_batch(self, thetas=None, goals=None, dt: float = 1e-3, duration: float | None = None) -> Rollout:
+    def rollout_batch(self, thetas=None, goals=None, dt: float = 1e-3, duration: float | None = None,
+                      forcing_noise=None) -> Rollout:
         """Many rollouts in one numpy computation.
 
         ``thetas`` (B, n_params) replace :attr:`theta`, ``goals`` (B, n) replace :attr:`g`
         (either may be None = current); everything else as :meth:`rollout`. Returns
         ``Rollout`` with ``y, yd, ydd`` of shape (B, T, n).
+
+        ``forcing_noise`` (B, T, n): added to the forcing value ``w(p_k)`` at every sample k
+        (exploration on the forcing term, proposal Fig. 3.8; the forcing value is
+        ``forcing_basis(dt, duration) @ theta_d``). Zeros give the plain rollout.
         """
         dt = positive(dt, "dt")
         duration = self._tau if duration is None else positive(duration, "duration")
         th = self._batch_thetas(thetas)
         gs = self._batch_vectors(goals, "goals")
-        B = self._batch_size(th, gs)
         T = self._n_samples(dt, duration)
+        eps = None
+        if forcing_noise is not None:
+            eps = finite_array(forcing_noise, "forcing_noise")
+            if eps.ndim != 3 or eps.shape[1:] != (T, self._n):
+                raise PrimitiveError(f"forcing_noise: expected shape (B, {T}, {self._n}), got {eps.shape}")
+        B = self._batch_size(th, gs, eps)
         p, s, feat = self._features(T, dt)
         g = self._g[None, :] if gs is None else gs  # (B or 1, n)
         a = self._amplitude(g)
@@ -219,8 +229,18 @@ class DiscreteDMP(TransformationSystem):
         U = (feat @ self._weights2d(wa)).reshape(T, B, self._n)  # s a w(p)
         U += g
         U += s[:, None, None] * (self._y0 - g)
+        if eps is not None:
+            U += (s[:, None, None] * a[None]) * eps.transpose(1, 0, 2)
         y, yd, ydd = self._integrate(U, self._y0, np.zeros(self._n), dt)
         return Rollout(np.arange(T) * dt, y, yd, ydd, np.minimum(p, 1.0))
+
+    def forcing_basis(self, dt: float = 1e-3, duration: float | None = None) -> np.ndarray:
+        """Normalised basis activations (T, n_basis) on the grid of :meth:`rollout`: the
+        forcing value of dimension d at sample k is ``forcing_basis[k] @ theta_d``."""
+        dt = positive(dt, "dt")
+        duration = self._tau if duration is None else positive(duration, "duration")
+        p = np.arange(self._n_samples(dt, duration)) * (dt / self._tau)
+        return gaussian_features(p, self._centers, self._h)
 
     # --- imitation -----------------------------------------------------------------------
     @classmethod

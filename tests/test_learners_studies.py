@@ -18,7 +18,7 @@ def test_forcing_adapter_equals_primitives_rollout():
     d = DiscreteDMP(1, 10, tau=1.0, y0=[0.0], g=[1.0])
     f = ForcingNoiseDMP(d, 0.01, 1.0, lambda y, yd, ydd: -yd[:, 1:] ** 2)
     th = np.random.default_rng(0).standard_normal((3, 10))
-    y, yd, ydd = f.trajectories(th @ f.feat.T)
+    y, yd, ydd = f.trajectories(th)
     rb = d.rollout_batch(thetas=th, dt=0.01, duration=1.0)
     np.testing.assert_allclose(y, rb.y[..., 0], atol=1e-10)
     np.testing.assert_allclose(yd, rb.yd[..., 0], atol=1e-10)

@@ -124,7 +124,7 @@ class DMP1DTask:
 
     def __call__(self, thetas):
         thetas = np.atleast_2d(thetas)
-        y, yd, ydd = self.sim.trajectories(thetas @ self.sim.feat.T)
+        y, yd, ydd = self.sim.trajectories(thetas)
         return self.rewards(y, yd, ydd).sum(1)
 
 
