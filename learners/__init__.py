@@ -8,7 +8,7 @@ Algorithms see parameter vectors and what episodes returned, through the
 :class:`LearningSession` runs that loop, saving every update (resumable).
 """
 
-from .algorithms import PIBB, ActionPolicyGradient, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
+from .algorithms import PIBB, ActionPolicyGradient, DivergenceError, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
 from .bounded import BoundedSearch
 from .episodes import Episodes, History, ProcessPoolEpisodes, SerialEpisodes, stack_histories
 from .errors import LearnerError
@@ -18,7 +18,7 @@ from .systems import CartPole, LinearQuadratic, PendulumSwingUp, RandomMDP, Syst
 from . import estimators
 
 __all__ = [
-    "ActionPolicyGradient", "BoundedSearch", "CartPole", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
+    "ActionPolicyGradient", "BoundedSearch", "CartPole", "DivergenceError", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
     "GatedMixturePolicy", "History", "LearnerError", "LearningSession", "LinearGaussianPolicy",
     "LinearQuadratic", "PIBB", "PendulumSwingUp", "ProcessPoolEpisodes", "RandomMDP",
     "RewardWeightedEM", "SerialEpisodes", "SystemEpisodes", "estimators", "stack_histories",

@@ -3,12 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .config import Configured
 from .errors import LearnerError
 
 __all__ = ["BoundedSearch"]
 
 
-class BoundedSearch:
+class BoundedSearch(Configured):
     """A learner whose mean stays inside the parameter box (projected search).
 
     Wraps an algorithm with ``ask()``/``tell()``/``theta`` and a ``mean`` attribute
@@ -29,6 +30,10 @@ class BoundedSearch:
             raise LearnerError(f"BoundedSearch: {type(algorithm).__name__} has no 'mean' to project")
         self.algorithm = algorithm
         self.low, self.high = np.asarray(low, float), np.asarray(high, float)
+        P = np.size(algorithm.mean)
+        if self.low.shape != (P,) or self.high.shape != (P,) or np.any(self.low > self.high):
+            raise LearnerError(f"BoundedSearch: low and high must have shape ({P},) with low <= high, got "
+                               f"{self.low.shape} and {self.high.shape}", field="low/high", expected=f"({P},)")
         self.algorithm.mean = np.clip(self.algorithm.mean, self.low, self.high)
 
     @property

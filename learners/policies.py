@@ -1,6 +1,7 @@
 """Gaussian exploration policies in action space.
 
-Each policy has ``n_params``, ``sample(theta, x, rng) -> u`` (one step),
+This is the policy interface the action-space learners use; a user's own policy class
+needs only these. Each policy has ``n_params``, ``sample(theta, x, rng) -> u`` (one step),
 ``sample_batch(thetas (B, P), X (B, n), rng) -> U (B, m)`` (one step of B episodes, each
 with its own parameters; used by the batch simulators) and ``grad_log(theta, X, U) -> (..., P)``: the score
 ``d/dtheta log pi(u | x)`` for states X (..., n) and actions U (..., m), vectorised over
@@ -14,11 +15,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from .config import Configured
 from .errors import LearnerError
 
 __all__ = ["LinearGaussianPolicy", "GatedMixturePolicy", "sigma_of"]
 
 _SIGMA_MAPS = ("logistic", "exp")
+
+
+def _count(v, name):
+    if isinstance(v, bool) or int(v) != v or v < 1:
+        raise LearnerError(f"LinearGaussianPolicy: {name} must be an integer >= 1, got {v!r}", field=name, value=v)
+    return int(v)
 
 
 def sigma_of(xi, sigma_map: str):
@@ -36,57 +44,100 @@ def sigma_of(xi, sigma_map: str):
     raise LearnerError(f"sigma_map must be one of {_SIGMA_MAPS}, got {sigma_map!r}")
 
 
-class LinearGaussianPolicy:
-    """``pi(u | x) = N(u | k^T x, sigma^2)``, theta = [k (n,), xi] (3.107), one action.
+class LinearGaussianPolicy(Configured):
+    """``pi(u | x) = N(u | K phi(x), diag(sigma^2))``, m actions (3.107 for m = 1).
+
+    theta = [K (m, n) row-major, xi (m,)]: ``n_params = m n + m``; for one action this is
+    ``[k (n,), xi]`` as in (3.107). Action j has std dev ``sigma_j = sigma_map(xi_j)``;
+    the actions are independent given the state.
 
     Parameters
     ----------
-    n_states : int
-        Length n of the state x.
+    n_inputs : int
+        Length n of what the gains multiply: the state x, or ``features(x)`` if given.
+    n_actions : int
+        m, the length of the action u (default 1).
+    features : callable X (..., n_state) -> (..., n_inputs), optional
+        A fixed nonlinear basis (e.g. energy and gated PD terms for the swing-up); the
+        policy stays linear in its parameters, so every estimator applies unchanged. Must
+        be picklable (a module-level function) for process pools.
     sigma_map : {"logistic", "exp"}
         How xi maps to the std dev sigma (see :func:`sigma_of`). (3.107) writes
         ``N(u | k^T x, 1/(1+exp(-xi)))``; we read the second argument as the std dev.
+
+    A history whose actions are not (T, m) is refused (a 2-action history given to a
+    1-action policy would otherwise be read through its first column only).
     """
 
-    def __init__(self, n_states: int, *, sigma_map: str = "logistic"):
+    def __init__(self, n_inputs: int, *, n_actions: int = 1, features=None, sigma_map: str = "logistic"):
         sigma_of(0.0, sigma_map)
-        self.n_states = int(n_states)
+        self.n_inputs = _count(n_inputs, "n_inputs")
+        self.n_actions = _count(n_actions, "n_actions")
+        if features is not None and not callable(features):
+            raise LearnerError(f"LinearGaussianPolicy: features must be callable X -> phi(X), got {features!r}",
+                               field="features")
+        self.features = features
         self.sigma_map = sigma_map
-        self.n_params = self.n_states + 1
+        self.n_params = self.n_actions * self.n_inputs + self.n_actions
+
+    @property
+    def n_states(self) -> int:
+        """Alias of ``n_inputs`` (the state length when there are no features)."""
+        return self.n_inputs
 
     def _split(self, theta):
         theta = np.asarray(theta, float)
-        if theta.shape != (self.n_params,):
-            raise LearnerError(f"LinearGaussianPolicy: theta must have shape ({self.n_params},), got {theta.shape}")
-        return theta[:-1], theta[-1]
+        if theta.shape[-1:] != (self.n_params,):
+            raise LearnerError(f"LinearGaussianPolicy: theta must have shape ({self.n_params},) "
+                               f"({self.n_actions} x {self.n_inputs} gains + {self.n_actions} exploration), "
+                               f"got {theta.shape}", field="theta", expected=f"({self.n_params},)")
+        m, n = self.n_actions, self.n_inputs
+        return theta[..., : m * n].reshape(theta.shape[:-1] + (m, n)), theta[..., m * n:]
+
+    def inputs(self, X):
+        """phi(X) (..., n_inputs) for states X (..., n_state)."""
+        X = np.asarray(X, float)
+        F = X if self.features is None else np.asarray(self.features(X), float)
+        if F.shape[-1] != self.n_inputs:
+            raise LearnerError(f"LinearGaussianPolicy: expected {'features' if self.features else 'states'} of "
+                               f"length {self.n_inputs}, got shape {F.shape}", field="X",
+                               expected=f"(..., {self.n_inputs})")
+        return F
 
     def mean(self, theta, X):
-        k, _ = self._split(theta)
-        return np.asarray(X) @ k
+        """Mean action K phi(x): (..., m) for X (..., n_state)."""
+        K, _ = self._split(theta)
+        return self.inputs(X) @ K.T
 
     def sample(self, theta, x, rng):
-        k, xi = self._split(theta)
+        """One action (m,) for one state x."""
+        K, xi = self._split(theta)
         s, _ = sigma_of(xi, self.sigma_map)
-        return np.array([x @ k + s * rng.standard_normal()])
+        return K @ self.inputs(x) + s * rng.standard_normal(self.n_actions)
 
     def sample_batch(self, thetas, X, rng):
-        """Actions (B, 1) for per-row parameters thetas (B, P) and states X (B, n)."""
-        thetas = np.asarray(thetas, float)
-        s, _ = sigma_of(thetas[:, -1], self.sigma_map)
-        return (np.einsum("bn,bn->b", X, thetas[:, :-1]) + s * rng.standard_normal(len(X)))[:, None]
+        """Actions (B, m) for per-row parameters thetas (B, P) and states X (B, n_state)."""
+        K, xi = self._split(np.asarray(thetas, float))
+        s, _ = sigma_of(xi, self.sigma_map)
+        return np.einsum("bjn,bn->bj", K, self.inputs(X)) + s * rng.standard_normal((len(X), self.n_actions))
 
     def grad_log(self, theta, X, U):
-        """Score (..., n + 1) for X (..., n), U (..., 1)."""
-        k, xi = self._split(theta)
+        """Score (..., P) for X (..., n_state), U (..., m)."""
+        K, xi = self._split(theta)
         s, ds = sigma_of(xi, self.sigma_map)
-        X = np.asarray(X, float)
-        e = np.asarray(U, float)[..., 0] - X @ k
-        gk = (e / s**2)[..., None] * X
+        F = self.inputs(X)
+        U = np.asarray(U, float)
+        if U.shape[-1] != self.n_actions or U.shape[:-1] != F.shape[:-1]:
+            raise LearnerError(f"LinearGaussianPolicy: actions must have shape {F.shape[:-1] + (self.n_actions,)} "
+                               f"({self.n_actions} per step), got {U.shape}", field="actions",
+                               expected=f"(..., {self.n_actions})")
+        e = U - F @ K.T  # (..., m)
+        gK = (e / s**2)[..., :, None] * F[..., None, :]  # (..., m, n)
         gxi = (e**2 / s**3 - 1.0 / s) * ds
-        return np.concatenate([gk, gxi[..., None]], axis=-1)
+        return np.concatenate([gK.reshape(gK.shape[:-2] + (-1,)), gxi], axis=-1)
 
 
-class GatedMixturePolicy:
+class GatedMixturePolicy(Configured):
     """Gated mixture of local linear Gaussian policies (3.109).
 
     ``pi(u | x) = sum_i g_i(x) N(u | k_i^T [x, 1], sigma_i^2)`` with gates
@@ -154,6 +205,9 @@ class GatedMixturePolicy:
         K, xi = self._split(theta)
         s, ds = sigma_of(xi, self.sigma_map)
         X = np.asarray(X, float)
+        if np.shape(U)[-1] != 1:
+            raise LearnerError(f"GatedMixturePolicy: one action per step, got actions of shape {np.shape(U)}",
+                               field="actions", expected="(..., 1)")
         Xa = np.concatenate([X, np.ones(X.shape[:-1] + (1,))], axis=-1)
         mu = Xa @ K.T  # (..., N)
         e = np.asarray(U, float)[..., :1] - mu

@@ -24,6 +24,25 @@ from .policies import LinearGaussianPolicy, sigma_of
 __all__ = ["LinearQuadratic", "RandomMDP", "CartPole", "PendulumSwingUp", "SystemEpisodes"]
 
 
+def _buffers(thetas, T: int, n: int, m: int = 1):
+    """The prologue every ``simulate`` shares: thetas (B, P) and the empty episode arrays
+    X (B, T+1, n), U (B, T, m), r (B, T), active (B, T) (all True)."""
+    thetas = np.atleast_2d(np.asarray(thetas, float))
+    B = len(thetas)
+    return thetas, np.empty((B, T + 1, n)), np.empty((B, T, m)), np.empty((B, T)), np.ones((B, T), bool)
+
+
+def _rk4(f, s, u, h: float, substeps: int):
+    """``substeps`` classical Runge-Kutta steps of length h of ``ds/dt = f(s, u)`` (u held)."""
+    for _ in range(substeps):
+        k1 = f(s, u)
+        k2 = f(s + 0.5 * h * k1, u)
+        k3 = f(s + 0.5 * h * k2, u)
+        k4 = f(s + h * k3, u)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s
+
+
 class SystemEpisodes:
     """Episodes for a batch-simulating system and an action-space policy.
 
@@ -154,11 +173,8 @@ class LinearQuadratic:
         return np.linalg.solve(self.fisher(theta), self.gradient(theta))
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, self.n)
         B, T, n = len(thetas), self.sim_horizon, self.n
-        X = np.empty((B, T + 1, n))
-        U = np.empty((B, T, 1))
-        r = np.empty((B, T))
         X[:, 0] = rng.multivariate_normal(np.zeros(n), self.S0, size=B)
         Wc = np.linalg.cholesky(self.W + 1e-300 * np.eye(n)) if np.any(self.W) else None
         for t in range(T):
@@ -170,7 +186,7 @@ class LinearQuadratic:
             if Wc is not None:
                 xn = xn + rng.standard_normal((B, n)) @ Wc.T
             X[:, t + 1] = xn
-        return X, U, r, np.ones((B, T), bool)
+        return X, U, r, act
 
     @staticmethod
     def quadratic_features(X):
@@ -272,11 +288,8 @@ class RandomMDP:
         return (v - v.mean(1, keepdims=True)).reshape(-1)
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 1)
         B, T = len(thetas), self.sim_horizon
-        X = np.empty((B, T + 1, 1))
-        U = np.empty((B, T, 1))
-        r = np.empty((B, T))
         s = (rng.random(B)[:, None] > np.cumsum(self.d0)).sum(1).clip(max=self.nS - 1)
         X[:, 0, 0] = s
         for t in range(T):
@@ -285,7 +298,7 @@ class RandomMDP:
             r[:, t] = self.Rw[s, u]
             s = (rng.random(B)[:, None] > np.cumsum(self.P[s, u], axis=1)).sum(1).clip(max=self.nS - 1)
             X[:, t + 1, 0] = s
-        return X, U, r, np.ones((B, T), bool)
+        return X, U, r, act
 
     def onehot_features(self, X):
         return np.eye(self.nS)[np.asarray(X)[..., 0].astype(int)]
@@ -324,14 +337,8 @@ class CartPole:
         return np.stack([xd, xdd, thd, thdd], axis=1)
 
     def step(self, s, F):
-        h = self.dt / self.substeps
-        for _ in range(self.substeps):
-            k1 = self._f(s, F)
-            k2 = self._f(s + 0.5 * h * k1, F)
-            k3 = self._f(s + 0.5 * h * k2, F)
-            k4 = self._f(s + h * k3, F)
-            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return s
+        """State (B, 4) one sample period later under force F (B,) [N] held."""
+        return _rk4(self._f, s, F, self.dt / self.substeps, self.substeps)
 
     def linearization(self):
         """Discrete-time (A, b) at the upright equilibrium, by central differences."""
@@ -355,12 +362,8 @@ class CartPole:
         return -K[0]
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 4)
         B, T = len(thetas), self.sim_horizon
-        X = np.empty((B, T + 1, 4))
-        U = np.zeros((B, T, 1))
-        r = np.empty((B, T))
-        act = np.ones((B, T), bool)
         X[:, 0] = rng.uniform(-1, 1, (B, 4)) * self.x0_range
         alive = np.ones(B, bool)
         last_cost = np.zeros(B)
@@ -400,20 +403,17 @@ class PendulumSwingUp:
         self.dt, self.substeps = dt, substeps
         self.th0_noise = th0_noise
 
-    def _f(self, th, thd, tau):
-        return thd, (-self.mu * thd + self.m * self.g * self.l * np.sin(th) + tau) / (self.m * self.l**2)
+    def _f(self, s, tau):
+        th, thd = s[:, 0], s[:, 1]
+        thdd = (-self.mu * thd + self.m * self.g * self.l * np.sin(th) + tau) / (self.m * self.l**2)
+        return np.stack([thd, thdd], axis=1)
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 2)
         B, T = len(thetas), self.sim_horizon
-        X = np.empty((B, T + 1, 2))
-        U = np.empty((B, T, 1))
-        r = np.empty((B, T))
-        th = np.pi + self.th0_noise * rng.standard_normal(B)
-        thd = np.zeros(B)
+        s = np.stack([np.pi + self.th0_noise * rng.standard_normal(B), np.zeros(B)], axis=1)
         wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
-        X[:, 0] = np.stack([wrap(th), thd], 1)
-        h = self.dt / self.substeps
+        X[:, 0] = np.stack([wrap(s[:, 0]), s[:, 1]], 1)
         for t in range(T):
             u = policy.sample_batch(thetas, X[:, t], rng)
             U[:, t] = u
@@ -422,12 +422,6 @@ class PendulumSwingUp:
             c = (X[:, t, 0] / np.pi) ** 2 - 0.01 * (2 / np.pi) ** 2 * np.log(
                 np.cos(np.pi * np.clip(tau / self.tau_max, -0.999, 0.999) / 2))
             r[:, t] = -c * self.dt
-            for _ in range(self.substeps):  # RK4
-                a1, b1 = self._f(th, thd, tau)
-                a2, b2 = self._f(th + 0.5 * h * a1, thd + 0.5 * h * b1, tau)
-                a3, b3 = self._f(th + 0.5 * h * a2, thd + 0.5 * h * b2, tau)
-                a4, b4 = self._f(th + h * a3, thd + h * b3, tau)
-                th = th + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-                thd = thd + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
-            X[:, t + 1] = np.stack([wrap(th), thd], 1)
-        return X, U, r, np.ones((B, T), bool)
+            s = _rk4(self._f, s, tau, self.dt / self.substeps, self.substeps)
+            X[:, t + 1] = np.stack([wrap(s[:, 0]), s[:, 1]], 1)
+        return X, U, r, act

@@ -19,9 +19,8 @@ def _J(m):
 
 def test_probability_matching_monotone_and_nine_iterations():
     """Reward-weighted EM on the single-step problem: with 2000 samples per iteration
-    J(theta_n) never decreases by more than 1e-3 (the sampling noise of the M-step;
-    exact EM halves the distance to 2 each step, so it is strictly monotone), and after
-    9 iterations theta is within 0.05 of the optimum 2 (Fig. 3.10)."""
+    J(theta_n) never decreases by more than 1e-3 (the sampling noise of the M-step), and
+    after 9 iterations theta is within 0.05 of the optimum 2 (Fig. 3.10)."""
     algo = RewardWeightedEM([-2.0], 1.0, n_samples=2000, seed=0)
     ep = SerialEpisodes(_reward, returns_only=True, seed=0)
     Js = [_J(algo.theta[0])]
@@ -29,10 +28,28 @@ def test_probability_matching_monotone_and_nine_iterations():
         algo.tell(ep.evaluate(algo.ask()))
         Js.append(_J(algo.theta[0]))
     assert np.all(np.diff(Js) > -1e-3), Js
-    assert Js[-1] > Js[0]
     assert abs(algo.theta[0] - 2.0) < 0.05
-    # the distance roughly halves per step, as the exact EM map m -> (m + 2) / 2 predicts
-    assert abs(algo.theta[0] - 2.0) < 4 * 0.5**9 + 0.05
+
+
+def test_probability_matching_step_is_the_exact_em_map_and_halves_the_distance():
+    """The EM step of Fig. 3.10 is exactly theta -> (theta + 2) / 2 (the mean of
+    N(u | theta, 1) r(u), a product of two unit Gaussians), so the distance to the optimum
+    halves per step. Each sampled step must land on that map within 4 of its own standard
+    errors (the self-normalised importance-sampling error of the weighted mean), and while
+    the distance is large against that error (first 5 steps, distance >= 0.25 vs errors
+    <= 0.05) the distance ratio must lie in [0.45, 0.55]."""
+    algo = RewardWeightedEM([-2.0], 1.0, n_samples=2000, seed=1)
+    rng = np.random.default_rng(1)
+    for k in range(9):
+        th = algo.theta[0]
+        u = algo.ask()
+        w = np.exp(-0.5 * (u[:, 0] - 2.0) ** 2)
+        algo.tell(w)
+        new = algo.theta[0]
+        se = np.sqrt(np.sum(w**2 * (u[:, 0] - new) ** 2)) / w.sum()
+        assert abs(new - (th + 2.0) / 2.0) < 4 * se, (k, th, new, se)
+        if k < 5:
+            assert 0.45 < abs(new - 2.0) / abs(th - 2.0) < 0.55, (k, th, new)
 
 
 def test_reward_weighted_em_rejects_negative_rewards():
@@ -109,7 +126,7 @@ def test_action_space_needs_lstdq_basis():
 def test_fisher_step_has_fixed_length_in_the_fisher_metric():
     """step='fisher': the update d satisfies d^T F_hat d = alpha^2 with F_hat = <S S^T>
     from the same batch, whatever the scale of the parameters."""
-    from motorik.learners.algorithms import _step
+    from motorik.learners.steps import step as _step
 
     rng = np.random.default_rng(0)
     S = rng.standard_normal((40, 3)) * [1.0, 10.0, 0.1]

@@ -70,9 +70,11 @@ def test_session_saves_every_update_and_resumes_identically(tmp_path):
     assert resumed.n_updates_done == 4
     resumed.run(10)
     np.testing.assert_array_equal(full.algorithm.theta, resumed.algorithm.theta)
-    assert full.rows == resumed.rows
+    np.testing.assert_array_equal(np.array(full.rows), np.array(resumed.rows))  # NaN == NaN here
     with open(tmp_path / "full" / "learning_curve.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 10 and rows[-1]["rollouts"] == "60"
+    # the start (update 0, no rollouts, noise-free return of the initial mean) and 10 updates
+    assert len(rows) == 11 and rows[0]["rollouts"] == "0" and rows[-1]["rollouts"] == "60"
+    assert float(rows[0]["return_eval"]) == -3.0
     assert float(rows[-1]["return_eval"]) > float(rows[0]["return_eval"])  # it learned
     assert (tmp_path / "full" / "learning_curve.png").stat().st_size > 1000

@@ -168,7 +168,7 @@ def test_cli_learn_writes_curve_png_and_a_learned_skill(skill_file, tmp_path, ca
     printed = capsys.readouterr().out
     assert "initial: switch_ab=1.0000, switch_bc=1.0000" in printed and "learned:" in printed
     rows = list(csv.DictReader(open(out / "learning_curve.csv")))
-    assert [int(r["rollouts"]) for r in rows] == [4, 8]
+    assert [int(r["rollouts"]) for r in rows] == [0, 4, 8]  # the start first
     assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     res = json.loads((out / "result.json").read_text())
     learned = load_skill(out / "three.learned.yaml")
