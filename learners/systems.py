@@ -172,6 +172,74 @@ class LinearQuadratic:
     def natural_gradient(self, theta):
         return np.linalg.solve(self.fisher(theta), self.gradient(theta))
 
+    def expected_rewards(self, thetas_t):
+        """E r_t (T,) when step t runs its own parameters ``thetas_t[t]`` (T, n + 1)
+        (complex allowed): the per-step copies whose derivatives are the terms of the
+        likelihood-ratio estimators (``E[g_h r_k] = dE r_k / dtheta_h`` for h <= k)."""
+        thetas_t = np.atleast_2d(thetas_t)
+        cplx = np.iscomplexobj(thetas_t)
+        Sig = self.S0.astype(complex if cplx else float)
+        out = np.zeros(len(thetas_t), complex if cplx else float)
+        for t, th in enumerate(thetas_t):
+            k, xi = th[:-1], th[-1]
+            s = 1 / (1 + np.exp(-xi)) if self.policy.sigma_map == "logistic" else np.exp(xi)
+            out[t] = -(np.trace((self.Q + self.R * np.outer(k, k)) @ Sig) + self.R * s**2)
+            Acl = self.A + np.outer(self.b, k)
+            Sig = Acl @ Sig @ Acl.T + s**2 * np.outer(self.b, self.b) + self.W
+        return out
+
+    # -- the discounted infinite-horizon problem in closed form (horizon=None)
+    def _require_discounted(self, what):
+        if self.horizon is not None:
+            raise LearnerError(f"LinearQuadratic.{what}: needs the discounted infinite-horizon problem (horizon=None)")
+
+    def value_matrix(self, k):
+        """P (n, n) of the policy's value ``V(x) = -x^T P x - c``: ``P = Q + R k k^T + gamma Acl^T P Acl``."""
+        self._require_discounted("value_matrix")
+        k = np.asarray(k, float)
+        Acl = self.A + np.outer(self.b, k)
+        n = self.n
+        rhs = (self.Q + self.R * np.outer(k, k)).reshape(-1)
+        return np.linalg.solve(np.eye(n * n) - self.gamma * np.kron(Acl.T, Acl.T), rhs).reshape(n, n)
+
+    def greedy_gain(self, k):
+        """Bradtke's greedy policy improvement (3.100)-(3.101): ``argmax_k' Q^pi(x, k'^T x)``
+        = ``-gamma (R + gamma b^T P b)^-1 A^T P b`` with P the value matrix of gain k.
+        ((3.101) prints ``b P A`` for ``b^T P A`` and drops nothing else.)"""
+        P = self.value_matrix(k)
+        return -self.gamma * (self.A.T @ P @ self.b) / (self.R + self.gamma * self.b @ P @ self.b)
+
+    def compatible_natural_gradient(self, theta):
+        """The natural gradient in closed form from the compatible function approximation
+        (3.102)-(3.103), for theta = [k, xi] with sigma = exp(xi) (``sigma_map="exp"``).
+
+        The advantage of ``u = k^T x + e`` is exactly linear in the compatible features:
+        ``A(x, u) = -c (e^2 - sigma^2) - 2 e x^T m`` with ``c = R + gamma b^T P b`` and
+        ``m = c k + gamma A^T P b``, so ``w_k = -2 sigma^2 m`` and ``w_xi = -c sigma^2``.
+        (3.102)-(3.103) print ``w_k = m sigma^2`` and ``w_sigma = c sigma^3 / 2``: the
+        thesis' reward ``x^T H x + R u^2`` is a cost (sign) and its factor 2 of the
+        derivative of the quadratic is missing; ``w_sigma = w_xi / sigma`` converts from
+        the xi parameterisation. With the step ``alpha = 1 / (2 sigma^2 c)`` the gain lands
+        on :meth:`greedy_gain` (3.104, whose last line also drops a sign).
+        """
+        if self.policy.sigma_map != "exp":
+            raise LearnerError("compatible_natural_gradient: written for sigma_map='exp'")
+        k, s = np.asarray(theta[:-1], float), float(np.exp(theta[-1]))
+        P = self.value_matrix(k)
+        c = self.R + self.gamma * self.b @ P @ self.b
+        m = c * k + self.gamma * self.A.T @ P @ self.b
+        return np.r_[-2 * s**2 * m, -c * s**2]
+
+    def optimal_gain(self):
+        """The optimal deterministic gain k* of the discounted problem (discounted Riccati:
+        the DARE of ``(sqrt(gamma) A, sqrt(gamma) b)``)."""
+        import scipy.linalg as sla
+
+        self._require_discounted("optimal_gain")
+        g = self.gamma
+        P = sla.solve_discrete_are(np.sqrt(g) * self.A, np.sqrt(g) * self.b[:, None], self.Q, np.array([[self.R]]))
+        return -g * (self.b @ P @ self.A) / (self.R + g * self.b @ P @ self.b)
+
     def simulate(self, policy, thetas, rng):
         thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, self.n)
         B, T, n = len(thetas), self.sim_horizon, self.n
@@ -277,6 +345,16 @@ class RandomMDP:
             sl = slice(s * self.nA, (s + 1) * self.nA)
             F[sl, sl] = d[s] * (np.diag(pi[s]) - np.outer(pi[s], pi[s]))
         return F
+
+    def q_values(self, theta):
+        """Q^pi (S, A) and V^pi (S,) of the Gibbs policy theta."""
+        _, V, Qv, _ = self._solve(theta)
+        return Qv, V
+
+    def advantages(self, theta):
+        """A^pi(x, u) = Q^pi(x, u) - V^pi(x), (S, A); zero-mean under pi in every state."""
+        Qv, V = self.q_values(theta)
+        return Qv - V[:, None]
 
     def natural_gradient(self, theta):
         # F is singular along "add a constant to one state's logits"; take the minimum-norm solution
