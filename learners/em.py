@@ -148,13 +148,18 @@ class PIBB(Algorithm):
         return self.mean
 
     def ask(self):
-        self._thetas = self.rng.multivariate_normal(self.mean, self.covar, size=self.n_samples)
+        # Cholesky factor instead of multivariate_normal, which takes an SVD on every call
+        Lc = np.linalg.cholesky(self.covar)
+        self._thetas = self.mean + self.rng.standard_normal((self.n_samples, self.mean.size)) @ Lc.T
         return self._thetas
 
     def _floored(self, C):
         """C with the eigenvalues of C0^-1/2 C C0^-1/2 floored at min_level."""
         Wc = self._C0_ihalf @ C @ self._C0_ihalf
-        ev, V = np.linalg.eigh((Wc + Wc.T) / 2)
+        Wc = (Wc + Wc.T) / 2
+        ev, V = np.linalg.eigh(Wc)
+        if ev[0] >= self.min_level:
+            return (C + C.T) / 2
         return self._C0_half @ ((V * np.maximum(ev, self.min_level)) @ V.T) @ self._C0_half
 
     def tell(self, returns):

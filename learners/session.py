@@ -171,9 +171,10 @@ def _short(d) -> str:
     return d[0] if isinstance(d, tuple) and d and isinstance(d[0], str) else repr(d)
 
 
-def plot_curve(path, curves, title, *, xlabel="rollouts", ylabel="return", logy=False):
-    """Save a PNG of learning curves. ``curves``: {label: rows (U, 4)} or {label: (x, ys (S, U))}
-    (mean and min-max band over seeds)."""
+def plot_curve(path, curves, title, *, xlabel="rollouts", ylabel="return", logy=False, ref=None, ref_label=None):
+    """Save a PNG of learning curves. ``curves``: {label: rows (U, 4)} (a session's rows) or
+    {label: (x, ys (S, U))} (median and p10-p90 band over S seeds); ``ref``: a horizontal
+    reference line (e.g. the optimum)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -182,10 +183,8 @@ def plot_curve(path, curves, title, *, xlabel="rollouts", ylabel="return", logy=
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for label, c in curves.items():
         if isinstance(c, tuple):
-            x, ys = c
-            ys = np.atleast_2d(ys)
-            m = np.nanmean(ys, 0)
-            ax.plot(x, m, label=label)
+            x, ys = c[0], np.atleast_2d(c[1])
+            ax.plot(x, np.nanmedian(ys, 0), label=label)
             if ys.shape[0] > 1:
                 ax.fill_between(x, np.nanpercentile(ys, 10, 0), np.nanpercentile(ys, 90, 0), alpha=0.2)
         else:
@@ -195,12 +194,14 @@ def plot_curve(path, curves, title, *, xlabel="rollouts", ylabel="return", logy=
                 ax.plot(c[evals, 1], c[evals, 3], "o-", ms=3, label=f"{label}: noise-free mean")
             batch = np.isfinite(c[:, 2])
             ax.plot(c[batch, 1], c[batch, 2], ".", alpha=0.6, label=f"{label}: batch mean")
+    if ref is not None:
+        ax.axhline(ref, color="k", lw=0.8, ls="--", label=ref_label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if logy:
         ax.set_yscale("log")
     ax.set_title(title, fontsize=8)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -410,9 +410,12 @@ class CartPole:
         x, xd, th, thd = s.T
         m, mc, l, g = self.m, self.mc, self.l, self.g
         c, sn = np.cos(th), np.sin(th)
-        xdd = (F - m * g * sn * c + m * l * thd**2 * sn) / (m + mc - m * c**2)
-        thdd = (g * sn - xdd * c) / l  # from (3.105)
-        return np.stack([xd, xdd, thd, thdd], axis=1)
+        d = np.empty_like(s)
+        d[:, 0] = xd
+        d[:, 1] = (F - m * g * sn * c + m * l * thd**2 * sn) / (m + mc - m * c**2)
+        d[:, 2] = thd
+        d[:, 3] = (g * sn - d[:, 1] * c) / l  # from (3.105)
+        return d
 
     def step(self, s, F):
         """State (B, 4) one sample period later under force F (B,) [N] held."""
@@ -482,9 +485,15 @@ class PendulumSwingUp:
         self.th0_noise = th0_noise
 
     def _f(self, s, tau):
-        th, thd = s[:, 0], s[:, 1]
-        thdd = (-self.mu * thd + self.m * self.g * self.l * np.sin(th) + tau) / (self.m * self.l**2)
-        return np.stack([thd, thdd], axis=1)
+        d = np.empty_like(s)  # written in place: np.stack was half the cost of a simulation
+        d[:, 0] = s[:, 1]
+        a = d[:, 1]
+        np.sin(s[:, 0], out=a)
+        a *= self.m * self.g * self.l
+        a -= self.mu * s[:, 1]
+        a += tau
+        a /= self.m * self.l**2
+        return d
 
     def simulate(self, policy, thetas, rng):
         thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 2)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from motorik.learners import (PIBB, ActionPolicyGradient, CartPole, EpisodicPolicyGradient, FiniteDifference,
-                              LearnerError, LinearGaussianPolicy, RewardWeightedEM, SerialEpisodes, SystemEpisodes)
+from motorik.learners import (PIBB, ActionPolicyGradient, EpisodicPolicyGradient, FiniteDifference, LearnerError,
+                              LinearGaussianPolicy, RewardWeightedEM, SerialEpisodes)
 
 
 def _reward(theta, rng):
@@ -91,31 +91,6 @@ def test_tell_checks_shapes_and_options():
         EpisodicPolicyGradient(np.zeros(2), 0.1, estimator="enak")
     with pytest.raises(TypeError):
         EpisodicPolicyGradient(np.zeros(2), 0.1, learnin_rate=0.1)  # typos are errors, never ignored
-
-
-CARTPOLE_START = 0.3  # fraction of the LQR gain: a poorly balancing start (J ~ -43)
-
-
-def test_short_cartpole_run_reaches_stated_return():
-    """eNAC on the cart-pole of Sec. 3.3.2.2 (policy 3.107), seeded: from 0.3 x the LQR
-    gain (return about -43 over 200 steps) to better than -30 within 40 updates of 50
-    episodes; the LQR optimum is about -15. The return is measured on 400 fresh
-    episodes with a fixed seed."""
-    cp = CartPole(horizon=200)
-    pol = LinearGaussianPolicy(4, sigma_map="logistic")
-    th0 = np.r_[CARTPOLE_START * cp.lqr_gain(), 0.0]
-
-    def J(th):
-        X, U, r, a = cp.simulate(pol, np.tile(th, (400, 1)), np.random.default_rng(123))
-        return r.sum(1).mean()
-
-    algo = ActionPolicyGradient(pol, th0, estimator="enac", n_episodes=50, learning_rate=1.0, step="fisher")
-    ep = SystemEpisodes(cp, pol, seed=0)
-    J0 = J(th0)
-    for _ in range(40):
-        algo.tell(ep.evaluate(algo.ask()))
-    assert J0 < -35
-    assert J(algo.theta) > -30, J(algo.theta)
 
 
 def test_action_space_needs_lstdq_basis():

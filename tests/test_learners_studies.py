@@ -1,28 +1,42 @@
-"""Small seeded versions of the studies (the full ones run from the command line)."""
+"""The studies' machinery on small seeded runs (the full studies run from the command line;
+their claims are tests/test_learners_claims.py)."""
 
 import csv
 
 import numpy as np
 import pytest
 
-from motorik.primitives import DiscreteDMP
+from motorik.learners import ActionPolicyGradient, LearnerError
 from motorik.learners.studies import STUDY_NAMES, get_study
 from motorik.learners.studies.__main__ import main
-from motorik.learners.studies.dmp_tasks import ViaPointTask, viapoint_optimum
+from motorik.learners.studies.dmp_tasks import DMP1DTask, ViaPointTask, viapoint_optimum
 from motorik.learners.studies.forcing_dmp import ForcingNoiseDMP
-from motorik.learners import LearnerError
+from motorik.learners.studies.lockstep import run_lockstep
+from motorik.learners.studies.param_runner import run_lockstep as run_param_lockstep
+from motorik.learners.studies.tuning import grid_around, pick_best
+from motorik.primitives import DiscreteDMP
 
 
-def test_forcing_adapter_equals_primitives_rollout():
-    """The action-space adapter integrates the same DMP as DiscreteDMP.rollout_batch."""
+def test_forcing_adapter_actions_are_the_noisy_forcing_values():
+    """ForcingNoiseDMP: the actions it reports are forcing values feat . theta + noise, and
+    the trajectory it returns is the primitives' rollout with exactly that noise."""
     d = DiscreteDMP(1, 10, tau=1.0, y0=[0.0], g=[1.0])
     f = ForcingNoiseDMP(d, 0.01, 1.0, lambda y, yd, ydd: -yd[:, 1:] ** 2)
-    th = np.random.default_rng(0).standard_normal((3, 10))
-    y, yd, ydd = f.trajectories(th)
-    rb = d.rollout_batch(thetas=th, dt=0.01, duration=1.0)
-    np.testing.assert_allclose(y, rb.y[..., 0], atol=1e-10)
-    np.testing.assert_allclose(yd, rb.yd[..., 0], atol=1e-10)
-    np.testing.assert_allclose(ydd, rb.ydd[..., 0], atol=1e-8)
+    from motorik.learners import LinearGaussianPolicy
+
+    pol = LinearGaussianPolicy(10, sigma_map="exp")
+    rng = np.random.default_rng(0)
+    th = np.c_[rng.standard_normal((3, 10)), np.full(3, np.log(0.3))]
+    X, U, r, _ = f.simulate(pol, th, np.random.default_rng(5))
+    eps = U[:, :, 0] - th[:, :10] @ f.feat[1:].T  # the noise the policy drew, samples 1..T-1
+    assert np.std(eps) == pytest.approx(0.3, rel=0.1)
+    noise = np.c_[np.zeros(3), eps]
+    y, yd, ydd = f.trajectories(th[:, :10], noise)
+    np.testing.assert_allclose(r, -yd[:, 1:] ** 2, rtol=1e-12)
+    rb = d.rollout_batch(thetas=th[:, :10], dt=0.01, duration=1.0, forcing_noise=noise[..., None])
+    np.testing.assert_allclose(y, rb.y[..., 0], atol=1e-12)
+    # and the policy's score sees exactly these states and actions
+    np.testing.assert_allclose(X[:, :-1], np.broadcast_to(f.feat[1:], X[:, :-1].shape))
 
 
 def test_viapoint_optimum_is_a_minimum():
@@ -38,25 +52,55 @@ def test_viapoint_optimum_is_a_minimum():
     assert c < task.costs(np.zeros((1, 10)))[0]
 
 
-@pytest.mark.parametrize("name", ["gradient-angle", "probability-matching", "viapoint", "dmp1d"])
-def test_quick_study_writes_csv_png_summary(name, tmp_path):
-    main([name, "--seeds", "2", "--out", str(tmp_path), "--workers", "1", "--quick"])
+def test_viapoint_learning_happens():
+    """Issue 10: learning, not just a CSV header. PI^BB (dmpbbo's settings) and PoWER on 5
+    fixed seeds with 150 rollouts each: every seed's final cost is below 0.7 x the start
+    cost 0.65 and the median below a quarter of it (0.11 for PI^BB when written), and no
+    seed beats the exact optimum."""
+    task = ViaPointTask()
+    c0, c_star = task.costs(np.zeros((1, 10)))[0], viapoint_optimum(task)[0]
+    for method in ("pibb", "power"):
+        runs = run_param_lockstep("viapoint", method, [(1.0, s) for s in range(5)], 150)
+        final = np.array([-r[-1][1] for r in runs])
+        assert np.all(final < 0.7 * c0) and np.median(final) < 0.25 * c0, (method, final, c0)
+        assert np.all(final >= c_star - 1e-9)
+        assert all(r[0][0] == 0 and r[-1][0] >= 150 for r in runs)
+
+
+def test_dmp1d_learning_happens_in_action_space():
+    """Issue 10: eNAC exploring the forcing value per step (Fig. 3.8) lowers the 1-DOF
+    task's cost on every one of 5 seeds within 12 updates of 25 episodes: the noise-free
+    return rises from -146 by more than 25 (to about -108 when written)."""
+    task = DMP1DTask()
+    from motorik.learners import LinearGaussianPolicy
+
+    pol = LinearGaussianPolicy(10, sigma_map="exp")
+    algos = [ActionPolicyGradient(pol, np.r_[np.zeros(10), np.log(0.5)], n_episodes=25, learning_rate=2.0,
+                                  step="fisher") for _ in range(5)]
+    out = run_lockstep(task.sim, pol, algos, 12, stream=0, evaluate=lambda th: task(th[:, :10]), eval_every=12)
+    start, end = np.array([o[0][2] for o in out]), np.array([o[-1][2] for o in out])
+    assert np.all(start == pytest.approx(-146.1, abs=0.1))
+    assert np.all(end > start + 25), (start, end)
+
+
+def test_tuning_grid_and_pick():
+    assert grid_around(1.0) == (0.25, 0.5, 1.0, 2.0, 4.0)
+    rows = [("a", v, s, -abs(np.log2(v) - 1) + 0.01 * s) for v in grid_around(1.0) for s in range(3)]
+    rows.append(("a", 4.0, 9, float("nan")))  # a diverged tuning run counts as the worst
+    assert pick_best(rows, {"a": grid_around(1.0)}) == {"a": 2.0}
+
+
+def test_cli_writes_csv_png_summary_and_the_report(tmp_path):
+    name = "probability-matching"
+    main([name, "--seeds", "3", "--out", str(tmp_path), "--workers", "1", "--quick"])
     with open(tmp_path / f"{name}.csv") as f:
-        rows = list(csv.DictReader(f))
-    cols = ["method", "problem", "seed", "samples", "angle_deg"] if name == "gradient-angle" else \
-        ["method", "seed", "episode", "return"]
-    assert list(rows[0].keys()) == cols
-    assert (tmp_path / f"{name}.png").stat().st_size > 1000
-    summary = (tmp_path / f"{name}_summary.txt").read_text()
-    if name == "gradient-angle":
-        # LSTD-Q with the exact critic basis is within 10 degrees after 50 episodes
-        a = [float(r["angle_deg"]) for r in rows if r["method"] == "nac-lstdq" and r["samples"] == "50"]
-        assert np.median(a) < 10, a
-    elif name == "probability-matching":
-        pm = [float(r["return"]) for r in rows if r["method"] == "probability-matching" and r["episode"] == "900"]
-        assert min(pm) > 0.99 / np.sqrt(2)  # within 1 % of the optimum after 9 iterations
-    else:
-        assert "method" in summary
+        assert list(next(csv.reader(f))) == ["method", "seed", "episode", "return"]
+    assert (tmp_path / f"{name}_tuning.csv").exists() and (tmp_path / f"{name}_meta.json").exists()
+    assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (tmp_path / f"{name}_summary.txt").read_text().startswith(f"# {name}")
+    main(["report", "--out", str(tmp_path), "--report", str(tmp_path / "REPORT.md")])
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "## All claims" in text and "**reproduced**" in text
 
 
 def test_unknown_study_is_an_error():

@@ -1,10 +1,11 @@
-"""Shared plumbing of the studies: a process pool over (method, seed) jobs, the CSV,
-the PNG and the "episodes to 95 %" table."""
+"""Shared plumbing of the studies: a process pool over jobs, CSV/JSON in and out, curves,
+"episodes to a level", and the PNG."""
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import csv
+import json
 import sys
 from pathlib import Path
 
@@ -15,16 +16,16 @@ from ..session import plot_curve
 COLUMNS = ("method", "seed", "episode", "return")
 
 
-def command_line(name, seeds, out):
-    return f"python -m motorik.learners.studies {name} --seeds {seeds} --out {out}"
+def command_line(name, seeds, out, quick=False):
+    return f"python -m motorik.learners.studies {name} --seeds {seeds} --out {out}" + (" --quick" if quick else "")
 
 
 def run_jobs(fn, jobs, workers):
-    """Run ``fn(*job)`` for every job on ``workers`` processes (in order of the jobs)."""
+    """Run ``fn(*job)`` for every job on ``workers`` processes (results in job order)."""
     from tqdm import tqdm
 
     if workers <= 1:
-        return [fn(*j) for j in tqdm(jobs, leave=False)]
+        return [fn(*j) for j in tqdm(jobs, leave=False, file=sys.stderr)]
     with cf.ProcessPoolExecutor(max_workers=workers) as pool:
         futs = [pool.submit(fn, *j) for j in jobs]
         for _ in tqdm(cf.as_completed(futs), total=len(futs), leave=False, file=sys.stderr):
@@ -40,51 +41,55 @@ def write_rows(path, rows, columns=COLUMNS):
         w.writerows(rows)
 
 
-def curves_by_method(rows):
-    """{method: (episodes (U,), returns (S, U))} from (method, seed, episode, return) rows
-    (all seeds of a method share the episode grid)."""
+def read_rows(path):
+    """The rows of a study CSV as dicts of strings."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def write_meta(out, name, **meta):
+    """``NAME_meta.json``: the settings of the run (the report's setup section reads it)."""
+    p = Path(out) / f"{name}_meta.json"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(meta, indent=1, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
+
+
+def read_meta(out, name):
+    p = Path(out) / f"{name}_meta.json"
+    return json.loads(p.read_text()) if p.exists() else {}
+
+
+def curves(rows, column="return"):
+    """{method: (episodes (U,), values (S, U), seeds)} from CSV dict rows
+    (method, seed, episode, <column>); all seeds of a method share the episode grid."""
     out = {}
-    for m in dict.fromkeys(r[0] for r in rows):
-        sub = [r for r in rows if r[0] == m]
-        seeds = sorted(set(r[1] for r in sub))
-        eps = np.array([r[2] for r in sub if r[1] == seeds[0]], float)
-        ys = np.array([[r[3] for r in sub if r[1] == s] for s in seeds], float)
-        out[m] = (eps, ys)
+    for m in dict.fromkeys(r["method"] for r in rows):
+        sub = [r for r in rows if r["method"] == m]
+        seeds = sorted({int(r["seed"]) for r in sub})
+        eps = np.array([float(r["episode"]) for r in sub if int(r["seed"]) == seeds[0]])
+        ys = np.array([[float(r[column]) for r in sub if int(r["seed"]) == s] for s in seeds])
+        out[m] = (eps, ys, seeds)
     return out
 
 
-def episodes_to_fraction(eps, ys, r_best, frac=0.95):
-    """Per seed: first episode count at which ``(R - R_0) / (R_best - R_0) >= frac``
-    (R_0 the seed's first recorded return); NaN if never."""
+def first_reach(eps, ys, level):
+    """Per seed: the first episode count at which the curve is >= level; inf if never."""
     res = []
     for y in ys:
-        prog = (y - y[0]) / (r_best - y[0]) if r_best != y[0] else np.ones_like(y)
-        hit = np.nonzero(prog >= frac)[0]
-        res.append(eps[hit[0]] if hit.size else np.nan)
-    return np.array(res)
+        hit = np.nonzero(y >= level)[0]
+        res.append(eps[hit[0]] if hit.size else np.inf)
+    return np.array(res, float)
 
 
-def summarise(name, rows, r_best, out, title, *, ylabel="return", logy=False, note=""):
-    """Write CSV, PNG and the summary table; return the table as text."""
-    out = Path(out)
-    write_rows(out / f"{name}.csv", rows)
-    cm = curves_by_method(rows)
-    if logy:  # returns are negative costs: plot the cost on a log axis
-        plot_curve(out / f"{name}.png", {m: (e, -y) for m, (e, y) in cm.items()}, title,
-                   xlabel="episodes (rollouts)", ylabel="cost = -return (log)", logy=True)
-    else:
-        plot_curve(out / f"{name}.png", cm, title, xlabel="episodes (rollouts)", ylabel=ylabel)
-    lines = [f"# {name}: episodes to reach 95 % of the best achievable return "
-             f"(progress (R - R0)/(R* - R0) >= 0.95, R* = {r_best:.6g}); median over seeds [min, max]"]
-    if note:
-        lines.append(f"# {note}")
-    lines.append(f"{'method':<28} {'reached':>8} {'median':>8} {'min':>8} {'max':>8} {'final R (mean)':>15}")
-    for m, (eps, ys) in cm.items():
-        e = episodes_to_fraction(eps, ys, r_best)
-        ok = np.isfinite(e)
-        med = np.median(e[ok]) if ok.any() else np.nan
-        lines.append(f"{m:<28} {ok.sum():>3}/{len(e):<4} {med:>8.0f} {np.nanmin(e) if ok.any() else np.nan:>8.0f} "
-                     f"{np.nanmax(e) if ok.any() else np.nan:>8.0f} {ys[:, -1].mean():>15.6g}")
-    text = "\n".join(lines)
-    (out / f"{name}_summary.txt").write_text(text + "\n")
-    return text
+def capped(x, cap):
+    """inf ('never') replaced by ``cap`` (beyond the budget) for rank tests."""
+    x = np.asarray(x, float)
+    return np.where(np.isfinite(x), x, cap)
+
+
+def plot_methods(path, rows, title, *, column="return", ylabel="return", cost_log=False, ref=None, ref_label=None):
+    """Median and p10-p90 band over seeds per method; ``cost_log``: plot -return on a log axis."""
+    cm = curves(rows, column)
+    data = {m: (e, -y if cost_log else y) for m, (e, y, _) in cm.items()}
+    plot_curve(path, data, title, xlabel="episodes (rollouts)", ylabel=("cost = -" + ylabel + " (log)") if cost_log
+               else ylabel, logy=cost_log, ref=None if ref is None else (-ref if cost_log else ref), ref_label=ref_label)
