@@ -1,0 +1,494 @@
+"""The tick loop: skill -> primitives -> constraints -> limit-aware Gauss stack -> DART, once per period.
+
+One tick (``Runtime.tick``), in this order and nothing else:
+
+1. read the simulated state ``(q, q̇)`` and check it is finite;
+2. ``model.compute(q, q̇)``: M, C q̇ + G, and the kinematics of every frame, once;
+3. the joint limits' bounds for this tick (position/velocity viability and torque,
+   runtime/control/limits.py);
+4. the active skill (`ActiveSkill.control`): graph step with a snapshot (time, state,
+   phases, frame positions, errors, external events) -> the active primitives; started ones
+   restart from the current value of their space; every active primitive advances its DMP
+   one period and yields its constraint ``(A, b)``;
+5. the constraints are stacked by priority (0 highest, equal numbers share a level) and
+   solved by the Gauss principle under metric N, with the joint-space law
+   ``u1 = C q̇ + G + M (K_P (q_rest − q) − K_D q̇)`` in the remaining null space (Thm 16), all
+   inside the joint limits (the highest priority); during a hot-swap blend the old skill's
+   stack is solved too and the commands are blended;
+6. the torques go to DART; one `TickRecord` is produced.
+
+Concurrency: primitives that share a tick are advanced one after another inside that
+tick with the same state; "concurrent" means they are solved together in one stack, never
+that they run on threads.
+
+A fault inside a tick — NaN state or torque, a constraint stack the solver refuses, a
+guard or invariant that raises, a storm of torque clamps — never escapes: the runtime
+switches to a *safe hold* (damped gravity compensation ``u = G(q) − K_hold M q̇``, inside
+the torque limits; with the last good gravity torque when the model cannot give one),
+emits a ``fault`` event with the reason, and keeps ticking until told to start again.
+
+Real-time mode paces ticks to the wall clock (``time.perf_counter``) and counts every
+overrun; fast mode runs back to back. Both compute exactly the same records: the wall
+clock never enters the computation.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from ..control import compiled as compiled_core
+from ..control.binding import BoundPrimitive
+from ..control.constraints.posture import PostureLaw
+from ..control.errors import ControlError, RuntimeSetupError
+from ..control.gauss import GaussSolver
+from ..control.limits import ORIGIN_NAMES, JointLimits
+from .active_skill import ActiveSkill
+from .config import RuntimeConfig
+from .pacing import Pacer, RealtimeStats, enter_rt_priority
+from .record import TickRecord
+from .safety import finite
+
+SAFE_HOLD = "safe_hold"
+IDLE = "idle"
+LIMIT_EVENT_QUIET = 0.1  # [s] a limit that was inactive this long is reported again when it binds
+
+
+class Runtime:
+    """Runs one skill on one robot's simulation.
+
+    Parameters
+    ----------
+    skill : motorik.tasks.Skill
+        A loaded skill (``load_skill``).
+    robot : motorik.robots.Robot
+        Its ``model`` is the controller's model unless ``controller_model`` is given.
+    config : RuntimeConfig, optional
+    sim : motorik.robots.Simulation, optional
+        The plant (default: ``robot.simulation(config.dt)``).
+    controller_model : RobotModel, optional
+        A deliberately different model for the controller (model-error studies).
+    q0 : (nv,) array, optional
+        Initial joint positions (default: the robot's rest posture), at rest.
+    on_record : callable(TickRecord), optional
+        Called after every tick (publishing, logging).
+    on_event : callable(t, kind, message), optional
+        Called for every event (graph events, faults, limits, overruns, commands).
+    """
+
+    def __init__(self, skill, robot, *, config: RuntimeConfig | None = None, sim=None, controller_model=None,
+                 q0=None, on_record: Callable | None = None, on_event: Callable | None = None):
+        self.config = config or RuntimeConfig()
+        self.robot = robot
+        self.model = controller_model or robot.model
+        self.sim = sim or robot.simulation(self.config.dt)
+        if abs(self.sim.dt - self.config.dt) > 1e-15:
+            raise RuntimeSetupError(f"simulation dt {self.sim.dt} differs from config.dt {self.config.dt}")
+        nv = self.model.nv
+        self.solver = GaussSolver(nv, self.config.metric, tau_max=self.model.tau_max)
+        self.on_record = on_record
+        self.on_event = on_event
+        self.q_rest = np.asarray(self.model.q_rest, dtype=float).copy()
+        self.posture = PostureLaw(self.q_rest, self.config.posture_kp, self.config.posture_kd)
+        self._q0 = self.q_rest.copy() if q0 is None else np.asarray(q0, dtype=float).copy()
+        self.realtime = RealtimeStats()
+        if self.config.core == "compiled" and not compiled_core.available():
+            raise RuntimeSetupError(f"config.core='compiled': the compiled core is not available "
+                                    f"({compiled_core.import_error()}); rebuild with make, or use core='reference'")
+        self.compiled = self.config.core != "reference" and compiled_core.available()
+        # the path actually taken goes into the config (and so into a log's metadata: --resim
+        # takes the same one and reproduces the run exactly)
+        self.config = dataclasses.replace(self.config, core="compiled" if self.compiled else "reference")
+        self.robot_limits, notes = JointLimits.for_robot(self.model, braking=self.model.qdd_brake, where=robot.name)
+        self._limit_notes = notes  # URDF joints without limits: said once, at the first tick
+        self._external: set[str] = set()
+        self._pending_skill = None
+        self._active: ActiveSkill | None = None
+        self._fading: ActiveSkill | None = None  # the old skill during a hot-swap blend
+        self._blend_k = 0
+        self._blend_n = 0
+        self._last_gravity = np.zeros(nv)  # the hold's fallback when the model cannot give gravity
+        self._have_gravity = False
+        self._limit_seen: dict = {}  # (joint, kind, side) -> last tick it bound
+        self._outside_reported = np.zeros(nv, dtype=bool)
+        self._k = 0
+        self.fault = ""
+        self.paused = False
+        self.load(skill)
+        self.reset(self._q0)
+
+    # -- skills ------------------------------------------------------------------------
+    @property
+    def skill(self):
+        """The current skill (None when unloaded)."""
+        return None if self._active is None else self._active.skill
+
+    @property
+    def _bound(self) -> dict:
+        """The current skill's bound primitives (name -> BoundPrimitive)."""
+        return {} if self._active is None else self._active.bound
+
+    def bind(self, skill) -> dict[str, BoundPrimitive]:
+        """Validate ``skill`` against this robot and bind its primitives (not in the tick).
+
+        Raises RuntimeSetupError or the skill's SkillError (file:line:col) for a skill made
+        for another robot, an unknown frame, a joint index out of range, or limits wider
+        than the robot's; changes nothing.
+        """
+        model = self.model
+        if getattr(skill, "robot", model.name) not in (model.name, self.robot.name):
+            raise RuntimeSetupError(f"{skill.path or skill.name}: skill is for robot {skill.robot!r}, "
+                                    f"this runtime drives {self.robot.name!r}")
+        if hasattr(skill, "validate_against"):  # joint indices and every frame the skill names
+            skill.validate_against(model.nv, model.frame_names)
+        self._skill_limits(skill)  # limits wider than the robot's are refused here
+        bound = {}
+        for name, spec in skill.primitives.items():
+            try:
+                bound[name] = BoundPrimitive(spec, model)
+            except ControlError as exc:
+                raise RuntimeSetupError(f"{skill.path or skill.name}: primitive {name!r}: {exc}") from None
+        return bound
+
+    def _skill_limits(self, skill) -> JointLimits:
+        spec = getattr(skill, "limits", None)
+        if spec is None:
+            return self.robot_limits
+        limits, _ = JointLimits.for_robot(self.model, spec, braking=self.robot_limits.braking,
+                                          where=str(skill.path or skill.name))
+        return limits
+
+    def load(self, skill) -> None:
+        """Make ``skill`` the current skill (binds it to the robot; restarts it at the next tick).
+
+        ``None`` unloads: the robot idles in damped gravity compensation."""
+        if skill is None:
+            self._active = None
+            self._fading = None
+            self._restart = False
+            return
+        self._install(skill, self.bind(skill))
+
+    def _install(self, skill, bound) -> None:
+        limits = self._skill_limits(skill)
+        compiled = None
+        if (self.compiled and all(compiled_core.supports(bp) for bp in bound.values())
+                and (not self.config.limits or compiled_core.bounded())):
+            cfg = self.config
+            frames = [bp.frame for bp in bound.values() if bp.frame is not None] + sorted(getattr(skill, "frames_used", ()))
+            cmodel = compiled_core.CompiledModel(self.model, frames)
+            compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
+                                                            cfg.phase_stop_gain, limits if cfg.limits else None))
+        self._active = ActiveSkill(skill, bound, limits, compiled)
+        self._restart = True
+
+    def swap(self, skill, bound=None) -> None:
+        """Hot reload: replace the skill at the next tick boundary without stopping the robot.
+
+        The new skill is bound (and so validated) now; an error raises here and the running
+        skill goes on untouched. At the next tick the new graph starts and its primitives
+        start from the robot's current position and velocity; for ``config.blend_time`` the
+        commanded torque blends linearly from the old skill's stack to the new one's, so
+        the acceleration does not jump.
+        """
+        bound = self.bind(skill) if bound is None else bound
+        self._pending_skill = (skill, bound)
+
+    def reset(self, q0=None, qd0=None) -> None:
+        """Put the robot at ``q0`` (default: the initial posture) at rest and restart the skill."""
+        q0 = self._q0 if q0 is None else np.asarray(q0, dtype=float)
+        self.sim.set_state(q0, np.zeros(self.model.nv) if qd0 is None else qd0)
+        self.restart()
+        self.t0 = self.sim.t
+
+    def restart(self) -> None:
+        """Restart the current skill from the robot's current state (clears a fault)."""
+        self.fault = ""
+        self._restart = True
+        self._fading = None
+        self._clamp_run = 0
+
+    @property
+    def skill_done(self) -> bool:
+        """The current skill reached a final mode/marking and its primitives finished."""
+        return self._active is not None and not self._restart and self._active.done
+
+    @property
+    def label(self) -> str:
+        """The current mode/marking ("idle", "paused" or "safe_hold" outside a skill)."""
+        if self.fault:
+            return SAFE_HOLD
+        if self.paused:
+            return "paused"
+        return self._active.label if self._active is not None else IDLE
+
+    def post_event(self, name: str) -> None:
+        """Queue an external event for the next tick's snapshot (thread-safe enough: a set add)."""
+        self._external.add(str(name))
+
+    def emit(self, kind: str, message: str) -> None:
+        if self.on_event is not None:
+            self.on_event(self.sim.t, kind, message)
+
+    # -- safety ------------------------------------------------------------------------
+    def _hold_torque(self, q, qd) -> np.ndarray:
+        """Damped gravity compensation inside the torque limits; the last good gravity torque
+        (and a fault event saying why) when the model cannot compute one."""
+        m = self.model
+        tau = self.robot_limits.tau_max
+        reason = ""
+        if finite(q, qd):
+            try:
+                m.compute(q, qd)
+                g = m.g
+                if finite(g):
+                    np.copyto(self._last_gravity, g)
+                    self._have_gravity = True
+                    u = g - self.config.hold_kd * (m.M @ qd)
+                    if finite(u):
+                        self._hold_reason = ""
+                        return np.clip(u, -tau, tau)
+                    reason = "non-finite damping torque"
+                else:
+                    reason = "non-finite gravity torque"
+            except Exception as exc:  # noqa: BLE001 - the hold must command something whatever the model does
+                reason = f"{type(exc).__name__}: {exc}"
+        else:
+            reason = "non-finite state"
+        if self._hold_reason != reason:
+            self._hold_reason = reason
+            self.emit("fault", f"safe hold: the model gives no gravity torque ({reason}); holding the last good "
+                               f"gravity torque" if self._have_gravity else
+                      f"safe hold: the model gives no gravity torque ({reason}) and none was computed before; zero torque")
+        return np.clip(self._last_gravity, -tau, tau)
+
+    _hold_reason = ""
+
+    def _enter_fault(self, reason: str) -> None:
+        if not self.fault:
+            self.fault = reason
+            self.emit("fault", reason)
+
+    # -- the tick ----------------------------------------------------------------------
+    def tick(self) -> TickRecord:
+        """Advance by one period. Never raises for a fault in the skill or the state."""
+        cfg, sim = self.config, self.sim
+        if self._k == 0 and self._limit_notes:
+            for note in self._limit_notes:
+                self.emit("limit", note)
+        if self._pending_skill is not None:
+            self._swap_in(*self._pending_skill)
+            self._pending_skill = None
+        if self._restart and not self.fault and self._active is not None:
+            self._active.begin()
+            self._restart = False
+        q, qd = sim.state()
+        events: tuple = ()
+        damping = 0.0
+        limits: tuple = ()
+        t = sim.t
+        active: tuple = ()
+        state_ok = finite(q, qd)
+        if self.fault or self.paused or self._active is None or not state_ok:
+            if not state_ok:
+                self._enter_fault(f"non-finite state at t={t:.4f} s")
+            u = self._hold_torque(q, qd)
+            label = SAFE_HOLD if self.fault else ("paused" if self.paused else IDLE)
+        else:
+            try:
+                u, active, events, damping, limits = self._control(t, q, qd)
+                label = self._active.label
+            except Exception as exc:  # noqa: BLE001 - any fault in the skill -> safe hold, loop lives
+                self._enter_fault(f"{type(exc).__name__}: {exc}")
+                u = self._hold_torque(q, qd)
+                label, active = SAFE_HOLD, ()
+        if not finite(u):
+            self._enter_fault(f"non-finite torque at t={t:.4f} s")
+            u = self._hold_torque(q, qd)
+            label, active = SAFE_HOLD, ()
+        clamped = sim.step(u)
+        n_clamped = int(clamped.sum())
+        self._clamp_run = self._clamp_run + 1 if n_clamped else 0
+        if self._clamp_run >= cfg.clamp_storm and not self.fault:
+            self._enter_fault(f"torque clamp storm: {self._clamp_run} consecutive clamped ticks")
+        self._k += 1
+        skill_done = self.skill_done
+        errors = dict(self._active.errors) if (active and self._active is not None) else {}
+        blend = self._blend_k / self._blend_n if self._fading is not None else 1.0
+        record = TickRecord(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
+                            self.fault, events, skill_done, limits, blend)
+        if self.on_record is not None:
+            self.on_record(record)
+        return record
+
+    def _swap_in(self, skill, bound) -> None:
+        old = self._active
+        self._install(skill, bound)
+        n = int(round(self.config.blend_time / self.config.dt))
+        if n > 0 and old is not None and not self.fault and not self.paused:
+            self._fading, self._blend_k, self._blend_n = old, 0, n
+            if old.compiled is not None and self.config.limits:
+                lim = self._active.limits  # the old skill's command is solved inside the new skill's limits
+                old.compiled[1].core.set_limits(lim.q_lower, lim.q_upper, lim.qd_max, lim.tau_max, lim.braking)
+        self.emit("reload", f"skill {skill.name!r} swapped in at t={self.sim.t:.3f} s"
+                  + (f", blending over {n * self.config.dt * 1e3:.0f} ms" if self._fading is not None else ""))
+
+    def _control(self, t, q, qd):
+        if self._active.compiled is not None:
+            return self._control_compiled(t, q, qd)
+        cfg, model = self.config, self.model
+        model.compute(q, qd)
+        np.copyto(self._last_gravity, model.g)  # what a hold falls back on if the model fails later
+        self._have_gravity = True
+        act = self._active
+        bounds = act.limits.bounds(q, qd, cfg.dt) if cfg.limits else None
+        if cfg.limits and bounds.outside.any():
+            self._report_outside(q, act.limits)
+        if self._external:
+            external, self._external = frozenset(self._external), set()
+        else:
+            external = frozenset()
+        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, external, self.emit)
+        u1 = self.posture.u1(model, q, qd)  # (Thm 16) joint-space law in the remaining null space
+        F = -model.h
+        sol = self.solver.solve(model.M, F, step.levels, u1=u1, bounds=bounds)
+        u = sol.u
+        fading = self._fading
+        if fading is not None:
+            # the old skill keeps running (silently) until the blend is over; its command is
+            # solved inside the new skill's limits, so every blended command stays inside too
+            old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet)
+            sol_old = self.solver.solve(model.M, F, old.levels, u1=u1, bounds=bounds)
+            self._blend_k += 1
+            beta = self._blend_k / self._blend_n
+            u = (1.0 - beta) * sol_old.u + beta * u
+            if self._blend_k >= self._blend_n:
+                self._fading = None
+        damping = max(sol.damping) if sol.damping else 0.0
+        limits = self._limit_report(sol, act.limits) if sol.limited else ()
+        phase = act.phase
+        return u, tuple((n, phase[n]) for n in step.active), step.events, damping, limits
+
+    def _control_compiled(self, t, q, qd):
+        cfg = self.config
+        act = self._active
+        cmodel, core = act.compiled
+        cmodel.compute(q, qd)
+        np.copyto(self._last_gravity, cmodel.g)  # what a hold falls back on if the model fails later
+        self._have_gravity = True
+        if self._external:
+            external, self._external = frozenset(self._external), set()
+        else:
+            external = frozenset()
+        u, active, events = act.control_compiled(t - self.t0, q, qd, self.model, external, self.emit)
+        u = u.copy()  # the core's buffer is overwritten by the next tick; the record keeps this one
+        fading = self._fading
+        if fading is not None:
+            fading.compiled[0].compute(q, qd)
+            u_old, _, _ = fading.control_compiled(t - self.t0, q, qd, self.model, frozenset(), _quiet)
+            self._blend_k += 1
+            beta = self._blend_k / self._blend_n
+            u = (1.0 - beta) * u_old + beta * u
+            if self._blend_k >= self._blend_n:
+                self._fading = None
+        limits = ()
+        if cfg.limits:
+            if core.core.outside.any():
+                self._report_outside(q, act.limits)
+            if core.limited:
+                limits = self._limit_report(_CoreSolution(core), act.limits, core)
+        phase = act.phase
+        return u, tuple((n, phase[n]) for n in active), events, core.damping, limits
+
+    def _limit_report(self, sol, lim: JointLimits, core=None) -> tuple:
+        """Names of the bounds that bind (``"panda_joint6 velocity upper"``); a ``limit`` event
+        for each that was not binding in the last ``LIMIT_EVENT_QUIET`` seconds."""
+        bounds = lim._bounds
+        out = []
+        quiet = int(LIMIT_EVENT_QUIET / self.config.dt)
+        for kind, joint, side in sol.active:
+            if kind == "torque":
+                text = f"{lim.joint_names[joint]} torque {side}"
+            else:
+                if core is not None:
+                    origin = core.bound_origin(joint, side)
+                else:
+                    origin = bounds.origin_hi[joint] if side == "upper" else bounds.origin_lo[joint]
+                text = f"{lim.joint_names[joint]} {ORIGIN_NAMES.get(int(origin), 'position')} {side}"
+            out.append(text)
+            last = self._limit_seen.get(text)
+            if last is None or self._k - last > quiet:
+                self.emit("limit", f"{text} limit active at t={self.sim.t:.3f} s"
+                          + (" (acceleration bounds relaxed: the torques cannot brake in time)" if sol.relaxed else ""))
+            self._limit_seen[text] = self._k
+        return tuple(out)
+
+    def _report_outside(self, q, lim: JointLimits) -> None:
+        outside = lim.outside(q)
+        for i in np.flatnonzero(outside & ~self._outside_reported):
+            d = q[i] - lim.q_upper[i] if q[i] > lim.q_upper[i] else lim.q_lower[i] - q[i]
+            self.emit("limit", f"{lim.joint_names[i]} is {d:.4g} outside its position limits "
+                               f"[{lim.q_lower[i]:.4g}, {lim.q_upper[i]:.4g}]: brought back at its braking rate")
+        self._outside_reported = outside.copy()
+
+    # -- running -----------------------------------------------------------------------
+    def run(self, duration: float | None = None, *, until_done: bool = True, progress: bool = False,
+            should_stop: Callable[[], bool] | None = None, between_ticks: Callable[[], None] | None = None) -> int:
+        """Tick for ``duration`` seconds of simulated time, or until the skill is done.
+
+        In real-time mode each tick starts at ``start + k·dt`` on the wall clock; a tick that
+        ends after the next start is an overrun (counted, worst kept, lateness recorded for
+        the p99 jitter). ``between_ticks`` is called at the safe point after each tick
+        (command handling); ``should_stop`` ends the run when it returns True.
+        Returns the number of ticks run; records go to ``on_record``.
+        """
+        cfg = self.config
+        n_max = None if duration is None else int(round(duration / cfg.dt))
+        if n_max is None and not until_done:
+            raise RuntimeSetupError("run: give a duration or until_done=True")
+        bar = None
+        if progress and n_max:
+            from tqdm import tqdm
+
+            # until_done: the duration is only a cap, so the bar counts ticks without a total
+            bar = tqdm(total=None if until_done else n_max, unit="tick", mininterval=0.5, leave=False)
+        pacer = Pacer(cfg.dt, self.realtime, cfg.spin_margin) if cfg.realtime else None
+        restore = enter_rt_priority(cfg.rt_priority) if pacer is not None and cfg.rt_priority else None
+        k = 0
+        try:
+            while n_max is None or k < n_max:
+                if pacer is not None:
+                    pacer.wait(k)
+                record = self.tick()
+                k += 1
+                if pacer is not None:
+                    pacer.done(k)
+                if bar is not None and k % 100 == 0:
+                    bar.update(100)
+                if between_ticks is not None:
+                    between_ticks()
+                if until_done and record.done:
+                    break
+                if should_stop is not None and should_stop():
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+            if restore is not None:
+                restore()
+        return k
+
+
+class _CoreSolution:
+    """The compiled core's last solve as `_limit_report` reads a GaussSolution."""
+
+    __slots__ = ("active", "relaxed")
+
+    def __init__(self, core):
+        self.active = core.active_bounds()
+        self.relaxed = core.relaxed
+
+
+def _quiet(kind: str, message: str) -> None:
+    """The fading skill's events during a blend go nowhere: it is no longer the skill that runs."""
