@@ -42,6 +42,9 @@ class LearningSession:
         mean, recorded for the start and after every update (not counted as rollouts).
     command : text for the figure title (default: this process's command line).
     progress : show a tqdm bar.
+    start_return : the start's return when it is known and ``evaluate`` is None (e.g. a
+        deterministic episode the caller already ran): recorded as update 0 and as the
+        start in :attr:`best_evaluated`.
 
     Attributes
     ----------
@@ -56,7 +59,8 @@ class LearningSession:
         episodes its return is an optimistic estimate.
     """
 
-    def __init__(self, algorithm, episodes, *, directory=None, evaluate=None, command=None, progress=True):
+    def __init__(self, algorithm, episodes, *, directory=None, evaluate=None, command=None, progress=True,
+                 start_return=None):
         if algorithm.needs_histories and episodes.returns_only:
             raise LearnerError(f"{type(algorithm).__name__} needs histories but the Episodes return returns only")
         self.algorithm = algorithm
@@ -65,6 +69,7 @@ class LearningSession:
         self.evaluate = evaluate
         self.command = command or " ".join([Path(sys.argv[0]).name] + sys.argv[1:])
         self.progress = progress
+        self.start_return = None if start_return is None else float(start_return)
         self.rows = []
         self.rollouts = 0
         self.best_evaluated = None
@@ -114,10 +119,13 @@ class LearningSession:
         return sum(1 for r in self.rows if r[0] > 0)
 
     def _record_eval(self, update: int) -> float:
-        if not self.evaluate:
-            return float("nan")
         theta = np.array(self.algorithm.theta, float)
-        ev = float(self.evaluate(theta))
+        if self.evaluate:
+            ev = float(self.evaluate(theta))
+        elif update == 0 and self.start_return is not None:
+            ev = self.start_return
+        else:
+            return float("nan")
         if np.isfinite(ev) and (self.best_evaluated is None or ev > self.best_evaluated["return"]):
             self.best_evaluated = {"theta": theta, "return": ev,
                                    "source": "start" if update == 0 else f"mean after update {update}"}
@@ -141,7 +149,7 @@ class LearningSession:
 
     def run(self, n_updates: int):
         """Run until ``n_updates`` updates in total are done (counting resumed ones)."""
-        if not self.rows and self.evaluate:
+        if not self.rows and (self.evaluate or self.start_return is not None):
             self.rows.append((0, 0, float("nan"), self._record_eval(0)))
         todo = range(self.n_updates_done + 1, int(n_updates) + 1)
         if self.progress:

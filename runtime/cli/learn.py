@@ -7,12 +7,25 @@ primitives), each episode runs the skill in fast mode on its robot (`SkillEpisod
 a `LearningSession` runs ``ask``/``evaluate``/``tell`` for ``--iterations`` updates of
 ``--rollouts`` episodes each, saving every update.
 
-Written under ``--out DIR``: ``learning_curve.csv`` and ``learning_curve.png`` (return per
-update: of the noise-free mean unless ``--no-eval``, else the mean over the rollouts),
-``session.pkl`` (a second call with the same DIR resumes), ``<skill>.learned.yaml`` (the
-source with the learnable ``init:`` values replaced by the learned ones, validated by
-loading it), ``<skill>.learned_weights.npz`` when weights were learned, and ``result.json``
-(names, initial and learned parameters, their returns and reward terms).
+Written under ``--out DIR``: ``learning_curve.csv`` and ``learning_curve.png`` (the start
+first, then per update the noise-free mean's return unless ``--no-eval``, and the mean over
+the rollouts), ``session.pkl`` (a second call with the same DIR and the same algorithm
+options resumes; another ``--algo``, ``--lr``, ``--sigma``, ``--rollouts`` or ``--seed`` is
+refused with the differences named), ``<skill>.learned.yaml`` (the source with the
+learnable ``init:`` values replaced by the learned ones, validated by loading it),
+``<skill>.learned_weights.npz`` when weights were learned, and ``result.json`` (names,
+initial and learned parameters, their returns and reward terms).
+
+The learned parameters are the best *evaluated* ones -- the start, the noise-free mean after
+an update, or a single rollout (episodes are deterministic) -- not the learner's final mean,
+which can be worse than the start; the output says which it wrote (``learned_source`` in
+result.json) and what the final mean returned. ``--rollouts`` is what runs: ``enac`` and
+``pibb`` need at least 2 per update and refuse fewer.
+
+The parameter vector the learners see (the "policy" of a skill: episodic exploration in
+parameter space) is, in this order, the skill's ``learnable:`` values in declaration order,
+then the DMP weights of each ``--weights PRIM`` (``theta[d * n_basis + j]``, in the units of
+the primitive's space); see learners/GUIDE.md for the learners' interfaces.
 
 Exploration: std dev ``--sigma`` x (high - low) per bounded parameter (x max(|init|, 1)
 for an unbounded one); the learner's mean is projected onto the bounds after every update
@@ -60,10 +73,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _error(msg: str):
+MIN_ROLLOUTS = {"power": 1, "enac": 2, "pibb": 2}  # enac regresses, pibb weights: one sample is no batch
+
+
+def _error(msg: str, **where):
     from motorik.runtime.learning.skill_episodes import SkillEpisodesError
 
-    return SkillEpisodesError(msg)
+    return SkillEpisodesError(msg, **where)
 
 
 def _algorithm(name: str, theta0, sigma, K: int, seed: int, lr: float):
@@ -73,9 +89,9 @@ def _algorithm(name: str, theta0, sigma, K: int, seed: int, lr: float):
         return RewardWeightedEM(theta0, sigma, n_samples=K, n_best=K, weighting="exp", adapt_sigma=True,
                                 n_best_sigma=K, seed=seed)
     if name == "enac":
-        return EpisodicPolicyGradient(theta0, sigma, estimator="enac", n_samples=max(K, 2), learning_rate=lr,
+        return EpisodicPolicyGradient(theta0, sigma, estimator="enac", n_samples=K, learning_rate=lr,
                                       step="fisher", seed=seed)
-    return PIBB(theta0, np.diag(sigma**2), n_samples=max(K, 2), eliteness=10.0, covar_update="decay", decay=0.9,
+    return PIBB(theta0, np.diag(sigma**2), n_samples=K, eliteness=10.0, covar_update="decay", decay=0.9,
                 seed=seed)
 
 
@@ -90,7 +106,13 @@ def run(args) -> int:
 
     for field, v, lo in (("--iterations", args.iterations, 1), ("--rollouts", args.rollouts, 1), ("--workers", args.workers, 1)):
         if v < lo:
-            raise _error(f"{field}: expected an integer >= {lo}, got {v}")
+            raise _error(f"{field}: expected an integer >= {lo}, got {v}", field=field, value=v, expected=f">= {lo}")
+    need = MIN_ROLLOUTS[args.algo]
+    if args.rollouts < need:
+        raise _error(f"--rollouts: --algo {args.algo} needs at least {need} rollouts per update (it "
+                     f"{'regresses the returns on the sampled perturbations' if args.algo == 'enac' else 'weights samples against each other'}), "
+                     f"got {args.rollouts}; use --algo power for one rollout per update",
+                     field="--rollouts", value=args.rollouts, expected=f">= {need} for --algo {args.algo}")
     if not (math.isfinite(args.sigma) and args.sigma > 0):
         raise _error(f"--sigma: expected a positive fraction of the parameter range, got {args.sigma}")
     reward = SkillReward(w_time=args.w_time, w_via=args.w_via, w_error=args.w_error, w_acc=args.w_acc,
@@ -111,21 +133,30 @@ def run(args) -> int:
             print(f"learning {len(names)} parameters of {ro.skill_name!r} on {ro.robot_name} with {args.algo}: "
                   f"{args.iterations} updates x {args.rollouts} rollouts, {args.workers} worker(s)", flush=True)
         first = ro.run(theta0)
+        # a session saved by another algorithm (another --algo, --lr, --sigma, --rollouts, --seed) is refused
+        # with the differences named: it is never silently continued
         session = LearningSession(algo, episodes, directory=out, evaluate=None if args.no_eval else ro,
                                   command=f"motorik learn {args.skill} --algo {args.algo} --iterations {args.iterations} "
                                           f"--rollouts {args.rollouts} --seed {args.seed}",
-                                  progress=not args.quiet)
+                                  progress=not args.quiet, start_return=first.ret)
         resumed = session.n_updates_done
         if resumed and not args.quiet:
             print(f"resuming {out}: {resumed} updates already done", flush=True)
         session.run(args.iterations)
-        learned = ro.clip(session.algorithm.theta)
+        # the learned parameters are the best *evaluated* ones: the start, a noise-free mean after an update,
+        # or a rollout (episodes are deterministic, so a rollout's return is exact) -- never an untested
+        # final mean that may be worse than where it started
+        best = session.best()
+        learned = ro.clip(best["theta"])
         last = ro.run(learned)
+        final_mean = ro.clip(session.algorithm.theta)
+        final_ret = session.rows[-1][3] if not args.no_eval and session.rows else ro.run(final_mean).ret
     wall = time.perf_counter() - w0
     k = len(ro.param_names)
     values = dict(zip(ro.param_names, learned[:k].tolist()))
     header = (f"# learned by motorik learn --algo {args.algo} ({session.n_updates_done} updates x {args.rollouts} "
-              f"rollouts, seed {args.seed}): return {first.ret:.4f} -> {last.ret:.4f}\n")
+              f"rollouts, seed {args.seed}): return {first.ret:.4f} -> {last.ret:.4f}, the best evaluated parameters "
+              f"({best['source']}; the learner's final mean returned {final_ret:.4f})\n")
     text = header + learned_skill_source(ro.source, values, ro.file)
     yaml_path = out / f"{stem}.learned.yaml"
     # validated against the source's directory: relative file:/library: paths stay those of the source
@@ -152,7 +183,8 @@ def run(args) -> int:
 
     result = {"skill": str(args.skill), "algo": args.algo, "iterations": session.n_updates_done, "rollouts": args.rollouts,
               "seed": args.seed, "workers": args.workers, "names": names, "low": low.tolist(), "high": high.tolist(),
-              "initial": theta0.tolist(), "learned": learned.tolist(), "initial_terms": terms(first),
+              "initial": theta0.tolist(), "learned": learned.tolist(), "learned_source": best["source"],
+              "final_mean": final_mean.tolist(), "final_mean_return": final_ret, "initial_terms": terms(first),
               "learned_terms": terms(last), "reward": reward.__dict__, "wall_s": wall}
     (out / "result.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
     files.append(out / "result.json")
@@ -161,6 +193,7 @@ def run(args) -> int:
     print(f"initial: {_fmt(show, theta0[:n_show])}  return {first.ret:.4f} (done at {first.t_done:.3f} s"
           f"{', FAULT ' + first.fault if first.fault else ''})")
     print(f"learned: {_fmt(show, learned[:n_show])}  return {last.ret:.4f} (done at {last.t_done:.3f} s"
-          f"{', FAULT ' + last.fault if last.fault else ''})")
+          f"{', FAULT ' + last.fault if last.fault else ''}) -- the best evaluated parameters: {best['source']}"
+          f"{'' if best['source'].startswith('mean after update ' + str(session.n_updates_done)) else f'; the final mean returned {final_ret:.4f}'}")
     print(f"{session.rollouts} rollouts in {wall:.1f} s wall; wrote " + ", ".join(str(f) for f in files))
     return 0
