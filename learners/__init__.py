@@ -5,7 +5,10 @@ Algorithms see parameter vectors and what episodes returned, through the
 
     thetas = algo.ask(); results = episodes.evaluate(thetas); algo.tell(results)
 
-:class:`LearningSession` runs that loop, saving every update (resumable).
+:class:`LearningSession` runs that loop, saving every update (resumable). How to use the
+learners on a problem of your own, the policy interface of the action-space learners and
+the parameter vector of ``motorik learn``: ``learners/GUIDE.md``; a worked example with a
+two-action policy: :mod:`motorik.learners.examples.point_mass`.
 """
 
 from .algorithms import PIBB, ActionPolicyGradient, DivergenceError, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM

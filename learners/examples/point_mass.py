@@ -32,7 +32,7 @@ import numpy as np
 
 from ..action_space import ActionPolicyGradient
 from ..policies import LinearGaussianPolicy
-from ..systems import SystemEpisodes, _buffers
+from ..systems import SystemEpisodes
 
 __all__ = ["PointMass2D", "point_mass_policy", "deterministic_return", "learn", "main"]
 
@@ -51,14 +51,16 @@ class PointMass2D:
         self.Bu = np.vstack([0.5 * dt**2 * np.eye(2), dt * np.eye(2)])
 
     def simulate(self, policy, thetas, rng):
-        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 4, 2)
+        thetas = np.atleast_2d(np.asarray(thetas, float))
+        B, T = len(thetas), self.sim_horizon
+        X, U, r = np.empty((B, T + 1, 4)), np.empty((B, T, 2)), np.empty((B, T))
         X[:, 0] = np.r_[-self.target, 0.0, 0.0]  # at rest at the origin
-        for t in range(self.sim_horizon):
+        for t in range(T):
             u = policy.sample_batch(thetas, X[:, t], rng)
             U[:, t] = u
             r[:, t] = -(np.sum(X[:, t, :2] ** 2, 1) + self.w_u * np.sum(u**2, 1)) * self.dt
             X[:, t + 1] = X[:, t] @ self.A.T + u @ self.Bu.T
-        return X, U, r, act
+        return X, U, r, np.ones((B, T), bool)  # active: no episode ends early
 
 
 def point_mass_policy() -> LinearGaussianPolicy:
