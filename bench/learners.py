@@ -11,7 +11,7 @@ same run:
 * ``ProcessPoolEpisodes`` (2 workers) vs ``SerialEpisodes`` on 16 cart-pole episodes;
 * learning efficiency: the point mass of ``motorik.learners.examples.point_mass`` (1000
   rollouts) and the via-point task (400 rollouts), every learner and CMA-ES at the same
-  budget and the same tuning (5-point grid of the learning rate or initial exploration on
+  budget and the same tuning (7-point grid of the learning rate or initial exploration on
   seeds 1000-1002; reported on seeds 0..N-1): rollouts to the level, median [p10, p90],
   and the ratio to CMA-ES. Where a method loses to CMA-ES the table says so.
 

@@ -62,10 +62,10 @@ def test_fig36_cartpole_enac_beats_gpomdp_only_with_start_state_features():
     """eNAC with psi(x0) ends with a higher return than GPOMDP (reproduced), but does not beat
     the projection with a quadratic baseline (the proposal's "clearly outperforms both" is
     NOT reproduced: full study -15.1 vs -15.0). 10 seeds, 10 updates of 50 episodes, the
-    tuned learning rates (eNAC 4, GPOMDP 2, projection 4); from 0.3 x the LQR gain (return
+    tuned learning rates (eNAC 8, GPOMDP 4, projection 8); from 0.3 x the LQR gain (return
     about -43) eNAC gets above -20 (the LQR optimum is -14.3)."""
-    rows = (reduced_rows("cartpole", "enac-x0", 4.0, SEEDS, 10) + reduced_rows("cartpole", "gpomdp", 2.0, SEEDS, 10)
-            + reduced_rows("cartpole", "projection", 4.0, SEEDS, 10))
+    rows = (reduced_rows("cartpole", "enac-x0", 8.0, SEEDS, 10) + reduced_rows("cartpole", "gpomdp", 4.0, SEEDS, 10)
+            + reduced_rows("cartpole", "projection", 8.0, SEEDS, 10))
     from motorik.learners.studies.action_runner import final_returns
 
     start = final_returns([r for r in rows if r["episode"] == "50"], "enac-x0", last=1)
@@ -127,3 +127,100 @@ def test_figs31_to_34_in_closed_form():
     for kind in ("lqr-gain", "mdp"):
         assert all(n < v for _, v, n in flows[kind]), flows[kind]
     assert not any(n < v for _, v, n in flows["lqr-return"]), flows["lqr-return"]
+
+
+# ---------------------------------------------------------------- Fig. 3.7
+
+def _band():
+    from motorik.learners.studies import swingup
+
+    r_ref, _ = swingup.reference()
+    return (1 + swingup.BAND) * r_ref
+
+
+def test_fig37_the_proposals_mixture_does_not_swing_up_but_the_energy_features_do():
+    """The proposal's mixture of three local linear policies (3.109): eNAC does not swing up
+    (full study: 2/20 seeds after 10 000 episodes; here 0/10 after 600) -- the claim that
+    eNAC learns the swing-up with this policy is REFUTED. In the energy/PD feature class the
+    target is met: CMA-ES on the three gains swings up on >= 9/10 seeds within 500 rollouts
+    (one-sided binomial p = 0.011 against a rate of 1/2; full study 20/20, PI^BB 19/20,
+    reward-weighted EM 20/20, eNAC 14/20 in action space)."""
+    from scipy.stats import binomtest
+
+    thr = _band()
+    rows = reduced_rows("swingup-mixture", "enac", 8.0, SEEDS, 12, evaluate=True)
+    from motorik.learners.studies.action_runner import final_returns
+
+    mix = final_returns(rows, "enac", "return_eval", last=1)
+    assert binomtest(int(np.sum(mix >= thr)), 10, 0.5, alternative="less").pvalue < LEVEL, mix
+    runs = run_lockstep("swingup-gains", "cma-es", [(8.0, s) for s in SEEDS], 500, checkpoints=2)
+    final = np.array([r[-1][1] for r in runs])
+    assert binomtest(int(np.sum(final >= thr)), 10, 0.5, alternative="greater").pvalue < LEVEL, final
+
+
+# ---------------------------------------------------------------- Fig. 3.8 and the outside tasks
+
+def _reach(runs, level):
+    out = []
+    for r in runs:
+        hit = [n for n, R in r if R >= level]
+        out.append(hit[0] if hit else 10**6)
+    return np.array(out, float)
+
+
+def test_fig38_enac_shows_no_advantage_over_gpomdp_and_power_beats_both():
+    """Fig. 3.8 (1-DOF DMP): eNAC exploring the forcing value per step is NOT faster than
+    GPOMDP (the proposal's eNAC advantage is not reproduced: full study -104.1 vs -102.8 after
+    2000 episodes, neither reaches 95 % of the way to the optimum) and PoWER exploring the
+    weights beats both (reproduced for the probabilistic method). 10 seeds, 500 episodes."""
+    from motorik.learners.studies.action_runner import final_returns
+
+    rows = reduced_rows("dmp1d", "enac", 2.0, SEEDS, 20, evaluate=True) + \
+        reduced_rows("dmp1d", "gpomdp", 8.0, SEEDS, 20, evaluate=True)
+    a, b = (final_returns(rows, m, "return_eval", last=1) for m in ("enac", "gpomdp"))
+    assert mann_whitney(a, b, "greater") > LEVEL, (a, b)
+    power = np.array([r[-1][1] for r in run_lockstep("dmp1d", "power", [(0.25, s) for s in SEEDS], 500,
+                                                     checkpoints=2)])
+    assert mann_whitney(power, a, "greater") < LEVEL and mann_whitney(power, b, "greater") < LEVEL, (power, a, b)
+
+
+def test_viapoint_the_fastest_learners_beat_cmaes_but_not_at_200_rollouts():
+    """dmpbbo's via-point task, 10 seeds, 400 rollouts, tuned exploration/step: episodic eNAC
+    reaches PI^BB's median 400-rollout cost in fewer rollouts than CMA-ES (target: fewer than
+    CMA-ES -- met); the other target, <= 200 rollouts, is NOT met (full study: 225, 95 % CI
+    above 200)."""
+    level = np.median([r[-1][1] for r in run_lockstep("viapoint", "pibb", [(2.0, s) for s in SEEDS], 400,
+                                                      checkpoints=4)])
+    enac = _reach(run_lockstep("viapoint", "enac-param", [(2.0, s) for s in SEEDS], 400), level)
+    cma = _reach(run_lockstep("viapoint", "cma-es", [(0.5, s) for s in SEEDS], 400), level)
+    assert mann_whitney(enac, cma, "less") < LEVEL, (enac, cma)
+    assert np.median(enac) > 150, enac
+
+
+def test_power1d_cmaes_is_faster_than_power():
+    """Kober's PoWER task: CMA-ES reaches 95 % of the way to the optimum in fewer rollouts than
+    PoWER -- the favourable comparison for PoWER is REFUTED on its own task (full study: 90 vs
+    238 rollouts). 10 seeds, 400 rollouts."""
+    from motorik.learners.studies.dmp_tasks import Power1DTask
+
+    r0 = float(Power1DTask()(np.zeros((1, 10)))[0])
+    level = r0 + 0.95 * (0.97431 - r0)  # R* by L-BFGS-B (the study computes it)
+    power = _reach(run_lockstep("power1d", "power", [(2.0, s) for s in SEEDS], 400), level)
+    cma = _reach(run_lockstep("power1d", "cma-es", [(1.0, s) for s in SEEDS], 400), level)
+    assert mann_whitney(cma, power, "less") < LEVEL, (cma, power)
+
+
+def test_point_mass_cmaes_beats_the_gradient_methods():
+    """A user's problem (the 2-D point mass, learners/examples): CMA-ES needs fewer rollouts to
+    95 % of the way to the optimum than eNAC and GPOMDP in action space (full study: 80 vs
+    200 and 260). The gradient methods lose here; the README says so. 10 seeds."""
+    meta_r_star = -0.625  # the best stationary gain's return (pointmass.optimum(), L-BFGS-B)
+    level = -6.25 + 0.95 * (meta_r_star + 6.25)
+    cma = _reach(run_lockstep("pointmass", "cma-es", [(1.0, s) for s in SEEDS], 400), level)
+    for m, lr in (("enac", 2.0), ("gpomdp", 4.0)):
+        rows = reduced_rows("pointmass", m, lr, SEEDS, 30, evaluate=True, eval_every=1)
+        by_seed = {}
+        for r in rows:
+            by_seed.setdefault(r["seed"], []).append((int(r["episode"]), float(r["return_eval"])))
+        grad = _reach([v for _, v in sorted(by_seed.items(), key=lambda kv: int(kv[0]))], level)
+        assert mann_whitney(cma, grad, "less") < LEVEL, (m, cma, grad)

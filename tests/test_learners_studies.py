@@ -84,7 +84,8 @@ def test_dmp1d_learning_happens_in_action_space():
 
 
 def test_tuning_grid_and_pick():
-    assert grid_around(1.0) == (0.25, 0.5, 1.0, 2.0, 4.0)
+    assert grid_around(1.0) == (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
+    assert grid_around(2.0, 5) == (0.5, 1.0, 2.0, 4.0, 8.0)
     rows = [("a", v, s, -abs(np.log2(v) - 1) + 0.01 * s) for v in grid_around(1.0) for s in range(3)]
     rows.append(("a", 4.0, 9, float("nan")))  # a diverged tuning run counts as the worst
     assert pick_best(rows, {"a": grid_around(1.0)}) == {"a": 2.0}

@@ -41,7 +41,7 @@ class ActionSetup:
     make_system, make_policy : () -> system / policy (module-level callables).
     theta0 : seed -> (P,) initial parameters.
     methods : {label: ActionPolicyGradient keyword arguments (estimator, baseline, ...)}.
-    n_episodes : episodes per update; lr_center : middle of the 5-point learning-rate grid.
+    n_episodes : episodes per update; lr_center : middle of the 7-point learning-rate grid.
     evaluate : thetas (K, P) -> (K,) noise-free returns of the means, or None.
     stream : base of the episode random streams (tuning and reporting use different ones).
     """
@@ -117,11 +117,12 @@ def final_returns(rows, method, column="return", last=5):
     return np.array(out)
 
 
-def reduced_rows(name, method, lr, seeds, n_updates, *, evaluate=False):
+def reduced_rows(name, method, lr, seeds, n_updates, *, evaluate=False, eval_every=None):
     """A reduced run of one method at a fixed learning rate (the tests' version of a study),
-    as the dict rows the claims read."""
+    as the dict rows the claims read; evaluated at the start and the end (or every
+    ``eval_every`` updates)."""
     setup = get_setup(name)
     pol, algos = _algos(setup, method, [(lr, s) for s in seeds])
     curves = run_lockstep(setup.make_system(), pol, algos, n_updates, stream=setup.stream,
-                          evaluate=setup.evaluate if evaluate else None, eval_every=n_updates)
+                          evaluate=setup.evaluate if evaluate else None, eval_every=eval_every or n_updates)
     return [dict(zip(CURVE_COLUMNS, map(str, (method, s, n, R, ev)))) for s, c in zip(seeds, curves) for n, R, ev in c]

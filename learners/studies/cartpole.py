@@ -14,7 +14,10 @@ cheaper than balancing); the start gain 0.3 x the LQR gain with xi = 0 (sigma = 
 a policy that balances poorly (the proposal starts "from a poor policy" without numbers);
 50 episodes per update for every method; the same step rule for all (a fixed KL step,
 ``step="fisher"``) so the comparison is between gradient estimators; learning rates from
-the 5-point grid 0.25..4 tuned on seeds 1000-1002 by the mean batch return over the run.
+the 7-point grid 0.125..8 tuned on seeds 1000-1002 by the mean batch return over the run
+(an earlier 5-point grid 0.25..4 put the eNAC and projection bests at its top; on this
+one they are again at the top, 8, while GPOMDP's best, 4, is inside: if anything the
+search favours GPOMDP).
 
 Recorded: per update the batch's mean return (on-policy, exploration included: the
 objective J(theta) the learners climb) and every 5 updates the noise-free return of the

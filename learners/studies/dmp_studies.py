@@ -2,7 +2,7 @@
 (``viapoint``) and Kober's PoWER task (``power1d``). Tasks: :mod:`.dmp_tasks`.
 
 Every parameter-space learner of ``motorik.learners`` and CMA-ES run at the same budget of
-rollouts, each after a 5-point search of one hyperparameter on seeds 1000-1002 (learning
+rollouts, each after a 7-point search of one hyperparameter on seeds 1000-1002 (learning
 rate for the gradient methods, initial exploration for the others; :mod:`.tuning`) by the
 area under its learning curve; the reporting seeds are 0..N-1.
 
@@ -175,19 +175,26 @@ def summary(out, name):
     return "\n".join(lines)
 
 
-def _faster(reach, a, b, budget, figure, proposal, level_text):
+def _faster(reach, a, b, budget, figure, proposal, level_text, labels=("reproduced", "refuted", "not reproduced")):
+    """"a reaches the level in fewer rollouts than b" (or the reverse, or neither), one-sided
+    Mann-Whitney U; ``labels``: the verdicts for (a faster, b faster, no difference)."""
     A, B = capped(reach[a], 2 * budget), capped(reach[b], 2 * budget)
     p_ab, p_ba = mann_whitney(A, B, "less"), mann_whitney(B, A, "less")
     measured = (f"rollouts to {level_text}: {a} {fmt_spread(capped(reach[a], np.inf), '{:.0f}')}, "
                 f"{b} {fmt_spread(capped(reach[b], np.inf), '{:.0f}')} ('never' counts as 2x the budget)")
     if p_ab < LEVEL:
         return Claim(figure, proposal, f"{a} reaches the level in fewer rollouts than {b}", measured,
-                     f"one-sided Mann-Whitney U, p = {p_ab:.2g} (level {LEVEL})", True, "reproduced")
+                     f"one-sided Mann-Whitney U, p = {p_ab:.2g} (level {LEVEL})", True, labels[0])
     if p_ba < LEVEL:
         return Claim(figure, proposal, f"{b} reaches the level in fewer rollouts than {a}", measured,
-                     f"one-sided Mann-Whitney U, p = {p_ba:.2g} (level {LEVEL})", True, "refuted")
+                     f"one-sided Mann-Whitney U, p = {p_ba:.2g} (level {LEVEL})", True, labels[1])
     return Claim(figure, proposal, f"{a} and {b} need rollout counts that do not differ at level {LEVEL}", measured,
-                 f"one-sided Mann-Whitney U, p = {min(p_ab, p_ba):.2g} either way", False, "not reproduced")
+                 f"one-sided Mann-Whitney U, p = {min(p_ab, p_ba):.2g} either way", False, labels[2])
+
+
+def compare(a, b):
+    """Verdicts for a comparison the proposal does not make (e.g. against CMA-ES): who is faster."""
+    return (f"{a} faster", f"{b} faster", "no difference")
 
 
 def claims(out, name):
@@ -198,8 +205,10 @@ def claims(out, name):
     cl = []
     if name == "viapoint":
         # the target: a learner at <= 200 rollouts and faster than CMA-ES on the reporting seeds
-        meds = {m: np.median(capped(r, 2 * budget)) for m, r in reach.items() if m != "cma-es"}
-        best = min(meds, key=meds.get)
+        # the fastest learner: lowest median rollouts to the level, ties broken by the 75th percentile
+        key = {m: (np.median(capped(r, 2 * budget)), np.percentile(capped(r, 2 * budget), 75))
+               for m, r in reach.items() if m != "cma-es"}
+        best = min(key, key=key.get)
         r = capped(reach[best], 2 * budget)
         med, lo, hi = bootstrap_ci(r)
         cl.append(Claim(fig, "target: <= 200 rollouts to PI^BB's 400-rollout cost, on seeds not used for tuning",
@@ -208,16 +217,21 @@ def claims(out, name):
                         f"rollouts to {what}: {best} median {med:.0f} (95 % CI {lo:.0f}-{hi:.0f})",
                         "bootstrap 95 % interval of the median", hi <= 200, "target met" if hi <= 200 else
                         "target not met"))
-        cl.append(_faster(reach, best, "cma-es", budget, fig, "target: fewer rollouts than CMA-ES", what))
-        cl.append(_faster(reach, "pibb", "cma-es", budget, fig, "dmpbbo's PI^BB against CMA-ES", what))
+        cl.append(_faster(reach, best, "cma-es", budget, fig, "target: fewer rollouts than CMA-ES", what,
+                          ("target met", "target not met", "target not met")))
+        cl.append(_faster(reach, "pibb", "cma-es", budget, fig, "dmpbbo's PI^BB against CMA-ES", what,
+                          compare("pibb", "cma-es")))
     elif name == "power1d":
-        cl.append(_faster(reach, "power", "cma-es", budget, fig, "PoWER (Kober & Peters 2009) against CMA-ES", what))
-        cl.append(_faster(reach, "power", "enac-param", budget, fig, "PoWER against episodic eNAC", what))
+        cl.append(_faster(reach, "power", "cma-es", budget, fig, "PoWER (Kober & Peters 2009) against CMA-ES", what,
+                          compare("power", "cma-es")))
+        cl.append(_faster(reach, "power", "enac-param", budget, fig, "PoWER against episodic eNAC (Kober & Peters "
+                          "report PoWER faster than eNAC)", what))
     else:
         prop = "[Fig. 3.8: the convergence of both GPOMDP and the episodic Natural Actor-Critic] -- eNAC faster"
         cl.append(_faster(reach, "enac (action)", "gpomdp (action)", budget, fig, prop, what))
         cl.append(_faster(reach, "enac (action)", "projection (action)", budget, fig, prop + " (vs the projection)",
                           what))
         cl.append(_faster(reach, "power", "enac (action)", budget, fig,
-                          "a probabilistic method (PoWER) against action-space eNAC", what))
+                          "a probabilistic method (PoWER) against action-space eNAC", what,
+                          compare("power", "enac (action)")))
     return cl

@@ -177,7 +177,7 @@ def _ratio_claims(rows, kind, fast, slow, figure, proposal, factors=(1.0,), clai
             verdict = "refuted"
         else:
             stmt, p, holds = f"{fast} vs {slow}: ratio {f:g} neither exceeded nor undercut", max(p_more, p_less), False
-            verdict = "inconclusive" if f >= claimed else "partly"
+            verdict = "not reproduced"
         out.append(Claim(figure, proposal, stmt, measured,
                          f"one-sided Wilcoxon signed-rank on the per-seed log ratios, p = {p:.2g} (level {LEVEL})",
                          holds, verdict))

@@ -1,7 +1,7 @@
 """The shared shape of the parameter-space comparisons (via-point, PoWER's 1-D task, the
 1-DOF DMP, the swing-up gains, the point mass): every learner of ``motorik.learners`` that
 explores in parameter space, and CMA-ES (PyPI ``cma``, imported here only) as the outside
-peer, at the same budget of rollouts, each with a 5-point search of one hyperparameter on
+peer, at the same budget of rollouts, each with a 7-point search of one hyperparameter on
 the tuning seeds (:mod:`.tuning`).
 
 A task is registered under a name (jobs pickle names, not objects) as a factory returning

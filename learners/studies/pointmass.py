@@ -1,7 +1,7 @@
 """A user's problem: the 2-D point mass of :mod:`motorik.learners.examples.point_mass`
 (a unit mass driven to a target 1.1 m away in 50 steps of 0.1 s; policy u = K [p - p*, v]
 + noise, 8 gains), learned by every learner against CMA-ES at the same budget (1000
-episodes) and the same tuning (5-point grids on seeds 1000-1002, :mod:`.tuning`).
+episodes) and the same tuning (7-point grids on seeds 1000-1002, :mod:`.tuning`).
 
 Action space: eNAC, GPOMDP and the projection with the two-action Gaussian policy (20
 episodes per update, ``step="fisher"``, sigma = 1 N per action at the start). Parameter
@@ -104,11 +104,11 @@ def summary(out):
 
 
 def claims(out):
-    from .dmp_studies import _faster
+    from .dmp_studies import _faster, compare
 
     tab, level = table(out)
     budget = read_meta(out, NAME)["budget"]
     reach = {m: r for m, (r, _) in tab.items()}
     what = f"95 % of the way to R* (return {level:.4g})"
-    return [_faster(reach, m, "cma-es", budget, "point mass (user problem)", f"{m} against CMA-ES", what)
-            for m in reach if m != "cma-es"]
+    return [_faster(reach, m, "cma-es", budget, "point mass (user problem)", f"{m} against CMA-ES (the peer)", what,
+                    compare(m, "cma-es")) for m in reach if m != "cma-es"]

@@ -7,7 +7,7 @@ maps theta -> (theta + 2) / 2, so the distance to the optimum halves per iterati
 iterations it is 4 / 2^9 ~ 0.008. Recorded: the exact J(theta) = exp(-(theta - 2)^2 / 4) /
 sqrt(2); the best achievable is J(2) = 1/sqrt(2). Also compared in the same single-step
 setting: eNAC and REINFORCE (same samples per iteration, step ``fisher`` with the learning
-rate tuned on seeds 1000-1002 over the 5-point grid 0.25..4).
+rate tuned on seeds 1000-1002 over the 7-point grid 0.125..8).
 
 Deviation: the proposal does not say how many samples an iteration draws; 100.
 """

@@ -46,17 +46,18 @@ def write_report(out="runs/studies", path=None) -> Path:
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
         fig = getattr(mod, "FIGURE", None) or getattr(mod, "FIGURES", {}).get(name, name)
         title = getattr(mod, "TITLE", None) or getattr(mod, "TITLES", {}).get(name, name)
-        s = [f"## {fig}: {title} (`{name}`)", ""]
+        s = [f"## {fig}: {title} (`{name}`)", "", "### The claims", ""]
+        s += [f"- {p}" for p in dict.fromkeys(c.proposal for c in claims)] + [""]
         s += ["### Setup", "", _docstring_setup(mod), ""]
         if meta:
             s += ["Settings of this run: `" + json.dumps(meta, default=str)[:1500] + "`", ""]
         s += ["### Result", "", "```", summary, "```", "",
               f"Figure: `{out}/{name}.png` (not committed; regenerate with "
               f"`python -m motorik.learners.studies {name} --out {out}`).", ""]
-        s += ["### Claims", "", "| verdict | statement | measured | test |", "|---|---|---|---|"]
+        s += ["### Tested statements", "", "| verdict | statement | measured | test |", "|---|---|---|---|"]
         for c in claims:
             s.append(f"| **{c.verdict}** | {c.statement} | {c.measured} | {c.test} |")
-            table.append(f"| {c.figure} | {c.proposal} | {c.statement} | **{c.verdict}** |")
+            table.append(f"| {c.figure} | {c.statement} | **{c.verdict}** |")
         s.append("")
         sections.append("\n".join(s))
     head = [
@@ -66,18 +67,21 @@ def write_report(out="runs/studies", path=None) -> Path:
         f"({datetime.date.today().isoformat()}, python {platform.python_version()}, numpy {np.__version__}). "
         f"Every comparison is a one-sided test at level {LEVEL} over the reporting seeds (Mann-Whitney U for "
         "independent runs, Wilcoxon signed-rank for runs paired on the same problem and samples); every method's "
-        "step size (or, for methods without one, its initial exploration) was searched over the same 5-point grid "
-        "on tuning seeds 1000-1002, which are never reporting seeds. `make test` runs reduced versions of the same "
+        "step size (or, for methods without one, its initial exploration) was searched over the same 7-point grid "
+        "on tuning seeds 1000-1002, which are never reporting seeds (a study's settings of this run name any "
+        "exception). `make test` runs reduced versions of the same "
         "statements (tests/test_learners_claims.py).",
         "",
         "Verdicts: *reproduced* -- the proposal's claim holds; *refuted* -- the data show the opposite ordering or "
         "that the claimed size is not there; *partly* -- the direction holds but not the size, or only for some "
-        "methods; *not reproduced* -- no difference at the level; *target met / not met* -- the issue's targets.",
+        "methods; *not reproduced* -- no difference at the level; *target met / not met* -- the issue's targets; "
+        "*X faster / no difference* -- comparisons the proposal does not make (against CMA-ES, or across the two "
+        "kinds of exploration).",
         "",
         "## All claims",
         "",
-        "| figure | the proposal | what we find | verdict |",
-        "|---|---|---|---|",
+        "| figure | what we find | verdict |",
+        "|---|---|---|",
         *table,
         "",
     ]

@@ -29,9 +29,11 @@ episodic eNAC, REINFORCE, finite differences and CMA-ES.
 Deviations, and why: the proposal's mixture did not swing up in our hands with any
 method or learning rate (the result below), so the swing-up target is met in a second
 policy class, stated as such; 50 episodes per update (the proposal gives none); learning
-rates (``step="fisher"``) and the parameter-space methods' exploration tuned on seeds
-1000-1002 (5-point grids) by the mean return over the run; 200 updates (10 000 episodes)
-in action space.
+rates (``step="fisher"``, grid 0.25..16: an earlier 5-point grid 0.5..8 put every action-
+space method's best at its top; on this one eNAC and GPOMDP pick 8, inside, the projection
+16, again the top) and the parameter-space methods' exploration (0.25..16 N m) or learning
+rate (0.125..8) tuned on seeds 1000-1002 (7-point grids) by the mean return over the run;
+200 updates (10 000 episodes) in action space.
 """
 from __future__ import annotations
 
@@ -219,7 +221,8 @@ def claims(out):
                         f"{m} with the proposal's mixture policy swings up on {k}/{len(f)} seeds",
                         f"final noise-free return {fmt_spread(f)} vs R_ref {r_ref:.3g} (threshold {thr:.3g})",
                         "count over reporting seeds", True,
-                        "reproduced" if (m == "enac" and k > len(f) / 2) else ("refuted" if m == "enac" else "partly")))
+                        ("reproduced" if k > len(f) / 2 else "refuted") if m == "enac" else
+                        ("reproduced" if k < len(f) / 2 else "refuted")))
     from scipy.stats import binomtest
 
     for label, f in F.items():
@@ -228,9 +231,10 @@ def claims(out):
         k, n = int(np.sum(f >= thr)), len(f)
         p_most, p_few = binomial_at_least(k, n, 0.5), float(binomtest(k, n, 0.5, alternative="less").pvalue)
         if p_most < LEVEL:
-            stmt, p, holds, verdict = f"{label} swings up on most seeds ({k}/{n})", p_most, True, "reproduced"
+            stmt, p, holds, verdict = f"{label} swings up on most seeds ({k}/{n})", p_most, True, "target met"
         elif p_few < LEVEL:
-            stmt, p, holds, verdict = f"{label} fails to swing up on most seeds ({k}/{n})", p_few, True, "not reproduced"
+            stmt, p, holds, verdict = f"{label} fails to swing up on most seeds ({k}/{n})", p_few, True, \
+                "does not swing up"
         else:
             stmt, p, holds, verdict = f"{label} swings up on {k}/{n} seeds (neither most nor few)", min(p_most, p_few), \
                 False, "partly"

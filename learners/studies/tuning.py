@@ -1,8 +1,8 @@
 """A fair share of tuning: the same grid size of one hyperparameter per method, searched
 on tuning seeds that are never reporting seeds.
 
-Every method gets the same number of candidate values (a grid spaced by factors of 2
-around the proposal's or the library's default) and the same tuning seeds; the value with
+Every method gets the same number of candidate values (7, spaced by factors of 2 from
+1/8 to 8 times the proposal's or the library's default) and the same tuning seeds; the value with
 the best median score over the tuning seeds is then run on the reporting seeds 0..N-1.
 Gradient methods tune their learning rate; methods without one (PoWER, PI^BB, reward-
 weighted EM, CMA-ES) tune their initial exploration, which sets their step length.
@@ -21,8 +21,8 @@ TUNING_COLUMNS = ("method", "value", "seed", "score")
 TUNING_SEEDS = (1000, 1001, 1002)
 
 
-def grid_around(center: float, n: int = 5, factor: float = 2.0) -> tuple[float, ...]:
-    """n values center * factor^k, k centred on 0 (n = 5: /4, /2, 1, x2, x4)."""
+def grid_around(center: float, n: int = 7, factor: float = 2.0) -> tuple[float, ...]:
+    """n values center * factor^k, k centred on 0 (n = 7: /8, /4, /2, 1, x2, x4, x8)."""
     ks = np.arange(n) - (n - 1) / 2
     return tuple(float(center * factor**k) for k in ks)
 
