@@ -5,10 +5,13 @@ Algorithms see parameter vectors and what episodes returned, through the
 
     thetas = algo.ask(); results = episodes.evaluate(thetas); algo.tell(results)
 
-:class:`LearningSession` runs that loop, saving every update (resumable).
+:class:`LearningSession` runs that loop, saving every update (resumable). How to use the
+learners on a problem of your own, the policy interface of the action-space learners and
+the parameter vector of ``motorik learn``: ``learners/GUIDE.md``; a worked example with a
+two-action policy: :mod:`motorik.learners.examples.point_mass`.
 """
 
-from .algorithms import PIBB, ActionPolicyGradient, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
+from .algorithms import PIBB, ActionPolicyGradient, DivergenceError, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
 from .bounded import BoundedSearch
 from .episodes import Episodes, History, ProcessPoolEpisodes, SerialEpisodes, stack_histories
 from .errors import LearnerError
@@ -18,7 +21,7 @@ from .systems import CartPole, LinearQuadratic, PendulumSwingUp, RandomMDP, Syst
 from . import estimators
 
 __all__ = [
-    "ActionPolicyGradient", "BoundedSearch", "CartPole", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
+    "ActionPolicyGradient", "BoundedSearch", "CartPole", "DivergenceError", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
     "GatedMixturePolicy", "History", "LearnerError", "LearningSession", "LinearGaussianPolicy",
     "LinearQuadratic", "PIBB", "PendulumSwingUp", "ProcessPoolEpisodes", "RandomMDP",
     "RewardWeightedEM", "SerialEpisodes", "SystemEpisodes", "estimators", "stack_histories",

@@ -24,6 +24,25 @@ from .policies import LinearGaussianPolicy, sigma_of
 __all__ = ["LinearQuadratic", "RandomMDP", "CartPole", "PendulumSwingUp", "SystemEpisodes"]
 
 
+def _buffers(thetas, T: int, n: int, m: int = 1):
+    """The prologue every ``simulate`` shares: thetas (B, P) and the empty episode arrays
+    X (B, T+1, n), U (B, T, m), r (B, T), active (B, T) (all True)."""
+    thetas = np.atleast_2d(np.asarray(thetas, float))
+    B = len(thetas)
+    return thetas, np.empty((B, T + 1, n)), np.empty((B, T, m)), np.empty((B, T)), np.ones((B, T), bool)
+
+
+def _rk4(f, s, u, h: float, substeps: int):
+    """``substeps`` classical Runge-Kutta steps of length h of ``ds/dt = f(s, u)`` (u held)."""
+    for _ in range(substeps):
+        k1 = f(s, u)
+        k2 = f(s + 0.5 * h * k1, u)
+        k3 = f(s + 0.5 * h * k2, u)
+        k4 = f(s + h * k3, u)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return s
+
+
 class SystemEpisodes:
     """Episodes for a batch-simulating system and an action-space policy.
 
@@ -153,12 +172,77 @@ class LinearQuadratic:
     def natural_gradient(self, theta):
         return np.linalg.solve(self.fisher(theta), self.gradient(theta))
 
+    def expected_rewards(self, thetas_t):
+        """E r_t (T,) when step t runs its own parameters ``thetas_t[t]`` (T, n + 1)
+        (complex allowed): the per-step copies whose derivatives are the terms of the
+        likelihood-ratio estimators (``E[g_h r_k] = dE r_k / dtheta_h`` for h <= k)."""
+        thetas_t = np.atleast_2d(thetas_t)
+        cplx = np.iscomplexobj(thetas_t)
+        Sig = self.S0.astype(complex if cplx else float)
+        out = np.zeros(len(thetas_t), complex if cplx else float)
+        for t, th in enumerate(thetas_t):
+            k, xi = th[:-1], th[-1]
+            s = 1 / (1 + np.exp(-xi)) if self.policy.sigma_map == "logistic" else np.exp(xi)
+            out[t] = -(np.trace((self.Q + self.R * np.outer(k, k)) @ Sig) + self.R * s**2)
+            Acl = self.A + np.outer(self.b, k)
+            Sig = Acl @ Sig @ Acl.T + s**2 * np.outer(self.b, self.b) + self.W
+        return out
+
+    # -- the discounted infinite-horizon problem in closed form (horizon=None)
+    def _require_discounted(self, what):
+        if self.horizon is not None:
+            raise LearnerError(f"LinearQuadratic.{what}: needs the discounted infinite-horizon problem (horizon=None)")
+
+    def value_matrix(self, k):
+        """P (n, n) of the policy's value ``V(x) = -x^T P x - c``: ``P = Q + R k k^T + gamma Acl^T P Acl``."""
+        self._require_discounted("value_matrix")
+        k = np.asarray(k, float)
+        Acl = self.A + np.outer(self.b, k)
+        n = self.n
+        rhs = (self.Q + self.R * np.outer(k, k)).reshape(-1)
+        return np.linalg.solve(np.eye(n * n) - self.gamma * np.kron(Acl.T, Acl.T), rhs).reshape(n, n)
+
+    def greedy_gain(self, k):
+        """Bradtke's greedy policy improvement (3.100)-(3.101): ``argmax_k' Q^pi(x, k'^T x)``
+        = ``-gamma (R + gamma b^T P b)^-1 A^T P b`` with P the value matrix of gain k.
+        ((3.101) prints ``b P A`` for ``b^T P A`` and drops nothing else.)"""
+        P = self.value_matrix(k)
+        return -self.gamma * (self.A.T @ P @ self.b) / (self.R + self.gamma * self.b @ P @ self.b)
+
+    def compatible_natural_gradient(self, theta):
+        """The natural gradient in closed form from the compatible function approximation
+        (3.102)-(3.103), for theta = [k, xi] with sigma = exp(xi) (``sigma_map="exp"``).
+
+        The advantage of ``u = k^T x + e`` is exactly linear in the compatible features:
+        ``A(x, u) = -c (e^2 - sigma^2) - 2 e x^T m`` with ``c = R + gamma b^T P b`` and
+        ``m = c k + gamma A^T P b``, so ``w_k = -2 sigma^2 m`` and ``w_xi = -c sigma^2``.
+        (3.102)-(3.103) print ``w_k = m sigma^2`` and ``w_sigma = c sigma^3 / 2``: the
+        thesis' reward ``x^T H x + R u^2`` is a cost (sign) and its factor 2 of the
+        derivative of the quadratic is missing; ``w_sigma = w_xi / sigma`` converts from
+        the xi parameterisation. With the step ``alpha = 1 / (2 sigma^2 c)`` the gain lands
+        on :meth:`greedy_gain` (3.104, whose last line also drops a sign).
+        """
+        if self.policy.sigma_map != "exp":
+            raise LearnerError("compatible_natural_gradient: written for sigma_map='exp'")
+        k, s = np.asarray(theta[:-1], float), float(np.exp(theta[-1]))
+        P = self.value_matrix(k)
+        c = self.R + self.gamma * self.b @ P @ self.b
+        m = c * k + self.gamma * self.A.T @ P @ self.b
+        return np.r_[-2 * s**2 * m, -c * s**2]
+
+    def optimal_gain(self):
+        """The optimal deterministic gain k* of the discounted problem (discounted Riccati:
+        the DARE of ``(sqrt(gamma) A, sqrt(gamma) b)``)."""
+        import scipy.linalg as sla
+
+        self._require_discounted("optimal_gain")
+        g = self.gamma
+        P = sla.solve_discrete_are(np.sqrt(g) * self.A, np.sqrt(g) * self.b[:, None], self.Q, np.array([[self.R]]))
+        return -g * (self.b @ P @ self.A) / (self.R + g * self.b @ P @ self.b)
+
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, self.n)
         B, T, n = len(thetas), self.sim_horizon, self.n
-        X = np.empty((B, T + 1, n))
-        U = np.empty((B, T, 1))
-        r = np.empty((B, T))
         X[:, 0] = rng.multivariate_normal(np.zeros(n), self.S0, size=B)
         Wc = np.linalg.cholesky(self.W + 1e-300 * np.eye(n)) if np.any(self.W) else None
         for t in range(T):
@@ -170,7 +254,7 @@ class LinearQuadratic:
             if Wc is not None:
                 xn = xn + rng.standard_normal((B, n)) @ Wc.T
             X[:, t + 1] = xn
-        return X, U, r, np.ones((B, T), bool)
+        return X, U, r, act
 
     @staticmethod
     def quadratic_features(X):
@@ -262,6 +346,16 @@ class RandomMDP:
             F[sl, sl] = d[s] * (np.diag(pi[s]) - np.outer(pi[s], pi[s]))
         return F
 
+    def q_values(self, theta):
+        """Q^pi (S, A) and V^pi (S,) of the Gibbs policy theta."""
+        _, V, Qv, _ = self._solve(theta)
+        return Qv, V
+
+    def advantages(self, theta):
+        """A^pi(x, u) = Q^pi(x, u) - V^pi(x), (S, A); zero-mean under pi in every state."""
+        Qv, V = self.q_values(theta)
+        return Qv - V[:, None]
+
     def natural_gradient(self, theta):
         # F is singular along "add a constant to one state's logits"; take the minimum-norm solution
         return np.linalg.pinv(self.fisher(theta)) @ self.gradient(theta)
@@ -272,11 +366,8 @@ class RandomMDP:
         return (v - v.mean(1, keepdims=True)).reshape(-1)
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 1)
         B, T = len(thetas), self.sim_horizon
-        X = np.empty((B, T + 1, 1))
-        U = np.empty((B, T, 1))
-        r = np.empty((B, T))
         s = (rng.random(B)[:, None] > np.cumsum(self.d0)).sum(1).clip(max=self.nS - 1)
         X[:, 0, 0] = s
         for t in range(T):
@@ -285,7 +376,7 @@ class RandomMDP:
             r[:, t] = self.Rw[s, u]
             s = (rng.random(B)[:, None] > np.cumsum(self.P[s, u], axis=1)).sum(1).clip(max=self.nS - 1)
             X[:, t + 1, 0] = s
-        return X, U, r, np.ones((B, T), bool)
+        return X, U, r, act
 
     def onehot_features(self, X):
         return np.eye(self.nS)[np.asarray(X)[..., 0].astype(int)]
@@ -319,19 +410,16 @@ class CartPole:
         x, xd, th, thd = s.T
         m, mc, l, g = self.m, self.mc, self.l, self.g
         c, sn = np.cos(th), np.sin(th)
-        xdd = (F - m * g * sn * c + m * l * thd**2 * sn) / (m + mc - m * c**2)
-        thdd = (g * sn - xdd * c) / l  # from (3.105)
-        return np.stack([xd, xdd, thd, thdd], axis=1)
+        d = np.empty_like(s)
+        d[:, 0] = xd
+        d[:, 1] = (F - m * g * sn * c + m * l * thd**2 * sn) / (m + mc - m * c**2)
+        d[:, 2] = thd
+        d[:, 3] = (g * sn - d[:, 1] * c) / l  # from (3.105)
+        return d
 
     def step(self, s, F):
-        h = self.dt / self.substeps
-        for _ in range(self.substeps):
-            k1 = self._f(s, F)
-            k2 = self._f(s + 0.5 * h * k1, F)
-            k3 = self._f(s + 0.5 * h * k2, F)
-            k4 = self._f(s + h * k3, F)
-            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return s
+        """State (B, 4) one sample period later under force F (B,) [N] held."""
+        return _rk4(self._f, s, F, self.dt / self.substeps, self.substeps)
 
     def linearization(self):
         """Discrete-time (A, b) at the upright equilibrium, by central differences."""
@@ -355,12 +443,8 @@ class CartPole:
         return -K[0]
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 4)
         B, T = len(thetas), self.sim_horizon
-        X = np.empty((B, T + 1, 4))
-        U = np.zeros((B, T, 1))
-        r = np.empty((B, T))
-        act = np.ones((B, T), bool)
         X[:, 0] = rng.uniform(-1, 1, (B, 4)) * self.x0_range
         alive = np.ones(B, bool)
         last_cost = np.zeros(B)
@@ -400,20 +484,23 @@ class PendulumSwingUp:
         self.dt, self.substeps = dt, substeps
         self.th0_noise = th0_noise
 
-    def _f(self, th, thd, tau):
-        return thd, (-self.mu * thd + self.m * self.g * self.l * np.sin(th) + tau) / (self.m * self.l**2)
+    def _f(self, s, tau):
+        d = np.empty_like(s)  # written in place: np.stack was half the cost of a simulation
+        d[:, 0] = s[:, 1]
+        a = d[:, 1]
+        np.sin(s[:, 0], out=a)
+        a *= self.m * self.g * self.l
+        a -= self.mu * s[:, 1]
+        a += tau
+        a /= self.m * self.l**2
+        return d
 
     def simulate(self, policy, thetas, rng):
-        thetas = np.atleast_2d(thetas)
+        thetas, X, U, r, act = _buffers(thetas, self.sim_horizon, 2)
         B, T = len(thetas), self.sim_horizon
-        X = np.empty((B, T + 1, 2))
-        U = np.empty((B, T, 1))
-        r = np.empty((B, T))
-        th = np.pi + self.th0_noise * rng.standard_normal(B)
-        thd = np.zeros(B)
+        s = np.stack([np.pi + self.th0_noise * rng.standard_normal(B), np.zeros(B)], axis=1)
         wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
-        X[:, 0] = np.stack([wrap(th), thd], 1)
-        h = self.dt / self.substeps
+        X[:, 0] = np.stack([wrap(s[:, 0]), s[:, 1]], 1)
         for t in range(T):
             u = policy.sample_batch(thetas, X[:, t], rng)
             U[:, t] = u
@@ -422,12 +509,6 @@ class PendulumSwingUp:
             c = (X[:, t, 0] / np.pi) ** 2 - 0.01 * (2 / np.pi) ** 2 * np.log(
                 np.cos(np.pi * np.clip(tau / self.tau_max, -0.999, 0.999) / 2))
             r[:, t] = -c * self.dt
-            for _ in range(self.substeps):  # RK4
-                a1, b1 = self._f(th, thd, tau)
-                a2, b2 = self._f(th + 0.5 * h * a1, thd + 0.5 * h * b1, tau)
-                a3, b3 = self._f(th + 0.5 * h * a2, thd + 0.5 * h * b2, tau)
-                a4, b4 = self._f(th + h * a3, thd + h * b3, tau)
-                th = th + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-                thd = thd + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
-            X[:, t + 1] = np.stack([wrap(th), thd], 1)
-        return X, U, r, np.ones((B, T), bool)
+            s = _rk4(self._f, s, tau, self.dt / self.substeps, self.substeps)
+            X[:, t + 1] = np.stack([wrap(s[:, 0]), s[:, 1]], 1)
+        return X, U, r, act
