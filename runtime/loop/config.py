@@ -22,6 +22,13 @@ class RuntimeConfig:
         Gauss metric: ``"M^-2"``, ``"M^-1"``, ``"I"``, ``"torque"`` or an SPD array.
     posture_kp, posture_kd : float
         Null-space PD to the rest posture [1/s², 1/s] (the joint-space law u0, Thm 16).
+    null_space : {"proposal", "passive"}
+        How that PD enters (runtime/control/nullspace.py): "proposal" (Sec. 4.4, projected by
+        the metric's own projector; not dissipative for ``N = I``) or "passive" (projected onto
+        the tasks' null space with the minimum-norm projector first: passive under every
+        metric). The same command for ``N = M⁻²``. The compiled core computes only "proposal":
+        with "passive" every skill runs on the reference path (``config.core`` becomes
+        "reference", ``Runtime.reference_reason`` says why, and so does a "core" event).
     hold_kd : float
         Damping of the safe hold [1/s]: ``u = G − hold_kd M q̇``.
     clamp_storm : int
@@ -71,6 +78,7 @@ class RuntimeConfig:
     core: str = "auto"
     cpu: int | None = None
     blas_threads: int | None = 1
+    null_space: str = "proposal"
 
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
@@ -88,5 +96,8 @@ class RuntimeConfig:
                                     field="blas_threads")
         if self.core not in ("auto", "compiled", "reference"):
             raise RuntimeSetupError(f"config.core: expected 'auto', 'compiled' or 'reference', got {self.core!r}", field="core")
+        if self.null_space not in ("proposal", "passive"):
+            raise RuntimeSetupError(f"config.null_space: expected 'proposal' or 'passive', got {self.null_space!r}",
+                                    field="null_space", value=self.null_space, expected="'proposal' or 'passive'")
         if not isinstance(self.limits, bool):
             raise RuntimeSetupError(f"config.limits: expected true or false, got {self.limits!r}", field="limits")
