@@ -13,8 +13,16 @@ within a tick, so every marking it can reach is in this graph). From it: deadloc
 test: a marking that strictly covers one of its ancestors), dead transitions (never
 enabled), places never marked, final markings never reached.
 
-Primitives: never active anywhere; discrete primitives whose goal nothing sets.
-Learnable parameters that nothing uses.
+The exploration is bounded (`limits.PETRI_MARKINGS` markings, `limits.PETRI_FIRINGS`
+enabling tests and covering comparisons). A net larger than that is not refused: a warning
+says where the analysis stopped, and every finding that needs the whole graph (deadlock,
+dead transition, place never marked, final marking unreachable) is drawn only from the
+markings that were fully expanded; the frontier left unexpanded is never called a deadlock.
+
+Primitives: never active anywhere; discrete primitives whose goal nothing sets; two
+primitives that are active together at the same priority over the same space (they are
+superimposed, so neither tracks its own goal: "done" by phase says nothing about where
+the robot is). Learnable parameters that nothing uses.
 """
 from __future__ import annotations
 
@@ -23,9 +31,11 @@ from typing import Any
 
 import networkx as nx
 
+from . import limits
 from .errors import Loc, Problem
 
-MAX_MARKINGS = 20000
+MAX_MARKINGS = limits.PETRI_MARKINGS  # the old name, kept for callers
+MAX_DEADLOCKS_LISTED = 10  # one error each; the rest are counted in one more
 
 
 def _err(msg: str, loc: Loc | None) -> Problem:
@@ -90,19 +100,27 @@ def _automaton(skill: Any) -> list[Problem]:
     return out
 
 
-def reachability(net: Any, limit: int = MAX_MARKINGS) -> tuple[nx.DiGraph, set[int], bool]:
+def reachability(net: Any, limit: int | None = None, work: int | None = None
+                 ) -> tuple[nx.DiGraph, set[int], bool]:
     """Reachability graph of a Petri net with guards ignored.
+
+    `limit` caps the markings (default `limits.PETRI_MARKINGS`), `work` the enabling tests
+    plus covering comparisons (default `limits.PETRI_FIRINGS`).
 
     Returns
     -------
     G : nx.DiGraph
         Nodes are marking tuples (attribute 'path': transition names from the initial
-        marking); edges carry the transition name as 'label'.
+        marking; attribute 'expanded': True when its successors were all computed — only
+        False on the frontier of an incomplete exploration or an unbounded branch); edges
+        carry the transition name as 'label'.
     unbounded : set of int
         Indices of places shown unbounded (a marking strictly covering an ancestor).
     complete : bool
-        False when `limit` markings were explored without exhausting the graph.
+        False when the exploration stopped at a limit before exhausting the graph.
     """
+    limit = limits.PETRI_MARKINGS if limit is None else limit
+    budget = limits.PETRI_FIRINGS if work is None else work
     G = nx.DiGraph()
     m0 = net.initial
     G.add_node(m0, path=())
@@ -111,8 +129,14 @@ def reachability(net: Any, limit: int = MAX_MARKINGS) -> tuple[nx.DiGraph, set[i
     unbounded: set[int] = set()
     complete = True
     fallbacks = [p for p in net._plist if p._fb >= 0]
+    n_tr = len(net.transitions)
     while queue:
+        budget -= n_tr
+        if budget < 0:
+            complete = False
+            break
         m = queue.popleft()
+        G.nodes[m]["expanded"] = True
         moves = []
         for tr in net.transitions:
             if tr.guard.const is not None and not tr.guard.const:
@@ -139,6 +163,7 @@ def reachability(net: Any, limit: int = MAX_MARKINGS) -> tuple[nx.DiGraph, set[i
             a = m
             pumped = False
             while a is not None:
+                budget -= 1
                 # a place with a capacity behaves like one with a complement place: it must
                 # be equal, not larger, for the covering to be pumpable
                 if nt != a and all(x >= y if c is None else x == y for x, y, c in zip(nt, a, net._cap)):
@@ -152,24 +177,28 @@ def reachability(net: Any, limit: int = MAX_MARKINGS) -> tuple[nx.DiGraph, set[i
                 continue  # do not explore an unbounded branch further
             if len(parent) >= limit:
                 complete = False
+                G.nodes[m]["expanded"] = False  # its remaining moves were not computed
                 queue.clear()
                 break
             queue.append(nt)
     return G, unbounded, complete
 
 
-def _petri(skill: Any) -> list[Problem]:
+def _petri(skill: Any, G=None) -> list[Problem]:
     net = skill.graph
     out: list[Problem] = []
-    G, unbounded, complete = reachability(net)
+    G, unbounded, complete = reachability(net) if G is None else G
     plist = net._plist
+    expanded = [m for m, done in G.nodes(data="expanded") if done]
     for i in sorted(unbounded):
         p = plist[i]
         out.append(_err(f"place '{p.name}' is unbounded: its tokens can grow without limit "
                         "(give it a capacity or consume what the transitions produce)", p.loc))
     if not complete:
-        out.append(_warn(f"more than {MAX_MARKINGS} reachable markings: deadlock analysis is incomplete",
-                         plist[0].loc))
+        out.append(_warn(f"the reachability analysis stopped after expanding {len(expanded)} of the {len(G)} markings "
+                         f"it found ({limits.named('PETRI_MARKINGS')}, {limits.named('PETRI_FIRINGS')} tests): "
+                         "deadlocks were looked for only among the expanded markings; dead transitions, places "
+                         "never marked and the reachability of a final marking were not checked", plist[0].loc))
     finals = net.finals
     enabled_somewhere: set[str] = set()
     marked_somewhere: set[int] = set()
@@ -178,11 +207,15 @@ def _petri(skill: Any) -> list[Problem]:
     for _, _, d in G.edges(data=True):
         enabled_somewhere.add(d["label"])
     if not unbounded:
-        for m in G.nodes:
-            if G.out_degree(m) == 0 and m not in finals:
-                path = " -> ".join(G.nodes[m].get("path", ())) or "the initial marking"
-                out.append(_err(f"deadlock: marking {net.marking_label(m)} (after {path}) enables no transition "
-                                "and is not final", plist[next((i for i, k in enumerate(m) if k), 0)].loc))
+        # an unexpanded marking on the frontier has no known successors yet: never a deadlock
+        dead = [m for m in expanded if G.out_degree(m) == 0 and m not in finals]
+        for m in dead[:MAX_DEADLOCKS_LISTED]:
+            path = " -> ".join(G.nodes[m].get("path", ())) or "the initial marking"
+            out.append(_err(f"deadlock: marking {net.marking_label(m)} (after {path}) enables no transition "
+                            "and is not final", plist[next((i for i, k in enumerate(m) if k), 0)].loc))
+        if len(dead) > MAX_DEADLOCKS_LISTED:
+            out.append(_err(f"... and {len(dead) - MAX_DEADLOCKS_LISTED} more deadlocked markings (the first "
+                            f"{MAX_DEADLOCKS_LISTED}, in breadth-first order, are listed)", plist[0].loc))
     for tr in net.transitions:
         if tr.guard.const is not None and not tr.guard.const:
             out.append(_warn(f"transition '{tr.name}' can never fire: its guard is always false", tr.loc))
@@ -221,6 +254,57 @@ def _primitives(skill: Any) -> list[Problem]:
     return out
 
 
+def _overlap(a: Any, b: Any) -> str | None:
+    """What two primitive spaces both drive ("frame 'x' position", "joints [1, 2]"), or None."""
+    ja, jb = getattr(a, "indices", None), getattr(b, "indices", None)
+    if ja is not None and jb is not None:
+        common = sorted(set(ja) & set(jb))
+        return f"joint{'s' if len(common) > 1 else ''} {common}" if common else None
+    if ja is None and jb is None and a.frame == b.frame:
+        parts = [w for w, x, y in (("position", a.position, b.position), ("orientation", a.orientation, b.orientation))
+                 if x and y]
+        return f"frame '{a.frame}' {' and '.join(parts)}" if parts else None
+    return None
+
+
+def _superposed(skill: Any, active_sets: list[tuple[tuple[str, ...], str]]) -> list[Problem]:
+    """Primitives active together at one priority that drive the same coordinates.
+
+    The Gauss stack solves one priority level as a weighted least-squares compromise, so two
+    attractors to different goals in the same space meet in between and neither reaches its
+    own; their phases still run to 1 and "done" by phase fires all the same. Warn once per
+    pair (legal: superposition with weights is a feature, but it must be meant)."""
+    out: list[Problem] = []
+    seen: set[tuple[str, str]] = set()
+    prims = skill.primitives
+    for active, where in active_sets:
+        names = [n for n in active if n in prims]
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                pa, pb = prims[a], prims[b]
+                key = (min(a, b), max(a, b))
+                if pa.priority != pb.priority or key in seen:
+                    continue
+                common = _overlap(pa.space, pb.space)
+                if common is None:
+                    continue
+                seen.add(key)
+                out.append(_warn(f"primitives '{a}' and '{b}' are active together in {where} at the same priority "
+                                 f"{pa.priority} and both drive {common}: they are superimposed (weights "
+                                 f"{pa.weight:g} and {pb.weight:g}), so neither reaches its own goal while both are "
+                                 "active; give one a lower priority (a larger number) or separate their spaces",
+                                 pb.loc))
+    return out
+
+
+def _active_sets(skill: Any, G=None) -> list[tuple[tuple[str, ...], str]]:
+    g = skill.graph
+    if g.kind == "automaton":
+        return [(m.active, f"mode '{m.name}'") for m in g.modes.values()]
+    marks = list(G[0].nodes) if G is not None else [g.initial]
+    return [(g.active_of(m), f"marking {g.marking_label(m)}") for m in marks]
+
+
 def _parameters(skill: Any) -> list[Problem]:
     env = skill._env
     return [_warn(f"learnable '{n}' is declared but no guard or reset uses it", i["loc"])
@@ -230,5 +314,6 @@ def _parameters(skill: Any) -> list[Problem]:
 def analyse(skill: Any) -> list[Problem]:
     """Structural problems of a built skill (errors and warnings, each located)."""
     g = skill.graph
-    probs = _automaton(skill) if g.kind == "automaton" else _petri(skill)
-    return probs + _primitives(skill) + _parameters(skill)
+    G = reachability(g) if g.kind == "petri" else None
+    probs = _automaton(skill) if g.kind == "automaton" else _petri(skill, G)
+    return probs + _primitives(skill) + _superposed(skill, _active_sets(skill, G)) + _parameters(skill)

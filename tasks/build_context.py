@@ -9,16 +9,19 @@ from __future__ import annotations
 from .criteria import criteria_text
 from .errors import Loc, Problems, SkillError
 from .expr import Env, Expr, compile_ast, compile_expr, expr_loc
+from .paths import UNCONFINED, SkillPaths
 from .yamlsrc import Y
 
 __all__ = ["BuildContext", "names_of", "always_true"]
 
 
 class BuildContext:
-    """The meaning stage's shared state: one instance per load (environment, problems, base directory)."""
+    """The meaning stage's shared state: one instance per load (environment, problems, base directory,
+    and `paths`, the resolver every file the skill names goes through)."""
 
-    def __init__(self, env: Env, P: Problems, file: str, base_dir: str):
+    def __init__(self, env: Env, P: Problems, file: str, base_dir: str, paths: SkillPaths = UNCONFINED):
         self.env, self.P, self.file, self.base_dir = env, P, file, base_dir
+        self.paths = paths
         self.kinds: dict[str, str] = {}  # primitive -> "discrete" | "rhythmic"
         self.failed: set[str] = set()  # primitives reported broken: their uses are not errors again
 

@@ -3,10 +3,14 @@
 A DMP comes from exactly one source: inline (``discrete:`` / ``rhythmic:``, built from the
 table `INLINE_KINDS`), a primitive file (``file:``), a library entry (``library:`` +
 ``name:``), or an instance handed over by the Python builder (``dmp:``).
+
+Files and libraries are found through the build's `paths.SkillPaths` (confined to the
+daemon's skill directories for a skill from the wire). The forcing weights of all
+primitives together are bounded (`limits.N_BASIS` per primitive, `limits.PRIMITIVE_PARAMS`
+in all) before anything is allocated.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -15,6 +19,7 @@ import numpy as np
 from motorik import primitives as mp
 from motorik.errors import MotorikError
 
+from . import limits
 from .build_context import BuildContext
 from .criteria import criteria_text
 from .errors import Loc, SkillError, did_you_mean
@@ -64,6 +69,17 @@ class PrimitiveBuilder:
         self.ctx = ctx
         self.env, self.P, self.base_dir = ctx.env, ctx.P, ctx.base_dir
         self.kinds, self.failed = ctx.kinds, ctx.failed
+        self.paths = ctx.paths
+        self.n_params = 0  # forcing weights (n_dims x n_basis) of the primitives built so far
+
+    def _budget(self, n: int, what: str, loc: Loc) -> bool:
+        """Count `n` more forcing weights; False (reported) when the skill's total is over the limit."""
+        self.n_params += n
+        if self.n_params > limits.PRIMITIVE_PARAMS:
+            self.P.error(f"{what}: the primitives need {self.n_params} forcing weights (n_dims x n_basis) in all so far, "
+                         f"more than {limits.PRIMITIVE_PARAMS} ({limits.named('PRIMITIVE_PARAMS')})", loc)
+            return False
+        return True
 
     def primitives(self, node: Y | None) -> dict[str, PrimitiveSpec] | None:
         if node is None:
@@ -239,7 +255,7 @@ class PrimitiveBuilder:
                     return None, None, False
             else:
                 dmp = self._stored(src, v, what)
-                if dmp is None:
+                if dmp is None or not self._budget(dmp.n_dims * dmp.n_basis, what, e.kloc.get(src, e.loc)):
                     return None, None, False
                 if "goal" in v:
                     g = self._vector(v["goal"], dims, f"{what} goal")
@@ -278,6 +294,13 @@ class PrimitiveBuilder:
             return None, False
         dv = d.v
         nb = dv["n_basis"].v if "n_basis" in dv else 10
+        if isinstance(nb, int) and not isinstance(nb, bool):
+            where = dv["n_basis"].loc if "n_basis" in dv else d.loc
+            if nb > limits.N_BASIS:
+                self.P.error(f"{what} {src}: n_basis {nb} is more than {limits.N_BASIS} ({limits.named('N_BASIS')})", where)
+                return None, False
+            if not self._budget(dims * nb, what, where):
+                return None, False
         target = self._vector(dv[spec.target], dims, f"{what} {spec.target}") if spec.target in dv else np.zeros(dims)
         theta = self._weights(dv["weights"], dims, nb, what) if "weights" in dv else None
         if target is None or ("weights" in dv and theta is None):
@@ -289,25 +312,34 @@ class PrimitiveBuilder:
 
     def _stored(self, src: str, v: dict, what: str):
         """A DMP from a primitive file or a library entry (None after reporting a problem)."""
-        P = self.P
-        if src == "file":
-            p = os.path.join(self.base_dir, os.path.expanduser(v["file"].v))
-            if not os.path.isfile(p):
-                P.error(f"{what}: primitive file '{v['file'].v}' not found (looked in {self.base_dir})", v["file"].loc)
+        P, paths = self.P, self.paths
+        try:
+            if src == "file":
+                raw, loc = v["file"].v, v["file"].loc
+                p = paths.resolve(raw, self.base_dir, what=f"{what}: primitive file", loc=loc)
+                return self._read(p, raw, what, loc)
+            where = v["library"].loc
+            if "name" not in v:
+                P.error(f"{what}: 'library' needs 'name: <primitive in the library>'", where)
                 return None
-            return mp.load_primitive(p)
-        where = v["library"].loc
-        if "name" not in v:
-            P.error(f"{what}: 'library' needs 'name: <primitive in the library>'", where)
+            raw = v["library"].v
+            d = paths.resolve(raw, self.base_dir, what=f"{what}: primitive library directory", loc=where,
+                              kind="directory")
+            lib = mp.PrimitiveLibrary(d)
+            nm = v["name"].v
+            names = list(lib.names())
+            if nm not in names:
+                P.error(f"{what}: library '{raw}' has no primitive '{nm}'{did_you_mean(nm, names)}", v["name"].loc)
+                return None
+            # the entry itself may be a symlink out of the library: it goes through the resolver too
+            entry = paths.resolve(f"{nm}.json", d, what=f"{what}: library entry", loc=v["name"].loc)
+            return self._read(entry, f"{raw}/{nm}.json", what, v["name"].loc)
+        except SkillError as exc:
+            P.add(exc)
             return None
-        d = os.path.join(self.base_dir, os.path.expanduser(v["library"].v))
-        if not os.path.isdir(d):
-            P.error(f"{what}: primitive library directory '{v['library'].v}' not found", where)
-            return None
-        lib = mp.PrimitiveLibrary(d)
-        nm = v["name"].v
-        names = list(lib.names())
-        if nm not in names:
-            P.error(f"{what}: library '{v['library'].v}' has no primitive '{nm}'{did_you_mean(nm, names)}", v["name"].loc)
-            return None
-        return lib.get(nm)
+
+    def _read(self, path: str, raw: str, what: str, loc: Loc):
+        try:
+            return mp.load_primitive(path)
+        except MotorikError as exc:  # confined: the file's contents are never echoed
+            raise self.paths.content_error(what, raw, str(exc), loc) from None

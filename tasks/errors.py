@@ -54,6 +54,12 @@ class SkillError(MotorikError):
         super().__init__(text, file=loc.file if loc else None, line=loc.line if loc else None,
                          column=loc.col if loc else None)
 
+    @property
+    def code(self) -> str:
+        """The wire code of the first error (``forbidden`` for a confined path, else ``bad_request``)."""
+        first = next((p for p in self.problems if p.severity == "error"), None)
+        return (first.code if first is not None else None) or "bad_request"
+
 
 class InvariantViolation(SkillError):
     """A mode or place invariant failed and no fallback (``on_violation``) was declared."""
@@ -66,6 +72,10 @@ class Problem:
     severity: str
     message: str
     loc: Loc | None = None
+    code: str | None = None  # an error reply's code on the wire (e.g. "forbidden"); None = "bad_request"
+
+    def with_code(self, code: str) -> "Problem":
+        return Problem(self.severity, self.message, self.loc, code)
 
     def __str__(self) -> str:
         where = f"{self.loc}: " if self.loc is not None else ""

@@ -31,6 +31,12 @@ refused with a located message.
 Evaluation never sees Python builtins: the compiled lambda's globals hold only the few
 helpers above. Numeric literals are turned into floats so ``10**10**10`` overflows
 instead of computing a huge integer.
+
+``done('p')`` is inlined, so a chain of criteria that each name the next twice would
+double at every step (28 primitives: 2^28 copies). The size of the rewritten tree is
+counted while it is built and refused past `limits.EXPR_NODES` per expression; the nodes
+visited while compiling a whole skill are refused past `limits.SKILL_EXPR_NODES`, so the
+work stays bounded by the limits whatever the criteria do.
 """
 from __future__ import annotations
 
@@ -42,6 +48,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from . import limits
 from .errors import Loc, SkillError, did_you_mean
 
 MAX_LEN = 4000  # characters; longer expressions belong in Python, not in a guard
@@ -106,11 +113,13 @@ class Env:
     joints_used: list[tuple[int, Loc]] = field(default_factory=list)
     events_used: dict[str, Loc] = field(default_factory=dict)
     params_used: set[str] = field(default_factory=set)
+    expr_work: int = 0  # syntax-tree nodes visited so far, inlining included (limits.SKILL_EXPR_NODES)
 
     def __post_init__(self) -> None:
         self._globals: dict[str, Any] = {"__builtins__": {}, **_HELPERS,
                                          "_P": self.params, "_ST": self.start_times}
         self._const_ids: dict[Any, str] = {}
+        self._parsed: dict[str, ast.expr] = {}  # criteria are inlined many times: parse each text once
 
     def hoist(self, value: Any) -> str:
         """Put a constant into the compiled code's globals; returns its global name."""
@@ -204,6 +213,13 @@ class _Compiler:
         self.stack = inline_stack
         self.depends = False  # reads the state (S, M, E, parameters or start times)
         self.params: set[str] = set()
+        self.size = 0  # nodes of the rewritten tree so far, inlined criteria included
+
+    def grow(self, node: ast.AST, n: int) -> None:
+        self.size += n
+        if self.size > limits.EXPR_NODES:
+            raise self.fail(node, f"expression too large after inlining the done() criteria it names: more than "
+                                  f"{limits.EXPR_NODES} nodes ({limits.named('EXPR_NODES')})")
 
     # -- helpers -------------------------------------------------------------------
     def where(self, node: ast.AST) -> Loc:
@@ -239,6 +255,11 @@ class _Compiler:
 
     # -- the visitor -----------------------------------------------------------------
     def visit(self, node: ast.AST) -> tuple[ast.expr, Any]:
+        self.grow(node, 1)
+        self.env.expr_work += 1
+        if self.env.expr_work > limits.SKILL_EXPR_NODES:
+            raise self.fail(node, f"the skill's expressions are too large in all after inlining the done() criteria "
+                                  f"they name: more than {limits.SKILL_EXPR_NODES} nodes ({limits.named('SKILL_EXPR_NODES')})")
         for cls, what in _FORBIDDEN.items():
             if isinstance(node, cls):
                 raise self.fail(node, f"{what} not allowed")
@@ -423,6 +444,7 @@ class _Compiler:
             return _get(_S, "done", p, ast.Constant(False)), BOOL
         text, loc = src
         sub = compile_ast(text, loc, self.env, "done_when", (*self.stack, p))
+        self.grow(node, sub.size)
         self.params |= sub.params
         return sub.tree, BOOL
 
@@ -534,6 +556,7 @@ class _Compiled:
     kind: Any
     depends: bool
     params: set[str]
+    size: int = 1
 
 
 def _parse(text: str, loc: Loc) -> ast.expr:
@@ -567,7 +590,9 @@ def compile_ast(source: Any, loc: Loc, env: Env, context: str, stack: tuple[str,
         return _Compiled(ast.Constant(float(source)), NUM, False, set())
     if not isinstance(source, str):
         raise SkillError(f"expected an expression (text, a number or true/false), got {type(source).__name__}", loc)
-    tree = _parse(source, loc)
+    tree = env._parsed.get(source)
+    if tree is None:
+        tree = env._parsed[source] = _parse(source, loc)
     c = _Compiler(env, source.strip(), loc, context, stack)
     try:
         out, kind = c.visit(tree)
@@ -575,7 +600,7 @@ def compile_ast(source: Any, loc: Loc, env: Env, context: str, stack: tuple[str,
         raise SkillError(f"expression {source[:60]!r} nested too deeply", loc) from None
     if kind == STR:
         raise c.fail(tree, "an expression cannot be just a string")
-    return _Compiled(out, kind, c.depends, c.params)
+    return _Compiled(out, kind, c.depends, c.params, c.size)
 
 
 def compile_expr(source: Any, loc: Loc, env: Env, want: str = "bool", context: str = "guard",

@@ -9,14 +9,17 @@ nothing is ever dropped with a warning.
 from __future__ import annotations
 
 import os
+from typing import Iterable
 
-from .analysis import analyse
+from . import limits
+from .analysis import analyse as analyse_skill
 from .build_context import BuildContext
 from .build_graph import GraphBuilder
 from .build_primitives import PrimitiveBuilder
 from .declarations import declare_constants, declare_learnables
 from .errors import Loc, Problems, SkillError
 from .expr import Env
+from .paths import UNCONFINED, SkillPaths
 from .schema import check_map
 from .skill import Skill
 from .yamlsrc import Y, parse_yaml
@@ -24,31 +27,37 @@ from .yamlsrc import Y, parse_yaml
 __all__ = ["load_skill", "loads_skill", "load_with_problems", "loads_with_problems", "build_skill"]
 
 
-def load_skill(path: str | os.PathLike) -> Skill:
+def load_skill(path: str | os.PathLike, *, roots: Iterable[str | os.PathLike] | None = None) -> Skill:
     """Load and validate a skill file.
+
+    `roots`: when given, every file the skill names must resolve inside these directories
+    (`paths.SkillPaths`; the daemon passes its skill directories); None = unconfined.
 
     Raises
     ------
     SkillError
         ``"file:line:col: message"`` for the first problem; ``.problems`` lists all.
     """
-    skill, P = load_with_problems(path)
+    skill, P = load_with_problems(path, roots=roots)
     P.raise_if_errors()
     return skill
 
 
-def loads_skill(text: str, name: str = "<string>", base_dir: str | None = None) -> Skill:
+def loads_skill(text: str, name: str = "<string>", base_dir: str | None = None, *,
+                roots: Iterable[str | os.PathLike] | None = None) -> Skill:
     """Load a skill from YAML text; `name` is used as the file name in messages.
 
     Relative ``file:``/``library:`` paths are resolved against `base_dir`
-    (default: the directory of `name` if it exists, else the current directory).
+    (default: the directory of `name` if it exists, else the current directory), and
+    confined to `roots` when given (as in `load_skill`).
     """
-    skill, P = loads_with_problems(text, name, base_dir)
+    skill, P = loads_with_problems(text, name, base_dir, roots=roots)
     P.raise_if_errors()
     return skill
 
 
-def load_with_problems(path: str | os.PathLike) -> tuple[Skill | None, Problems]:
+def load_with_problems(path: str | os.PathLike, *, roots: Iterable[str | os.PathLike] | None = None
+                       ) -> tuple[Skill | None, Problems]:
     """Like `load_skill` but returns ``(skill or None, problems)`` instead of raising."""
     path = os.fspath(path)
     try:
@@ -58,11 +67,14 @@ def load_with_problems(path: str | os.PathLike) -> tuple[Skill | None, Problems]
         P = Problems()
         P.error(f"cannot read skill file: {exc.strerror if isinstance(exc, OSError) else exc}", Loc(path, 1, 1))
         return None, P
-    return loads_with_problems(text, path, os.path.dirname(os.path.abspath(path)), path=path)
+    return loads_with_problems(text, path, os.path.dirname(os.path.abspath(path)), path=path, roots=roots)
 
 
 def loads_with_problems(text: str, name: str = "<string>", base_dir: str | None = None,
-                        path: str | None = None) -> tuple[Skill | None, Problems]:
+                        path: str | None = None, *, roots: Iterable[str | os.PathLike] | None = None,
+                        analyse: bool = True) -> tuple[Skill | None, Problems]:
+    """`loads_skill` returning ``(skill or None, problems)``; ``analyse=False`` skips the
+    structural analysis (for a text another process has just checked with it: the daemon)."""
     P = Problems()
     if not isinstance(text, str):
         P.error(f"skill text must be a string, got {type(text).__name__}", Loc(name, 1, 1))
@@ -74,16 +86,21 @@ def loads_with_problems(text: str, name: str = "<string>", base_dir: str | None 
     except SkillError as exc:
         P.add(exc)
         return None, P
-    skill = build_skill(root, P, file=name, base_dir=base_dir, source=text, path=path)
+    skill = build_skill(root, P, file=name, base_dir=base_dir, source=text, path=path,
+                        paths=UNCONFINED if roots is None else SkillPaths(roots), analyse=analyse)
     return skill, P
 
 
 # ---------------------------------------------------------------------------------------
-def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, path: str | None) -> Skill | None:
+def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, path: str | None,
+                paths: SkillPaths = UNCONFINED, analyse: bool = True) -> Skill | None:
     """Build a skill from a located tree (YAML or builder); problems go to `P`."""
     if not check_map(root, "skill", "skill file", P):
         return None
     top = root.v
+    desc = top.get("description")
+    if desc is not None and isinstance(desc.v, str) and len(desc.v) > limits.DESCRIPTION_CHARS:
+        P.error(f"'description' of {len(desc.v)} characters is too long ({limits.named('DESCRIPTION_CHARS')})", desc.loc)
     graphs = [k for k in ("automaton", "petri") if k in top]
     if len(graphs) != 1:
         P.error("a skill needs exactly one graph: 'automaton:' (modes and edges) or 'petri:' (places and transitions)"
@@ -91,7 +108,7 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     env = Env()
     constants = declare_constants(top.get("constants"), env, P)
     declare_learnables(top.get("learnable"), env, P)
-    ctx = BuildContext(env, P, file, base_dir)
+    ctx = BuildContext(env, P, file, base_dir, paths)
     pb = PrimitiveBuilder(ctx)
     prims = pb.primitives(top.get("primitives"))
     criteria = pb.criteria(prims)
@@ -110,6 +127,7 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     skill = Skill(name=top["skill"].v, robot=top["robot"].v, source=source, path=path,
                   description=top["description"].v if "description" in top else "",
                   primitives=prims, graph=graph, env=env, constants=constants, warnings=[], file=file)
-    P.items.extend(analyse(skill))
+    if analyse:
+        P.items.extend(analyse_skill(skill))
     skill.warnings = [p for p in P.items if p.severity == "warning"]
     return skill if not P.errors else None

@@ -3,15 +3,26 @@
 PyYAML's composer gives node marks; we build the values ourselves instead of using its
 constructor so that duplicate keys are refused (PyYAML keeps the last one silently) and
 so that only plain data (mappings with string keys, sequences, scalars) gets through.
+
+Text from the wire is untrusted, so before anything is expanded the composed node graph is
+measured against hard limits (`limits`): the text's size, the number of ``*alias``
+references, and the number of nodes the aliases expand to (a 600-byte "billion laughs"
+file would expand to 10^10 nodes). Composing itself is linear in the text: PyYAML keeps an
+alias as a reference to the anchored node. Lone surrogates (which no encoder can write
+out again) are refused at their location.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import re
 from typing import Any
 
 import yaml
 
+from . import limits
 from .errors import Loc, SkillError
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
 
 @dataclass(slots=True)
 class Y:
@@ -69,8 +80,10 @@ def parse_yaml(text: str, file: str = "<string>") -> Y:
     ------
     SkillError
         Malformed YAML (with the parser's own location), a non-string key, a duplicate
-        key, a tag other than the core schema's, or an empty document.
+        key, a tag other than the core schema's, an empty document, a lone surrogate, or a
+        text over a limit of `limits` (size, aliases, expanded nodes; the message names it).
     """
+    check_text(text, file)
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.MarkedYAMLError as exc:
@@ -84,10 +97,29 @@ def parse_yaml(text: str, file: str = "<string>") -> Y:
         raise SkillError("malformed YAML: nested too deeply", Loc(file, 1, 1)) from None
     if node is None:
         raise SkillError("empty skill file: expected a mapping with 'skill', 'robot', 'primitives' and a graph", Loc(file, 1, 1))
+    _check_expansion(node, file)
     try:
         return _convert(node, file, depth=0)
     except RecursionError:
         raise SkillError("malformed YAML: nested too deeply", _loc(node.start_mark, file)) from None
+
+
+def check_text(text: str, file: str = "<string>") -> None:
+    """The checks before parsing, linear in the text: its size and lone surrogates.
+
+    Raises
+    ------
+    SkillError
+        Over `limits.SKILL_CHARS` (named in the message), or a surrogate (located).
+    """
+    if len(text) > limits.SKILL_CHARS:
+        raise SkillError(f"skill text of {len(text)} characters is too long ({limits.named('SKILL_CHARS')})",
+                         Loc(file, 1, 1))
+    bad = _SURROGATE.search(text)
+    if bad is not None:
+        line = text.count("\n", 0, bad.start()) + 1
+        col = bad.start() - (text.rfind("\n", 0, bad.start()) + 1) + 1
+        raise SkillError(f"lone surrogate U+{ord(bad.group()):04X} in the text: not valid Unicode", Loc(file, line, col))
 
 
 _CORE_TAGS = {
@@ -96,11 +128,64 @@ _CORE_TAGS = {
 }
 
 
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return node.value
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
+def _check_expansion(root: yaml.Node, file: str) -> None:
+    """Refuse a node graph whose aliases are too many, recursive, or expand too far.
+
+    A node reached a second time is an alias (the composer makes a fresh node for
+    everything else). One depth-first pass over the distinct nodes (iterative: no
+    recursion on hostile depth) counts the aliases and finds cycles; the expanded size of
+    every node is then summed bottom-up, O(distinct nodes), without expanding anything.
+    """
+    GRAY, BLACK = 1, 2
+    color: dict[int, int] = {id(root): GRAY}
+    order: list[yaml.Node] = []
+    stack = [(root, iter(_children(root)))]
+    aliases = 0
+    while stack:
+        node, it = stack[-1]
+        child = next(it, None)
+        if child is None:
+            color[id(node)] = BLACK
+            order.append(node)
+            stack.pop()
+            continue
+        c = color.get(id(child))
+        if c is None:
+            color[id(child)] = GRAY
+            stack.append((child, iter(_children(child))))
+        elif c == GRAY:
+            raise SkillError("recursive YAML alias: a node contains itself", _loc(child.start_mark, file))
+        else:
+            aliases += 1
+            if aliases > limits.YAML_ALIASES:
+                raise SkillError(f"more than {limits.YAML_ALIASES} YAML aliases ({limits.named('YAML_ALIASES')})",
+                                 _loc(child.start_mark, file))
+    size: dict[int, int] = {}
+    for node in order:  # post-order: children before parents
+        n = 1 + sum(size[id(c)] for c in _children(node))
+        if n > limits.YAML_NODES:
+            raise SkillError(f"the YAML expands to more than {limits.YAML_NODES} nodes"
+                             f"{' through its aliases' if aliases else ''} ({limits.named('YAML_NODES')})",
+                             _loc(node.start_mark, file))
+        size[id(node)] = n
+
+
 def _scalar(node: yaml.ScalarNode, loc: Loc) -> Any:
     tag = node.tag
     if tag not in _CORE_TAGS:
         raise SkillError(f"unsupported YAML tag {tag!r}: only strings, numbers, booleans, null, lists and mappings", loc)
     if tag == "tag:yaml.org,2002:str":
+        bad = _SURROGATE.search(node.value)
+        if bad is not None:  # from an escape such as "\ud800"
+            raise SkillError(f"lone surrogate U+{ord(bad.group()):04X} in a string: not valid Unicode", loc)
         return node.value
     try:
         return yaml.constructor.SafeConstructor().construct_object(node)
