@@ -12,6 +12,7 @@ from motorik.runtime.io import CommandError, Keys, call, endpoint, free_port, op
 from motorik.runtime.io.mcap_log import is_complete, read_messages
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+LOAD_TIMEOUT = 30.0  # a load is checked in a worker process at a lower priority: slow on a busy machine
 
 
 def start_daemon(tmp_path, *extra):
@@ -23,13 +24,15 @@ def start_daemon(tmp_path, *extra):
     first = proc.stdout.readline().strip()
     assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
     session = open_session(connect=endpoint(port))
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 60
     while True:  # wait until the command queryable answers
         try:
             call(session, "panda", "status", timeout=1.0)
             break
         except CommandError:
             if time.monotonic() > deadline or proc.poll() is not None:
+                session.close()
+                stop(proc)
                 raise
     return proc, session
 
@@ -58,7 +61,7 @@ def test_load_start_receive_state_stop(daemon, tmp_path):
     sub = session.declare_subscriber(Keys("panda").state, lambda s: received.append(s.payload.to_bytes()))
     events = []
     sub_ev = session.declare_subscriber(Keys("panda").events, lambda s: events.append(json.loads(s.payload.to_bytes())))
-    result = call(session, "panda", "load", {"path": "reach.yaml"})
+    result = call(session, "panda", "load", {"path": "reach.yaml"}, timeout=LOAD_TIMEOUT)
     assert result["skill"] == "reach" and result["reloaded"] is False
     status = call(session, "panda", "start")
     assert status["state"] == "running" and status["log"].startswith(str(tmp_path))
@@ -72,7 +75,7 @@ def test_load_start_receive_state_stop(daemon, tmp_path):
     assert len(recs) >= 200 and len(recs[-1]["q"]) == 7
     assert all(b["t"] > a["t"] for a, b in zip(recs, recs[1:]))  # in order, none repeated
     status = call(session, "panda", "stop")
-    assert status["state"] == "idle"
+    assert status["state"] == "loaded" and status["previous"] == "running" and status["did"] == "stopped skill 'reach'"
     assert any(e["kind"] == "start" for e in events)
     assert is_complete(status["log"])  # stop closes the run's log
     sub.undeclare()
@@ -82,7 +85,7 @@ def test_load_start_receive_state_stop(daemon, tmp_path):
 def test_malformed_commands_get_error_replies_and_daemon_lives(daemon):
     proc, session = daemon
     cases = [
-        ("load", {"path": "/etc/passwd"}, "allowed skill directories"),
+        ("load", {"path": "/etc/passwd"}, "is forbidden"),
         ("load", {"yaml": "skill: [unclosed"}, "<cmd/load>"),
         ("load", {}, "exactly one of"),
         ("load", {"path": "reach.yaml", "strat": True}, "unknown field"),
@@ -92,7 +95,7 @@ def test_malformed_commands_get_error_replies_and_daemon_lives(daemon):
     ]
     for verb, body, expected in cases:
         with pytest.raises(CommandError, match=expected):
-            call(session, "panda", verb, body)
+            call(session, "panda", verb, body, timeout=LOAD_TIMEOUT)
     # not JSON at all
     replies = list(session.get(Keys("panda").cmd("status"), payload=b"{not json", timeout=2.0))
     assert replies and replies[0].err is not None
@@ -101,20 +104,20 @@ def test_malformed_commands_get_error_replies_and_daemon_lives(daemon):
         call(session, "panda", "explode")
     assert call(session, "panda", "status")["state"] == "idle"
     # a valid goal change after loading
-    call(session, "panda", "load", {"path": "reach.yaml"})
+    call(session, "panda", "load", {"path": "reach.yaml"}, timeout=LOAD_TIMEOUT)
     with pytest.raises(CommandError, match="list of 3 finite numbers"):
         call(session, "panda", "set", {"primitive": "reach", "param": "g", "value": [0.5, "x", 0.4]})
-    assert call(session, "panda", "set", {"primitive": "reach", "param": "g", "value": [0.5, 0.1, 0.4]})["state"] == "idle"
+    assert call(session, "panda", "set", {"primitive": "reach", "param": "g", "value": [0.5, 0.1, 0.4]})["state"] == "loaded"
     assert proc.poll() is None
 
 
 def test_hot_reload_swaps_without_stopping(daemon):
     proc, session = daemon
-    call(session, "panda", "load", {"path": "reach.yaml", "start": True})
+    call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
     time.sleep(0.3)
     with open(os.path.join(ROOT, "skills", "reach.yaml")) as f:
         text = f.read()
-    result = call(session, "panda", "load", {"yaml": text.replace("[0.5, 0.0, 0.4]", "[0.5, 0.05, 0.4]")})
+    result = call(session, "panda", "load", {"yaml": text.replace("[0.5, 0.0, 0.4]", "[0.5, 0.05, 0.4]")}, timeout=LOAD_TIMEOUT)
     assert result["reloaded"] is True
     status = call(session, "panda", "status")
     assert status["state"] == "running" and not status["fault"]
@@ -124,9 +127,12 @@ def test_hot_reload_swaps_without_stopping(daemon):
 def test_signal_leaves_a_complete_log(tmp_path, sig):
     proc, session = start_daemon(tmp_path)
     try:
-        call(session, "panda", "load", {"path": "reach.yaml", "start": True})
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
         log = call(session, "panda", "status")["log"]
         time.sleep(0.5)
+    except BaseException:
+        proc.kill()  # never leave a daemon behind
+        raise
     finally:
         session.close()
     stop(proc, sig)
@@ -141,10 +147,13 @@ def test_sigkill_leaves_a_readable_log_and_recover_completes_it(tmp_path):
 
     proc, session = start_daemon(tmp_path)
     try:
-        call(session, "panda", "load", {"path": "reach.yaml", "start": True})
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
         log = call(session, "panda", "status")["log"]
         time.sleep(0.8)
         last_t = call(session, "panda", "status")["t"]
+    except BaseException:
+        proc.kill()
+        raise
     finally:
         session.close()
     proc.kill()

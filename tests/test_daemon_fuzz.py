@@ -49,4 +49,4 @@ def test_any_body_gets_a_result_or_a_located_error(daemon, verb, body, ticks):
         assert isinstance(exc, MotorikError), f"{verb} {body!r} -> {type(exc).__name__}: {exc}"
     for _ in range(ticks):  # the loop goes on between commands
         daemon.runtime.tick()
-    assert daemon.handle("status", {})["state"] in ("idle", "running", "paused", "fault")
+    assert daemon.handle("status", {})["state"] in ("idle", "loaded", "running", "paused", "holding", "done", "fault")

@@ -122,7 +122,8 @@ class Bus:
         query.reply(self.keys.info, encode_json(self.info()), encoding=zenoh_encoding(INFO))
 
     # -- commands --------------------------------------------------------------------
-    def serve(self, handler: Handler, *, verbs: Iterable[str] | None = None, threaded: bool = True, capacity: int = 64) -> None:
+    def serve(self, handler: Handler, *, verbs: Iterable[str] | None = None, threaded: bool = True, capacity: int = 64,
+              on_query: Callable[[zenoh.Query], None] | None = None) -> None:
         """Answer ``cmd/<verb>`` queries with ``handler(verb, body) -> result``.
 
         `body` is the query's JSON object (``{}`` when empty) without ``request_id``. The
@@ -134,12 +135,16 @@ class Bus:
         With ``threaded=True`` the handler runs on a Zenoh thread as queries arrive (make it
         thread-safe). With ``threaded=False`` queries wait in a FIFO of `capacity` and the
         handler runs inside :meth:`poll`, in the caller's thread (the tick's safe point).
+        With `on_query`, each raw query goes to it instead (on Zenoh's one callback thread,
+        which it must not block: it replies later, e.g. ``service.command_desk.ZenohCommands``).
         """
         if self._cmd_q is not None:
             raise WireError("serve: commands are already being served on this bus")
         self._handler = handler
         self._verbs = None if verbs is None else frozenset(verbs)
-        if threaded:
+        if on_query is not None:
+            self._cmd_q = self.session.declare_queryable(self.keys.cmd_all, on_query)
+        elif threaded:
             self._cmd_q = self.session.declare_queryable(self.keys.cmd_all, self._answer)
         else:
             self._cmd_q = self.session.declare_queryable(self.keys.cmd_all, zenoh.handlers.FifoChannel(capacity))

@@ -1,0 +1,199 @@
+"""Commands from many clients: queued fairly, bounded, answered without blocking one another.
+
+A transport hands each command to `CommandDesk.submit` together with a ``reply`` callback
+and returns at once (a Zenoh callback thread must never wait for a skill check or for the
+loop). The desk keeps two lanes:
+
+* ``load``: skill checks (a worker process, up to `skill_check.CHECK_SECONDS`), one at a
+  time, on their own thread, so a slow load never delays a ``status``;
+* ``control``: every other verb, quick (each waits at most for the loop's next safe point).
+
+Within a lane, each client has its own FIFO and the lane serves clients round-robin, one
+command each, so a client that floods the daemon only delays itself. Both are bounded:
+at most `PER_CLIENT` waiting commands per client and lane and `PER_LANE` in a lane;
+beyond that the command is answered at once with code ``busy`` (never queued without
+bound, never dropped without a reply). A client is whatever key the transport gives
+(the Zenoh adapter uses the request id's prefix, ``<pid>`` for `call`).
+
+Commands in different lanes are not ordered with each other: send ``start`` after the reply
+to ``load`` (or ``load {"start": true}``).
+"""
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict, deque
+from typing import Any, Callable
+
+import zenoh
+
+from motorik.errors import MotorikError
+
+from ..io.errors import WireError
+from ..io.schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
+
+__all__ = ["CommandDesk", "ZenohCommands", "PER_CLIENT", "PER_LANE", "BODY_BYTES"]
+
+PER_CLIENT = 16  # waiting commands per client in one lane
+PER_LANE = 256  # waiting commands in one lane, all clients
+BODY_BYTES = 4 << 20  # a command body over this is refused before it is decoded
+
+Reply = Callable[[Any, BaseException | None], None]  # reply(result, None) or reply(None, error)
+
+
+class _Lane:
+    """One lane: per-client FIFOs served round-robin by one thread."""
+
+    def __init__(self, name: str, execute: Callable[[str, dict], Any]):
+        self.name = name
+        self.execute = execute
+        self.clients: OrderedDict[str, deque] = OrderedDict()
+        self.waiting = 0
+        self.cond = threading.Condition()
+        self.closed = False
+        self.served = 0
+        self.refused = 0
+        self.thread = threading.Thread(target=self._run, name=f"cmd-{name}", daemon=True)
+        self.thread.start()
+
+    def put(self, client: str, verb: str, body: dict, reply: Reply) -> bool:
+        with self.cond:
+            q = self.clients.get(client)
+            if self.closed or self.waiting >= PER_LANE or (q is not None and len(q) >= PER_CLIENT):
+                self.refused += 1
+                return False
+            if q is None:
+                q = self.clients[client] = deque()
+            q.append((verb, body, reply))
+            self.waiting += 1
+            self.cond.notify()
+            return True
+
+    def _take(self):
+        with self.cond:
+            while not self.waiting and not self.closed:
+                self.cond.wait()
+            if self.closed:
+                return None
+            client, q = next(iter(self.clients.items()))
+            item = q.popleft()
+            self.waiting -= 1
+            del self.clients[client]
+            if q:  # round-robin: this client goes to the back
+                self.clients[client] = q
+            return item
+
+    def _run(self) -> None:
+        while True:
+            item = self._take()
+            if item is None:
+                return
+            verb, body, reply = item
+            try:
+                result = self.execute(verb, body)
+            except BaseException as exc:  # noqa: BLE001 - every command gets exactly one reply
+                reply(None, exc)
+            else:
+                reply(result, None)
+            self.served += 1
+
+    def close(self) -> list:
+        with self.cond:
+            self.closed = True
+            left = [item for q in self.clients.values() for item in q]
+            self.clients.clear()
+            self.waiting = 0
+            self.cond.notify_all()
+        return left
+
+
+class CommandDesk:
+    """Fair, bounded command queues in front of ``execute(verb, body) -> result``.
+
+    ``execute`` runs on the lane's thread (never on the transport's); it raises a
+    `MotorikError` for a command that is refused.
+    """
+
+    def __init__(self, execute: Callable[[str, dict], Any]):
+        self.lanes = {"load": _Lane("load", execute), "control": _Lane("control", execute)}
+
+    def submit(self, client: str, verb: str, body: dict, reply: Reply) -> None:
+        """Queue one command; `reply` is called exactly once (now when the lane is full)."""
+        lane = self.lanes["load" if verb == "load" else "control"]
+        if not lane.put(str(client), verb, body, reply):
+            reply(None, WireError(f"cmd/{verb}: the daemon's {lane.name} queue is full ({PER_CLIENT} commands per "
+                                  f"client, {PER_LANE} in all; limit runtime.service.command_desk.PER_CLIENT/PER_LANE): "
+                                  "wait for the replies to earlier commands", code="busy"))
+
+    def stats(self) -> dict:
+        return {name: {"waiting": lane.waiting, "served": lane.served, "refused": lane.refused}
+                for name, lane in self.lanes.items()}
+
+    def close(self) -> None:
+        """Stop the lanes; commands still waiting are answered ``unavailable``."""
+        for lane in self.lanes.values():
+            for verb, _, reply in lane.close():
+                reply(None, WireError(f"cmd/{verb}: the daemon is shutting down", code="unavailable"))
+        for lane in self.lanes.values():
+            lane.thread.join(timeout=10.0)
+
+
+_ENC_REPLY = zenoh.Encoding(encoding_of(REPLY))
+_ENC_ERROR = zenoh.Encoding(encoding_of(ERROR))
+
+
+class ZenohCommands:
+    """The in-process transport: Zenoh ``cmd/<verb>`` queries -> a `CommandDesk`.
+
+    The query callback (on Zenoh's one callback thread) only measures and decodes the
+    body and submits it; the reply is sent from the lane when the command is done, in the
+    same ``{ok, request_id, result}`` / ``{code, message, request_id}`` shapes as
+    ``io.rpc.answer``. (The I/O process does the same across its pipe.)
+    """
+
+    def __init__(self, desk: CommandDesk, verbs):
+        self.desk = desk
+        self.verbs = frozenset(verbs)
+
+    def __call__(self, query: zenoh.Query) -> None:
+        key = str(query.key_expr)
+        verb = key.rsplit("/", 1)[-1]
+        rid = None
+        try:
+            size = len(query.payload) if query.payload is not None else 0
+            if size > BODY_BYTES:
+                raise WireError(f"{key}: body of {size} bytes is too large "
+                                f"(limit runtime.service.command_desk.BODY_BYTES = {BODY_BYTES})", code="too_large")
+            raw = query.payload.to_bytes() if size else b""
+            body = decode_json(raw, what=f"{key}: body") if raw.strip() else {}
+            if not isinstance(body, dict):
+                raise WireError(f"{key}: body: expected a JSON object, got {type(body).__name__}")
+            given = body.pop("request_id", None)
+            if given is not None and not isinstance(given, (str, int)):
+                raise WireError(f"{key}: request_id: expected a string, got {type(given).__name__}")
+            rid = given
+            if verb not in self.verbs:
+                raise WireError(f"{key}: unknown verb {verb!r}; expected one of {sorted(self.verbs)}", code="unknown_verb")
+        except MotorikError as exc:
+            self._send(query, key, rid, None, exc)
+            return
+        client = str(rid).rsplit("-", 1)[0] if isinstance(rid, str) else "anonymous"
+        self.desk.submit(client, verb, body, lambda result, exc: self._send(query, key, rid, result, exc))
+
+    @staticmethod
+    def _send(query: zenoh.Query, key: str, rid, result, exc: BaseException | None) -> None:
+        try:
+            if exc is None:
+                try:
+                    query.reply(key, encode_json({"ok": True, "request_id": rid, "result": result}), encoding=_ENC_REPLY)
+                    return
+                except TypeError as bug:  # a result that is not JSON: the daemon's bug, reported as one
+                    exc = bug
+            if isinstance(exc, MotorikError):
+                code, message = getattr(exc, "code", "bad_request"), str(exc)
+            else:
+                code, message = "internal", f"{key}: {type(exc).__name__}: {exc}"
+            query.reply_err(encode_json({"code": code, "message": message, "request_id": rid}), encoding=_ENC_ERROR)
+        except zenoh.ZError:
+            pass  # the querier went away
+        finally:
+            query.drop()  # finalise now: the querier gets its one reply and no trailing timeout
