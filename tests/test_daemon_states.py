@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import threading
 
 import numpy as np
 import orjson
@@ -55,6 +56,18 @@ def tick(d, n=1):
     for _ in range(n):
         d.runtime.tick()
         d._between()
+
+
+def from_client(d, verb, body):
+    """Run a command the way a transport does: on another thread, applied at the safe point
+    while this (the loop's) thread ticks."""
+    box = {}
+    t = threading.Thread(target=lambda: box.update(r=d.handle(verb, body)))
+    t.start()
+    while t.is_alive():
+        tick(d)
+    t.join()
+    return box["r"]
 
 
 def run_until(d, pred, limit=5000):
@@ -108,6 +121,11 @@ def test_restart_after_completion_runs_the_skill_again(daemon):
     assert d.state is State.RUNNING and d.records[-1][1].label == "reach"  # was: 'done' at once, 0 ticks
     second = run_until(d, lambda: d.state is State.DONE)
     assert abs(second - first) <= 5  # the same skill from a nearby state: about as long
+    # and from a client thread, applied at the safe point between two ticks
+    r = from_client(d, "start", {})
+    assert (r["previous"], r["state"]) == ("done", "running")
+    third = run_until(d, lambda: d.state is State.DONE)
+    assert abs(third - first) <= 5
 
 
 def test_a_failed_start_leaves_the_robot_still(daemon, tmp_path):

@@ -142,7 +142,7 @@ class Daemon:
         self.hold_reason = ""
         self.logger: McapLogger | None = None
         self.log_path: str | None = None
-        self._run_ticks = 0  # ticks since the current run started (its done flag is valid from 1 on)
+        self._run_ticks = 0  # ticks of the current run (status: run_ticks)
         self._stop = False
         self._actions: queue.SimpleQueue = queue.SimpleQueue()
         self._loop_thread = threading.get_ident()
@@ -195,7 +195,8 @@ class Daemon:
         rt = self.runtime
         q, _ = rt.sim.state()
         return {"state": str(self.state), "skill": getattr(self.loaded, "name", None), "label": rt.label,
-                "t": rt.sim.t, "fault": rt.fault, "hold_reason": self.hold_reason, "overruns": rt.realtime.overruns,
+                "t": rt.sim.t, "run_ticks": self._run_ticks, "fault": rt.fault, "hold_reason": self.hold_reason,
+                "overruns": rt.realtime.overruns,
                 "log": self.log_path, "q": q.tolist(), "parameters": dict(getattr(self.loaded, "parameters", {}) or {})}
 
     def _reply(self, previous: State, did: str) -> dict:
@@ -477,8 +478,9 @@ class Daemon:
             self._run_ticks += 1
             if rt.fault:
                 self._to(next_state(self.state, "fault"))
-            elif self.state is State.RUNNING and self._run_ticks > 0 and rt.skill_done:
-                # the done flag is the tick's own: valid only once a tick of this run has passed
+            elif self.state is State.RUNNING and rt.skill_done:
+                # before the commands: a start below leaves the runtime's done flag of the last
+                # run set until the next tick begins the skill again, so it is read only here
                 name = rt.skill.name
                 rt.emit("done", f"skill {name!r} reached its final state")
                 self._halt_quietly()
