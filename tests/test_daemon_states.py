@@ -113,19 +113,21 @@ def test_restart_after_completion_runs_the_skill_again(daemon):
     d.handle("stop", {})
     r = d.handle("load", {"path": "short.yaml", "start": True})
     assert r["state"] == "running" and r["did"].endswith("and started it")
-    first = run_until(d, lambda: d.state is State.DONE)
+    run_until(d, lambda: d.state is State.DONE)
+    first = d.handle("status", {})["run_ticks"]
     assert first > 100 and d.events[-1] == "done"
     r = d.handle("start", {})
     assert (r["previous"], r["state"], r["did"]) == ("done", "running", "started skill 'short' again")
     tick(d)
     assert d.state is State.RUNNING and d.records[-1][1].label == "reach"  # was: 'done' at once, 0 ticks
-    second = run_until(d, lambda: d.state is State.DONE)
+    run_until(d, lambda: d.state is State.DONE)
+    second = d.handle("status", {})["run_ticks"]
     assert abs(second - first) <= 5  # the same skill from a nearby state: about as long
     # and from a client thread, applied at the safe point between two ticks
     r = from_client(d, "start", {})
     assert (r["previous"], r["state"]) == ("done", "running")
-    third = run_until(d, lambda: d.state is State.DONE)
-    assert abs(third - first) <= 5
+    run_until(d, lambda: d.state is State.DONE)
+    assert abs(d.handle("status", {})["run_ticks"] - first) <= 5
 
 
 def test_a_failed_start_leaves_the_robot_still(daemon, tmp_path):

@@ -36,6 +36,7 @@ __all__ = ["CommandDesk", "ZenohCommands", "PER_CLIENT", "PER_LANE", "BODY_BYTES
 PER_CLIENT = 16  # waiting commands per client in one lane
 PER_LANE = 256  # waiting commands in one lane, all clients
 BODY_BYTES = 4 << 20  # a command body over this is refused before it is decoded
+SWITCH_SECONDS = 1e-4  # the interpreter's thread switch interval while a desk exists (default 5 ms)
 
 Reply = Callable[[Any, BaseException | None], None]  # reply(result, None) or reply(None, error)
 
@@ -114,6 +115,8 @@ class CommandDesk:
     """
 
     def __init__(self, execute: Callable[[str, dict], Any]):
+        import sys
+        sys.setswitchinterval(SWITCH_SECONDS)
         self.lanes = {"load": _Lane("load", execute), "control": _Lane("control", execute)}
 
     def submit(self, client: str, verb: str, body: dict, reply: Reply) -> None:

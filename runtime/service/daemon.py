@@ -145,6 +145,8 @@ class Daemon:
         self._run_ticks = 0  # ticks of the current run (status: run_ticks)
         self._stop = False
         self._actions: queue.SimpleQueue = queue.SimpleQueue()
+        self._retired: queue.SimpleQueue = queue.SimpleQueue()  # logs out of use, to close off the loop
+        self._closers: list[threading.Thread] = []
         self._loop_thread = threading.get_ident()
         self.checker = SkillChecker(self.skill_dirs)
         self.desk = CommandDesk(self.execute)
@@ -164,11 +166,30 @@ class Daemon:
     def execute(self, verb: str, body: dict):
         """Run one command: ``load`` checks and builds here, then every change to the runtime
         runs in the loop's thread between two ticks (``_at_safe_point``)."""
-        if verb == "load":
-            return self._cmd_load(body)
-        if verb not in VERBS:
-            raise WireError(f"cmd/{verb}: unknown verb; expected one of {list(VERBS)}", code="unknown_verb")
-        return self._at_safe_point(getattr(self, f"_cmd_{verb}"), body)
+        try:
+            if verb == "load":
+                return self._cmd_load(body)
+            if verb == "start":
+                return self._start(body)
+            if verb not in VERBS:
+                raise WireError(f"cmd/{verb}: unknown verb; expected one of {list(VERBS)}", code="unknown_verb")
+            return self._at_safe_point(getattr(self, f"_cmd_{verb}"), body)
+        finally:
+            self._close_retired()  # a log the command took out of use is closed here, off the loop
+
+    def _start(self, body):
+        """``start``: the run's log is opened here (tens of ms: file, metadata), on the command's
+        thread; the safe point only swaps it in."""
+        _only(body, "start")
+        skill = self.loaded
+        if skill is None:
+            raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
+        logger = self._new_log(skill)
+        try:
+            return self._at_safe_point(self._cmd_start, body, logger, skill)
+        except BaseException:
+            self._discard(logger)
+            raise
 
     def _at_safe_point(self, fn, *args, timeout: float = SAFE_POINT_SECONDS):
         if threading.get_ident() == self._loop_thread:
@@ -245,7 +266,12 @@ class Daemon:
         P.raise_if_errors()
         skill.warnings = [w for w in warnings if w.severity == "warning"]
         bound = self.runtime.bind(skill)  # validated against the robot here: an error replies, nothing changes
-        result = self._at_safe_point(self._install, skill, bound, bool(start))
+        logger = self._new_log(skill) if start else None
+        try:
+            result = self._at_safe_point(self._install, skill, bound, bool(start), logger)
+        except BaseException:
+            self._discard(logger)
+            raise
         return {**result, "warnings": [str(w) for w in skill.warnings]}
 
     @staticmethod
@@ -262,12 +288,13 @@ class Daemon:
         except OSError as exc:
             raise WireError(f"cmd/load: cannot read the skill file: {exc.strerror}", code="forbidden") from None
 
-    def _install(self, skill, bound, start: bool) -> dict:
+    def _install(self, skill, bound, start: bool, logger=None) -> dict:
         previous = self.state
         rt = self.runtime
         if self.state in ACTIVE and self.loaded is not None and skill.name == self.loaded.name:
             # hot reload: we are at the safe point, so install now (what Runtime.swap defers to the
             # next tick); a deferred swap would survive a stop in between and bring the skill back
+            self._discard(logger)
             rt.load(skill)
             rt.emit("reload", f"skill {skill.name!r} swapped in at t={rt.sim.t:.3f} s")
             self.loaded = skill
@@ -281,7 +308,7 @@ class Daemon:
         did = f"loaded skill {skill.name!r}" + (f" (stopped {stopped!r})" if stopped else "")
         if start:
             try:
-                self._cmd_start({})
+                self._cmd_start({}, logger, skill)
             except MotorikError as exc:
                 raise WireError(f"cmd/load: {did}, but it did not start (state {self.state}): {exc}",
                                 code=getattr(exc, "code", "bad_request")) from None
@@ -290,8 +317,8 @@ class Daemon:
                 "previous": str(previous), "did": did}
 
     # -- runs ------------------------------------------------------------------------------
-    def _new_log(self):
-        """Open the next run's log (not yet in use); None when logging is off.
+    def _new_log(self, skill):
+        """Open the log of a run of `skill` (not yet in use); None when logging is off.
 
         Raises WireError (code ``unavailable``) when it cannot be created."""
         if not self.log_enabled:
@@ -300,7 +327,7 @@ class Daemon:
         path = self.log_dir / f"{self.robot.name}-{stamp}-{os.getpid()}.mcap"
         try:
             return McapLogger(path, robot=self.robot.name,
-                              metadata=run_metadata(self.loaded, self.runtime.config, self.runtime.sim.state()[0]))
+                              metadata=run_metadata(skill, self.runtime.config, self.runtime.sim.state()[0]))
         except (OSError, MotorikError) as exc:
             why = exc.strerror if isinstance(exc, OSError) else str(exc)
             raise WireError(f"cmd/start: cannot open the run's log: {why}; nothing started", code="unavailable") from None
@@ -313,10 +340,27 @@ class Daemon:
             self.log_path = str(logger.path)
 
     def _close_log(self):
+        """Take the run's log out of use (at the safe point); it is closed off the loop's thread
+        (`_close_retired`: by the command that ended the run, or a helper thread after done)."""
         if self.logger is not None:
-            self.logger.close()
             self.sink.logger = None
+            self._retired.put(self.logger)
             self.logger = None
+
+    def _close_retired(self) -> None:
+        while True:
+            try:
+                logger = self._retired.get_nowait()
+            except queue.Empty:
+                return
+            logger.close()
+
+    @staticmethod
+    def _discard(logger) -> None:
+        """A log opened for a run that did not start: closed and removed (it holds nothing)."""
+        if logger is not None:
+            logger.close()
+            Path(logger.path).unlink(missing_ok=True)
 
     def _halt(self) -> str | None:
         """Take the skill out of the runtime (the robot idles), close the log; its name."""
@@ -331,7 +375,8 @@ class Daemon:
         self._close_log()
         return name
 
-    def _cmd_start(self, body):
+    def _cmd_start(self, body, logger=None, skill=None):
+        """At the safe point; `logger` was opened for `skill` beforehand (`_start`), else here."""
         _only(body, "start")
         if self.loaded is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
@@ -340,7 +385,9 @@ class Daemon:
         rt = self.runtime
         # everything that can fail comes first: the robot stays as it was if any of it does
         rt.bind(self.loaded)
-        logger = self._new_log()
+        if skill is not self.loaded:  # none prepared, or another load came in between
+            self._discard(logger)
+            logger = self._new_log(self.loaded)
         try:
             # every primitive from phase 0: Runtime._control decides "done" from the DMPs' own
             # flags before it starts the ones a switch activates, so a final mode's DMP left
@@ -485,6 +532,9 @@ class Daemon:
                 rt.emit("done", f"skill {name!r} reached its final state")
                 self._halt_quietly()
                 self._to(next_state(self.state, "done"))
+                closer = threading.Thread(target=self._close_retired, name="log-close", daemon=True)
+                closer.start()
+                self._closers = [c for c in self._closers if c.is_alive()] + [closer]
         actions = self._actions
         while not actions.empty():
             actions.get_nowait()()
@@ -499,6 +549,9 @@ class Daemon:
         self.desk.close()
         self.checker.close()
         self._close_log()
+        for closer in self._closers:
+            closer.join()
+        self._close_retired()
         if self.live is not None:
             self.live.close()
         self.bus.close()

@@ -1,0 +1,310 @@
+"""The loop's rate while the daemon is under attack (issue 17), against its own idle rate.
+
+    .venv/bin/python bench/abuse.py [--idle 8] [--loads 100] [--clients 4] [--clients-seconds 10]
+
+A real-time daemon (1 kHz, logging on) in its own process; a state subscriber in another
+process records every sample's simulated time ``t`` and its arrival time (CLOCK_MONOTONIC,
+system-wide). The tick rate of a window is the number of ticks its samples span,
+``(t_last - t_first) / dt + 1``, over the window's wall time: a sample dropped by the DROP
+publisher does not count as a lost tick. Phases, in this order:
+
+1. ``idle``: nothing happens;
+2. ``hostile``: `--loads` loads from one client, cycling through the campaign's skills
+   (billion laughs, the 28-primitive done_when bomb, n_basis 10^7, a 10 MB and a 512 KB
+   description); every reply must be an error naming the case's limit;
+3. ``idle`` again;
+4. ``clients``: `--clients` clients, each looping load (reach.yaml) / start / stop;
+5. ``idle`` again.
+
+A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
+shows whether a load ever blocks it. Printed: per phase the mean rate over the phase, the
+median and p10/p90 of 1 s windows, the ratio of the mean to the idle mean (target: >= 0.98),
+status latency (median, p99, max), the hostile replies, and the tracebacks in the daemon's
+stderr (target 0). Saved: ``runs/abuse/abuse.json`` and ``abuse.png`` (rate over time).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(ROOT, "tests"))
+
+from abuse_cases import HOSTILE  # noqa: E402
+
+from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session  # noqa: E402
+
+DT = 1e-3
+
+SUBSCRIBER = r"""
+import sys, time, orjson
+from motorik.runtime.io import open_session
+wall, sim = [], []
+def on(sample):
+    wall.append(time.monotonic_ns())
+    sim.append(orjson.loads(sample.payload.to_bytes())["t"])
+with open_session(connect=sys.argv[1]) as s:
+    sub = s.declare_subscriber("motorik/panda/state", on)
+    print("ready", flush=True)
+    sys.stdin.read()
+    sub.undeclare()
+sys.stdout.write(orjson.dumps({"wall": wall, "sim": sim}).decode())
+"""
+
+
+def start_daemon(log_dir: str, port: int) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "daemon", "--listen", endpoint(port),
+                             "--skills", os.path.join(ROOT, "skills"), "--log-dir", log_dir],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
+    proc.stdout.readline()
+    return proc
+
+
+def wait_ready(session, timeout=60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            call(session, "panda", "status", timeout=1.0)
+            return
+        except CommandError:
+            if time.monotonic() > deadline:
+                raise
+
+
+class StatusPoller(threading.Thread):
+    def __init__(self, session):
+        super().__init__(daemon=True)
+        self.session, self.samples, self.stop = session, [], threading.Event()
+
+    def run(self):
+        while not self.stop.is_set():
+            t0 = time.monotonic_ns()
+            try:
+                call(self.session, "panda", "status", timeout=10.0)
+                ok = True
+            except CommandError:
+                ok = False
+            self.samples.append((t0, time.monotonic_ns() - t0, ok))
+            self.stop.wait(0.2)
+
+
+def hostile_phase(session, n: int) -> list[dict]:
+    from tqdm import tqdm
+
+    names = sorted(HOSTILE)
+    texts = {k: HOSTILE[k][0]() for k in names}  # made once: the bench measures the daemon, not us
+    out = []
+    for i in tqdm(range(n), desc="hostile loads", unit="load", leave=False):
+        case = names[i % len(names)]
+        t0 = time.monotonic()
+        try:
+            call(session, "panda", "load", {"yaml": texts[case]}, timeout=60.0)
+            code, msg = "accepted", ""
+        except CommandError as exc:
+            code, msg = exc.code, str(exc)
+        out.append({"case": case, "code": code, "names_limit": HOSTILE[case][1] in msg,
+                    "seconds": time.monotonic() - t0, "message": msg[:200]})
+    return out
+
+
+def clients_phase(endpoint_: str, n_clients: int, seconds: float) -> dict:
+    counts = {"ok": 0, "error": 0}
+    lock = threading.Lock()
+    end = time.monotonic() + seconds
+
+    def client():
+        with open_session(connect=endpoint_) as s:
+            while time.monotonic() < end:
+                for verb, body in (("load", {"path": "reach.yaml"}), ("start", {}), ("stop", {})):
+                    try:
+                        call(s, "panda", verb, body, timeout=30.0)
+                        key = "ok"
+                    except CommandError:
+                        key = "error"  # e.g. start while another client's load stopped the run: a conflict
+                    with lock:
+                        counts[key] += 1
+
+    threads = [threading.Thread(target=client) for _ in range(n_clients)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return counts
+
+
+def window_rates(wall_ns: np.ndarray, sim: np.ndarray, a: int, b: int, width: float = 1.0) -> list[float]:
+    rates = []
+    w = int(width * 1e9)
+    for s in range(a, b - w + 1, w):
+        m = (wall_ns >= s) & (wall_ns < s + w)
+        if m.sum() >= 2:
+            ticks = round((sim[m].max() - sim[m].min()) / DT) + 1
+            rates.append(ticks / width)
+    return rates
+
+
+def phase_rate(wall_ns, sim, a, b) -> float:
+    m = (wall_ns >= a) & (wall_ns < b)
+    if m.sum() < 2:
+        return float("nan")
+    return (round((sim[m].max() - sim[m].min()) / DT)) / ((wall_ns[m].max() - wall_ns[m].min()) / 1e9)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--idle", type=float, default=8.0, help="seconds of each idle phase")
+    ap.add_argument("--loads", type=int, default=100)
+    ap.add_argument("--clients", type=int, default=4)
+    ap.add_argument("--clients-seconds", type=float, default=10.0)
+    ap.add_argument("--out", default=os.path.join(ROOT, "runs", "abuse"))
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    port = free_port()
+    ep = endpoint(port)
+    logs = tempfile.mkdtemp(prefix="abuse-logs-")
+    daemon = start_daemon(logs, port)
+    session = open_session(connect=ep)
+    sub = None
+    try:
+        wait_ready(session)
+        time.sleep(2.0)  # the skill checker's worker finishes importing
+        sub = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, ep], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                               text=True)
+        sub.stdout.readline()
+        poller = StatusPoller(open_session(connect=ep))
+        poller.start()
+        marks = []
+
+        def phase(name, fn):
+            a = time.monotonic_ns()
+            result = fn()
+            marks.append((name, a, time.monotonic_ns()))
+            return result
+
+        phase("idle", lambda: time.sleep(args.idle))
+        hostile = phase("hostile", lambda: hostile_phase(session, args.loads))
+        phase("idle", lambda: time.sleep(args.idle))
+        clients = phase("clients", lambda: clients_phase(ep, args.clients, args.clients_seconds))
+        phase("idle", lambda: time.sleep(args.idle))
+        poller.stop.set()
+        poller.join()
+        sub.stdin.close()
+        rec = json.loads(sub.stdout.read())
+    finally:
+        session.close()
+        daemon.terminate()
+        try:
+            daemon.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            daemon.kill()
+        if sub is not None and sub.poll() is None:
+            sub.kill()
+    err = daemon.stderr.read()
+    wall, sim = np.asarray(rec["wall"], dtype=np.int64), np.asarray(rec["sim"])
+    rows = {}
+    for name, a, b in marks:
+        r = rows.setdefault(name, {"windows": [], "spans": []})
+        r["windows"] += window_rates(wall, sim, a, b)
+        r["spans"].append((a, b))
+    status = np.array([(t0, lat, ok) for t0, lat, ok in poller.samples], dtype=float)
+    summary = {}
+    for name, r in rows.items():
+        ticks = wall_s = 0.0
+        for a, b in r["spans"]:
+            m = (wall >= a) & (wall < b)
+            if m.sum() >= 2:
+                ticks += round((sim[m].max() - sim[m].min()) / DT)
+                wall_s += (wall[m].max() - wall[m].min()) / 1e9
+        in_phase = np.zeros(len(status), bool)
+        for a, b in r["spans"]:
+            in_phase |= (status[:, 0] >= a) & (status[:, 0] < b)
+        lat = status[in_phase, 1] / 1e6
+        w = np.asarray(r["windows"])
+        summary[name] = {"mean_hz": ticks / wall_s if wall_s else float("nan"), "windows": len(w),
+                         "median_hz": float(np.median(w)) if len(w) else float("nan"),
+                         "p10_hz": float(np.percentile(w, 10)) if len(w) else float("nan"),
+                         "p90_hz": float(np.percentile(w, 90)) if len(w) else float("nan"),
+                         "status_ms": {"n": int(len(lat)), "median": float(np.median(lat)) if len(lat) else None,
+                                       "p99": float(np.percentile(lat, 99)) if len(lat) else None,
+                                       "max": float(lat.max()) if len(lat) else None,
+                                       "failed": int((status[in_phase, 2] == 0).sum())}}
+    idle = summary["idle"]["mean_hz"]
+    for name, s in summary.items():
+        s["ratio_to_idle"] = s["mean_hz"] / idle
+    tracebacks = err.count("Traceback")
+    by_case = {}
+    for h in hostile:
+        c = by_case.setdefault(h["case"], {"n": 0, "refused_naming_limit": 0, "accepted": 0, "codes": set(),
+                                            "seconds": []})
+        c["n"] += 1
+        c["refused_naming_limit"] += int(h["code"] != "accepted" and h["names_limit"])
+        c["accepted"] += int(h["code"] == "accepted")
+        c["codes"].add(h["code"])
+        c["seconds"].append(h["seconds"])
+    import importlib.metadata as md
+
+    print(f"bench/abuse.py: daemon at 1 kHz (real time, logging on), python {platform.python_version()}, "
+          f"eclipse-zenoh {md.version('eclipse-zenoh')}, {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.1f} at the end (other work on the host makes rates noisy)")
+    print(f"{'phase':9s} {'mean Hz':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'ratio':>6s} {'n':>4s}   "
+          f"status ms: median   p99    max  failed")
+    for name, s in summary.items():
+        st = s["status_ms"]
+        print(f"{name:9s} {s['mean_hz']:8.1f} {s['median_hz']:8.1f} {s['p10_hz']:8.1f} {s['p90_hz']:8.1f} "
+              f"{s['ratio_to_idle']:6.3f} {s['windows']:4d}   {st['median'] or float('nan'):17.1f} "
+              f"{st['p99'] or float('nan'):6.1f} {st['max'] or float('nan'):6.1f} {st['failed']:6d}")
+    print("hostile loads (case: refused naming its limit / n, codes, reply seconds median [max]):")
+    for case, c in by_case.items():
+        print(f"  {case:18s} {c['refused_naming_limit']:3d}/{c['n']:<3d} {sorted(c['codes'])} "
+              f"{np.median(c['seconds']):.3f} [{max(c['seconds']):.3f}]")
+    print(f"clients phase: {clients}; daemon stderr tracebacks: {tracebacks}")
+    ok = summary["hostile"]["ratio_to_idle"] >= 0.98 and summary["clients"]["ratio_to_idle"] >= 0.98
+    print(f"target (rate >= 98 % of idle during hostile loads and 4 clients, 0 tracebacks, every hostile load "
+          f"refused naming its limit): {'met' if ok and not tracebacks and all(c['refused_naming_limit'] == c['n'] for c in by_case.values()) else 'NOT met'}")
+    for c in by_case.values():
+        c["codes"] = sorted(c["codes"])
+    with open(os.path.join(args.out, "abuse.json"), "w") as f:
+        json.dump({"summary": summary, "hostile": by_case, "clients": clients, "tracebacks": tracebacks,
+                   "args": vars(args)}, f, indent=1)
+    plot(wall, sim, marks, os.path.join(args.out, "abuse.png"))
+    return 0
+
+
+def plot(wall, sim, marks, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t0 = wall.min()
+    edges = np.arange(t0, wall.max(), int(0.25e9))
+    rates = []
+    for s in edges:
+        m = (wall >= s) & (wall < s + int(0.25e9))
+        rates.append((round((sim[m].max() - sim[m].min()) / DT) + 1) / 0.25 if m.sum() >= 2 else np.nan)
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.plot((edges - t0) / 1e9, rates, lw=0.8)
+    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf"}
+    for name, a, b in marks:
+        ax.axvspan((a - t0) / 1e9, (b - t0) / 1e9, color=colors[name], zorder=0)
+        ax.text((a - t0) / 1e9, 10, name, fontsize=8)
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel("ticks per second (0.25 s windows)")
+    ax.set_ylim(0, 1100)
+    ax.set_title("bench/abuse.py: the daemon's loop rate under hostile loads and 4 clients", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
