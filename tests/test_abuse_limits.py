@@ -4,12 +4,17 @@ They are checked the way the daemon checks them: in the worker process under its
 and time limits, so that a limit broken on purpose shows up as a failed assertion (the
 worker reports "memory" or "time" instead of the named limit) and not as a swapping host.
 """
+import os
 import re
+import signal
+import threading
 
 import pytest
 
 from abuse_cases import (billion_laughs, big_basis, big_description, inlining_bomb, many_aliases, many_weights,
                          opposite_goals, recursive_alias, surrogate_name, toggles)
+from motorik.runtime.io.errors import WireError
+from motorik.runtime.service import skill_check
 from motorik.runtime.service.skill_check import SkillChecker
 from motorik.tasks import check, limits
 from motorik.tasks.errors import SkillError
@@ -114,3 +119,41 @@ def test_equal_priority_primitives_on_one_space_are_warned_about():
     assert w.severity == "warning" and "'left' and 'right'" in w.message and "frame 'panda_hand' position" in w.message
     assert w.loc.line == 5  # at the second primitive
     assert not [p for p in check(opposite_goals(priority_right=1)) if "superimposed" in p.message]
+
+
+# -- the worker's own limits -------------------------------------------------------------------
+def test_the_worker_runs_under_its_memory_limit_and_a_lower_priority(checker):
+    with pytest.raises(SkillError):  # any check: the worker is up and past its imports
+        checker.check("skill: x\n", name="<cmd/load>", base_dir=checker.roots[0])
+    pid = checker._proc.pid
+    limits_text = open(f"/proc/{pid}/limits").read()
+    (line,) = [ln for ln in limits_text.splitlines() if ln.startswith("Max address space")]
+    assert line.split()[3] == str(checker.memory_bytes)
+    assert os.getpriority(os.PRIO_PROCESS, pid) - os.getpriority(os.PRIO_PROCESS, 0) == skill_check.NICE
+
+
+def test_a_check_over_its_time_limit_is_refused_and_the_worker_replaced(tmp_path):
+    c = SkillChecker([tmp_path], seconds=0.3)
+    try:
+        with pytest.raises(WireError) as info:  # a 2^20-marking net: about a second of analysis
+            c.check(toggles(20), name="<cmd/load>", base_dir=str(tmp_path))
+        assert info.value.code == "limit" and "CHECK_SECONDS" in str(info.value) and c.restarts == 1
+        with pytest.raises(SkillError, match="unknown key"):  # the new worker answers
+            c.check("skill: x\nrobot: panda\nbogus: 1\n", name="<cmd/load>", base_dir=str(tmp_path))
+    finally:
+        c.close()
+
+
+def test_a_worker_that_dies_mid_check_is_reported_and_replaced(tmp_path):
+    c = SkillChecker([tmp_path])
+    try:
+        with pytest.raises(SkillError):
+            c.check("skill: x\n", name="<cmd/load>", base_dir=str(tmp_path))  # up and ready
+        threading.Timer(0.2, lambda: os.kill(c._proc.pid, signal.SIGKILL)).start()
+        with pytest.raises(WireError) as info:
+            c.check(toggles(20), name="<cmd/load>", base_dir=str(tmp_path))
+        assert info.value.code == "limit" and "died" in str(info.value)
+        with pytest.raises(SkillError, match="unknown key"):
+            c.check("skill: x\nrobot: panda\nbogus: 1\n", name="<cmd/load>", base_dir=str(tmp_path))
+    finally:
+        c.close()
