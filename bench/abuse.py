@@ -17,10 +17,11 @@ publisher does not count as a lost tick. Phases, in this order:
 5. ``idle`` again.
 
 A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
-shows whether a load ever blocks it. Printed: per phase the mean rate over the phase, the
-median and p10/p90 of 1 s windows, the ratio of the mean to the idle mean (target: >= 0.98),
-status latency (median, p99, max), the hostile replies, and the tracebacks in the daemon's
-stderr (target 0). Saved: ``runs/abuse/abuse.json`` and ``abuse.png`` (rate over time).
+shows whether a load ever blocks it, and it reads the daemon's overrun count. Printed: per
+phase the mean rate over the phase, the median and p10/p90 of 1 s windows, the ratio of the
+mean to the idle mean (target: >= 0.98), overruns per second, the CPU the daemon and its
+skill checker took per second (from /proc), status latency (median, p99, max), the hostile
+replies, and the tracebacks in the daemon's stderr (target 0). Saved: ``runs/abuse/abuse.json`` and ``abuse.png`` (rate over time).
 """
 from __future__ import annotations
 
@@ -81,6 +82,21 @@ def wait_ready(session, timeout=60.0) -> None:
                 raise
 
 
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process [s] (all its threads)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def children(pid: int) -> list[int]:
+    out = []
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{tid}/children") as f:
+            out += [int(x) for x in f.read().split()]
+    return out
+
+
 class StatusPoller(threading.Thread):
     def __init__(self, session):
         super().__init__(daemon=True)
@@ -90,11 +106,11 @@ class StatusPoller(threading.Thread):
         while not self.stop.is_set():
             t0 = time.monotonic_ns()
             try:
-                call(self.session, "panda", "status", timeout=10.0)
+                overruns = call(self.session, "panda", "status", timeout=10.0)["overruns"]
                 ok = True
             except CommandError:
-                ok = False
-            self.samples.append((t0, time.monotonic_ns() - t0, ok))
+                ok, overruns = False, -1
+            self.samples.append((t0, time.monotonic_ns() - t0, ok, overruns))
             self.stop.wait(0.2)
 
 
@@ -185,10 +201,16 @@ def main() -> int:
         poller.start()
         marks = []
 
+        cpu = []  # (phase, daemon CPU s, worker CPU s)
+        worker = [p for p in children(daemon.pid)]
+
         def phase(name, fn):
+            c0 = (cpu_seconds(daemon.pid), sum(cpu_seconds(p) for p in worker))
             a = time.monotonic_ns()
             result = fn()
             marks.append((name, a, time.monotonic_ns()))
+            c1 = (cpu_seconds(daemon.pid), sum(cpu_seconds(p) for p in worker if os.path.exists(f"/proc/{p}")))
+            cpu.append((name, c1[0] - c0[0], c1[1] - c0[1], (marks[-1][2] - a) / 1e9))
             return result
 
         phase("idle", lambda: time.sleep(args.idle))
@@ -216,7 +238,7 @@ def main() -> int:
         r = rows.setdefault(name, {"windows": [], "spans": []})
         r["windows"] += window_rates(wall, sim, a, b)
         r["spans"].append((a, b))
-    status = np.array([(t0, lat, ok) for t0, lat, ok in poller.samples], dtype=float)
+    status = np.array(poller.samples, dtype=float)
     summary = {}
     for name, r in rows.items():
         ticks = wall_s = 0.0
@@ -229,8 +251,14 @@ def main() -> int:
         for a, b in r["spans"]:
             in_phase |= (status[:, 0] >= a) & (status[:, 0] < b)
         lat = status[in_phase, 1] / 1e6
+        over = status[in_phase & (status[:, 3] >= 0)]
+        overruns_per_s = float((over[-1, 3] - over[0, 3]) / ((over[-1, 0] - over[0, 0]) / 1e9)) if len(over) > 1 else 0.0
+        spent = [c for c in cpu if c[0] == name]
         w = np.asarray(r["windows"])
         summary[name] = {"mean_hz": ticks / wall_s if wall_s else float("nan"), "windows": len(w),
+                         "overruns_per_s": overruns_per_s,
+                         "daemon_cpu_per_s": sum(c[1] for c in spent) / sum(c[3] for c in spent),
+                         "worker_cpu_per_s": sum(c[2] for c in spent) / sum(c[3] for c in spent),
                          "median_hz": float(np.median(w)) if len(w) else float("nan"),
                          "p10_hz": float(np.percentile(w, 10)) if len(w) else float("nan"),
                          "p90_hz": float(np.percentile(w, 90)) if len(w) else float("nan"),
@@ -256,13 +284,15 @@ def main() -> int:
     print(f"bench/abuse.py: daemon at 1 kHz (real time, logging on), python {platform.python_version()}, "
           f"eclipse-zenoh {md.version('eclipse-zenoh')}, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f} at the end (other work on the host makes rates noisy)")
-    print(f"{'phase':9s} {'mean Hz':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'ratio':>6s} {'n':>4s}   "
-          f"status ms: median   p99    max  failed")
+    print(f"{'phase':9s} {'mean Hz':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'ratio':>6s} {'n':>4s} "
+          f"{'overrun/s':>9s} {'CPU daemon':>10s} {'worker':>6s}   status ms: median   p99    max  failed")
     for name, s in summary.items():
         st = s["status_ms"]
         print(f"{name:9s} {s['mean_hz']:8.1f} {s['median_hz']:8.1f} {s['p10_hz']:8.1f} {s['p90_hz']:8.1f} "
-              f"{s['ratio_to_idle']:6.3f} {s['windows']:4d}   {st['median'] or float('nan'):17.1f} "
+              f"{s['ratio_to_idle']:6.3f} {s['windows']:4d} {s['overruns_per_s']:9.1f} {s['daemon_cpu_per_s']:10.2f} "
+              f"{s['worker_cpu_per_s']:6.2f}   {st['median'] or float('nan'):17.1f} "
               f"{st['p99'] or float('nan'):6.1f} {st['max'] or float('nan'):6.1f} {st['failed']:6d}")
+    print("(CPU: seconds of CPU per second of the phase; the loop alone spins about one core in real time)")
     print("hostile loads (case: refused naming its limit / n, codes, reply seconds median [max]):")
     for case, c in by_case.items():
         print(f"  {case:18s} {c['refused_naming_limit']:3d}/{c['n']:<3d} {sorted(c['codes'])} "
