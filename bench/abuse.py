@@ -62,9 +62,10 @@ sys.stdout.write(orjson.dumps({"wall": wall, "sim": sim}).decode())
 """
 
 
-def start_daemon(log_dir: str, port: int) -> subprocess.Popen:
+def start_daemon(log_dir: str, port: int, rt_priority: int | None = None) -> subprocess.Popen:
+    extra = ["--rt-priority", str(rt_priority)] if rt_priority else []
     proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "daemon", "--listen", endpoint(port),
-                             "--skills", os.path.join(ROOT, "skills"), "--log-dir", log_dir],
+                             "--skills", os.path.join(ROOT, "skills"), "--log-dir", log_dir, *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
                             env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
     proc.stdout.readline()
@@ -182,13 +183,16 @@ def main() -> int:
     ap.add_argument("--loads", type=int, default=100)
     ap.add_argument("--clients", type=int, default=4)
     ap.add_argument("--clients-seconds", type=float, default=10.0)
+    ap.add_argument("--rt-priority", type=int, default=None, metavar="P",
+                    help="run the daemon's loop under SCHED_FIFO P (needs root/CAP_SYS_NICE): other work on the "
+                         "host then cannot take its core, and what is left is the daemon's own contention")
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "abuse"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     port = free_port()
     ep = endpoint(port)
     logs = tempfile.mkdtemp(prefix="abuse-logs-")
-    daemon = start_daemon(logs, port)
+    daemon = start_daemon(logs, port, args.rt_priority)
     session = open_session(connect=ep)
     sub = None
     try:
@@ -281,7 +285,8 @@ def main() -> int:
         c["seconds"].append(h["seconds"])
     import importlib.metadata as md
 
-    print(f"bench/abuse.py: daemon at 1 kHz (real time, logging on), python {platform.python_version()}, "
+    print(f"bench/abuse.py: daemon at 1 kHz (real time, logging on"
+          f"{f', loop under SCHED_FIFO {args.rt_priority}' if args.rt_priority else ''}), python {platform.python_version()}, "
           f"eclipse-zenoh {md.version('eclipse-zenoh')}, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f} at the end (other work on the host makes rates noisy)")
     print(f"{'phase':9s} {'mean Hz':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'ratio':>6s} {'n':>4s} "

@@ -22,6 +22,7 @@ so a SIGKILL loses at most the last ~50 ms. Such a file has no footer: read it w
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.metadata
 import json
 import os
@@ -51,8 +52,18 @@ __all__ = [
 _VERSIONED = ("motorik", "numpy", "scipy", "eclipse-zenoh", "mcap", "pin", "dartpy", "pyyaml")
 
 
+@functools.cache  # importlib.metadata parses every package's METADATA: ~45 ms per log otherwise
+def _versions() -> tuple[tuple[str, str], ...]:
+    return tuple(_read_versions().items())
+
+
 def versions() -> dict[str, str]:
-    """Versions of Python and the packages a run depends on (without importing them)."""
+    """Versions of Python and the packages a run depends on (without importing them; read once
+    per process: the code that runs is the code that was imported, whatever is installed later)."""
+    return dict(_versions())
+
+
+def _read_versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for name in _VERSIONED:
         try:

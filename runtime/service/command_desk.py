@@ -5,7 +5,11 @@ and returns at once (a Zenoh callback thread must never wait for a skill check o
 loop). The desk keeps two lanes:
 
 * ``load``: skill checks (a worker process, up to `skill_check.CHECK_SECONDS`), one at a
-  time, on their own thread, so a slow load never delays a ``status``;
+  time, on their own thread, so a slow load never delays a ``status``. Building an accepted
+  skill is Python in the tick's process (~7 ms for the example skills) and shares its GIL,
+  so the lane paces itself: after a load that took c seconds of its thread's CPU it waits
+  c (1/`LOAD_SHARE` - 1) before the next, i.e. loads never take more than `LOAD_SHARE` of the
+  process's time however many clients send them (at 5 %: ~7 loads/s of the example skills);
 * ``control``: every other verb, quick (each waits at most for the loop's next safe point).
 
 Within a lane, each client has its own FIFO and the lane serves clients round-robin, one
@@ -21,6 +25,7 @@ to ``load`` (or ``load {"start": true}``).
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict, deque
 from typing import Any, Callable
 
@@ -37,6 +42,7 @@ PER_CLIENT = 16  # waiting commands per client in one lane
 PER_LANE = 256  # waiting commands in one lane, all clients
 BODY_BYTES = 4 << 20  # a command body over this is refused before it is decoded
 SWITCH_SECONDS = 1e-4  # the interpreter's thread switch interval while a desk exists (default 5 ms)
+LOAD_SHARE = 0.05  # at most this share of the wall time goes to building skills in this process
 
 Reply = Callable[[Any, BaseException | None], None]  # reply(result, None) or reply(None, error)
 
@@ -44,8 +50,9 @@ Reply = Callable[[Any, BaseException | None], None]  # reply(result, None) or re
 class _Lane:
     """One lane: per-client FIFOs served round-robin by one thread."""
 
-    def __init__(self, name: str, execute: Callable[[str, dict], Any]):
+    def __init__(self, name: str, execute: Callable[[str, dict], Any], share: float | None = None):
         self.name = name
+        self.share = share  # pace the lane to this share of this thread's CPU (None: no pacing)
         self.execute = execute
         self.clients: OrderedDict[str, deque] = OrderedDict()
         self.waiting = 0
@@ -89,6 +96,7 @@ class _Lane:
             if item is None:
                 return
             verb, body, reply = item
+            cpu = time.thread_time()
             try:
                 result = self.execute(verb, body)
             except BaseException as exc:  # noqa: BLE001 - every command gets exactly one reply
@@ -96,6 +104,10 @@ class _Lane:
             else:
                 reply(result, None)
             self.served += 1
+            if self.share:
+                pause = (time.thread_time() - cpu) * (1.0 / self.share - 1.0)
+                with self.cond:
+                    self.cond.wait_for(lambda: self.closed, timeout=pause)
 
     def close(self) -> list:
         with self.cond:
@@ -117,7 +129,7 @@ class CommandDesk:
     def __init__(self, execute: Callable[[str, dict], Any]):
         import sys
         sys.setswitchinterval(SWITCH_SECONDS)
-        self.lanes = {"load": _Lane("load", execute), "control": _Lane("control", execute)}
+        self.lanes = {"load": _Lane("load", execute, share=LOAD_SHARE), "control": _Lane("control", execute)}
 
     def submit(self, client: str, verb: str, body: dict, reply: Reply) -> None:
         """Queue one command; `reply` is called exactly once (now when the lane is full)."""
