@@ -107,11 +107,11 @@ class StatusPoller(threading.Thread):
         while not self.stop.is_set():
             t0 = time.monotonic_ns()
             try:
-                overruns = call(self.session, "panda", "status", timeout=10.0)["overruns"]
-                ok = True
+                st = call(self.session, "panda", "status", timeout=10.0)
+                ok, overruns, t_sim = True, st["overruns"], st["t"]
             except CommandError:
-                ok, overruns = False, -1
-            self.samples.append((t0, time.monotonic_ns() - t0, ok, overruns))
+                ok, overruns, t_sim = False, -1, float("nan")
+            self.samples.append((t0, time.monotonic_ns() - t0, ok, overruns, t_sim))
             self.stop.wait(0.2)
 
 
@@ -257,10 +257,18 @@ def main() -> int:
         lat = status[in_phase, 1] / 1e6
         over = status[in_phase & (status[:, 3] >= 0)]
         overruns_per_s = float((over[-1, 3] - over[0, 3]) / ((over[-1, 0] - over[0, 0]) / 1e9)) if len(over) > 1 else 0.0
+        # the daemon's own clock: simulated time its status reports against when we asked
+        clock_ticks = clock_wall = 0.0
+        for a, b in r["spans"]:
+            sp = status[(status[:, 0] >= a) & (status[:, 0] < b) & (status[:, 2] == 1)]
+            if len(sp) > 1:
+                clock_ticks += (sp[-1, 4] - sp[0, 4]) / DT
+                clock_wall += (sp[-1, 0] - sp[0, 0]) / 1e9
         spent = [c for c in cpu if c[0] == name]
         w = np.asarray(r["windows"])
         summary[name] = {"mean_hz": ticks / wall_s if wall_s else float("nan"), "windows": len(w),
                          "overruns_per_s": overruns_per_s,
+                         "clock_hz": clock_ticks / clock_wall if clock_wall else float("nan"),
                          "daemon_cpu_per_s": sum(c[1] for c in spent) / sum(c[3] for c in spent),
                          "worker_cpu_per_s": sum(c[2] for c in spent) / sum(c[3] for c in spent),
                          "median_hz": float(np.median(w)) if len(w) else float("nan"),
@@ -271,8 +279,10 @@ def main() -> int:
                                        "max": float(lat.max()) if len(lat) else None,
                                        "failed": int((status[in_phase, 2] == 0).sum())}}
     idle = summary["idle"]["mean_hz"]
+    idle_clock = summary["idle"]["clock_hz"]
     for name, s in summary.items():
         s["ratio_to_idle"] = s["mean_hz"] / idle
+        s["clock_ratio_to_idle"] = s["clock_hz"] / idle_clock
     tracebacks = err.count("Traceback")
     by_case = {}
     for h in hostile:
@@ -289,12 +299,16 @@ def main() -> int:
           f"{f', loop under SCHED_FIFO {args.rt_priority}' if args.rt_priority else ''}), python {platform.python_version()}, "
           f"eclipse-zenoh {md.version('eclipse-zenoh')}, {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f} at the end (other work on the host makes rates noisy)")
+    print("subscriber: ticks its samples span per wall second (mean over the phase; 1 s windows: median, p10, p90);"
+          "\nclock: the daemon's simulated time in its status replies per wall second; ratios: to the idle phases")
     print(f"{'phase':9s} {'mean Hz':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'ratio':>6s} {'n':>4s} "
-          f"{'overrun/s':>9s} {'CPU daemon':>10s} {'worker':>6s}   status ms: median   p99    max  failed")
+          f"{'clock Hz':>8s} {'ratio':>6s} {'overrun/s':>9s} {'CPU daemon':>10s} {'worker':>6s}   "
+          f"status ms: median   p99    max  failed")
     for name, s in summary.items():
         st = s["status_ms"]
         print(f"{name:9s} {s['mean_hz']:8.1f} {s['median_hz']:8.1f} {s['p10_hz']:8.1f} {s['p90_hz']:8.1f} "
-              f"{s['ratio_to_idle']:6.3f} {s['windows']:4d} {s['overruns_per_s']:9.1f} {s['daemon_cpu_per_s']:10.2f} "
+              f"{s['ratio_to_idle']:6.3f} {s['windows']:4d} {s['clock_hz']:8.1f} {s['clock_ratio_to_idle']:6.3f} "
+              f"{s['overruns_per_s']:9.1f} {s['daemon_cpu_per_s']:10.2f} "
               f"{s['worker_cpu_per_s']:6.2f}   {st['median'] or float('nan'):17.1f} "
               f"{st['p99'] or float('nan'):6.1f} {st['max'] or float('nan'):6.1f} {st['failed']:6d}")
     print("(CPU: seconds of CPU per second of the phase; the loop alone spins about one core in real time)")
@@ -303,7 +317,7 @@ def main() -> int:
         print(f"  {case:18s} {c['refused_naming_limit']:3d}/{c['n']:<3d} {sorted(c['codes'])} "
               f"{np.median(c['seconds']):.3f} [{max(c['seconds']):.3f}]")
     print(f"clients phase: {clients}; daemon stderr tracebacks: {tracebacks}")
-    ok = summary["hostile"]["ratio_to_idle"] >= 0.98 and summary["clients"]["ratio_to_idle"] >= 0.98
+    ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98 for p in ("hostile", "clients"))
     print(f"target (rate >= 98 % of idle during hostile loads and 4 clients, 0 tracebacks, every hostile load "
           f"refused naming its limit): {'met' if ok and not tracebacks and all(c['refused_naming_limit'] == c['n'] for c in by_case.values()) else 'NOT met'}")
     for c in by_case.values():
