@@ -11,7 +11,10 @@ motorik.runtime.service.skill_check``) that
 * runs at a lower CPU priority (``nice`` +`NICE` once started), so the tick's process wins a contended core;
 * lives under an address-space limit (`MEMORY_BYTES`, ``RLIMIT_AS``): a load that would
   take gigabytes fails there with a ``MemoryError`` instead of swapping the robot's host;
-* is killed when one check takes longer than `CHECK_SECONDS` of wall time, and restarted.
+* is killed when one check takes longer than `CHECK_SECONDS` of wall time, and restarted;
+* is paced to `WORKER_SHARE` of one core: after a check that took w seconds of its CPU, the
+  next check starts no earlier than w (1/`WORKER_SHARE` - 1) later, so a client that sends
+  expensive skills back to back cannot keep a core busy (a cheap check costs milliseconds).
 
 The worker answers with plain JSON (the problems it found, each located), never with code
 or pickles, so a compromised worker cannot reach into the daemon. Only a text the worker
@@ -45,6 +48,7 @@ CHECK_SECONDS = 10.0  # wall time of one check before the worker is killed
 STARTUP_SECONDS = 60.0  # a new worker imports the loader (~1 s of CPU) before its first check
 MEMORY_BYTES = 1 << 30  # RLIMIT_AS of the worker (its idle size is ~0.3 GiB: numpy, the loader)
 NICE = 5  # added to the worker's niceness once it has imported the loader (a third of a nice-0 share)
+WORKER_SHARE = 0.5  # of one core, on average over back-to-back checks
 _HEADER = struct.Struct(">I")
 
 
@@ -72,6 +76,7 @@ class SkillChecker:
         self._lock = threading.Lock()
         self._proc: subprocess.Popen | None = None
         self._ready = False  # the worker said it has imported the loader
+        self._free_at = 0.0  # monotonic time before which the next check waits (WORKER_SHARE)
         self.restarts = 0  # workers killed or lost (limits hit)
         self._spawn()
 
@@ -121,6 +126,7 @@ class SkillChecker:
                     self._kill()
                 self._spawn()
             self._wait_ready()
+            time.sleep(max(0.0, self._free_at - time.monotonic()))
             proc = self._proc
             deadline = time.monotonic() + self.seconds
             try:
@@ -138,6 +144,7 @@ class SkillChecker:
                                     f"({_limit('CHECK_SECONDS')})", code="limit")
                 raise WireError("cmd/load: the skill checker process died while checking this skill; refused "
                                 f"(it runs under {_limit('MEMORY_BYTES')})", code="limit")
+        self._free_at = time.monotonic() + reply.get("cpu", 0.0) * (1.0 / WORKER_SHARE - 1.0)
         if "memory" in reply:
             raise WireError(f"cmd/load: checking the skill needed more memory than allowed; refused "
                             f"({_limit('MEMORY_BYTES')})", code="limit")
@@ -225,12 +232,14 @@ def _serve(memory_bytes: int) -> None:
         if len(head) < _HEADER.size:
             return  # the daemon closed our input
         req = orjson.loads(fin.read(_HEADER.unpack(head)[0]))
+        cpu = time.process_time()
         try:
             reply = _check_one(req)
         except MemoryError:
             reply = {"memory": True}
         except Exception:  # noqa: BLE001 - a loader bug: reported to the daemon, which raises it as a bug
             reply = {"bug": traceback.format_exc(limit=8)}
+        reply["cpu"] = time.process_time() - cpu
         out = orjson.dumps(reply)
         fout.write(_HEADER.pack(len(out)) + out)
         fout.flush()
