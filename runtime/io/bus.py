@@ -153,6 +153,8 @@ class Bus:
         With ``threaded=True`` the handler runs on a Zenoh thread as queries arrive (make it
         thread-safe). With ``threaded=False`` queries wait in a FIFO of `capacity` and the
         handler runs inside :meth:`poll`, in the caller's thread (the tick's safe point).
+        (To answer later from another thread, e.g. through a command queue: :meth:`serve_queries`
+        with ``rpc.SubmitQueries``.)
         """
         if self._cmd_q is not None:
             raise WireError("serve: commands are already being served on this bus")

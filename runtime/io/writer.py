@@ -53,7 +53,7 @@ from . import handoff as H
 from .errors import WireError
 from .record_codec import RecordPacker
 from .ring import DEFAULT_CAPACITY, Ring, RingProducer
-from .rpc import error_of
+from .rpc import Submit, error_of
 from .storage import MIN_FREE, check_free_space, reserve_log_path
 
 __all__ = ["WriterProcess", "io_priority"]
@@ -130,8 +130,9 @@ class WriterProcess:
         the same located errors as when the session was opened in-process.
 
     Threads: :meth:`record`, :meth:`event`, :meth:`supervise`, :meth:`open_log`,
-    :meth:`close_log` and :meth:`close` belong to the thread that created the object (the
-    loop). An event from any other thread is queued and pushed by the loop at its next push.
+    :meth:`end_log`, :meth:`close_log` and :meth:`close` belong to the thread that created
+    the object (the loop); :meth:`finish_log` may wait on any thread. An event from any
+    other thread is queued and pushed by the loop at its next push.
     """
 
     def __init__(self, robot: str, *, urdf_xml: str | None = None, zenoh: dict | None = None, info: dict | None = None,
@@ -180,6 +181,7 @@ class WriterProcess:
         self._log_closed = threading.Condition()
         self._notices: collections.deque = collections.deque()
         self._handler = None
+        self._submit: Submit | None = None
         self._commands = ThreadPoolExecutor(max_workers=4, thread_name_prefix="motorik-cmd")
         self._send_lock = threading.Lock()
         self._ticks = 0
@@ -240,7 +242,12 @@ class WriterProcess:
                 return
             kind = msg[0]
             if kind == "cmd":
-                self._commands.submit(self._run_command, conn, *msg[1:])
+                _, cid, verb, body, client = msg
+                submit = self._submit
+                if submit is not None:  # queued by the service (never blocks); answered by reply()
+                    submit(client, verb, body, self._replier(conn, cid, verb))
+                else:
+                    self._commands.submit(self._run_command, conn, cid, verb, body)
             elif kind == "log_closed":
                 with self._log_closed:
                     self._closed_logs[msg[1]] = msg[2]
@@ -256,13 +263,31 @@ class WriterProcess:
                 self.bye = msg[1]
 
     # -- commands ----------------------------------------------------------------------
-    def serve(self, handler: Callable[[str, dict], Any]) -> None:
-        """Answer commands with ``handler(verb, body) -> result`` (on a worker thread of this
-        process, as a Zenoh callback did before; a change to the runtime goes through the
-        service's safe point). Needs ``verbs`` at construction."""
+    def serve(self, handler: Callable[[str, dict], Any] | None = None, *, submit: Submit | None = None) -> None:
+        """Answer the commands the I/O process received (needs ``verbs`` at construction),
+        with exactly one of:
+
+        - ``handler(verb, body) -> result``, run on a pool of 4 worker threads of this process;
+        - ``submit(client, verb, body, reply)``, called on the reader thread as each command
+          arrives (it must not block: queue the command and return), with the client's key
+          (``rpc.client_of`` of the request id, computed in the I/O process); the reply goes
+          back when ``reply(result, None)`` or ``reply(None, error)`` is called, from any thread.
+
+        A change to the runtime goes through the service's safe point either way."""
         if self._base_cfg["verbs"] is None:
             raise WireError("serve: this I/O process was started without verbs")
+        if (handler is None) == (submit is None):
+            raise WireError("serve: give exactly one of handler or submit")
         self._handler = handler
+        self._submit = submit
+
+    def _replier(self, conn: Connection, cid: int, verb: str) -> Callable[[Any, BaseException | None], None]:
+        def reply(result, exc: BaseException | None = None) -> None:
+            if exc is None:
+                self._send_reply(conn, ("reply", cid, True, result, self.ring.head))
+            else:
+                self._send_reply(conn, ("reply", cid, False, error_of(exc, f"{self.robot}/cmd/{verb}"), self.ring.head))
+        return reply
 
     def _run_command(self, conn: Connection, cid: int, verb: str, body: dict) -> None:
         handler = self._handler
@@ -273,6 +298,9 @@ class WriterProcess:
         except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
             reply = ("reply", cid, False, error_of(exc, f"{self.robot}/cmd/{verb}"), self.ring.head)
             del exc
+        self._send_reply(conn, reply)
+
+    def _send_reply(self, conn: Connection, reply: tuple) -> None:
         with self._send_lock:
             try:
                 conn.send(reply)
@@ -453,16 +481,32 @@ class WriterProcess:
     def close_log(self, timeout: float = 10.0) -> dict | None:
         """Finish the current log and wait until the file is complete; its result
         ``{path, messages, records, complete, stopped}`` (None without a log)."""
+        return self.finish_log(self.end_log(), timeout)
+
+    def end_log(self):
+        """End the current log after the records pushed so far, without waiting (at a safe
+        point; a few microseconds). Returns the handle :meth:`finish_log` waits on (None
+        without a log); the following records go to no log until the next :meth:`open_log`."""
         if self._log is None:
             return None
         path = self._log["path"]
         token = next(self._tokens)
         self._control(H.CLOSE_LOG, json.dumps({"token": token}).encode())
         self._log = None
+        return (token, path)
+
+    def finish_log(self, handle, timeout: float = 10.0) -> dict | None:
+        """Wait until the log `handle` (from :meth:`end_log`) is complete on disk; its result
+        (None for None). Any thread: the loop's thread helps a close message still waiting
+        for ring space on its way out, another thread leaves that to the loop's next push."""
+        if handle is None:
+            return None
+        token, path = handle
+        owner = threading.get_ident() == self._owner
         end = time.monotonic() + timeout
         with self._log_closed:
             while token not in self._closed_logs:
-                if self._pending:
+                if owner and self._pending:
                     self._flush_pending()
                 if time.monotonic() > end or self._dead or self.proc.poll() is not None:
                     return {"path": path, "complete": False, "messages": None, "records": None,

@@ -52,6 +52,7 @@ from .safety import finite
 from .threads import limit_blas_threads
 
 SAFE_HOLD = "safe_hold"
+HOLDING = "holding"  # the safe hold on request (`Runtime.hold`), not after a fault of the tick
 IDLE = "idle"
 LIMIT_EVENT_QUIET = 0.1  # [s] a limit that was inactive this long is reported again when it binds
 
@@ -117,6 +118,7 @@ class Runtime:
         self._outside_reported = np.zeros(nv, dtype=bool)
         self._k = 0
         self.fault = ""
+        self.held = False  # the fault is a hold asked for from outside (`hold`), not one of the tick
         self.paused = False
         self.load(skill)
         self.reset(self._q0)
@@ -165,7 +167,9 @@ class Runtime:
     def load(self, skill) -> None:
         """Make ``skill`` the current skill (binds it to the robot; restarts it at the next tick).
 
-        ``None`` unloads: the robot idles in damped gravity compensation."""
+        ``None`` unloads: the robot idles in damped gravity compensation. Either way a hot
+        swap not yet done (`swap`) is dropped: the last load wins."""
+        self._pending_skill = None
         if skill is None:
             self._active = None
             self._fading = None
@@ -206,8 +210,9 @@ class Runtime:
         self.t0 = self.sim.t
 
     def restart(self) -> None:
-        """Restart the current skill from the robot's current state (clears a fault)."""
+        """Restart the current skill from the robot's current state (clears a fault or a hold)."""
         self.fault = ""
+        self.held = False
         self._restart = True
         self._fading = None
         self._clamp_run = 0
@@ -219,9 +224,9 @@ class Runtime:
 
     @property
     def label(self) -> str:
-        """The current mode/marking ("idle", "paused" or "safe_hold" outside a skill)."""
+        """The current mode/marking ("idle", "paused", "holding" or "safe_hold" outside a skill)."""
         if self.fault:
-            return SAFE_HOLD
+            return HOLDING if self.held else SAFE_HOLD
         if self.paused:
             return "paused"
         return self._active.label if self._active is not None else IDLE
@@ -268,9 +273,32 @@ class Runtime:
 
     _hold_reason = ""
 
-    def _enter_fault(self, reason: str) -> None:
+    def hold(self, reason: str) -> None:
+        """Hold the robot in the safe hold for `reason`, decided outside the tick (the log
+        stopped and the policy is to hold; an operator): from the next tick damped gravity
+        compensation inside the torque limits, ``fault`` = `reason` (in every record), one
+        ``fault`` event, label ``holding``; the skill's phases stay where they are.
+
+        `restart` ends it like any fault, `release` ends only a hold (the skill goes on). A
+        fault of the tick during a hold replaces it (label ``safe_hold``). Nothing happens
+        while a fault or a hold is already set. Call it at a safe point (between ticks)."""
         if not self.fault:
+            self.fault = str(reason)
+            self.held = True
+            self.emit("fault", self.fault)
+
+    def release(self) -> bool:
+        """End a `hold` (not a fault of the tick); whether there was one."""
+        if not self.held:
+            return False
+        self.fault = ""
+        self.held = False
+        return True
+
+    def _enter_fault(self, reason: str) -> None:
+        if not self.fault or self.held:
             self.fault = reason
+            self.held = False
             self.emit("fault", reason)
 
     # -- the tick ----------------------------------------------------------------------
@@ -297,7 +325,7 @@ class Runtime:
             if not state_ok:
                 self._enter_fault(f"non-finite state at t={t:.4f} s")
             u = self._hold_torque(q, qd)
-            label = SAFE_HOLD if self.fault else ("paused" if self.paused else IDLE)
+            label = self.label
         else:
             try:
                 u, active, events, damping, limits = self._control(t, q, qd)

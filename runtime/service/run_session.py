@@ -213,7 +213,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             print(f"motorik run: [{kind}] {message}", file=sys.stderr, flush=True)
         rt = holder.get("rt")
         if kind == "log_stopped" and on_log_fault == "hold" and rt is not None:
-            rt._enter_fault(f"log stopped: {message}")  # TODO(loop): a public Runtime.hold(reason)
+            rt.hold(f"log stopped: {message}")
 
     try:
         runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
