@@ -31,6 +31,7 @@ import os
 from dataclasses import dataclass, field
 
 from .errors import Loc, Problems, SkillError, did_you_mean
+from .paths import UNCONFINED, SkillPaths
 from .schema import check_map
 from .yamlsrc import Y, parse_yaml, type_name
 
@@ -151,16 +152,22 @@ def _positive(node: Y, what: str, P: Problems) -> float | None:
     return float(node.v)
 
 
-def build_scene(node: Y | None, P: Problems, base_dir: str) -> SceneSpec | None:
+def build_scene(node: Y | None, P: Problems, base_dir: str, paths: SkillPaths = UNCONFINED) -> SceneSpec | None:
     """The ``scene:`` value (a mapping, or the name of a scene file) -> `SceneSpec`; problems go to `P`.
 
+    Every file the scene names (the scene file, meshes, URDF/SDF objects) goes through `paths`
+    (`tasks.paths`: confined to the skill directories when the daemon loads the skill).
     Returns None when there is no scene or it has errors (reported in `P`).
     """
     if node is None:
         return None
     file = node.loc.file
     if isinstance(node.v, str):
-        path = node.v if os.path.isabs(node.v) else os.path.join(base_dir, node.v)
+        try:
+            path = paths.resolve(node.v, base_dir, what="scene file", loc=node.loc)
+        except SkillError as exc:
+            P.add(exc)
+            return None
         try:
             with open(path, encoding="utf-8") as fh:
                 text = fh.read()
@@ -194,7 +201,7 @@ def build_scene(node: Y | None, P: Problems, base_dir: str) -> SceneSpec | None:
                 P.error(f"scene name '{name}' used twice (first at line {names[name].line})", loc)
                 continue
             names[name] = loc
-            item = builder(name, v, loc, P, base_dir)
+            item = builder(name, v, loc, P, base_dir, paths)
             if item is not None:
                 out.append(item)
     if not objects and not sensors and len(P.errors) == n_errors:
@@ -204,7 +211,7 @@ def build_scene(node: Y | None, P: Problems, base_dir: str) -> SceneSpec | None:
     return SceneSpec(tuple(objects), tuple(sensors), file, node.loc)
 
 
-def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str) -> ObjectSpec | None:
+def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str, paths: SkillPaths = UNCONFINED) -> ObjectSpec | None:
     what = f"scene object '{name}'"
     if not check_map(node, "object", what, P):
         return None
@@ -255,9 +262,15 @@ def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str) -> ObjectS
             P.error(f"{what}: a {shape} needs 'file'", loc)
         else:
             rel = v["file"].v
-            path = rel if os.path.isabs(rel) else os.path.normpath(os.path.join(base_dir, rel))
-            if not os.path.isfile(path):
-                P.error(f"{what}: file '{rel}' does not exist (looked for {path})", v["file"].loc)
+            try:
+                path = paths.resolve(rel, base_dir, what=f"{what}: file", loc=v["file"].loc) if isinstance(rel, str) else ""
+            except SkillError as exc:
+                P.add(exc)
+                path = ""
+            if not isinstance(rel, str):
+                P.error(f"{what}: file: expected a file name", v["file"].loc)
+            elif not path:
+                pass  # reported: not found, or forbidden
             elif not os.access(path, os.R_OK) or os.path.getsize(path) == 0:
                 P.error(f"{what}: file '{rel}' cannot be read or is empty", v["file"].loc)
     elif "file" in v:
@@ -316,7 +329,7 @@ def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str) -> ObjectS
 _SIZE_DOC = {"size": "edge lengths [x, y, z] in m", "radius": "m", "length": "m, along the object's z axis"}
 
 
-def _sensor(name: str, node: Y, loc: Loc, P: Problems, base_dir: str) -> SensorSpec | None:
+def _sensor(name: str, node: Y, loc: Loc, P: Problems, base_dir: str, paths: SkillPaths = UNCONFINED) -> SensorSpec | None:
     what = f"sensor '{name}'"
     if not check_map(node, "sensor", what, P):
         return None

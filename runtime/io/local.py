@@ -1,9 +1,9 @@
 """Publishing and logging in the tick's own process: fast mode, tests, a daemon built on a caller's session.
 
 :class:`LocalIO` has the interface of :class:`~motorik.runtime.io.writer.WriterProcess`
-(``record``, ``event``, ``supervise``, ``open_log``, ``close_log``, ``serve``, ``stats``,
-``close``) but encodes, publishes and writes in the caller's thread. A fast-mode run has no
-deadline to protect, so the I/O process would only add a hop (and drop records when the
+(``record``, ``event``, ``supervise``, ``open_log``, ``end_log``/``finish_log``/``close_log``,
+``serve``, ``stats``, ``close``) but encodes, publishes and writes in the caller's thread.
+A fast-mode run has no deadline to protect, so the I/O process would only add a hop (and drop records when the
 tick outruns the writer). Disk faults are handled the same way (``storage.GuardedLog``): the
 log stops, a ``log_stopped`` event is published and reaches ``on_notice`` at the next safe
 point; the caller goes on.
@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import WireError
+from .rpc import Submit, SubmitQueries
 from .sinks import RecordSink
 from .storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
 
@@ -67,11 +68,18 @@ class LocalIO:
     def event(self, t: float, kind: str, message: str) -> None:
         self.sink.event(t, kind, message)
 
-    def serve(self, handler: Callable[[str, dict], Any]) -> None:
-        """Answer ``cmd/<verb>`` on a Zenoh thread with ``handler(verb, body)``."""
+    def serve(self, handler: Callable[[str, dict], Any] | None = None, *, submit: Submit | None = None) -> None:
+        """Answer ``cmd/<verb>``: with ``handler(verb, body)`` on a Zenoh thread, or through
+        ``submit(client, verb, body, reply)`` (``rpc.SubmitQueries``: queued by the caller,
+        answered when it calls ``reply``). Exactly one of the two."""
         if self.bus is None or self.verbs is None:
             raise WireError("serve: commands need a session and verbs")
-        self.bus.serve(handler, verbs=self.verbs, threaded=True)
+        if (handler is None) == (submit is None):
+            raise WireError("serve: give exactly one of handler or submit")
+        if submit is not None:
+            self.bus.serve_queries(SubmitQueries(submit, self.verbs), verbs=self.verbs)
+        else:
+            self.bus.serve(handler, verbs=self.verbs, threaded=True)
 
     def supervise(self) -> None:
         if self._notices:
@@ -111,12 +119,18 @@ class LocalIO:
         self._notices.append((t, "log_stopped", reason))
 
     def close_log(self, timeout: float = 10.0) -> dict | None:
-        if self.log is None:
-            return None
-        result = self.log.close()
-        self.log = None
+        return self.finish_log(self.end_log(), timeout)
+
+    def end_log(self):
+        """Take the current log out of use (the following records go to none); the handle
+        :meth:`finish_log` closes (None without a log). See ``WriterProcess.end_log``."""
+        log, self.log = self.log, None
         self.sink.logger = None
-        return result
+        return log
+
+    def finish_log(self, handle, timeout: float = 10.0) -> dict | None:
+        """Close the log `handle` from :meth:`end_log` (any thread: nothing writes to it any more)."""
+        return None if handle is None else handle.close()
 
     def stats(self) -> dict:
         return {"records": self.records, "dropped_records": 0, "dropped_events": 0, "writer_restarts": 0,

@@ -20,22 +20,34 @@ from .errors import CommandError, WireError
 from .keys import Keys
 from .schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
 
-__all__ = ["Handler", "answer", "call", "query_info", "parse_command", "error_of", "reply_ok", "reply_error"]
+__all__ = ["Handler", "Submit", "BODY_BYTES", "answer", "call", "query_info", "parse_command", "client_of",
+           "SubmitQueries", "error_of", "reply_ok", "reply_error"]
 
 Handler = Callable[[str, dict], Any]
+# submit(client, verb, body, reply): queue one command and return at once; reply(result, None)
+# or reply(None, error) is called exactly once, later, from any thread
+Submit = Callable[[str, str, dict, Callable[[Any, "BaseException | None"], None]], None]
+
+BODY_BYTES = 4 << 20  # a command body over this is refused before it is decoded (code too_large)
 
 _ENC_REPLY = zenoh.Encoding(encoding_of(REPLY))
 _ENC_ERROR = zenoh.Encoding(encoding_of(ERROR))
 
 
-def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None) -> tuple[str, dict, Any]:
+def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None, *,
+                  max_bytes: int = BODY_BYTES) -> tuple[str, dict, Any]:
     """The verb, JSON body (``request_id`` removed) and request id of a command query.
 
-    Raises :class:`WireError` naming what is wrong (not JSON, not an object, a bad request
-    id, an unknown verb); its ``request_id`` attribute holds the id when it was read."""
+    Raises :class:`WireError` naming what is wrong (a body over `max_bytes`: code
+    ``too_large``, before it is decoded; not JSON, not an object, a bad request id, an
+    unknown verb); its ``request_id`` attribute holds the id when it was read."""
     key = str(query.key_expr)
     verb = key.rsplit("/", 1)[-1]
-    raw = query.payload.to_bytes() if query.payload is not None else b""
+    size = len(query.payload) if query.payload is not None else 0
+    if size > max_bytes:
+        raise WireError(f"{key}: body of {size} bytes is too large (limit motorik.runtime.io.rpc.BODY_BYTES = "
+                        f"{max_bytes})", code="too_large")
+    raw = query.payload.to_bytes() if size else b""
     body = decode_json(raw, what=f"{key}: body") if raw.strip() else {}
     if not isinstance(body, dict):
         raise WireError(f"{key}: body: expected a JSON object, got {type(body).__name__}")
@@ -47,6 +59,40 @@ def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None) -> tup
         exc.request_id = rid
         raise exc
     return verb, body, rid
+
+
+def client_of(request_id: Any) -> str:
+    """The client a command comes from, for fair queueing: the request id's prefix before its
+    last ``-`` (``<pid>`` for :func:`call`'s ``<pid>-<n>``), ``anonymous`` without a string id."""
+    return request_id.rsplit("-", 1)[0] if isinstance(request_id, str) else "anonymous"
+
+
+class SubmitQueries:
+    """``cmd/<verb>`` queries -> ``submit(client, verb, body, reply)`` (e.g. a fair command desk).
+
+    The query callback (on a Zenoh thread) only sizes, decodes and submits the body; the
+    reply (``{ok, request_id, result}`` / ``{code, message, request_id}``, as :func:`answer`)
+    is sent when `submit`'s ``reply`` is called, and the query is finished then."""
+
+    def __init__(self, submit: Submit, verbs: Iterable[str]):
+        self.submit = submit
+        self.verbs = frozenset(verbs)
+
+    def __call__(self, query: zenoh.Query) -> None:
+        key = str(query.key_expr)
+        try:
+            verb, body, rid = parse_command(query, self.verbs)
+        except MotorikError as exc:
+            reply_error(query, getattr(exc, "request_id", None), *error_of(exc, key))
+            return
+        self.submit(client_of(rid), verb, body, lambda result, exc: _reply(query, key, rid, result, exc))
+
+
+def _reply(query: zenoh.Query, key: str, rid: Any, result: Any, exc: BaseException | None) -> None:
+    if exc is None:
+        reply_ok(query, rid, result)
+    else:
+        reply_error(query, rid, *error_of(exc, key))
 
 
 def error_of(exc: BaseException, key: str) -> tuple[str, str]:

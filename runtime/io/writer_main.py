@@ -4,7 +4,7 @@ Started by :class:`~motorik.runtime.io.writer.WriterProcess` as
 ``python -m motorik.runtime.io.writer_main`` with the ring's memfd and one end of a control
 socket inherited (``pass_fds``) and its configuration as JSON on stdin. It owns the run's only
 Zenoh session: state/tf/events publishers, ``info``, the ``alive`` token, the command
-queryables (bodies parsed and checked here, handed to the tick's process, answered when the
+queryables (bodies sized and parsed here, handed to the tick's process with their client's key, answered when the
 reply comes back), the live view, the link poses (Pinocchio forward kinematics) and the log.
 
 Nothing it does can stall the tick: it runs in its own process and interpreter. When it
@@ -41,7 +41,11 @@ from .ring import Ring, RingConsumer
 
 IDLE_SLEEP = 2e-4  # [s] poll period of an empty ring: adds <= ~0.25 ms to the state latency
 GRACE = 3.0  # [s] after SIGTERM without a STOP from the tick's process
-MAX_PENDING = 64  # commands waiting for the tick's reply; more get a `busy` error at once
+# Commands waiting for the tick's reply; more get a `busy` error at once. Above the service's own
+# bounds (runtime.service.command_desk: 16 per client and lane, 256 per lane, two lanes), so that
+# the service's fair queue decides who waits, and a flooding client cannot fill this one for others.
+MAX_PENDING = 1024
+MAX_PENDING_PER_CLIENT = 64
 STALE_COMMAND = 30.0  # [s] a command without a reply from the tick's process is answered `unavailable`
 LINGER = 0.2  # [s] between the last publication and closing the session (Zenoh has no flush)
 
@@ -70,7 +74,8 @@ class Writer:
         self.stop = False
         self.parent_gone = False
         self.term_at: float | None = None
-        self._pending: dict[int, object] = {}
+        self._pending: dict[int, tuple] = {}  # cid -> (query, request id, monotonic time, client)
+        self._per_client: dict[str, int] = {}  # pending commands per client
         self._pending_lock = threading.Lock()
         self._next_id = 1
         self._replies: list[tuple] = []
@@ -134,30 +139,45 @@ class Writer:
 
     # -- commands (Zenoh threads) ---------------------------------------------------------
     def _on_command(self, query) -> None:
-        from .rpc import error_of, parse_command, reply_error
+        from .rpc import client_of, error_of, parse_command, reply_error
 
         key = str(query.key_expr)
         rid = None
         try:
-            verb, body, rid = parse_command(query, self.verbs)
+            verb, body, rid = parse_command(query, self.verbs)  # sized (rpc.BODY_BYTES) before it is decoded
         except Exception as exc:  # noqa: BLE001 - nothing a client sends may kill the I/O process
             code, message = error_of(exc, key)
             rid = getattr(exc, "request_id", rid)
             del exc
             reply_error(query, rid, code, message)
             return
+        client = client_of(rid)
         with self._pending_lock:
-            if len(self._pending) >= MAX_PENDING:
-                busy = True
-            else:
-                busy = False
+            mine = self._per_client.get(client, 0)
+            full = len(self._pending) >= MAX_PENDING or mine >= MAX_PENDING_PER_CLIENT
+            if not full:
                 cid = self._next_id
                 self._next_id += 1
-                self._pending[cid] = (query, rid, time.monotonic())
-        if busy:
-            reply_error(query, rid, "busy", f"{key}: {MAX_PENDING} commands are already waiting; try again")
+                self._pending[cid] = (query, rid, time.monotonic(), client)
+                self._per_client[client] = mine + 1
+        if full:
+            reply_error(query, rid, "busy", f"{key}: too many commands are already waiting ({MAX_PENDING} in all, "
+                                            f"{MAX_PENDING_PER_CLIENT} per client); wait for their replies")
             return
-        self.send("cmd", cid, verb, body)
+        self.send("cmd", cid, verb, body, client)
+
+    def _take_pending(self, cid: int):
+        """The pending command `cid` (query, rid, time, client), no longer counted; None if gone.
+        Call with ``_pending_lock`` held."""
+        entry = self._pending.pop(cid, None)
+        if entry is not None:
+            client = entry[3]
+            left = self._per_client.get(client, 1) - 1
+            if left > 0:
+                self._per_client[client] = left
+            else:
+                self._per_client.pop(client, None)
+        return entry
 
     def _answer_replies(self) -> None:
         """Answer the replies whose ring position the drain has passed (events before replies)."""
@@ -167,9 +187,9 @@ class Writer:
         if now > self._next_reap:  # a command the tick's process never answered is not kept forever
             self._next_reap = now + 1.0
             with self._pending_lock:
-                stale = [cid for cid, (_, _, t) in self._pending.items() if now - t > STALE_COMMAND]
-                stale = [(cid, self._pending.pop(cid)) for cid in stale]
-            for cid, (query, rid, _) in stale:
+                stale = [cid for cid, entry in self._pending.items() if now - entry[2] > STALE_COMMAND]
+                stale = [(cid, self._take_pending(cid)) for cid in stale]
+            for cid, (query, rid, _, _) in stale:
                 reply_error(query, rid, "unavailable", f"no reply from the control loop within {STALE_COMMAND:.0f} s")
         with self._replies_lock:
             if not self._replies:
@@ -178,10 +198,10 @@ class Writer:
             self._replies = [r for r in self._replies if r[4] > self.consumer.pos]
         for _, cid, ok, payload, _pos in ready:
             with self._pending_lock:
-                entry = self._pending.pop(cid, None)
+                entry = self._take_pending(cid)
             if entry is None:
                 continue
-            query, rid, _ = entry
+            query, rid, _, _ = entry
             if ok:
                 reply_ok(query, rid, payload)
             else:
@@ -378,9 +398,10 @@ class Writer:
         with self._pending_lock:
             pending = list(self._pending.values())
             self._pending.clear()
+            self._per_client.clear()
         from .rpc import reply_error
 
-        for query, rid, _ in pending:
+        for query, rid, _, _ in pending:
             reply_error(query, rid, "unavailable", "the robot's I/O process is shutting down")
         if self.live is not None:
             self.live.close()

@@ -1,13 +1,13 @@
 """The runtime daemon: one robot, ticking forever, commanded over Zenoh.
 
-The daemon owns one `Runtime` (and so one simulated robot) and a `Bus`. The robot is
+The daemon owns one `Runtime` (and so one simulated robot) and its I/O. The robot is
 always ticking: with no skill, or a stopped one, it idles in damped gravity compensation.
-Commands (``motorik/<robot>/cmd/<verb>``, JSON bodies) arrive on a Zenoh thread, which does
-the slow part (parsing and validating a skill file, binding it to the robot) without
-touching the loop; what changes the runtime is then handed to the loop as one action and
-executed *between two ticks* (the safe point), and the reply waits for it. So a command
-never races the control loop, loading a skill never stalls it, and a hot reload swaps the
-skill at a tick boundary.
+Commands (``motorik/<robot>/cmd/<verb>``, JSON bodies) are queued by the command desk and
+run on its threads, which do the slow part (checking a skill in a worker process, building
+it, binding it to the robot) without touching the loop; what changes the runtime is then
+handed to the loop as one action and executed *between two ticks* (the safe point), and
+the reply waits for it. So a command never races the control loop, loading a skill never
+stalls it, and a hot reload swaps the skill at a tick boundary.
 
 Verbs and their bodies (every field is validated; a bad one gets an error reply naming it
 and the daemon goes on):
@@ -16,8 +16,8 @@ and the daemon goes on):
 verb        body                                                 result
 ==========  ===================================================  =============================
 ``load``    ``{"path": "skills/reach.yaml"}`` (under an allowed  ``{"skill", "robot",
-            skill directory) or ``{"yaml": "<text>"}``;          "reloaded": bool}``
-            optional ``"start": true``
+            skill directory) or ``{"yaml": "<text>"}``;          "reloaded", "warnings",
+            optional ``"start": true``                           "state", "did"}``
 ``start``   ``{}``                                               status
 ``stop``    ``{}``                                               status
 ``pause``   ``{}`` / ``resume`` ``{}``                           status
@@ -28,21 +28,39 @@ verb        body                                                 result
 ``event``   ``{"name": "grasped"}``                              status
 ==========  ===================================================  =============================
 
-Loading a skill whose name equals the running one's swaps it in without stopping the
-robot (hot reload): the new graph starts from the robot's current state at the next tick.
-Each ``start`` opens a new MCAP log under ``log_dir`` (a unique name; log times are the
-wall clock of that start); ``stop`` (and SIGINT/SIGTERM) closes it complete.
+Every reply that carries a status also says ``previous`` (the state before the command)
+and ``did`` (one sentence: what the command changed, or that it changed nothing). What
+each verb does in each state is the table of `daemon_states` (idle, loaded, running,
+paused, holding, done, fault); a verb that makes no sense in a state is refused with code
+``conflict``, never half-done.
+
+A ``start`` validates the skill and opens the run's log *before* it touches the runtime:
+when either fails the reply is an error and the robot stays as it was. ``start`` after
+``done`` runs the skill again from the robot's current state.
+
+Each ``start`` opens a new MCAP log under ``log_dir`` (a unique name, reserved before the
+start; log times are the wall clock of that start); ``stop`` (and SIGINT/SIGTERM) closes it
+complete, off the loop's thread.
 
 I/O: in real time the daemon's only Zenoh session lives in its I/O process
 (``io.writer.WriterProcess``): the loop pushes records and events into a ring; queries
-arrive there, are parsed and checked, and reach :meth:`Daemon.handle` here on a worker
-thread; the reply goes back the same way. Given a ``session`` (tests, fast mode), the same
-happens in this process (``io.local.LocalIO``). A full or failing disk stops the log, not the
-loop (``on_log_fault``: ``continue``, or ``hold`` the robot with a fault).
+arrive there, are sized and parsed, and reach the command desk here with their client's key
+(``WriterProcess.serve(submit=)``); the reply goes back the same way. Given a ``session``
+(tests, fast mode), the same happens in this process (``io.local.LocalIO``,
+``command_desk.ZenohCommands``). A full or failing disk stops the log, not the loop
+(``on_log_fault``: ``continue``, or ``hold`` the robot: state ``holding``, label ``holding``,
+until ``resume``, ``start`` or ``stop``).
+
+Loading is untrusted input: the text (or the file, which must resolve inside the skill
+directories, as must every file it names: `motorik.tasks.paths`) is checked by a worker
+process under hard limits (`skill_check`), then built here bounded by `motorik.tasks.input_limits`.
+Commands are queued per client and lane (`command_desk`): a load never delays a
+``status`` and no client can starve another.
 """
 from __future__ import annotations
 
 import math
+import os
 import queue
 import signal
 import threading
@@ -51,13 +69,25 @@ from pathlib import Path
 
 import numpy as np
 
+from motorik.errors import MotorikError
+
+from motorik.tasks import input_limits as skill_limits
+from motorik.tasks.errors import Loc, SkillError
+from motorik.tasks.loader import loads_with_problems
+from motorik.tasks.paths import SkillPaths
+from motorik.tasks.yamlsrc import check_text
+
 from ..io.errors import WireError
 from ..io.metadata import run_metadata
 from ..io.storage import MIN_FREE, check_free_space, unique_log_path
 from ..loop.config import RuntimeConfig
-from ..loop.tick import IDLE, Runtime
+from ..loop.tick import Runtime
+from .command_desk import CommandDesk
+from .daemon_states import ACTIVE, State, next_state
+from .skill_check import SkillChecker
 
 VERBS = ("load", "start", "stop", "pause", "resume", "status", "set", "event")
+SAFE_POINT_SECONDS = 5.0  # a command waits this long for the loop's next safe point
 
 
 def _field(body: dict, name: str, kind, verb: str, *, required=True):
@@ -70,6 +100,13 @@ def _field(body: dict, name: str, kind, verb: str, *, required=True):
         names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
         raise WireError(f"cmd/{verb}: field '{name}' must be {names}, got {type(value).__name__}")
     return value
+
+
+def _only(body: dict, verb: str, *allowed: str) -> None:
+    unknown = set(body) - set(allowed)
+    if unknown:
+        want = ", ".join(repr(a) for a in allowed) if allowed else "no fields"
+        raise WireError(f"cmd/{verb}: unknown field(s) {sorted(map(str, unknown))}; expected {want}")
 
 
 class Daemon:
@@ -85,7 +122,8 @@ class Daemon:
         ``{config, listen, connect, allow_remote, insecure}`` of the I/O process's session
         (default: listen on tcp/127.0.0.1:7447).
     skill_dirs : sequence of path
-        ``load {"path"}`` accepts only files inside these directories.
+        ``load {"path"}`` accepts only files inside these directories, and every file a
+        loaded skill names must resolve inside them too (symlinks resolved).
     log_dir : path
         Where each run's MCAP log goes (``<log_dir>/<robot>-<timestamp>-<pid>-<n>.mcap``).
     config : RuntimeConfig
@@ -93,7 +131,12 @@ class Daemon:
     log_min_free : int
         [B] free space a run's log needs (``start`` is refused below it; the log stops below it).
     on_log_fault : {"continue", "hold"}
-        What a stopped log does to the robot.
+        What a stopped log does to a running skill: nothing, or `hold` it.
+
+    Attributes
+    ----------
+    state : State
+        The daemon's state (`daemon_states`); changed only at the loop's safe point.
     """
 
     def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
@@ -101,14 +144,47 @@ class Daemon:
                  log_min_free: int = MIN_FREE, on_log_fault: str = "continue"):
         if on_log_fault not in ("continue", "hold"):
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
+        config = config or RuntimeConfig(realtime=True)
         self.robot = robot
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
+        self.paths = SkillPaths(self.skill_dirs)
         self.log_dir = Path(log_dir)
         self.log_enabled = log
         self.log_min_free = int(log_min_free)
         self.on_log_fault = on_log_fault
-        self.log_fault = ""
+        self.log_fault = ""  # why the current run's log stopped ("" while it runs)
         info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS)}
+        # the checker's worker imports the loader (seconds on a busy host) while the I/O starts
+        self.checker = SkillChecker(self.skill_dirs)
+        try:
+            self._open_io(robot, session, zenoh, info, config, state_every, foxglove_port)
+        except BaseException:
+            self.checker.close()
+            raise
+        self.runtime = Runtime(None, robot, config=config, on_record=self.io.record, on_event=self.io.event)
+        self.state = State.IDLE
+        self.loaded = None  # the skill loaded but maybe not running
+        self.hold_reason = ""
+        self.log_path: str | None = None  # the current (or last) run's log
+        self.last_log: dict | None = None  # what closing the last log reported: {path, messages, complete, stopped}
+        self._log_open = False
+        self._run_ticks = 0  # ticks of the current run (status: run_ticks)
+        self._stop = False
+        self._actions: queue.SimpleQueue = queue.SimpleQueue()
+        self._retired: queue.SimpleQueue = queue.SimpleQueue()  # logs out of use, to finish off the loop
+        self._closers: list[threading.Thread] = []
+        self._loop_thread = threading.get_ident()
+        try:
+            self.checker.wait_ready()  # a daemon that serves can check a skill at once
+        except BaseException:
+            self.checker.close()
+            self.io.close()
+            raise
+        # every command goes through `handle` (a subclass may wrap it: the CLI prints a line per command)
+        self.desk = CommandDesk(self.handle)
+        self.io.serve(submit=self.desk.submit)
+
+    def _open_io(self, robot, session, zenoh, info, config, state_every, foxglove_port) -> None:
         if session is not None:
             from ..io.local import LocalIO
 
@@ -128,39 +204,56 @@ class Daemon:
                 zenoh["listen"] = endpoint(DEFAULT_PORT)
             self.io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh, info=info, verbs=VERBS,
                                     state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice,
-                                    rt_priority=io_priority((config or RuntimeConfig(realtime=True)).rt_priority))
-        self.runtime = Runtime(None, robot, config=config or RuntimeConfig(realtime=True),
-                               on_record=self.io.record, on_event=self.io.event)
-        self.loaded = None  # the skill loaded but maybe not running
-        self.running = False
-        self.log_path: str | None = None
-        self.last_log: dict | None = None
-        self._stop = False
-        self._actions: queue.SimpleQueue = queue.SimpleQueue()
-        self._loop_thread = threading.get_ident()
-        import motorik.primitives  # noqa: F401 - import before serving, not inside the first command
-        import motorik.tasks  # noqa: F401
+                                    rt_priority=io_priority(config.rt_priority))
 
-        self.io.serve(self.handle)
-
-    def _on_notice(self, t: float, kind: str, message: str) -> None:
-        """What the I/O layer reports, at the safe point: a stopped log holds the robot if so configured."""
-        if kind == "log_stopped":
-            self.log_fault = message
-            if self.on_log_fault == "hold" and self.running:
-                self.runtime._enter_fault(f"log stopped: {message}")  # TODO(loop): a public Runtime.hold(reason)
+    @property
+    def running(self) -> bool:
+        """A skill is in the runtime (running, paused or holding)."""
+        return self.state in ACTIVE
 
     # -- commands ------------------------------------------------------------------------
     def handle(self, verb: str, body: dict):
-        """Answer one command (on a Zenoh thread); raises WireError/SkillError for bad input.
+        """Execute one command in the caller's thread and return its result (raises a
+        `MotorikError` for a refused one): `execute`. The desk runs every command through here."""
+        return self.execute(verb, body)
 
-        ``load`` parses and validates here; every change to the runtime runs in the loop's
-        thread between two ticks (``_at_safe_point``)."""
-        if verb == "load":
-            return self._cmd_load(body)
-        return self._at_safe_point(getattr(self, f"_cmd_{verb}"), body)
+    def execute(self, verb: str, body: dict):
+        """Run one command: ``load`` checks and builds here, then every change to the runtime
+        runs in the loop's thread between two ticks (``_at_safe_point``)."""
+        try:
+            if verb == "load":
+                return self._cmd_load(body)
+            if verb == "start":
+                return self._start(body)
+            if verb not in VERBS:
+                raise WireError(f"cmd/{verb}: unknown verb; expected one of {list(VERBS)}", code="unknown_verb")
+            return self._at_safe_point(getattr(self, f"_cmd_{verb}"), body)
+        finally:
+            self._close_retired()  # a log the command took out of use is closed here, off the loop
 
-    def _at_safe_point(self, fn, *args, timeout: float = 5.0):
+    def _start(self, body):
+        """``start``: the run's log file is checked and reserved here, on the command's thread
+        (free space, a unique name, an exclusive create); the safe point only starts it."""
+        _only(body, "start")
+        skill = self.loaded
+        if skill is None:
+            raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
+        log = self._new_log(skill)
+        try:
+            return self._at_safe_point(self._cmd_start, body, log, skill)
+        except BaseException:
+            self._discard(log)
+            raise
+
+    def _on_notice(self, t: float, kind: str, message: str) -> None:
+        """What the I/O layer reports, at the safe point (from ``io.supervise``): a stopped log
+        holds a running skill if the policy says so."""
+        if kind == "log_stopped":
+            self.log_fault = message
+            if self.on_log_fault == "hold" and self.state in ACTIVE:
+                self.hold(f"log stopped: {message}")
+
+    def _at_safe_point(self, fn, *args, timeout: float = SAFE_POINT_SECONDS):
         if threading.get_ident() == self._loop_thread:
             return fn(*args)
         done = threading.Event()
@@ -183,117 +276,276 @@ class Daemon:
 
     def status(self) -> dict:
         rt = self.runtime
-        state = "fault" if rt.fault else ("paused" if rt.paused else ("running" if self.running else "idle"))
         q, _ = rt.sim.state()
-        return {"state": state, "skill": getattr(self.loaded, "name", None), "label": rt.label if self.running else IDLE,
-                "t": rt.sim.t, "fault": rt.fault, "overruns": rt.realtime.overruns, "log": self.log_path,
-                "q": q.tolist(), "parameters": dict(getattr(self.loaded, "parameters", {}) or {})}
+        return {"state": str(self.state), "skill": getattr(self.loaded, "name", None), "label": rt.label,
+                "t": rt.sim.t, "run_ticks": self._run_ticks, "fault": rt.fault, "hold_reason": self.hold_reason,
+                "overruns": rt.realtime.overruns,
+                "log": self.log_path, "log_fault": self.log_fault, "q": q.tolist(), "parameters": dict(getattr(self.loaded, "parameters", {}) or {})}
+
+    def _reply(self, previous: State, did: str) -> dict:
+        return {**self.status(), "previous": str(previous), "did": did}
+
+    def _to(self, state: State) -> State:
+        previous, self.state = self.state, state
+        return previous
 
     def _cmd_status(self, body):
-        return self.status()
+        _only(body, "status")
+        return self._reply(self.state, "nothing (status only)")
 
-    def _resolve_path(self, raw: str) -> str:
-        path = Path(raw)
-        candidates = [path] if path.is_absolute() else [Path.cwd() / path] + [d / path for d in self.skill_dirs]
-        for c in candidates:
-            real = c.resolve()
-            if any(real == d or d in real.parents for d in self.skill_dirs) and real.is_file():
-                return str(real)
-        raise WireError(f"cmd/load: field 'path': {raw!r} is not a skill file inside the allowed skill directories "
-                        f"({', '.join(map(str, self.skill_dirs))})", code="forbidden")
+    # -- load ------------------------------------------------------------------------------
+    def _skill_file(self, raw: str) -> str:
+        """The real path of a skill file named by ``load {"path"}`` (relative to the working
+        directory or to a skill directory; inside the skill directories either way)."""
+        err = None
+        for base in (os.getcwd(), *map(str, self.skill_dirs)):
+            try:
+                return self.paths.resolve(raw, base, what="cmd/load: field 'path': skill file", loc=None)
+            except MotorikError as exc:
+                err = exc
+        raise WireError(str(err), code="forbidden")
 
     def _cmd_load(self, body):
-        from motorik.tasks import load_skill, loads_skill
-
         path = _field(body, "path", str, "load", required=False)
         text = _field(body, "yaml", str, "load", required=False)
         start = _field(body, "start", bool, "load", required=False)
         unknown = set(body) - {"path", "yaml", "start"}
         if unknown:
-            raise WireError(f"cmd/load: unknown field(s) {sorted(unknown)}; expected 'path' or 'yaml', and 'start'")
+            raise WireError(f"cmd/load: unknown field(s) {sorted(map(str, unknown))}; expected 'path' or 'yaml', and 'start'")
         if (path is None) == (text is None):
             raise WireError("cmd/load: give exactly one of the fields 'path' (a skill file) or 'yaml' (skill text)")
-        skill = load_skill(self._resolve_path(path)) if path is not None else loads_skill(text, name="<cmd/load>")
+        if path is not None:
+            real = self._skill_file(path)
+            name, base_dir = real, os.path.dirname(real)
+            text = self._read_skill_file(real)
+        else:
+            real, name, base_dir = None, "<cmd/load>", str(self.skill_dirs[0])
+        check_text(text, name)  # size and surrogates, before the text goes anywhere
+        # the full check runs in the worker process under hard limits ...
+        warnings = self.checker.check(text, name=name, base_dir=base_dir)
+        # ... and only a text it accepted is built here (bounded by the same limits; no re-analysis)
+        skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
+        P.raise_if_errors()
+        skill.warnings = [w for w in warnings if w.severity == "warning"]
         bound = self.runtime.bind(skill)  # validated against the robot here: an error replies, nothing changes
-        return self._at_safe_point(self._install, skill, bound, bool(start))
+        log = self._new_log(skill) if start else None
+        try:
+            result = self._at_safe_point(self._install, skill, bound, bool(start), log)
+        except BaseException:
+            self._discard(log)
+            raise
+        return {**result, "warnings": [str(w) for w in skill.warnings]}
 
-    def _install(self, skill, bound, start: bool) -> dict:
-        reloaded = False
-        if self.running and self.loaded is not None and skill.name == self.loaded.name:
-            self.runtime.swap(skill, bound)  # hot reload at the next tick boundary
-            reloaded = True
-        elif self.running:
-            self._cmd_stop({})
+    @staticmethod
+    def _read_skill_file(real: str) -> str:
+        size = os.stat(real).st_size
+        if size > 4 * skill_limits.SKILL_CHARS:  # UTF-8: at most 4 bytes per character
+            raise SkillError(f"skill file of {size} bytes is too long ({skill_limits.named('SKILL_CHARS')})",
+                             Loc(real, 1, 1))
+        try:
+            with open(real, encoding="utf-8") as fh:
+                return fh.read()
+        except UnicodeDecodeError as exc:
+            raise SkillError(f"skill file is not UTF-8 text (byte {exc.start})", Loc(real, 1, 1)) from None
+        except OSError as exc:
+            raise WireError(f"cmd/load: cannot read the skill file: {exc.strerror}", code="forbidden") from None
+
+    def _install(self, skill, bound, start: bool, log=None) -> dict:
+        previous = self.state
+        rt = self.runtime
+        if self.state in ACTIVE and self.loaded is not None and skill.name == self.loaded.name:
+            # hot reload at the next tick: the new primitives start from the robot's current state
+            # and the command blends over config.blend_time (Runtime.swap, which emits "reload");
+            # a stop, start or load before that tick drops the swap (Runtime.load)
+            self._discard(log)
+            rt.swap(skill, bound)
+            self.loaded = skill
+            self._run_ticks = 0
+            return {"skill": skill.name, "robot": skill.robot, "reloaded": True, "state": str(self.state),
+                    "previous": str(previous),
+                    "did": f"hot reload: skill {skill.name!r} swapped in at the next tick, from the robot's current state"}
+        stopped = self._halt() if self.state in (*ACTIVE, State.FAULT) else None
         self.loaded = skill
-        if start and not reloaded:
-            self._cmd_start({})
-        return {"skill": skill.name, "robot": skill.robot, "reloaded": reloaded}
+        self._to(next_state(previous, "load"))
+        did = f"loaded skill {skill.name!r}" + (f" (stopped {stopped!r})" if stopped else "")
+        if start:
+            try:
+                self._cmd_start({}, log, skill)
+            except MotorikError as exc:
+                raise WireError(f"cmd/load: {did}, but it did not start (state {self.state}): {exc}",
+                                code=getattr(exc, "code", "bad_request")) from None
+            did += " and started it"
+        return {"skill": skill.name, "robot": skill.robot, "reloaded": False, "state": str(self.state),
+                "previous": str(previous), "did": did}
 
-    def _open_log(self):
+    # -- runs ------------------------------------------------------------------------------
+    def _new_log(self, skill) -> Path | None:
+        """Reserve the log file of a run of `skill` (free space checked, a unique name created
+        empty and exclusively); None when logging is off. Not yet in use: `_use_log` starts it.
+
+        Raises WireError (code ``storage``) when it cannot be created."""
         if not self.log_enabled:
+            return None
+        try:
+            check_free_space(self.log_dir, self.log_min_free, field="log-dir")
+            return unique_log_path(self.log_dir, self.robot.name)
+        except WireError as exc:
+            raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
+                            code=exc.code or "storage") from None
+
+    def _use_log(self, path: Path | None) -> None:
+        """Start logging to the reserved `path` (at the safe point, before the run's first tick):
+        log time = the wall clock of this start + (t - t_start), so the daemon's uptime never
+        shifts a log into the future. Raises WireError (free space gone meanwhile): nothing changed."""
+        self._close_log()
+        if path is None:
             return
         rt = self.runtime
-        check_free_space(self.log_dir, self.log_min_free, field="log-dir")
-        path = unique_log_path(self.log_dir, self.robot.name)
         t_start = rt.sim.t
         meta = run_metadata(self.loaded, rt.config, rt.sim.state()[0])
         meta["t_start"] = t_start  # the daemon's simulated time at this start [s]
-        # log time = wall clock of this start + (t - t_start): the daemon's uptime never shifts a log into the future
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
-        self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True)
+        try:
+            self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True)
+        except WireError as exc:
+            raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
+                            code=exc.code or "storage") from None
+        self._log_open = True
         self.log_fault = ""
 
-    def _close_log(self):
-        result = self.io.close_log()
-        if result is not None:
-            self.last_log = result
+    def _close_log(self) -> None:
+        """Take the run's log out of use (at the safe point: the following records go to no
+        log); it is finished off the loop's thread (`_close_retired`: by the command that ended
+        the run, or a helper thread after done)."""
+        if self._log_open:
+            self._log_open = False
+            self._retired.put(self.io.end_log())
 
-    def _cmd_start(self, body):
+    def _close_retired(self) -> None:
+        while True:
+            try:
+                handle = self._retired.get_nowait()
+            except queue.Empty:
+                return
+            result = self.io.finish_log(handle)
+            if result is not None:
+                self.last_log = result
+
+    @staticmethod
+    def _discard(path: Path | None) -> None:
+        """A log reserved for a run that did not start: removed (it is empty)."""
+        if path is not None:
+            Path(path).unlink(missing_ok=True)
+
+    def _halt(self) -> str | None:
+        """Take the skill out of the runtime (the robot idles), close the log; its name."""
+        rt = self.runtime
+        name = getattr(self.loaded, "name", None)
+        if self.state in (*ACTIVE, State.FAULT):
+            rt.emit("stop", f"skill {name!r} stopped")
+        rt.load(None)
+        rt.restart()  # clears a fault or a hold
+        rt.paused = False
+        self.hold_reason = ""
+        self._close_log()
+        return name
+
+    def _cmd_start(self, body, log=None, skill=None):
+        """At the safe point; the `log` file was reserved for `skill` beforehand (`_start`), else here."""
+        _only(body, "start")
         if self.loaded is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
-        self._close_log()
+        previous = self.state
+        nxt = next_state(previous, "start")
         rt = self.runtime
-        rt.load(self.loaded)
-        rt.restart()
-        rt.paused = False
-        self._open_log()
-        self.running = True
+        # everything that can fail comes first: the robot stays as it was if any of it does
+        rt.bind(self.loaded)
+        if skill is not self.loaded:  # none prepared, or another load came in between
+            self._discard(log)
+            log = self._new_log(self.loaded)
+        try:
+            self._use_log(log)
+        except BaseException:
+            self._discard(log)
+            raise
+        try:
+            rt.load(self.loaded)
+            rt.restart()
+            rt.paused = False
+        except BaseException:
+            self._close_log()
+            raise
+        self.hold_reason = ""
+        self._run_ticks = 0
+        self._to(nxt)
         rt.emit("start", f"skill {self.loaded.name!r} started")
-        return self.status()
+        again = {State.DONE: " again", State.RUNNING: " again from the robot's current state",
+                 State.PAUSED: " again from the robot's current state", State.HOLDING: " again from the robot's current state",
+                 State.FAULT: " again (fault cleared)"}.get(previous, "")
+        return self._reply(previous, f"started skill {self.loaded.name!r}{again}")
 
     def _cmd_stop(self, body):
-        rt = self.runtime
-        if self.running:
-            rt.emit("stop", f"skill {getattr(self.loaded, 'name', None)!r} stopped")
-        rt.load(None)
-        rt.fault = ""
-        rt.paused = False
-        self.running = False
-        self._close_log()
-        return self.status()
+        _only(body, "stop")
+        previous = self.state
+        nxt = next_state(previous, "stop")
+        if previous in (*ACTIVE, State.FAULT):
+            name = self._halt()
+            did = f"stopped skill {name!r}" + (" (fault cleared)" if previous is State.FAULT else "")
+        else:
+            did = "nothing: no skill was running"
+        self._to(nxt)
+        return self._reply(previous, did)
 
     def _cmd_pause(self, body):
-        if not self.running:
-            raise WireError("cmd/pause: no skill is running", code="conflict")
+        _only(body, "pause")
+        previous = self.state
+        nxt = next_state(previous, "pause")
         self.runtime.paused = True
-        return self.status()
+        self._to(nxt)
+        return self._reply(previous, "nothing: already paused" if previous is State.PAUSED else
+                           f"paused skill {self.loaded.name!r}: the robot holds where it is")
 
     def _cmd_resume(self, body):
-        if not self.running:
-            raise WireError("cmd/resume: no skill is running", code="conflict")
+        _only(body, "resume")
+        previous = self.state
+        nxt = next_state(previous, "resume")
+        self.runtime.release()  # ends a hold
         self.runtime.paused = False
-        return self.status()
+        self.hold_reason = ""
+        self._to(nxt)
+        return self._reply(previous, "nothing: already running" if previous is State.RUNNING else
+                           f"resumed skill {self.loaded.name!r}")
+
+    def hold(self, reason: str) -> None:
+        """Hold the robot where it is (`Runtime.hold`: the safe hold, a ``fault`` event with
+        `reason`, label ``holding``; state ``holding``) for `reason`, e.g. the log stopped and
+        the policy says hold. ``resume`` goes on, ``start`` restarts, ``stop`` stops.
+        Thread-safe (runs at the safe point); a no-op unless a skill is running, paused or
+        holding."""
+        def act():
+            if self.state in ACTIVE:
+                self.runtime.hold(str(reason))
+                if not self.hold_reason:
+                    self.hold_reason = str(reason)
+                self._to(next_state(self.state, "hold"))
+        self._at_safe_point(act)
 
     def _cmd_event(self, body):
+        _only(body, "event", "name")
         name = _field(body, "name", str, "event")
+        if self.state not in ACTIVE:
+            raise WireError(f"cmd/event: no skill is running (state {self.state}): nothing would see event {name!r}",
+                            code="conflict")
         self.runtime.post_event(name)
-        return self.status()
+        when = "at the next tick" if self.state is State.RUNNING else "when the skill resumes"
+        return self._reply(self.state, f"event {name!r} goes to skill {self.loaded.name!r} {when}")
 
     def _cmd_set(self, body):
         if self.loaded is None:
             raise WireError("cmd/set: no skill loaded", code="conflict")
         value = body.get("value")
         if "name" in body:
+            _only(body, "set", "name", "value")
             name = _field(body, "name", str, "set")
             params = getattr(self.loaded, "parameters", {}) or {}
             if name not in params:
@@ -301,7 +553,8 @@ class Daemon:
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                 raise WireError("cmd/set: field 'value' must be a finite number")
             self.loaded.set_parameter(name, float(value))
-            return self.status()
+            return self._reply(self.state, f"parameter {name!r} = {float(value)!r}")
+        _only(body, "set", "primitive", "param", "value")
         prim = _field(body, "primitive", str, "set")
         param = _field(body, "param", str, "set")
         specs = self.loaded.primitives
@@ -320,7 +573,7 @@ class Daemon:
             if arr is None or arr.shape != (dmp.n_dims,) or not np.isfinite(arr).all():
                 raise WireError(f"cmd/set: field 'value': goal of {prim!r} must be a list of {dmp.n_dims} finite numbers")
             dmp.g = arr
-        return self.status()
+        return self._reply(self.state, f"{param} of primitive {prim!r} = {np.asarray(value, dtype=float).tolist()!r}")
 
     # -- the loop ------------------------------------------------------------------------
     def request_stop(self, *_):
@@ -342,15 +595,41 @@ class Daemon:
             self.close()
 
     def _between(self):
-        self.io.supervise()
+        """The safe point after each tick: the I/O layer's notices, what the tick did to the
+        state, then the commands."""
+        self.io.supervise()  # may hold the robot (a stopped log, on_log_fault='hold')
+        rt = self.runtime
+        if self.state in ACTIVE:
+            self._run_ticks += 1
+            if rt.fault and not rt.held:
+                self._to(next_state(self.state, "fault"))
+            elif self.state is State.RUNNING and rt.skill_done:
+                # before the commands: a start below leaves the runtime's done flag of the last
+                # run set until the next tick begins the skill again, so it is read only here
+                name = rt.skill.name
+                rt.emit("done", f"skill {name!r} reached its final state")
+                self._halt_quietly()
+                self._to(next_state(self.state, "done"))
+                closer = threading.Thread(target=self._close_retired, name="log-close", daemon=True)
+                closer.start()
+                self._closers = [c for c in self._closers if c.is_alive()] + [closer]
         actions = self._actions
         while not actions.empty():
             actions.get_nowait()()
+
+    def _halt_quietly(self) -> None:
         rt = self.runtime
-        if self.running and rt.skill_done and not rt.fault:
-            rt.emit("done", f"skill {rt.skill.name!r} reached its final state")
-            self._cmd_stop({})
+        rt.load(None)
+        rt.paused = False
+        self._close_log()
 
     def close(self) -> None:
+        """Answer what still waits, stop the checker, finish the log, stop the I/O (in the
+        loop's thread: ``serve_forever`` calls it last)."""
+        self.desk.close()
+        self.checker.close()
         self._close_log()
+        for closer in self._closers:
+            closer.join()
+        self._close_retired()
         self.io.close()
