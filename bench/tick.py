@@ -94,6 +94,28 @@ def production_round(robot, skill_path, seconds, endpoint_str, log_path):
     return compute, stats, path, log, io_stats
 
 
+def fast_round(robot, skill_path, n):
+    """Fast mode as learning runs it (no I/O, no pacing): ``n`` ticks; returns (wall [s] per
+    tick for each block of 500 ticks, real-time factor of the whole)."""
+    from motorik.runtime.loop.config import RuntimeConfig
+    from motorik.runtime.loop.tick import Runtime
+    from motorik.tasks import load_skill
+
+    rt = Runtime(load_skill(skill_path), robot, config=RuntimeConfig(realtime=False))
+    blocks, done = [], 0
+    t_all = time.perf_counter()
+    while done < n:
+        t0 = time.perf_counter()
+        k = rt.run(500 * rt.config.dt, until_done=True)
+        if k == 0 or k < 500:
+            rt.restart()
+        if k:
+            blocks.append((time.perf_counter() - t0) / k)
+        done += max(k, 1)
+    wall = time.perf_counter() - t_all
+    return np.asarray(blocks), done * rt.config.dt / wall
+
+
 def stage_round(robot, skill_path, n):
     """``n`` instrumented fast-mode ticks; returns {stage: per-tick [us]}."""
     from motorik.runtime.io.writer import WriterProcess
@@ -189,6 +211,7 @@ def main(argv=None) -> int:
             tick = np.concatenate(ticks)
             f50 = _q(floor, 50)
             stage, stage_path = stage_round(robot, path, args.stage_ticks)
+            fast_blocks, rt_factor = fast_round(robot, path, args.stage_ticks)
             print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
                   f"(stage pass: {stage_path!r})")
             print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
@@ -197,6 +220,9 @@ def main(argv=None) -> int:
                   + ("met" if _q(tick, 50) <= 6 * f50 else "NOT met"))
             print(f"  overruns {overruns} of {n_ticks} ticks ({100 * overruns / max(n_ticks, 1):.2f} %); "
                   f"records logged {logged} of {n_ticks}")
+            print(f"fast mode (no I/O, no pacing, as learning runs): {_q(fast_blocks, 50) * 1e6:.1f} us per tick "
+                  f"[p10 {_q(fast_blocks, 10) * 1e6:.1f}, p90 {_q(fast_blocks, 90) * 1e6:.1f}] over blocks of 500, "
+                  f"{rt_factor:.1f}x real time (target >= 30x: {'met' if rt_factor >= 30 else 'NOT met'})")
             print("stage pass (instrumented; rows add up to its tick):")
             for key in ("graph", "model", "core", "sim", "push", "other", "tick"):
                 print("  " + _row(key, stage[key], f50, width=20))

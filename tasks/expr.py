@@ -138,6 +138,7 @@ class Env:
     forces_used: dict[str, Loc] = field(default_factory=dict)
     contacts_used: dict[str, Loc] = field(default_factory=dict)
     expr_work: int = 0  # syntax-tree nodes visited so far, inlining included (limits.SKILL_EXPR_NODES)
+    oversize: set = field(default_factory=set)  # primitives whose inlined criterion alone is over limits.EXPR_NODES
 
     def __post_init__(self) -> None:
         self._globals: dict[str, Any] = {"__builtins__": {}, **_HELPERS,
@@ -243,8 +244,13 @@ class _Compiler:
     def grow(self, node: ast.AST, n: int) -> None:
         self.size += n
         if self.size > limits.EXPR_NODES:
-            raise self.fail(node, f"expression too large after inlining the done() criteria it names: more than "
-                                  f"{limits.EXPR_NODES} nodes ({limits.named('EXPR_NODES')})")
+            raise self._too_large(node)
+
+    def _too_large(self, node: ast.AST) -> SkillError:
+        exc = self.fail(node, f"expression too large after inlining the done() criteria it names: more than "
+                              f"{limits.EXPR_NODES} nodes ({limits.named('EXPR_NODES')})")
+        exc.too_large = True
+        return exc
 
     # -- helpers -------------------------------------------------------------------
     def where(self, node: ast.AST) -> Loc:
@@ -489,7 +495,14 @@ class _Compiler:
         if src is None:  # no criterion declared: the primitive's own flag (phase >= 1)
             return _get(_S, "done", p, ast.Constant(False)), BOOL
         text, loc = src
-        sub = compile_ast(text, loc, self.env, "done_when", (*self.stack, p))
+        if p in self.env.oversize:  # its criterion alone is over the limit: do not inline it again
+            raise self._too_large(node)
+        try:
+            sub = compile_ast(text, loc, self.env, "done_when", (*self.stack, p))
+        except SkillError as exc:
+            if getattr(exc, "too_large", False):  # raised while building p's own tree: p alone is too large
+                self.env.oversize.add(p)
+            raise
         self.grow(node, sub.size)
         self.params |= sub.params
         return sub.tree, BOOL

@@ -77,7 +77,7 @@ def test_a_scene_file_is_read_relative_to_the_skill_and_its_errors_point_into_it
     exc, _ = error_at(skill_text(scene="scene: scenes/bad.yaml\n"), tmp_path)
     assert str(exc).startswith(f"{tmp_path / 'scenes' / 'bad.yaml'}:2:44: ") and "mass must be a number >= 0" in str(exc)
     exc, path = error_at(skill_text(scene="scene: scenes/none.yaml\n"), tmp_path)
-    assert str(exc).startswith(f"{path}:3:8: scene file 'scenes/none.yaml' cannot be read")
+    assert str(exc).startswith(f"{path}:3:8: scene file 'scenes/none.yaml' not found (looked in {tmp_path})")
 
 
 def where(text, marker):
@@ -100,7 +100,7 @@ BROKEN = [
     (OBJ + "{shape: sphere, radius: 0.1, mass: 1, restitution: 1.5}\n", "1.5", "restitution must be a number in [0, 1]"),
     (OBJ + "{shape: sphere, radius: 0.1, mass: 1, friction: -1}\n", "-1}", "friction must be a number >= 0"),
     (OBJ + "{shape: sphere, radius: 0.1, masss: 1}\n", "masss", "unknown key 'masss' (did you mean 'mass'?)"),
-    (OBJ + "{file: table.urdf, fixed: true}\n", "table.urdf", "file 'table.urdf' does not exist"),
+    (OBJ + "{file: table.urdf, fixed: true}\n", "table.urdf", "file 'table.urdf' not found"),
     (OBJ + "{file: table.xyz, fixed: true}\n", "table.xyz", "cannot tell the kind of file 'table.xyz'"),
     (OBJ + "{shape: plane, fixed: false}\n", "false", "a plane cannot move"),
     (OBJ + "{shape: sphere, radius: 1, attach: panda_hand, fixed: true}\n", "panda_hand", "cannot also be fixed"),

@@ -326,6 +326,11 @@ class Daemon:
         # ... and only a text it accepted is built here (bounded by the same limits; no re-analysis)
         skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
         P.raise_if_errors()
+        if getattr(skill, "scene", None) is not None:
+            # the daemon's runtime simulates the robot alone; a skill that needs its world would
+            # read objects and forces that are not there (and fault at its first guard)
+            raise SkillError("the skill declares a 'scene:'; the daemon runs skills without a world: "
+                             "run it with `motorik run`", skill.scene.loc if getattr(skill.scene, "loc", None) else None)
         skill.warnings = [w for w in warnings if w.severity == "warning"]
         bound = self.runtime.bind(skill)  # validated against the robot here: an error replies, nothing changes
         log = self._new_log(skill) if start else None
