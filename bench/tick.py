@@ -66,8 +66,11 @@ def floor_round(robot, n):
     return out
 
 
-def production_round(robot, skill_path, seconds, endpoint_str, log_path):
-    """One real-time run with the production I/O; returns (compute [us], stats dict, path taken)."""
+def production_round(robot, skill_path, seconds, log_path):
+    """One real-time run with the production I/O (the I/O process listens on a loopback port, a
+    viewer in a third process subscribes to the state); returns (compute [us], stats dict, path
+    taken, log result, states the viewer received)."""
+    from motorik.runtime.io import endpoint, free_port
     from motorik.runtime.io.metadata import run_metadata
     from motorik.runtime.io.writer import WriterProcess
     from motorik.runtime.loop.config import RuntimeConfig
@@ -75,7 +78,9 @@ def production_round(robot, skill_path, seconds, endpoint_str, log_path):
     from motorik.tasks import load_skill
 
     skill = load_skill(skill_path)
-    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"connect": endpoint_str}, state_every=1)
+    port = free_port()
+    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"listen": endpoint(port)}, state_every=1)
+    viewer = CountingSubscriber(endpoint(port))
     try:
         rt = Runtime(skill, robot, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
         io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
@@ -90,8 +95,9 @@ def production_round(robot, skill_path, seconds, endpoint_str, log_path):
         stats = rt.realtime.as_dict()
         log = io.close_log()
     finally:
-        io_stats = io.close()
-    return compute, stats, path, log, io_stats
+        io.close()
+        received = viewer.stop()
+    return compute, stats, path, log, received
 
 
 def fast_round(robot, skill_path, n):
@@ -183,56 +189,47 @@ def main(argv=None) -> int:
     import zenoh
 
     from motorik.robots import load_robot
-    from motorik.runtime.io import endpoint, free_port, open_session
 
     robot = load_robot("panda")
-    port = free_port()
-    peer = open_session(listen=endpoint(port))  # the loopback router the I/O process and the viewer meet at
-    counter = CountingSubscriber(endpoint(port))
-    time.sleep(0.3)
     tmp = tempfile.mkdtemp(prefix="motorik-bench-")
     print(f"motorik tick on panda; pin {pin.__version__}, dartpy {getattr(dartpy, '__version__', '?')}, "
           f"zenoh {getattr(zenoh, '__version__', '?')}, numpy {np.__version__}; load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
-    try:
-        for name in args.skills:
-            path = os.path.join(SKILLS, f"{name}.yaml")
-            floors, ticks, overruns, n_ticks, taken, logged = [], [], 0, 0, "", 0
-            for r in range(args.rounds):
-                floors.append(floor_round(robot, 2000))
-                compute, stats, taken, log, _ = production_round(robot, path, args.seconds, endpoint(port),
-                                                                 os.path.join(tmp, f"{name}-{r}.mcap"))
-                ticks.append(compute)
-                overruns += stats["overruns"]
-                n_ticks += stats["ticks"]
-                logged += int((log or {}).get("records", 0))
+    for name in args.skills:
+        path = os.path.join(SKILLS, f"{name}.yaml")
+        floors, ticks, overruns, n_ticks, taken, logged, received = [], [], 0, 0, "", 0, 0
+        for r in range(args.rounds):
             floors.append(floor_round(robot, 2000))
-            floor = np.concatenate(floors)
-            tick = np.concatenate(ticks)
-            f50 = _q(floor, 50)
-            stage, stage_path = stage_round(robot, path, args.stage_ticks)
-            fast_blocks, rt_factor = fast_round(robot, path, args.stage_ticks)
-            print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
-                  f"(stage pass: {stage_path!r})")
-            print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
-            print(_row("floor (cAT + DART)", floor, f50))
-            print(_row("production tick", tick, f50) + f"   p99 {_q(tick, 99):.1f} us; target <= 6x: "
-                  + ("met" if _q(tick, 50) <= 6 * f50 else "NOT met"))
-            print(f"  overruns {overruns} of {n_ticks} ticks ({100 * overruns / max(n_ticks, 1):.2f} %); "
-                  f"records logged {logged} of {n_ticks}")
-            print(f"fast mode (no I/O, no pacing, as learning runs): {_q(fast_blocks, 50) * 1e6:.1f} us per tick "
-                  f"[p10 {_q(fast_blocks, 10) * 1e6:.1f}, p90 {_q(fast_blocks, 90) * 1e6:.1f}] over blocks of 500, "
-                  f"{rt_factor:.1f}x real time (target >= 30x: {'met' if rt_factor >= 30 else 'NOT met'})")
-            print("stage pass (instrumented; rows add up to its tick):")
-            for key in ("graph", "model", "core", "sim", "push", "other", "tick"):
-                print("  " + _row(key, stage[key], f50, width=20))
-            total = sum(_q(stage[k], 50) for k in ("graph", "model", "core", "sim", "push", "other"))
-            print(f"  sum of stage medians {total:.1f} us vs instrumented tick median {_q(stage['tick'], 50):.1f} us "
-                  f"(medians of a sum and a sum of medians differ by the spread only)")
-    finally:
-        received = counter.stop()
-        peer.close()
-    print(f"\nsubscriber (another process) received {received} states in all")
+            compute, stats, taken, log, got = production_round(robot, path, args.seconds,
+                                                               os.path.join(tmp, f"{name}-{r}.mcap"))
+            received += max(got, 0)
+            ticks.append(compute)
+            overruns += stats["overruns"]
+            n_ticks += stats["ticks"]
+            logged += int((log or {}).get("records", 0))
+        floors.append(floor_round(robot, 2000))
+        floor = np.concatenate(floors)
+        tick = np.concatenate(ticks)
+        f50 = _q(floor, 50)
+        stage, stage_path = stage_round(robot, path, args.stage_ticks)
+        fast_blocks, rt_factor = fast_round(robot, path, args.stage_ticks)
+        print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
+              f"(stage pass: {stage_path!r})")
+        print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
+        print(_row("floor (cAT + DART)", floor, f50))
+        print(_row("production tick", tick, f50) + f"   p99 {_q(tick, 99):.1f} us; target <= 6x: "
+              + ("met" if _q(tick, 50) <= 6 * f50 else "NOT met"))
+        print(f"  overruns {overruns} of {n_ticks} ticks ({100 * overruns / max(n_ticks, 1):.2f} %); "
+              f"records logged {logged} of {n_ticks}; states received by the viewer (another process) {received}")
+        print(f"fast mode (no I/O, no pacing, as learning runs): {_q(fast_blocks, 50) * 1e6:.1f} us per tick "
+              f"[p10 {_q(fast_blocks, 10) * 1e6:.1f}, p90 {_q(fast_blocks, 90) * 1e6:.1f}] over blocks of 500, "
+              f"{rt_factor:.1f}x real time (target >= 30x: {'met' if rt_factor >= 30 else 'NOT met'})")
+        print("stage pass (instrumented; rows add up to its tick):")
+        for key in ("graph", "model", "core", "sim", "push", "other", "tick"):
+            print("  " + _row(key, stage[key], f50, width=20))
+        total = sum(_q(stage[k], 50) for k in ("graph", "model", "core", "sim", "push", "other"))
+        print(f"  sum of stage medians {total:.1f} us vs instrumented tick median {_q(stage['tick'], 50):.1f} us "
+              f"(medians of a sum and a sum of medians differ by the spread only)")
     return 0
 
 
