@@ -59,15 +59,12 @@ Commands are queued per client and lane (`command_desk`): a load never delays a
 """
 from __future__ import annotations
 
-import math
 import os
 import queue
 import signal
 import threading
 import time
 from pathlib import Path
-
-import numpy as np
 
 from motorik.errors import MotorikError
 
@@ -83,30 +80,13 @@ from ..io.storage import MIN_FREE, check_free_space, unique_log_path
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
 from .command_desk import CommandDesk
+from .command_body import field as _field, only as _only
+from .skill_set import apply_set
 from .daemon_states import ACTIVE, State, next_state
 from .skill_check import SkillChecker
 
 VERBS = ("load", "start", "stop", "pause", "resume", "status", "set", "event")
 SAFE_POINT_SECONDS = 5.0  # a command waits this long for the loop's next safe point
-
-
-def _field(body: dict, name: str, kind, verb: str, *, required=True):
-    if name not in body:
-        if required:
-            raise WireError(f"cmd/{verb}: field '{name}' is required")
-        return None
-    value = body[name]
-    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
-        names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
-        raise WireError(f"cmd/{verb}: field '{name}' must be {names}, got {type(value).__name__}")
-    return value
-
-
-def _only(body: dict, verb: str, *allowed: str) -> None:
-    unknown = set(body) - set(allowed)
-    if unknown:
-        want = ", ".join(repr(a) for a in allowed) if allowed else "no fields"
-        raise WireError(f"cmd/{verb}: unknown field(s) {sorted(map(str, unknown))}; expected {want}")
 
 
 class Daemon:
@@ -543,37 +523,8 @@ class Daemon:
     def _cmd_set(self, body):
         if self.loaded is None:
             raise WireError("cmd/set: no skill loaded", code="conflict")
-        value = body.get("value")
-        if "name" in body:
-            _only(body, "set", "name", "value")
-            name = _field(body, "name", str, "set")
-            params = getattr(self.loaded, "parameters", {}) or {}
-            if name not in params:
-                raise WireError(f"cmd/set: field 'name': unknown parameter {name!r}; parameters: {sorted(params)}")
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-                raise WireError("cmd/set: field 'value' must be a finite number")
-            self.loaded.set_parameter(name, float(value))
-            return self._reply(self.state, f"parameter {name!r} = {float(value)!r}")
-        _only(body, "set", "primitive", "param", "value")
-        prim = _field(body, "primitive", str, "set")
-        param = _field(body, "param", str, "set")
-        specs = self.loaded.primitives
-        if prim not in specs:
-            raise WireError(f"cmd/set: field 'primitive': unknown primitive {prim!r}; primitives: {sorted(specs)}")
-        if param not in ("g", "tau"):
-            raise WireError(f"cmd/set: field 'param': {param!r}; settable: 'g' (goal), 'tau' (duration)")
-        dmp = specs[prim].dmp
-        if param == "tau":
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not (math.isfinite(value) and value > 0):
-                raise WireError("cmd/set: field 'value': tau must be a positive number of seconds")
-            dmp.tau = float(value)
-        else:
-            ok = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-            arr = np.asarray(value, dtype=float) if ok else None
-            if arr is None or arr.shape != (dmp.n_dims,) or not np.isfinite(arr).all():
-                raise WireError(f"cmd/set: field 'value': goal of {prim!r} must be a list of {dmp.n_dims} finite numbers")
-            dmp.g = arr
-        return self._reply(self.state, f"{param} of primitive {prim!r} = {np.asarray(value, dtype=float).tolist()!r}")
+        _, did = apply_set(self.loaded, body)
+        return self._reply(self.state, did)
 
     # -- the loop ------------------------------------------------------------------------
     def request_stop(self, *_):
