@@ -305,6 +305,14 @@ class Simulation:
         """Simulated time [s]."""
         return self.world.getTime()
 
+    def set_time(self, t: float) -> None:
+        """Set the simulated time [s] (a re-simulation starting where a logged run started:
+        each step adds dt to it, so the same start gives the same times, bit for bit)."""
+        t = float(t)
+        if not np.isfinite(t):
+            raise RobotError(f"set_time: t must be finite, got {t}")
+        self.world.setTime(t)
+
     def _to_dart(self, x: np.ndarray) -> np.ndarray:
         if self._identity:
             return x

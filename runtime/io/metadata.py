@@ -1,7 +1,8 @@
 """What a run log records about itself (the ``motorik`` metadata record), written and read in one place.
 
 `run_metadata` is what `motorik run` and the daemon write: the skill's source and path, the
-runtime config and the initial joint positions, so that ``replay --resim`` can re-run it.
+runtime config and the initial joint positions and velocities, so that ``replay --resim`` can
+re-run it (the daemon adds where its run began: ``t_start``, ``t0``, the skill's state).
 `read_metadata` reads one metadata record back from a complete or a killed log (the
 record is written first, so a killed log has it unless it died in the first chunk);
 structured values are stored as JSON text and decoded.
@@ -31,14 +32,18 @@ def _plain(value):
     return value
 
 
-def run_metadata(skill, config, q0) -> dict:
+def run_metadata(skill, config, q0, qd0=None, **extra) -> dict:
     """The metadata a run log needs so that a re-simulation reproduces it.
 
     ``skill`` has ``source`` and ``path``; ``config`` is a dataclass (every field is stored,
-    arrays as lists, so a non-default metric or gain comes back as it was); ``q0`` (nv,)."""
+    arrays as lists, so a non-default metric or gain comes back as it was); ``q0`` [rad] and
+    ``qd0`` [rad/s] (nv,) the state at the first tick (``qd0`` default zero); ``extra`` more
+    JSON-able keys (the daemon's ``t_start``, ``t0``, ``skill_state``, ``pending_events``)."""
     cfg = {f.name: _plain(getattr(config, f.name)) for f in dataclasses.fields(config)}
+    q0 = np.asarray(q0, dtype=float)
+    qd0 = np.zeros_like(q0) if qd0 is None else np.asarray(qd0, dtype=float)
     return {"skill_source": skill.source, "skill_path": str(skill.path or ""), "config": cfg,
-            "q0": np.asarray(q0, dtype=float).tolist()}
+            "q0": q0.tolist(), "qd0": qd0.tolist(), **{k: _plain(v) for k, v in extra.items()}}
 
 
 def read_all_metadata(path) -> dict[str, dict[str, str]]:

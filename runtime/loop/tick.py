@@ -260,6 +260,11 @@ class Runtime:
         """Queue an external event for the next tick's snapshot (thread-safe enough: a set add)."""
         self._external.add(str(name))
 
+    @property
+    def pending_events(self) -> tuple[str, ...]:
+        """External events posted but not yet seen by a tick (sorted): a run's log records them."""
+        return tuple(sorted(self._external))
+
     def emit(self, kind: str, message: str) -> None:
         if self.on_event is not None:
             self.on_event(self.sim.t, kind, message)

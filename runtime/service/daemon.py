@@ -40,7 +40,13 @@ when either fails the reply is an error and the robot stays as it was. ``start``
 
 Each ``start`` opens a new MCAP log under ``log_dir`` (a unique name, reserved before the
 start; log times are the wall clock of that start); ``stop`` (and SIGINT/SIGTERM) closes it
-complete, off the loop's thread.
+complete, off the loop's thread. Its metadata has what a re-simulation needs to start the
+run where it started (q0 and q̇0, the simulated time t_start, the graph's time origin t0, the
+skill's values changed since its load, pending events), and every change a command applies
+to the running skill (set, pause, resume, event, a hot-swap load with the skill's source,
+a hold) is written to it at the safe point where it takes effect, as a ``command`` event
+with the tick it acts on (`command_record`): ``replay --resim`` applies them again at the
+same ticks and reproduces the run exactly.
 
 I/O: in real time the daemon's only Zenoh session lives in its I/O process
 (``io.writer.WriterProcess``): the loop pushes records and events into a ring; queries
@@ -81,7 +87,9 @@ from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
 from .command_desk import CommandDesk
 from .command_body import field as _field, only as _only
+from .command_record import COMMAND_KIND, command_messages
 from .skill_set import apply_set
+from .skill_state import skill_state
 from .daemon_states import ACTIVE, State, next_state
 from .skill_check import SkillChecker
 
@@ -149,6 +157,7 @@ class Daemon:
         self.last_log: dict | None = None  # what closing the last log reported: {path, messages, complete, stopped}
         self._log_open = False
         self._run_ticks = 0  # ticks of the current run (status: run_ticks)
+        self._log_ticks = 0  # ticks written to the current log: the tick index of a command record
         self._stop = False
         self._actions: queue.SimpleQueue = queue.SimpleQueue()
         self._retired: queue.SimpleQueue = queue.SimpleQueue()  # logs out of use, to finish off the loop
@@ -341,6 +350,7 @@ class Daemon:
             rt.swap(skill, bound)
             self.loaded = skill
             self._run_ticks = 0
+            self._record("load", {"skill_source": skill.source, "skill_path": str(skill.path or "")})
             return {"skill": skill.name, "robot": skill.robot, "reloaded": True, "state": str(self.state),
                     "previous": str(previous),
                     "did": f"hot reload: skill {skill.name!r} swapped in at the next tick, from the robot's current state"}
@@ -382,8 +392,12 @@ class Daemon:
             return
         rt = self.runtime
         t_start = rt.sim.t
-        meta = run_metadata(self.loaded, rt.config, rt.sim.state()[0])
-        meta["t_start"] = t_start  # the daemon's simulated time at this start [s]
+        q0, qd0 = rt.sim.state()  # the robot may be moving (a start from a running skill)
+        # what a re-simulation needs besides the source: where in simulated time the run begins
+        # (t_start) and its graph's time origin (t0), the skill's values changed since its load
+        # (set, the last run's resets) and events posted but not yet seen
+        meta = run_metadata(self.loaded, rt.config, q0, qd0, t_start=t_start, t0=rt.t0,
+                            skill_state=skill_state(self.loaded), pending_events=list(rt.pending_events))
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
         try:
             self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True)
@@ -391,7 +405,16 @@ class Daemon:
             raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
                             code=exc.code or "storage") from None
         self._log_open = True
+        self._log_ticks = 0
         self.log_fault = ""
+
+    def _record(self, verb: str, body: dict) -> None:
+        """Write what a command just applied to the running log's runtime as a ``command``
+        event (`command_record`) at this safe point: it acts on the log's next tick."""
+        if self._log_open:
+            rt = self.runtime
+            for message in command_messages(self._log_ticks, rt.sim.t, verb, body):
+                rt.emit(COMMAND_KIND, message)
 
     def _close_log(self) -> None:
         """Take the run's log out of use (at the safe point: the following records go to no
@@ -482,6 +505,7 @@ class Daemon:
         nxt = next_state(previous, "pause")
         self.runtime.paused = True
         self._to(nxt)
+        self._record("pause", {})
         return self._reply(previous, "nothing: already paused" if previous is State.PAUSED else
                            f"paused skill {self.loaded.name!r}: the robot holds where it is")
 
@@ -493,6 +517,7 @@ class Daemon:
         self.runtime.paused = False
         self.hold_reason = ""
         self._to(nxt)
+        self._record("resume", {})
         return self._reply(previous, "nothing: already running" if previous is State.RUNNING else
                            f"resumed skill {self.loaded.name!r}")
 
@@ -508,6 +533,7 @@ class Daemon:
                 if not self.hold_reason:
                     self.hold_reason = str(reason)
                 self._to(next_state(self.state, "hold"))
+                self._record("hold", {"reason": str(reason)})
         self._at_safe_point(act)
 
     def _cmd_event(self, body):
@@ -517,13 +543,15 @@ class Daemon:
             raise WireError(f"cmd/event: no skill is running (state {self.state}): nothing would see event {name!r}",
                             code="conflict")
         self.runtime.post_event(name)
+        self._record("event", {"name": name})
         when = "at the next tick" if self.state is State.RUNNING else "when the skill resumes"
         return self._reply(self.state, f"event {name!r} goes to skill {self.loaded.name!r} {when}")
 
     def _cmd_set(self, body):
         if self.loaded is None:
             raise WireError("cmd/set: no skill loaded", code="conflict")
-        _, did = apply_set(self.loaded, body)
+        applied, did = apply_set(self.loaded, body)
+        self._record("set", applied)
         return self._reply(self.state, did)
 
     # -- the loop ------------------------------------------------------------------------
@@ -548,6 +576,8 @@ class Daemon:
     def _between(self):
         """The safe point after each tick: the I/O layer's notices, what the tick did to the
         state, then the commands."""
+        if self._log_open:
+            self._log_ticks += 1  # first: a hold from `supervise` acts on the next tick too
         self.io.supervise()  # may hold the robot (a stopped log, on_log_fault='hold')
         rt = self.runtime
         if self.state in ACTIVE:

@@ -4,7 +4,8 @@ A motorik run is deterministic (the wall clock never enters the computation), so
 the skill source stored in the log's metadata, on the same robot, with the same config and
 initial posture, in fast mode, must reproduce every logged state record exactly: the
 largest difference is 0.0 for a deterministic run. Anything else means the log came from
-a different code version, a real robot, or a run with external commands.
+a different code version or a real robot: the commands a daemon applied to the run are in
+its log (`command_record`) and are applied again at their ticks.
 """
 from __future__ import annotations
 
@@ -13,12 +14,17 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from motorik.errors import MotorikError
+
 from ..io.errors import WireError
 from ..io.keys import Keys
 from ..io.mcap_log import read_messages
 from ..io.metadata import read_metadata
 from ..loop.config import RuntimeConfig
 from ..learning.world_runtime import make_runtime
+from .command_record import COMMAND_KIND, Command, CommandReader
+from .skill_set import apply_set
+from .skill_state import apply_skill_state
 
 
 @dataclass
@@ -58,7 +64,13 @@ def logged_config(cfg: dict) -> RuntimeConfig:
 
 
 def resimulate(path) -> ResimReport:
-    """Re-run the skill logged in ``path`` and compare every logged state record."""
+    """Re-run the skill logged in ``path`` and compare every logged state record.
+
+    The run restarts as it began: at the logged ``q0``/``qd0`` and simulated time ``t_start``,
+    with its graph's time origin ``t0``, the skill's values at the start (``skill_state``) and
+    the events then pending; the commands a daemon applied (``command`` events,
+    `command_record`) are applied again before the same ticks. A command record this version
+    cannot apply is an error naming it, never skipped."""
     from motorik.robots import load_robot
     from motorik.tasks import loads_skill
 
@@ -68,20 +80,35 @@ def resimulate(path) -> ResimReport:
             raise WireError(f"{path}: metadata has no '{key}'; cannot re-simulate this log")
     robot = load_robot(meta["robot"])
     skill = loads_skill(meta["skill_source"], name=str(meta.get("skill_path") or "<log>"))
+    if meta.get("skill_state") is not None:
+        apply_skill_state(skill, meta["skill_state"], f"{path}: metadata 'skill_state'")
     cfg = meta["config"]
-    topic = Keys(robot.name).state
-    logged = [json.loads(m.data) for m in read_messages(path, topics=[topic])]
+    keys = Keys(robot.name)
+    logged = [json.loads(m.data) for m in read_messages(path, topics=[keys.state])]
     if not logged:
-        raise WireError(f"{path}: no records on {topic}")
+        raise WireError(f"{path}: no records on {keys.state}")
+    commands = _logged_commands(path, keys.events)
     records = []
-    rt = make_runtime(skill, robot, config=logged_config(cfg), q0=np.asarray(meta["q0"], dtype=float),
-                 on_record=records.append)
+    q0 = np.asarray(meta["q0"], dtype=float)
+    qd0 = np.asarray(meta.get("qd0") or np.zeros_like(q0), dtype=float)
+    t_start = float(meta.get("t_start", 0.0))
+    rt = make_runtime(skill, robot, config=logged_config(cfg), q0=q0, on_record=records.append)
+    rt.sim.set_state(q0, qd0)
+    rt.sim.set_time(t_start)
+    rt.t0 = float(meta.get("t0", t_start))
+    for name in meta.get("pending_events") or ():
+        rt.post_event(name)
     # the logged records may be decimated (--state-every); match them by time
     by_t = {round(r["t"], 9): r for r in logged}
-    n_ticks = int(round(logged[-1]["t"] / rt.config.dt)) + 1
+    n_ticks = int(round((logged[-1]["t"] - t_start) / rt.config.dt)) + 1
+    replay = _Replay(rt, skill, str(path))
     dq = dqd = du = 0.0
     mismatches = compared = 0
-    for _ in range(n_ticks):
+    i = 0
+    for k in range(n_ticks):
+        while i < len(commands) and commands[i].tick <= k:
+            replay.apply(commands[i])
+            i += 1
         r = rt.tick()
         ref = by_t.get(round(r.t, 9))
         if ref is None:
@@ -92,3 +119,52 @@ def resimulate(path) -> ResimReport:
         du = max(du, float(np.abs(np.asarray(ref["u"]) - r.u).max()))
         mismatches += ref.get("mode") != r.label
     return ResimReport(compared, dq, dqd, du, mismatches)
+
+
+def _logged_commands(path, topic: str) -> list[Command]:
+    reader = CommandReader(str(path))
+    for m in read_messages(path, topics=[topic]):
+        ev = json.loads(m.data)
+        if ev.get("kind") == COMMAND_KIND:
+            reader.add(ev.get("t"), ev.get("message"))
+    return reader.finish()
+
+
+class _Replay:
+    """Applies logged commands to a re-simulation's runtime as the daemon applied them."""
+
+    def __init__(self, rt, skill, where: str):
+        self.rt, self.skill, self.where = rt, skill, where
+
+    def apply(self, c: Command) -> None:
+        from motorik.tasks import loads_skill
+
+        rt, body = self.rt, c.body
+        try:
+            if c.verb == "set":
+                apply_set(self.skill, body)
+            elif c.verb == "pause":
+                rt.paused = True
+            elif c.verb == "resume":
+                rt.release()
+                rt.paused = False
+            elif c.verb == "event":
+                rt.post_event(_text(body, "name"))
+            elif c.verb == "hold":
+                rt.hold(_text(body, "reason"))
+            elif c.verb == "load":
+                skill = loads_skill(_text(body, "skill_source"), name=str(body.get("skill_path") or "<cmd/load>"))
+                rt.swap(skill)
+                self.skill = skill
+            else:  # CommandReader lets only REPLAYED_VERBS through
+                raise WireError(f"verb {c.verb!r} has no replay")
+        except MotorikError as exc:
+            raise WireError(f"{self.where}: command {c.verb!r} before tick {c.tick} (t={c.t!r} s): {exc}",
+                            field="events") from None
+
+
+def _text(body: dict, name: str) -> str:
+    value = body.get(name)
+    if not isinstance(value, str):
+        raise WireError(f"field {name!r}: expected a string, got {type(value).__name__}")
+    return value
