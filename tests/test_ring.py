@@ -6,6 +6,7 @@ import fractions
 import os
 import subprocess
 import sys
+import time
 import zlib
 
 import numpy as np
@@ -178,5 +179,23 @@ def test_bad_layouts_and_records_are_named():
     packer = RecordPacker(_tick_record(rng))
     n = len(packer.layout["fields"])
     short = RecordUnpacker(dict(packer.layout, fields=packer.layout["fields"][:-1]))
-    with pytest.raises(WireError, match=f"{n} values for {n - 1} fields"):
+    with pytest.raises(WireError, match=f"{n + 1} values for {n} fields"):  # the fields and the wall-clock stamp
         short.unpack(*packer.pack(_tick_record(rng)))
+
+
+def test_every_record_carries_the_wall_clock_of_its_packing():
+    rng = np.random.default_rng(3)
+    r = _tick_record(rng)
+    packer = RecordPacker(r)
+    unpack = RecordUnpacker(packer.layout).unpack
+    w0 = time.time_ns()
+    a, b = unpack(*packer.pack(r)), unpack(*packer.pack(r))
+    w1 = time.time_ns()
+    assert w0 <= a.wall_ns <= b.wall_ns <= w1 and type(a.wall_ns) is int
+    assert packer.layout["stamp"] == "wall_ns" and len(packer.pack(r)[1]) == len(packer.pack(r)[1])  # fixed size
+    # a record type that stamps itself keeps its own stamp
+    own = _grown(r, test_count=5)
+    own_type = dataclasses.make_dataclass("Stamped", [("wall_ns", int, dataclasses.field(default=0))], bases=(type(own),))
+    s = own_type(**{f.name: getattr(own, f.name) for f in dataclasses.fields(own)}, wall_ns=42)
+    p = RecordPacker(s)
+    assert p.layout["stamp"] is None and RecordUnpacker(p.layout).unpack(*p.pack(s)).wall_ns == 42

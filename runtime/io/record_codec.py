@@ -14,6 +14,11 @@ them from the layout: arrays with the dtype of the first record's array, top-lev
 by the field's annotation, numbers inside tuples and dicts (phases, errors) as float64 of 8
 bytes; a field whose first record holds arrays inside a container is sent as lists. A record marshal cannot write (an object field a future record might carry) is
 pickled instead, off the fast path, so the tick never fails for its log.
+
+Every packed record also carries the wall clock when the tick handed it over
+(``time.time_ns()``, [ns since the epoch], one C call of ~40 ns appended to the tuple): the
+unpacked record has it as ``wall_ns`` (the layout's ``stamp``), the state's ``stamp_ns`` and the
+ROS 2 header stamps. A record type with its own ``wall_ns`` field keeps it and gets no stamp.
 """
 from __future__ import annotations
 
@@ -21,6 +26,7 @@ import dataclasses
 import marshal
 import operator
 import pickle
+import time
 from collections import namedtuple
 from typing import Any
 
@@ -31,6 +37,7 @@ from .errors import WireError
 __all__ = ["RecordPacker", "RecordUnpacker", "layout_of"]
 
 _SCALAR_DTYPES = {"float": np.float64, "int": np.int64, "bool": np.bool_}
+STAMP = "wall_ns"  # the unpacked record's attribute for the packer's wall-clock stamp [ns since the epoch]
 
 
 def _holds_array(value) -> bool:
@@ -71,7 +78,8 @@ def layout_of(record) -> dict:
             arrays[f.name] = value.dtype.str
         elif _holds_array(value):
             nested.append(f.name)
-    return {"type": type(record).__name__, "fields": [f.name for f in fields],
+    names = [f.name for f in fields]
+    return {"type": type(record).__name__, "fields": names, "stamp": STAMP if STAMP not in names else None,
             "annotations": {f.name: f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
                             for f in fields},
             "arrays": arrays, "nested": nested}
@@ -85,13 +93,14 @@ class RecordPacker:
 
     MARSHAL, PICKLE = 0, 1
 
-    __slots__ = ("layout", "_get", "_dumps", "_nested")
+    __slots__ = ("layout", "_get", "_dumps", "_nested", "_clock")
 
     def __init__(self, record=None):
         self.layout: dict | None = None
         self._get = None
         self._dumps = marshal.dumps
         self._nested: tuple[int, ...] = ()
+        self._clock = time.time_ns
         if record is not None:
             self.bind(record)
 
@@ -100,10 +109,14 @@ class RecordPacker:
         names = self.layout["fields"]
         self._get = operator.attrgetter(*names)
         self._nested = tuple(names.index(n) for n in self.layout["nested"])
+        if not self.layout["stamp"]:  # the record stamps itself
+            self._clock = None
         return self.layout
 
     def pack(self, record) -> tuple[int, bytes]:
         values = self._get(record)
+        if self._clock is not None:
+            values = values + (self._clock(),)
         if self._nested:
             values = list(values)
             for i in self._nested:
@@ -146,6 +159,8 @@ class RecordUnpacker:
     def __init__(self, layout: dict):
         try:
             names = list(layout["fields"])
+            if layout.get("stamp"):
+                names.append(str(layout["stamp"]))
             self._arrays = {names.index(n): np.dtype(d) for n, d in layout.get("arrays", {}).items()}
             annotations = layout.get("annotations", {})
         except (KeyError, TypeError, ValueError) as exc:
