@@ -129,7 +129,8 @@ def test_state_encoder_round_trip_is_exact():
     rng = np.random.default_rng(0)
     q = rng.normal(size=7)
     doc = json.loads(_record(StateEncoder(), 3, q))
-    assert set(doc) == set(SCHEMAS[STATE]["required"])
+    assert set(SCHEMAS[STATE]["required"]) <= set(doc) == set(SCHEMAS[STATE]["properties"])
+    assert doc["stamp_ns"] is None and doc["poses"] == {}  # given by the sink (a tick's wall clock, its frames)
     assert doc["q"] == q.tolist() and doc["qd"] == (-q).tolist() and doc["u"] == (2 * q).tolist()  # exact repr
     assert doc["active"] == [{"name": "reach", "phase": 0.7}] and doc["overruns"] == 3
     # pairs are accepted for `active`, NaN becomes null (JSON has no NaN)

@@ -62,8 +62,7 @@ def test_log_is_self_describing(tmp_path):
         assert "eclipse-zenoh" in json.loads(meta.metadata["versions"])
         states = [m.data for _, ch, m in reader.iter_messages(topics=["motorik/panda/state"])]
     assert states == sent  # byte for byte
-    required = SCHEMAS[STATE]["required"]
-    assert all(set(json.loads(p)) == set(required) for p in states[:5])
+    assert all(set(json.loads(p)) == set(SCHEMAS[STATE]["properties"]) for p in states[:5])
     logs = [json.loads(m.data) for m in read_messages(path, topics=["motorik/panda/log"])]
     assert [entry["message"] for entry in logs] == [f"[transition] tick {i}" for i in range(0, 400, 100)]
     tf = json.loads(next(read_messages(path, topics=["motorik/panda/tf"])).data)

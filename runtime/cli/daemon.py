@@ -88,6 +88,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--state-every", type=int, default=1)
     p.add_argument("--foxglove", action="store_true", help="live view on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765)
+    p.add_argument("--ros2", action="store_true",
+                   help="mirror for ROS 2: sensor_msgs/JointState on /joint_states, tf2_msgs/TFMessage on /tf (rmw_zenoh keys)")
+    p.add_argument("--ros2-domain", default=None, metavar="ID", help="ROS 2 domain id, 0..232 (default: $ROS_DOMAIN_ID, else 0)")
+    p.add_argument("--log-profile", default="motorik", metavar="PROFILE", help="MCAP log profile: motorik (JSON) or ros2 (CDR)")
     p.add_argument("--duration", type=float, default=None, help="stop after this much simulated time [s]")
     p.add_argument("--quiet", "-q", action="store_true", help="do not print a line per command")
 
@@ -99,13 +103,19 @@ def run(args) -> int:
     from motorik.runtime.loop.tick import RuntimeConfig
     from motorik.runtime.service.daemon import Daemon
 
+    from motorik.runtime.io.mcap_log import check_profile
+    from motorik.runtime.io.ros2_mirror import ros2_options
+
+    check_profile(args.log_profile)
+    ros2 = ros2_options(args.ros2_domain) if args.ros2 else None
     robot = load_robot(args.robot)
     listen = args.listen or (None if args.zenoh_config else endpoint(DEFAULT_PORT))
     zenoh = {"config": args.zenoh_config, "listen": listen, "allow_remote": args.allow_remote, "insecure": args.insecure}
     daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
                     config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
                     state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
-                    log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault)
+                    log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
+                    log_profile=args.log_profile)
     info = daemon.io.info
     eps = info.get("locators") or []
     print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)

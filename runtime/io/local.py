@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import WireError
+from .mcap_log import check_profile
 from .sinks import RecordSink
 from .storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
 
@@ -35,11 +36,15 @@ class LocalIO:
         As for ``WriterProcess``.
     live : FoxgloveLive, optional
         A live view the caller started (closed by :meth:`close`).
+    frames : sequence of str
+        Frames whose poses go into every state record (needs `model`).
+    ros2 : dict, optional
+        Mirror for ROS 2 (``ros2_mirror.ros2_options``: ``{"domain_id"}``) on `session`.
     """
 
     def __init__(self, model=None, *, robot: str, session=None, info: dict | None = None, verbs=None,
                  state_every: int = 1, tf_every: int = 20, prefix: str = "", live=None,
-                 on_notice: Callable | None = None, parent_frame: str = "world"):
+                 on_notice: Callable | None = None, parent_frame: str = "world", frames=(), ros2: dict | None = None):
         self.robot = robot
         self.prefix = prefix
         self.bus = None
@@ -49,8 +54,18 @@ class LocalIO:
             self.bus = Bus(session, robot, prefix=prefix, info=info)
         self.verbs = None if verbs is None else list(verbs)
         self.live = live
+        self.mirror = None
+        joint_names = (info or {}).get("joint_names")
+        if ros2 is not None:
+            if session is None:
+                raise WireError("ros2: the ROS 2 mirror publishes on a Zenoh session; this run has none (--no-bus?)",
+                                field="ros2")
+            from .ros2_mirror import Ros2Mirror
+
+            names = joint_names if joint_names is not None else getattr(model, "joint_names", [])
+            self.mirror = Ros2Mirror(session, robot, names, domain_id=ros2.get("domain_id", 0))
         self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,
-                               parent_frame=parent_frame)
+                               parent_frame=parent_frame, frames=frames, ros2=self.mirror, joint_names=joint_names)
         self.on_notice = on_notice
         self._notices: collections.deque = collections.deque()
         self.log: GuardedLog | None = None
@@ -85,15 +100,17 @@ class LocalIO:
 
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
-                 reserved: bool = False) -> str:
+                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None) -> str:
         """Start logging to `path` (free space checked, file reserved: see ``WriterProcess.open_log``)."""
+        check_profile(profile)
         self.close_log()
         path = Path(path)
         check_free_space(path, min_free)
         if not reserved:
             reserve_log_path(path)
         self.log = GuardedLog(path, robot=self.robot, metadata=metadata, t0_ns=t0_ns if t0_ns is not None else time.time_ns(),
-                              prefix=self.prefix, min_free=min_free, overwrite=True, on_stop=self._log_stopped)
+                              prefix=self.prefix, min_free=min_free, overwrite=True, on_stop=self._log_stopped,
+                              profile=profile, urdf=urdf)
         self.sink.logger = self.log
         return str(path)
 
@@ -126,6 +143,8 @@ class LocalIO:
         result = self.close_log()
         if self.live is not None:
             self.live.close()
+        if self.mirror is not None:
+            self.mirror.close()
         if self.bus is not None:
             self.bus.close()
         stats = self.stats()

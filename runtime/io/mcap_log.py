@@ -8,7 +8,15 @@ Layout of a motorik log
   panel), ``motorik/<robot>/log`` (``foxglove.Log``, each event mirrored for a Log panel). Each
   channel's metadata holds the Zenoh ``encoding`` so a replay can republish it as it was.
 - A ``motorik`` metadata record: robot, skill source and path, versions, config (strings;
-  structured values as JSON text).
+  structured values as JSON text), and ``urdf``: the name of the attachment that holds the
+  robot's URDF (``robot.urdf``, media type ``application/xml``), so a viewer can draw the arm.
+- Profile ``ros2`` (``motorik run --log-profile ros2``): every channel is ROS 2 CDR with a
+  ``ros2msg`` schema, the layout ``ros2 bag`` and Foxglove's ROS readers expect:
+  ``/joint_states`` (``sensor_msgs/msg/JointState``), ``/tf`` (``tf2_msgs/msg/TFMessage``),
+  ``/rosout`` (``rcl_interfaces/msg/Log``, one line per event), ``/robot_description``
+  (``std_msgs/msg/String``, the URDF, once), and ``/motorik/<robot>/state`` and ``/events``
+  (``std_msgs/msg/String`` holding the ``motorik.State`` / ``motorik.Event`` JSON, so nothing of
+  the record is lost).
 - Times: ``log_time = t0_ns + t * 1e9`` with ``t`` the simulation time of the tick and ``t0_ns``
   the wall clock when the logger was created, so a replay paces the motion in simulated time
   (real time for a real-time run); ``publish_time`` is the wall clock at write.
@@ -42,12 +50,24 @@ from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from .errors import WireError
 from .keys import Keys, LogClock
 from .metadata import METADATA_NAME
+from . import ros2
 from .schemas import encode_log, encoding_of, schema_bytes
 
 __all__ = [
     "McapLogger", "LoggedMessage", "read_messages", "is_complete", "versions",
-    "graceful_termination", "METADATA_NAME", "TORN_END_ERRORS", "check_magic",
+    "graceful_termination", "METADATA_NAME", "TORN_END_ERRORS", "check_magic", "PROFILES", "URDF_ATTACHMENT",
+    "check_profile",
 ]
+
+PROFILES = ("motorik", "ros2")  # JSON with JSON schemas (motorik's keys) | ROS 2 CDR with ros2msg schemas
+URDF_ATTACHMENT = "robot.urdf"  # the attachment holding the robot's URDF (metadata key ``urdf`` names it)
+
+
+def check_profile(profile, *, field: str = "--log-profile") -> str:
+    """`profile` if it is one of :data:`PROFILES`, else a :class:`WireError` naming `field`."""
+    if profile not in PROFILES:
+        raise WireError(f"{field}: {profile!r} is not a log profile; expected one of {', '.join(PROFILES)}", field=field)
+    return profile
 
 _VERSIONED = ("motorik", "numpy", "scipy", "eclipse-zenoh", "mcap", "pin", "dartpy", "pyyaml")
 
@@ -102,6 +122,13 @@ class McapLogger:
         Truncate an existing file (only for a name reserved empty by
         ``storage.reserve_log_path``); by default an existing file is refused: a log never
         overwrites another.
+    profile : str
+        ``"motorik"`` (JSON channels on motorik's keys) or ``"ros2"`` (CDR channels on ROS 2
+        topics; see the module's docstring). In ``ros2``, :meth:`log_tf` takes TFMessage CDR
+        and :meth:`log_joint_state` JointState CDR.
+    urdf : str, optional
+        The robot's URDF text, written as the attachment :data:`URDF_ATTACHMENT` (and, in
+        ``ros2``, on ``/robot_description``).
 
     The write methods cost one ``add_message`` plus two clock reads; they are thread-safe (a
     lock), so events may be logged from a command thread. A disk fault raises ``OSError``
@@ -119,7 +146,10 @@ class McapLogger:
         t0_ns: int | None = None,
         prefix: str = "",
         overwrite: bool = False,
+        profile: str = "motorik",
+        urdf: str | None = None,
     ):
+        self.profile = check_profile(profile, field="log profile")
         self.path = Path(path)
         self.keys = Keys(robot, prefix)
         self.t0_ns = time.time_ns() if t0_ns is None else int(t0_ns)
@@ -137,21 +167,36 @@ class McapLogger:
             raise WireError(f"{self.path}: cannot write the log ({exc.strerror})") from None
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         _spill_chunk_indexes(self._writer, self.path.parent)
-        self._writer.start(profile="", library=f"motorik {versions().get('motorik', '?')}")
+        self._writer.start(profile="" if profile == "motorik" else "ros2", library=f"motorik {versions().get('motorik', '?')}")
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
         self.messages = 0
         self.flushes = 0  # chunks handed to the OS so far: everything written before is on disk
         self.closed = False
-        ids = {name: self.channel(topic, schema, published=pub) for name, (topic, schema, pub) in self.keys.channels().items()}
-        self.state_channel, self.events_channel = ids["state"], ids["events"]
-        self.tf_channel, self.log_channel = ids["tf"], ids["log"]
-        meta = {"robot": robot, "versions": versions(), "started_ns": self.t0_ns, **dict(metadata or {})}
+        self.joint_states_channel = -1
+        if profile == "ros2":
+            self.state_channel = self._ros2_channel("/" + self.keys.state, ros2.STRING)
+            self.events_channel = self._ros2_channel("/" + self.keys.events, ros2.STRING)
+            self.tf_channel = self._ros2_channel("/tf", ros2.TF_MESSAGE)
+            self.log_channel = self._ros2_channel("/rosout", ros2.LOG)
+            self.joint_states_channel = self._ros2_channel("/joint_states", ros2.JOINT_STATE)
+        else:
+            ids = {name: self.channel(topic, schema, published=pub)
+                   for name, (topic, schema, pub) in self.keys.channels().items()}
+            self.state_channel, self.events_channel = ids["state"], ids["events"]
+            self.tf_channel, self.log_channel = ids["tf"], ids["log"]
+        meta = {"robot": robot, "versions": versions(), "started_ns": self.t0_ns, "profile": profile,
+                **({"urdf": URDF_ATTACHMENT} if urdf is not None else {}), **dict(metadata or {})}
         self._writer.add_metadata(METADATA_NAME, {key: _as_str(v) for key, v in meta.items()})
         self._chunk_log0: int | None = None
         self._last_flush = time.monotonic()
-        self._writer.flush()  # header, schemas, channels and metadata on disk at once
+        if urdf is not None:
+            self._writer.add_attachment(create_time=self.t0_ns, log_time=self.t0_ns, name=URDF_ATTACHMENT,
+                                        media_type="application/xml", data=urdf.encode("utf-8"))
+            if profile == "ros2":
+                self.write(self._ros2_channel("/robot_description", ros2.STRING), ros2.encode_string(urdf), self.t0_ns)
+        self._writer.flush()  # header, schemas, channels, metadata and the URDF on disk at once
         _LOGGERS.add(self)
 
     # -- channels --------------------------------------------------------------------
@@ -167,6 +212,20 @@ class McapLogger:
             cid = self._writer.register_channel(
                 topic, "json", self._schema_ids[schema], metadata={"encoding": encoding_of(schema), "published": str(published).lower()}
             )
+            self._channels[topic] = cid
+            self._sequence[cid] = 0
+            return cid
+
+    def _ros2_channel(self, topic: str, ros_type: str) -> int:
+        """Id of the CDR channel `topic` of ROS 2 type `ros_type` (``ros2msg`` schema; registered once)."""
+        with self._lock:
+            if topic in self._channels:
+                return self._channels[topic]
+            if ros_type not in self._schema_ids:
+                self._schema_ids[ros_type] = self._writer.register_schema(ros_type, "ros2msg",
+                                                                          ros2.MSGDEFS[ros_type].encode())
+            cid = self._writer.register_channel(topic, "cdr", self._schema_ids[ros_type],
+                                                metadata={"encoding": f"application/cdr;{ros_type}", "published": "false"})
             self._channels[topic] = cid
             self._sequence[cid] = 0
             return cid
@@ -202,21 +261,33 @@ class McapLogger:
             raise _exit_for(_PENDING.pop(0))
 
     def log_state(self, payload: bytes, t: float) -> None:
-        """Log one ``motorik.State`` record of simulation time `t` [s]."""
+        """Log one ``motorik.State`` record (JSON bytes) of simulation time `t` [s] (``ros2``: inside a String)."""
+        if self.profile == "ros2":
+            payload = ros2.encode_string(bytes(payload).decode("utf-8"))
         self.write(self.state_channel, payload, self.log_time(t))
 
     def log_tf(self, payload: bytes, t: float) -> None:
-        """Log one ``foxglove.FrameTransforms`` message of time `t` [s]."""
+        """Log one link-pose message of time `t` [s]: ``foxglove.FrameTransforms`` JSON (``ros2``: TFMessage CDR)."""
         self.write(self.tf_channel, payload, self.log_time(t))
+
+    def log_joint_state(self, payload: bytes, t: float) -> None:
+        """Log one ``sensor_msgs/msg/JointState`` (CDR bytes) of time `t` [s]; profile ``ros2`` only."""
+        if self.joint_states_channel < 0:
+            raise WireError(f"{self.path}: joint states are a channel of the ros2 profile, not of {self.profile!r}")
+        self.write(self.joint_states_channel, payload, self.log_time(t))
 
     def log_event(self, payload: bytes, t: float, *, kind: str | None = None, message: str | None = None) -> None:
         """Log one ``motorik.Event`` and its ``foxglove.Log`` mirror (needs `kind`/`message`,
         parsed from `payload` when not given)."""
         ns = self.log_time(t)
-        self.write(self.events_channel, payload, ns)
         if kind is None or message is None:
             doc = json.loads(payload)
             kind, message = doc.get("kind", "?"), doc.get("message", "")
+        if self.profile == "ros2":
+            self.write(self.events_channel, ros2.encode_string(bytes(payload).decode("utf-8")), ns)
+            self.write(self.log_channel, ros2.encode_log(*ros2.stamp(ns), kind, message, self.keys.root), ns)
+            return
+        self.write(self.events_channel, payload, ns)
         self.write(self.log_channel, encode_log(ns, kind, message, self.keys.root), ns)
 
     def flush(self) -> None:

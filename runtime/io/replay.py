@@ -236,6 +236,9 @@ def load_log(
         raise WireError(f"{path}: the log holds no messages")
     messages.sort(key=lambda m: m.log_time)  # file order is chunk order; stable per channel
     present = sorted({m.topic for m in messages})
+    if any(t.startswith("/") for t in present):  # ROS 2 topic names are no Zenoh keys
+        raise WireError(f"{path}: a ROS 2 log (topics {', '.join(present[:4])}...: the ros2 log profile); "
+                        "play it with `ros2 bag play`; `motorik replay` republishes logs of the motorik profile")
     if pattern is not None:
         messages = [m for m in messages if pattern.search(m.topic)]
         if not messages:

@@ -9,7 +9,7 @@ Schemas
 -------
 ``motorik.State``
     One record per tick: ``{t, mode, active: [{name, phase}], q, qd, u, errors: {name: float},
-    damping, clamped, overruns}``. It is flat on purpose: a Plot panel reads joint ``i`` as
+    damping, clamped, overruns, stamp_ns, poses: {frame: {position, orientation}}}``. It is flat on purpose: a Plot panel reads joint ``i`` as
     ``/motorik/<robot>/state.q[i]`` (or ``.qd[i]``, ``.u[i]``, ``.errors.<task>``). There is no
     viewer well-known joint-state schema (Foxglove has none; ``sensor_msgs/JointState`` is a
     ROS message, not JSON), so this flat record *is* the joint-state message for plots.
@@ -38,7 +38,7 @@ __all__ = [
     "WireError",
     "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO", "SCENE_UPDATE",
     "SCHEMAS", "encoding_of", "schema_name_of_encoding", "schema_bytes",
-    "StateEncoder", "encode_event", "encode_frame_transforms", "encode_log",
+    "StateEncoder", "frame_poses", "encode_event", "encode_frame_transforms", "encode_log",
     "encode_json", "decode_json",
 ]
 
@@ -88,9 +88,28 @@ _STATE_SCHEMA: dict[str, Any] = {
         "damping": {"type": ["number", "null"], "description": "solver damping used this tick [-]"},
         "clamped": {"type": "integer", "minimum": 0, "description": "number of torque-clamped joints this tick"},
         "overruns": {"type": "integer", "minimum": 0, "description": "ticks that missed their deadline so far"},
+        "stamp_ns": {"type": ["integer", "null"],
+                     "description": "wall clock when the tick handed over this record [ns since the Unix epoch] "
+                                    "(the ROS 2 header stamp of the same tick; t is simulated time)"},
+        "poses": {
+            "type": "object",
+            "description": "pose of each frame the skill drives, and of the robot's end effector, in the base frame "
+                           "(Plot: .poses.<frame>.position.x [m], .orientation.w [-])",
+            "additionalProperties": {
+                "title": "foxglove.Pose", "type": "object",
+                "properties": {
+                    "position": {"title": "foxglove.Vector3", "type": "object",
+                                 "properties": {k: {"type": "number"} for k in "xyz"}},
+                    "orientation": {"title": "foxglove.Quaternion", "type": "object",
+                                    "properties": {k: {"type": "number"} for k in "xyzw"}},
+                },
+            },
+        },
     },
+    # stamp_ns and poses are newer than the first logs: readers take them as optional
     "required": ["t", "mode", "active", "q", "qd", "u", "errors", "damping", "clamped", "overruns"],
 }
+_STATE_KEYS = (*_STATE_SCHEMA["required"], "stamp_ns", "poses")
 
 _EVENT_SCHEMA: dict[str, Any] = {
     "title": EVENT,
@@ -303,7 +322,7 @@ class StateEncoder:
 
     def __init__(self) -> None:
         # one dict reused every tick: only values are rebound, keys are hashed once
-        self._record: dict[str, Any] = dict.fromkeys(_STATE_SCHEMA["required"])
+        self._record: dict[str, Any] = dict.fromkeys(_STATE_KEYS)
 
     def encode(
         self,
@@ -317,6 +336,8 @@ class StateEncoder:
         damping: float | None,
         clamped: int,
         overruns: int,
+        stamp_ns: int | None = None,
+        poses: Mapping[str, Any] | None = None,
     ) -> bytes:
         """Encode one record.
 
@@ -336,6 +357,10 @@ class StateEncoder:
             Solver damping used this tick.
         clamped, overruns : int
             Torque-clamped joints this tick; overruns so far.
+        stamp_ns : int, optional
+            Wall clock of the tick [ns since the epoch].
+        poses : dict frame -> {"position": {x, y, z}, "orientation": {x, y, z, w}}, optional
+            Frame poses in the base frame [m, unit quaternion] (see :func:`frame_poses`).
 
         Returns
         -------
@@ -353,7 +378,17 @@ class StateEncoder:
         r["damping"] = None if damping is None else float(damping)
         r["clamped"] = int(clamped)
         r["overruns"] = int(overruns)
+        r["stamp_ns"] = None if stamp_ns is None else int(stamp_ns)
+        r["poses"] = {} if poses is None else poses
         return encode_json(r)
+
+
+def frame_poses(names: Sequence[str], positions: np.ndarray, quaternions_xyzw: np.ndarray) -> dict[str, Any]:
+    """``{name: {"position": {x, y, z}, "orientation": {x, y, z, w}}}`` (foxglove.Pose fields) of
+    positions (k, 3) [m] and quaternions (k, 4) scalar last."""
+    p, qq = np.asarray(positions, dtype=float).tolist(), np.asarray(quaternions_xyzw, dtype=float).tolist()
+    return {n: {"position": {"x": a[0], "y": a[1], "z": a[2]}, "orientation": {"x": b[0], "y": b[1], "z": b[2], "w": b[3]}}
+            for n, a, b in zip(names, p, qq)}
 
 
 def encode_event(t: float, kind: str, message: str, **fields: Any) -> bytes:

@@ -5,16 +5,27 @@ so a replayed log is byte-identical to what subscribers saw. Link poses
 (``foxglove.FrameTransforms``, for 3D viewers) are computed and sent every ``tf_every``
 records only: they cost a forward kinematics pass and a JSON document per link.
 
+Each state record carries the tick's wall clock (``stamp_ns``: the ring record's ``wall_ns``,
+or the clock when the record arrives in-process) and the poses of ``frames`` (the skill's
+frames and the robot's end effector), computed here from ``q`` by forward kinematics, off the
+tick. With a ROS 2 mirror (``ros2_mirror.Ros2Mirror``) or a log of profile ``ros2`` the same
+record also becomes ``JointState`` CDR, and the link poses ``TFMessage`` CDR, stamped
+``stamp_ns``.
+
 A `RecordSink` runs in the I/O process (``writer_main``, fed from the ring) in real-time
 mode, and in the tick's own process in fast mode (``local.LocalIO``): the bytes are the same.
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pinocchio as pin
 
+from . import ros2
+from .errors import WireError
 from .keys import LogClock
-from .schemas import StateEncoder, encode_event, encode_frame_transforms
+from .schemas import StateEncoder, encode_event, encode_frame_transforms, frame_poses
 
 
 class RecordSink:
@@ -34,14 +45,20 @@ class RecordSink:
         Publish/log every n-th state record (1 = every tick).
     tf_every : int
         Publish/log link poses every n-th tick (0 = never).
+    frames : sequence of str
+        Frames whose poses go into every state record (``poses``); they need `model`.
+    ros2 : ros2_mirror.Ros2Mirror, optional
+        Mirror joint states and link poses for ROS 2 (published when ``publish``).
+    joint_names : sequence of str, optional
+        For the ROS 2 joint states (default: the model's joints; ``joint<i>`` without a model).
 
     ``publish=False`` (a replacement I/O process catching up on what its predecessor
     published but never wrote to disk) logs without publishing.
     """
 
     def __init__(self, model=None, *, bus=None, logger=None, state_every: int = 1, tf_every: int = 20,
-                 parent_frame: str = "world", live=None):
-        self.bus, self.logger, self.live = bus, logger, live
+                 parent_frame: str = "world", live=None, frames=(), ros2=None, joint_names=None):
+        self.bus, self.logger, self.live, self.ros2 = bus, logger, live, ros2
         self.state_every = max(1, int(state_every))
         self._enc = StateEncoder()
         self._n = 0
@@ -52,22 +69,65 @@ class RecordSink:
             self._links = [i for i, f in enumerate(self._pin.frames) if f.type == pin.FrameType.BODY]
             self._link_names = [self._pin.frames[i].name for i in self._links]
         self._parent = parent_frame
+        self.frames = [str(f) for f in frames]
+        if self.frames and self._pin is None:
+            raise WireError(f"frames {self.frames}: frame poses need the robot's model (its URDF)")
+        self._frame_ids = []
+        for f in self.frames:
+            if not self._pin.existFrame(f):
+                known = [fr.name for fr in self._pin.frames]
+                raise WireError(f"frames: {f!r} is not a frame of the robot; expected one of {known}", field="frames")
+            self._frame_ids.append(self._pin.getFrameId(f))
+        if joint_names is None:
+            joint_names = (model.joint_names if hasattr(model, "joint_names") else list(self._pin.names)[1:]) \
+                if self._pin is not None else None
+        self._joint_names = None if joint_names is None else [str(n) for n in joint_names]
+        self._js: ros2.JointStateEncoder | None = None
+
+    def _ros2_log(self) -> bool:
+        return self.logger is not None and getattr(self.logger, "profile", "motorik") == "ros2"
+
+    def _poses(self, q) -> dict:
+        m, d = self._pin, self._data
+        pin.forwardKinematics(m, d, q)
+        oMf = [pin.updateFramePlacement(m, d, i) for i in self._frame_ids]
+        return frame_poses(self.frames, [x.translation for x in oMf],
+                           [pin.Quaternion(x.rotation).coeffs() for x in oMf])  # x, y, z, w
 
     def __call__(self, r, publish: bool = True) -> None:
         n = self._n
         self._n = n + 1
+        stamp = getattr(r, "wall_ns", None)
+        if stamp is None:  # in-process (LocalIO): the record arrives as the tick hands it over
+            stamp = time.time_ns()
+        mirror = self.ros2 if publish else None
         if n % self.state_every == 0:
-            payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns)
+            poses = self._poses(r.q) if self._frame_ids and np.isfinite(r.q).all() else None
+            payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns,
+                                       stamp, poses)
             if publish and self.bus is not None:
                 self.bus.publish_state(payload)
             if self.logger is not None:
                 self.logger.log_state(payload, r.t)
             if publish and self.live is not None:
                 self.live.state(payload, r.t)
+            ros2_log = self._ros2_log()
+            if mirror is not None or ros2_log:
+                js = self._joint_state_encoder(len(r.q)).encode(*ros2.stamp(stamp), r.q, r.qd, r.u)
+                if mirror is not None:
+                    mirror.joint_state(js, stamp)
+                if ros2_log:
+                    self.logger.log_joint_state(js, r.t)
         if self.tf_every and n % self.tf_every == 0:
-            self._publish_tf(r, publish)
+            self._publish_tf(r, publish, stamp)
 
-    def _publish_tf(self, r, publish: bool = True) -> None:
+    def _joint_state_encoder(self, n: int) -> ros2.JointStateEncoder:
+        if self._js is None:
+            names = self._joint_names if self._joint_names is not None else [f"joint{i}" for i in range(n)]
+            self._js = ros2.JointStateEncoder(names)
+        return self._js
+
+    def _publish_tf(self, r, publish: bool = True, stamp: int | None = None) -> None:
         pin.framesForwardKinematics(self._pin, self._data, r.q)
         oMf = self._data.oMf
         pos = np.array([oMf[i].translation for i in self._links])
@@ -77,10 +137,19 @@ class RecordSink:
         payload = encode_frame_transforms(t_ns, self._parent, self._link_names, pos, quat)
         if publish and self.bus is not None:
             self.bus.publish_tf(payload)
-        if self.logger is not None:
+        ros2_log = self._ros2_log()
+        if self.logger is not None and not ros2_log:
             self.logger.log_tf(payload, r.t)
         if publish and self.live is not None:
             self.live.tf(payload, r.t)
+        mirror = self.ros2 if publish else None
+        if mirror is not None or ros2_log:
+            stamp = time.time_ns() if stamp is None else stamp
+            cdr = ros2.encode_tf_message(*ros2.stamp(stamp), self._parent, self._link_names, pos, quat)
+            if mirror is not None:
+                mirror.tf(cdr, stamp)
+            if ros2_log:
+                self.logger.log_tf(cdr, r.t)
 
     def event(self, t: float, kind: str, message: str, publish: bool = True) -> None:
         payload = encode_event(t, kind, message)

@@ -109,7 +109,7 @@ class GuardedLog:
     path : path
         The log file; normally reserved by :func:`reserve_log_path` (``overwrite=True`` then
         truncates our own empty reservation).
-    robot, metadata, t0_ns, prefix :
+    robot, metadata, t0_ns, prefix, profile, urdf :
         As for :class:`~motorik.runtime.io.mcap_log.McapLogger`.
     min_free : int
         [B] the log stops (closed complete, with a ``log_stopped`` event as its last message)
@@ -124,7 +124,8 @@ class GuardedLog:
 
     def __init__(self, path, *, robot: str, metadata: Mapping[str, Any] | None = None, t0_ns: int | None = None,
                  prefix: str = "", min_free: int = MIN_FREE, overwrite: bool = False,
-                 on_stop: Callable[[float, str, bool], None] | None = None):
+                 on_stop: Callable[[float, str, bool], None] | None = None, profile: str = "motorik",
+                 urdf: str | None = None):
         self.path = Path(path)
         self.min_free = int(min_free)
         self.on_stop = on_stop
@@ -134,13 +135,14 @@ class GuardedLog:
         self._next_watch = time.monotonic() + WATCH_PERIOD
         try:
             self.logger = McapLogger(self.path, robot=robot, metadata=metadata, t0_ns=t0_ns, prefix=prefix,
-                                     overwrite=overwrite)
+                                     overwrite=overwrite, profile=profile, urdf=urdf)
         except WireError:
             raise
         except OSError as exc:  # the header itself did not fit
             raise WireError(f"log: {_reason(exc, self.path)}", code="storage") from None
         self.t0_ns = self.logger.t0_ns
         self.log_time = self.logger.log_time
+        self.profile = self.logger.profile
 
     @property
     def messages(self) -> int:
@@ -169,6 +171,9 @@ class GuardedLog:
 
     def log_tf(self, payload: bytes, t: float) -> None:
         self._guard(self.logger.log_tf, payload, t)
+
+    def log_joint_state(self, payload: bytes, t: float) -> None:
+        self._guard(self.logger.log_joint_state, payload, t)
 
     def channel(self, topic: str, schema: str, *, published: bool = True) -> int:
         """The logger's channel id for `topic` (see ``McapLogger.channel``); -1 once the log stopped."""

@@ -54,6 +54,7 @@ from .errors import WireError
 from .record_codec import RecordPacker
 from .ring import DEFAULT_CAPACITY, Ring, RingProducer
 from .rpc import error_of
+from .mcap_log import check_profile
 from .storage import MIN_FREE, check_free_space, reserve_log_path
 
 __all__ = ["WriterProcess", "io_priority"]
@@ -122,6 +123,8 @@ class WriterProcess:
     rt_priority : int, optional
         Run the I/O process under SCHED_FIFO at this priority (give it one below the loop's,
         see :func:`io_priority`): under load its records still leave promptly.
+    frames, ros2 :
+        As for ``local.LocalIO`` (frame poses in the state; the ROS 2 mirror's options).
 
     Raises
     ------
@@ -138,7 +141,8 @@ class WriterProcess:
                  verbs=None, state_every: int = 1, tf_every: int = 20, foxglove_port: int | None = None,
                  prefix: str = "", capacity: int = DEFAULT_CAPACITY, on_notice: Callable | None = None,
                  respawn: bool = True, start_timeout: float = 30.0, parent_frame: str = "world",
-                 live_t0_ns: int | None = None, rt_priority: int | None = None, max_restarts: int = RESPAWN_LIMIT):
+                 live_t0_ns: int | None = None, rt_priority: int | None = None, max_restarts: int = RESPAWN_LIMIT,
+                 frames=(), ros2: dict | None = None):
         if zenoh is not None:
             from .session import session_config
 
@@ -149,7 +153,7 @@ class WriterProcess:
                           "verbs": list(verbs) if verbs is not None else None, "state_every": int(state_every),
                           "tf_every": int(tf_every) if urdf_xml else 0, "parent_frame": parent_frame,
                           "foxglove": None if foxglove_port is None else {"port": int(foxglove_port), "t0_ns": live_t0_ns},
-                          "rt_priority": rt_priority}
+                          "rt_priority": rt_priority, "frames": list(frames), "ros2": ros2}
         self.on_notice = on_notice
         self.respawn = respawn
         self.max_restarts = int(max_restarts)
@@ -421,18 +425,20 @@ class WriterProcess:
 
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
-                 reserved: bool = False) -> str:
+                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None) -> str:
         """Start logging every following record and event to `path` (at a safe point).
 
         Checks the free space and reserves the file here (a located ``WireError`` before
         anything is written: an existing file, an unwritable folder, a full disk); the I/O
-        process opens it. `t0_ns` [ns since the epoch] is the log time of simulation time 0."""
+        process opens it. `t0_ns` [ns since the epoch] is the log time of simulation time 0;
+        `profile` and `urdf` as for ``mcap_log.McapLogger``."""
+        check_profile(profile)
         path = Path(path)
         check_free_space(path, min_free)
         if not reserved:
             reserve_log_path(path)
         spec = {"path": str(path), "metadata": dict(metadata or {}), "t0_ns": t0_ns if t0_ns is not None else time.time_ns(),
-                "min_free": int(min_free)}
+                "min_free": int(min_free), "profile": profile, "urdf": urdf}
         self._log = spec
         # the spec (the skill's source may be large) travels over the socket; the ring message
         # only says where in the stream of records the new log begins

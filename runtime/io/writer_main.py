@@ -120,14 +120,24 @@ class Writer:
             self.live = FoxgloveLive(self.robot, port=int(fox["port"]), prefix=self.prefix, t0_ns=fox.get("t0_ns"))
             info["live_url"] = self.live.url
         model = None
-        if cfg.get("tf_every", 0) and cfg.get("urdf_xml"):
+        frames = cfg.get("frames") or ()
+        if (cfg.get("tf_every", 0) or frames) and cfg.get("urdf_xml"):
             import pinocchio as pin
 
             model = pin.buildModelFromXML(cfg["urdf_xml"])
+        self.mirror = None
+        if cfg.get("ros2") is not None and self.session is not None:
+            from .ros2_mirror import Ros2Mirror
+
+            self.mirror = Ros2Mirror(self.session, self.robot, (cfg.get("info") or {}).get("joint_names") or [],
+                                     domain_id=cfg["ros2"].get("domain_id", 0))
+            info["ros2"] = {"domain_id": self.mirror.domain_id, "node": self.mirror.node}
         from .sinks import RecordSink
 
         self.sink = RecordSink(model, bus=self.bus, live=self.live, state_every=cfg.get("state_every", 1),
-                               tf_every=cfg.get("tf_every", 0), parent_frame=cfg.get("parent_frame", "world"))
+                               tf_every=cfg.get("tf_every", 0), parent_frame=cfg.get("parent_frame", "world"),
+                               frames=frames if model is not None else (), ros2=self.mirror,
+                               joint_names=(cfg.get("info") or {}).get("joint_names"))
         if cfg.get("log"):
             self._open_log(cfg["log"])
         return info
@@ -211,7 +221,8 @@ class Writer:
         try:
             self.log = GuardedLog(spec["path"], robot=self.robot, metadata=spec.get("metadata"), t0_ns=spec.get("t0_ns"),
                                   prefix=self.prefix, min_free=int(spec.get("min_free", 0)), overwrite=True,
-                                  on_stop=self._log_stopped)
+                                  on_stop=self._log_stopped, profile=spec.get("profile", "motorik"),
+                                  urdf=spec.get("urdf"))
         except MotorikError as exc:
             self.log = None
             self._log_stopped(self.t_last, f"{spec.get('path')}: the log cannot be opened: {exc}", False)
@@ -384,6 +395,8 @@ class Writer:
             reply_error(query, rid, "unavailable", "the robot's I/O process is shutting down")
         if self.live is not None:
             self.live.close()
+        if getattr(self, "mirror", None) is not None:
+            self.mirror.close()
         if self.bus is not None:
             time.sleep(LINGER)  # let the last events leave the transmission queue before the session goes
             self.bus.close()

@@ -98,7 +98,8 @@ class Daemon:
 
     def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
                  state_every: int = 1, log: bool = True, foxglove_port: int | None = None, zenoh: dict | None = None,
-                 log_min_free: int = MIN_FREE, on_log_fault: str = "continue"):
+                 log_min_free: int = MIN_FREE, on_log_fault: str = "continue", ros2: dict | None = None,
+                 log_profile: str = "motorik"):
         if on_log_fault not in ("continue", "hold"):
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
         self.robot = robot
@@ -108,6 +109,11 @@ class Daemon:
         self.log_min_free = int(log_min_free)
         self.on_log_fault = on_log_fault
         self.log_fault = ""
+        from ..io.mcap_log import check_profile
+        from .robot_view import pose_frames, robot_urdf
+
+        self.log_profile, self._urdf = check_profile(log_profile), robot_urdf(robot)
+        frames = pose_frames(robot)  # the end effector: the skills come and go, the state's layout stays
         info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS)}
         if session is not None:
             from ..io.local import LocalIO
@@ -118,7 +124,7 @@ class Daemon:
 
                 live = FoxgloveLive(robot.name, port=foxglove_port)
             self.io = LocalIO(robot.model, robot=robot.name, session=session, info=info, verbs=VERBS,
-                              state_every=state_every, live=live, on_notice=self._on_notice)
+                              state_every=state_every, live=live, on_notice=self._on_notice, frames=frames, ros2=ros2)
         else:
             from ..io.session import DEFAULT_PORT, endpoint
             from ..io.writer import WriterProcess, io_priority
@@ -128,7 +134,8 @@ class Daemon:
                 zenoh["listen"] = endpoint(DEFAULT_PORT)
             self.io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh, info=info, verbs=VERBS,
                                     state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice,
-                                    rt_priority=io_priority((config or RuntimeConfig(realtime=True)).rt_priority))
+                                    rt_priority=io_priority((config or RuntimeConfig(realtime=True)).rt_priority),
+                                    frames=frames, ros2=ros2)
         self.runtime = Runtime(None, robot, config=config or RuntimeConfig(realtime=True),
                                on_record=self.io.record, on_event=self.io.event)
         self.loaded = None  # the skill loaded but maybe not running
@@ -240,7 +247,8 @@ class Daemon:
         meta["t_start"] = t_start  # the daemon's simulated time at this start [s]
         # log time = wall clock of this start + (t - t_start): the daemon's uptime never shifts a log into the future
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
-        self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True)
+        self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True,
+                                         profile=self.log_profile, urdf=self._urdf)
         self.log_fault = ""
 
     def _close_log(self):

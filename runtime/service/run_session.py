@@ -178,7 +178,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    rt_priority: int | None = None, insecure: bool = False, log_min_free: int = MIN_FREE,
                    on_log_fault: str = "continue", io_process: bool | None = None,
                    ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False,
-                   keep_open: bool = False) -> RunSummary:
+                   keep_open: bool = False, ros2: dict | None = None, log_profile: str = "motorik") -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
@@ -191,15 +191,25 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     SIGINT/SIGTERM end the run early and still close the log complete. ``keep_open``: when
     the skill has ended, the robot goes on holding in real time (its final primitives at
     their goals), publishing and logging as before, until SIGINT/SIGTERM, so that a viewer
-    can still connect to the bus or the live view.
+    can still connect to the bus or the live view. ``ros2``: mirror joint states and link poses
+    for ROS 2 on the bus (``io.ros2_mirror.ros2_options()``: ``{"domain_id"}``); `log_profile`:
+    ``"motorik"`` (JSON) or ``"ros2"`` (CDR channels that ROS 2 tools read; ``io.mcap_log``).
     """
     from motorik.robots import load_robot
     from motorik.tasks import load_skill
 
     if on_log_fault not in LOG_FAULT_POLICIES:
         raise RuntimeSetupError(f"on_log_fault: {on_log_fault!r}; expected one of {', '.join(LOG_FAULT_POLICIES)}")
+    from ..io.mcap_log import check_profile
+
+    check_profile(log_profile)
+    if ros2 is not None and not bus:
+        raise RuntimeSetupError("--ros2: the ROS 2 mirror publishes on the Zenoh bus; it cannot go with --no-bus")
     skill = skill if skill is not None else load_skill(skill_path)
     robot = load_robot(skill.robot)
+    from .robot_view import pose_frames, robot_urdf
+
+    frames = pose_frames(robot, skill)
     config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
     # a skill with a scene publishes and logs its objects from this process (io.scene_view over
     # LocalIO): the I/O process's ring carries the robot's records, not the world's (yet)
@@ -239,7 +249,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                            "allow_remote": allow_remote, "insecure": insecure} if bus else None)
             io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh_opts, info=info, state_every=state_every,
                                foxglove_port=foxglove_port, live_t0_ns=t0_ns, on_notice=on_notice, capacity=ring_bytes,
-                               rt_priority=io_priority(rt_priority))
+                               rt_priority=io_priority(rt_priority), frames=frames, ros2=ros2)
         else:
             from ..io.local import LocalIO
 
@@ -256,14 +266,14 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
 
                 live = FoxgloveLive(robot.name, port=foxglove_port, t0_ns=t0_ns)
             io = LocalIO(robot.model, robot=robot.name, session=session, info=info, state_every=state_every, live=live,
-                         on_notice=on_notice)
+                         on_notice=on_notice, frames=frames, ros2=ros2)
         io_stats: dict = {}
         stack.callback(lambda: io_stats.update(io.close()))
         if io.info.get("live_url"):
             print(f"live view: {io.info['live_url']}", flush=True)
         if log_path:
             io.open_log(log_path, run_metadata(skill, config, runtime_q0), t0_ns=t0_ns, min_free=log_min_free,
-                        reserved=True)
+                        reserved=True, profile=log_profile, urdf=robot_urdf(robot))
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
         record_to_io = io.record
