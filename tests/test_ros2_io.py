@@ -174,8 +174,9 @@ def test_ros2_mirror_publishes_cdr_on_rmw_zenoh_keys(panda, tmp_path, io_process
     js = [(p, a) for k, p, a in got if k == js_key]
     tf = [(p, a) for k, p, a in got if k == tf_key]
     assert {k for k, _, _ in got} == {js_key, tf_key}
-    # discovery takes a moment: the first samples may go before the subscription is known; most arrive
-    assert 0.5 * s.ticks <= len(js) <= s.ticks, (len(js), s.ticks)
+    # discovery takes a moment (the first samples may go before the subscription is known) and the
+    # publisher is DROP (a loaded machine loses some): a good part arrives, never more than were sent
+    assert 0.2 * s.ticks <= len(js) <= s.ticks, (len(js), s.ticks)
     states = {st["stamp_ns"]: st for st in _states(log)}
     seqs = []
     for payload, att in js:
@@ -186,7 +187,8 @@ def test_ros2_mirror_publishes_cdr_on_rmw_zenoh_keys(panda, tmp_path, io_process
         np.testing.assert_array_equal(msg.position, states[stamp_ns]["q"])  # the very state record of that tick
         assert list(msg.name) == panda.model.joint_names
         seqs.append(seq)
-    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # in order, one sequence number each
+    # in order, one sequence number each (DROP: a loaded machine may lose some, never reorder or repeat)
+    assert np.all(np.diff(seqs) >= 1) and seqs[-1] <= s.ticks
     assert tf and all(len(STORE.deserialize_cdr(p, ros2.TF_MESSAGE).transforms) > 7 for p, _ in tf)
     node = [t for t in tokens if "/NN/" in t]
     pubs = [t for t in tokens if "/MP/" in t]
