@@ -129,7 +129,8 @@ class Daemon:
 
     def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
                  state_every: int = 1, log: bool = True, foxglove_port: int | None = None, zenoh: dict | None = None,
-                 log_min_free: int = MIN_FREE, on_log_fault: str = "continue"):
+                 log_min_free: int = MIN_FREE, on_log_fault: str = "continue", ros2: dict | None = None,
+                 log_profile: str = "motorik"):
         if on_log_fault not in ("continue", "hold"):
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
         config = config or RuntimeConfig(realtime=True)
@@ -141,11 +142,16 @@ class Daemon:
         self.log_min_free = int(log_min_free)
         self.on_log_fault = on_log_fault
         self.log_fault = ""  # why the current run's log stopped ("" while it runs)
+        from ..io.mcap_log import check_profile
+        from .robot_view import pose_frames, robot_urdf
+
+        self.log_profile, self._urdf = check_profile(log_profile), robot_urdf(robot)
+        frames = pose_frames(robot)  # the end effector: the skills come and go, the state's layout stays
         info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS)}
         # the checker's worker imports the loader (seconds on a busy host) while the I/O starts
         self.checker = SkillChecker(self.skill_dirs)
         try:
-            self._open_io(robot, session, zenoh, info, config, state_every, foxglove_port)
+            self._open_io(robot, session, zenoh, info, config, state_every, foxglove_port, frames, ros2)
         except BaseException:
             self.checker.close()
             raise
@@ -173,7 +179,7 @@ class Daemon:
         self.desk = CommandDesk(self.handle)
         self.io.serve(submit=self.desk.submit)
 
-    def _open_io(self, robot, session, zenoh, info, config, state_every, foxglove_port) -> None:
+    def _open_io(self, robot, session, zenoh, info, config, state_every, foxglove_port, frames, ros2) -> None:
         if session is not None:
             from ..io.local import LocalIO
 
@@ -183,7 +189,7 @@ class Daemon:
 
                 live = FoxgloveLive(robot.name, port=foxglove_port)
             self.io = LocalIO(robot.model, robot=robot.name, session=session, info=info, verbs=VERBS,
-                              state_every=state_every, live=live, on_notice=self._on_notice)
+                              state_every=state_every, live=live, on_notice=self._on_notice, frames=frames, ros2=ros2)
         else:
             from ..io.session import DEFAULT_PORT, endpoint
             from ..io.writer import WriterProcess, io_priority
@@ -193,7 +199,7 @@ class Daemon:
                 zenoh["listen"] = endpoint(DEFAULT_PORT)
             self.io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh, info=info, verbs=VERBS,
                                     state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice,
-                                    rt_priority=io_priority(config.rt_priority))
+                                    rt_priority=io_priority(config.rt_priority), frames=frames, ros2=ros2)
 
     @property
     def running(self) -> bool:
@@ -405,7 +411,8 @@ class Daemon:
                             skill_state=skill_state(self.loaded), pending_events=list(rt.pending_events))
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
         try:
-            self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True)
+            self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True,
+                                             profile=self.log_profile, urdf=self._urdf)
         except WireError as exc:
             raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
                             code=exc.code or "storage") from None
