@@ -39,7 +39,7 @@ SWING_TIME = 2.2  # [s]
 TEACHER_HIGH = -0.05  # [rad] of shoulder (joint 2) at the ball: the bat passes ~5 cm above its centre
 ALGOS = ("enac", "power", "pibb")
 
-__all__ = ["teacher_swing", "imitation", "learn_tball", "main"]
+__all__ = ["teacher_swing", "imitation", "learn_tball", "learned_source", "main"]
 
 
 def teacher_swing(dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +106,25 @@ def learn_tball(algo: str, seed: int, *, rollouts: int = 500, batch: int | None 
     return curve, rollout.clip(learner.theta), rollout
 
 
+def learned_source(rollout, theta, header: str = "") -> str:
+    """The skill source with ``theta`` (P,) written in: learnables' initial values and the
+    named primitives' weight rows (repr floats, so it loads to the same parameters); ``header``
+    becomes a first comment line."""
+    from motorik.tasks import learned_skill_source
+
+    from .world_episodes import weights_source
+
+    theta = rollout.clip(theta)
+    k = len(rollout.param_names)
+    text = learned_skill_source(rollout.source, dict(zip(rollout.param_names, theta[:k].tolist())), rollout.file)
+    weights, j = {}, k
+    for p, size in rollout.weight_prims:
+        weights[p] = theta[j: j + size]
+        j += size
+    text = weights_source(text, weights, rollout.file)
+    return (f"# {header}\n" if header else "") + text
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algos", default=",".join(ALGOS))
@@ -120,8 +139,6 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from motorik.tasks import loads_skill
-
-    from .world_episodes import weights_source
 
     os.makedirs(args.out, exist_ok=True)
     algos = [a for a in args.algos.split(",") if a]
@@ -155,16 +172,9 @@ def main(argv=None) -> int:
           f"python -m motorik.runtime.learning.tball --seeds {args.seeds} --rollouts {args.rollouts} --lr {args.lr}")
     # the best learned skill, as a self-contained YAML (its weights written into the file)
     dist, algo, seed, theta, rollout = best
-    k = len(rollout.param_names)
-    from motorik.tasks import learned_skill_source
-
-    text = learned_skill_source(rollout.source, dict(zip(rollout.param_names, theta[:k].tolist())), rollout.file)
-    weights, j = {}, k
-    for p, size in rollout.weight_prims:
-        weights[p] = theta[j: j + size]
-        j += size
-    text = (f"# learned by python -m motorik.runtime.learning.tball ({algo}, seed {seed}, {args.rollouts} rollouts): "
-            f"ball flight {imitation_distance:.3f} m -> {dist:.3f} m\n" + weights_source(text, weights, rollout.file))
+    text = learned_source(rollout, theta,
+                          f"learned by python -m motorik.runtime.learning.tball ({algo}, seed {seed}, {args.rollouts} "
+                          f"rollouts): ball flight {imitation_distance:.3f} m -> {dist:.3f} m")
     learned_path = os.path.join(args.out, "tball.learned.yaml")
     loads_skill(text, name=learned_path, base_dir=os.path.dirname(SKILL))  # it loads
     with open(learned_path, "w", encoding="utf-8") as fh:
