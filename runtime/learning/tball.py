@@ -18,6 +18,9 @@ range over seeds vs rollouts), and ``tball.learned.yaml`` (the best learned skil
 written into the file) with ``result.json``. Target: the learned swing sends the ball at
 least 3x as far as the imitation within 500 rollouts, median over 5 seeds.
 
+On a shared machine run one algorithm at a time (``--algos enac --out runs/tball/enac``, ...)
+and join them with ``--merge runs/tball/enac runs/tball/power runs/tball/pibb --out runs/tball``.
+
 Usage: python -m motorik.runtime.learning.tball [--seeds 5] [--rollouts 500] [--workers 2]
 """
 from __future__ import annotations
@@ -135,14 +138,18 @@ def main(argv=None) -> int:
                     help="enac: the step's KL size (fixed-length step in the Fisher metric; 1.0 jumped off the hit)")
     ap.add_argument("--ray", default=None, help="run the episodes on Ray: 'local' or a cluster address")
     ap.add_argument("--out", default=os.path.join("runs", "tball"))
+    ap.add_argument("--merge", nargs="+", metavar="DIR", default=None,
+                    help="no learning: join the tball_learning.csv of studies run one algorithm at a time into --out")
     args = ap.parse_args(argv)
+    if args.merge:
+        return merge(args.merge, args.out)
     from tqdm import tqdm
 
     from motorik.tasks import loads_skill
 
     os.makedirs(args.out, exist_ok=True)
     algos = [a for a in args.algos.split(",") if a]
-    rows, finals, best = [], {}, None
+    rows, best = [], None
     w0 = time.perf_counter()
     bar = tqdm(total=len(algos) * args.seeds * args.rollouts, unit="rollout", mininterval=2.0)
     last = {}
@@ -159,43 +166,91 @@ def main(argv=None) -> int:
                                                 lr=args.lr, progress=progress)
             imitation_distance = curve[0][1]
             rows += [(algo, seed, n, d, r) for n, d, r in curve]
-            finals[(algo, seed)] = max(d for _, d, _ in curve)
             if best is None or curve[-1][1] > best[0]:
                 best = (curve[-1][1], algo, seed, theta, rollout)
     bar.close()
     wall = time.perf_counter() - w0
-    with open(os.path.join(args.out, "tball_learning.csv"), "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["algo", "seed", "rollouts", "distance_m", "return"])
-        w.writerows([(a, s, n, f"{d:.4f}", f"{r:.4f}") for a, s, n, d, r in rows])
+    _write_csv(rows, os.path.join(args.out, "tball_learning.csv"))
     _plot(rows, algos, imitation_distance, os.path.join(args.out, "tball_learning.png"),
           f"python -m motorik.runtime.learning.tball --seeds {args.seeds} --rollouts {args.rollouts} --lr {args.lr}")
     # the best learned skill, as a self-contained YAML (its weights written into the file)
-    dist, algo, seed, theta, rollout = best
+    dist, best_algo, best_seed, theta, rollout = best
     text = learned_source(rollout, theta,
-                          f"learned by python -m motorik.runtime.learning.tball ({algo}, seed {seed}, {args.rollouts} "
+                          f"learned by python -m motorik.runtime.learning.tball ({best_algo}, seed {best_seed}, {args.rollouts} "
                           f"rollouts): ball flight {imitation_distance:.3f} m -> {dist:.3f} m")
     learned_path = os.path.join(args.out, "tball.learned.yaml")
     loads_skill(text, name=learned_path, base_dir=os.path.dirname(SKILL))  # it loads
     with open(learned_path, "w", encoding="utf-8") as fh:
         fh.write(text)
-    summary = {}
-    for algo in algos:
-        last_d = [[d for a, s, n, d, _ in rows if a == algo and s == seed][-1] for seed in range(args.seeds)]
-        med = float(np.median(last_d))
-        summary[algo] = {"final_distance_per_seed": last_d, "median": med,
-                         "ratio_to_imitation": med / imitation_distance if imitation_distance > 0 else float("inf")}
+    summary = summarize(rows, imitation_distance)
     result = {"imitation_distance": imitation_distance, "rollouts": args.rollouts, "seeds": args.seeds,
-              "algos": summary, "best": {"algo": algo, "seed": seed, "distance": dist}, "wall_s": wall}
+              "algos": summary, "best": {"algo": best_algo, "seed": best_seed, "distance": dist}, "wall_s": wall,
+              "load_average": os.getloadavg()}
     with open(os.path.join(args.out, "result.json"), "w", encoding="utf-8") as fh:
         json.dump(result, fh, indent=2)
+    _report(summary, imitation_distance)
+    print(f"{wall:.0f} s wall; wrote {args.out}/tball_learning.csv, tball_learning.png, tball.learned.yaml, result.json")
+    return 0
+
+
+def summarize(rows, imitation_distance: float) -> dict:
+    """Per algorithm: the mean swing's distance [m] after the last update of each seed, its
+    median, min and max over seeds and the ratio of the median to the imitation's distance, and
+    the best distance any update reached (rows: (algo, seed, rollouts, distance, return))."""
+    summary = {}
+    for algo in dict.fromkeys(a for a, *_ in rows):
+        seeds = sorted({s for a, s, *_ in rows if a == algo})
+        curves = [[(n, d) for a, s, n, d, _ in rows if a == algo and s == seed] for seed in seeds]
+        last_d = [c[-1][1] for c in curves]
+        med = float(np.median(last_d))
+        summary[algo] = {"seeds": seeds, "rollouts": [c[-1][0] for c in curves], "final_distance_per_seed": last_d,
+                         "median": med, "min": float(min(last_d)), "max": float(max(last_d)),
+                         "best_distance_per_seed": [max(d for _, d in c) for c in curves],
+                         "ratio_to_imitation": med / imitation_distance if imitation_distance > 0 else float("inf")}
+    return summary
+
+
+def _report(summary: dict, imitation_distance: float) -> None:
     print(f"imitation: the ball flies {imitation_distance:.3f} m")
     for algo, s in summary.items():
         ok = s["ratio_to_imitation"] >= 3.0
-        print(f"{algo}: after {args.rollouts} rollouts, median over {args.seeds} seeds {s['median']:.3f} m = "
-              f"{s['ratio_to_imitation']:.1f}x the imitation (target >= 3x: {'MET' if ok else 'NOT MET'}); per seed "
-              + ", ".join(f"{d:.2f}" for d in s["final_distance_per_seed"]))
-    print(f"{wall:.0f} s wall; wrote {args.out}/tball_learning.csv, tball_learning.png, tball.learned.yaml, result.json")
+        print(f"{algo}: after {max(s['rollouts'])} rollouts, median over {len(s['seeds'])} seeds {s['median']:.3f} m "
+              f"[{s['min']:.3f}, {s['max']:.3f}] = {s['ratio_to_imitation']:.2f}x the imitation (target >= 3x: "
+              f"{'MET' if ok else 'NOT MET'}); per seed " + ", ".join(f"{d:.2f}" for d in s["final_distance_per_seed"]))
+
+
+def _write_csv(rows, path: str) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["algo", "seed", "rollouts", "distance_m", "return"])
+        w.writerows([(a, s, n, f"{d:.4f}", f"{r:.4f}") for a, s, n, d, r in rows])
+
+
+def merge(dirs, out: str) -> int:
+    """Join studies run one algorithm at a time (``--algos enac --out DIR``, ...) into one
+    ``tball_learning.csv``/``.png`` and ``result.json`` under ``out``."""
+    rows, imitation, parts = [], None, {}
+    for d in dirs:
+        with open(os.path.join(d, "tball_learning.csv"), encoding="utf-8") as fh:
+            part = [(a, int(s), int(n), float(x), float(r)) for a, s, n, x, r in list(csv.reader(fh))[1:]]
+        with open(os.path.join(d, "result.json"), encoding="utf-8") as fh:
+            res = json.load(fh)
+        if imitation is not None and abs(res["imitation_distance"] - imitation) > 1e-9:
+            raise SystemExit(f"{d}: imitation distance {res['imitation_distance']} differs from {imitation}: "
+                             "studies of different skills or code")
+        imitation = res["imitation_distance"]
+        parts[d] = {k: res.get(k) for k in ("rollouts", "seeds", "wall_s", "load_average")}
+        rows += part
+    os.makedirs(out, exist_ok=True)
+    _write_csv(rows, os.path.join(out, "tball_learning.csv"))
+    algos = list(dict.fromkeys(a for a, *_ in rows))
+    _plot(rows, algos, imitation, os.path.join(out, "tball_learning.png"),
+          "python -m motorik.runtime.learning.tball --merge " + " ".join(dirs))
+    summary = summarize(rows, imitation)
+    with open(os.path.join(out, "result.json"), "w", encoding="utf-8") as fh:
+        json.dump({"imitation_distance": imitation, "algos": summary, "parts": parts}, fh, indent=2)
+    _report(summary, imitation)
+    print(f"wrote {out}/tball_learning.csv, tball_learning.png, result.json")
     return 0
 
 
