@@ -132,6 +132,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--algos", default=",".join(ALGOS))
     ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first-seed .. first-seed + seeds - 1 (to add seeds later)")
     ap.add_argument("--rollouts", type=int, default=500)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--lr", type=float, default=0.5,
@@ -161,7 +162,7 @@ def main(argv=None) -> int:
 
     imitation_distance = None
     for algo in algos:
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             curve, theta, rollout = learn_tball(algo, seed, rollouts=args.rollouts, workers=args.workers, ray=args.ray,
                                                 lr=args.lr, progress=progress)
             imitation_distance = curve[0][1]
