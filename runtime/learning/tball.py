@@ -173,7 +173,8 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - w0
     _write_csv(rows, os.path.join(args.out, "tball_learning.csv"))
     _plot(rows, algos, imitation_distance, os.path.join(args.out, "tball_learning.png"),
-          f"python -m motorik.runtime.learning.tball --seeds {args.seeds} --rollouts {args.rollouts} --lr {args.lr}")
+          f"python -m motorik.runtime.learning.tball --algos {','.join(algos)} --first-seed {args.first_seed} "
+          f"--seeds {args.seeds} --rollouts {args.rollouts} --lr {args.lr}")
     # the best learned skill, as a self-contained YAML (its weights written into the file)
     dist, best_algo, best_seed, theta, rollout = best
     text = learned_source(rollout, theta,
