@@ -54,11 +54,14 @@ def bounded() -> bool:
 
 def supports(bp) -> bool:
     """Whether the core computes this bound primitive's constraint (joint and frame attractors
-    with their channels); a skill with any other constraint runs on the reference path."""
+    with their channels, of a plain `BoundPrimitive`); a skill with any other constraint runs
+    on the reference path. A pressing primitive (`ForcePrimitive`) is not one, even when its
+    constraint is a `FrameAttractor` (law 'push'): its force is added in Python."""
+    from .binding import BoundPrimitive
     from .constraints.frame_attractor import FrameAttractor
     from .constraints.joint_attractor import JointAttractor
 
-    return type(bp.constraint) in (JointAttractor, FrameAttractor)
+    return type(bp) is BoundPrimitive and type(bp.constraint) in (JointAttractor, FrameAttractor)
 
 
 def _gain(g):

@@ -61,6 +61,7 @@ import numpy as np
 from .constraints.frame_attractor import FrameAttractor
 from .constraints.hybrid_force import HybridForce
 from .constraints.impedance import Impedance
+from .binding import BoundPrimitive
 from .errors import ControlError
 
 __all__ = ["ForcePrimitive", "tangent_basis", "ORIENTATION_KP", "ORIENTATION_KD"]
@@ -128,11 +129,22 @@ class ForcePrimitive:
             self._mass, self._stiffness = float(f.mass), float(f.stiffness)
             self._depth = self.target / f.stiffness  # [m] normal set-point into the surface (set at start)
         self.orient = FrameAttractor(self.frame, ORIENTATION_KP, ORIENTATION_KD, mode="orientation")
+        # arrival (goal, goal_dist [m], speed [m/s]; no orientation goal), as BoundPrimitive's
+        self._plain, self._pos = True, np.arange(3)
+        self.goal = np.asarray(self.dmp.g, dtype=float)
+        self.goal_dist = self.goal_angle = self.speed = float("inf")
+        self._goal_key, self._goal_R = None, np.eye(3)
         self._zero3 = np.zeros(3)
         self._rows = np.zeros((6, model.nv))
         self._b = np.zeros(6)
 
     # -- the same face as BoundPrimitive ---------------------------------------------------
+    # the guards' arrival terms (goal_dist('push'), speed('push'), goal('push')) are computed
+    # and reported exactly as for a frame-position BoundPrimitive
+    arrival = BoundPrimitive.arrival
+    report = BoundPrimitive.report
+    retract = BoundPrimitive.retract
+
     def current(self, model, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """``(x (3,), ẋ (3,))`` of the frame at the cached state."""
         return model.position(self.frame), (model.jacobian(self.frame) @ qd)[:3]
@@ -177,6 +189,7 @@ class ForcePrimitive:
             self._impedance(model, q, qd, y, yd, ydd, F_sensor)
             W = None  # the impedance law takes the measured force itself (F_C)
         rows[3:], rhs[3:] = self.orient.compute(model, q, qd)
+        self.arrival(model, q, qd)
         if W is not None and W.any():
             rhs -= rows @ np.linalg.solve(model.M, model.jacobian(self.frame).T @ W)
         A, b = rows.copy(), rhs.copy()
