@@ -221,10 +221,12 @@ def test_motorik_check_with_robot_builds_the_world(tmp_path, capsys):
     overlap = SCENE.replace("position: [0.6, 0.0, 0.2301]", "position: [0.6, 0.0, 0.21]")
     path = tmp_path / "s.yaml"
     path.write_text(skill_text(scene=overlap))
-    assert main(["check", str(path)]) == 0  # without the robot: nothing wrong that the text shows
-    assert main(["check", "--robot", str(path)]) == 1
-    out = capsys.readouterr().out
-    assert f"{path}:7:5: error: scene objects 'ball' and 'table' interpenetrate by 20.0 mm" in out
+    assert main(["check", "--no-robot", str(path)]) == 0  # without the robot: nothing wrong that the text shows
+    capsys.readouterr()
+    for args in (["check", str(path)], ["check", "--robot", str(path)]):  # the robot check is the default
+        assert main(args) == 1
+        out = capsys.readouterr().out
+        assert f"{path}:7:5: error: scene objects 'ball' and 'table' interpenetrate by 20.0 mm" in out
 
 
 LEARN_OK = """learning:
