@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import threading
+import time
 
 import pytest
 
@@ -35,11 +36,14 @@ def _events(path, kind=None):
     return [e for e in evs if kind is None or e["kind"] == kind]
 
 
-def _run(panda, tmp_path, seconds, hook, *, capacity=4 * 2**20, zenoh=None, **kw):
-    """Real-time reach through a WriterProcess; ``hook(k, io, rt)`` runs at the safe point after tick k."""
+def _run(panda, tmp_path, seconds, hook, *, capacity=4 * 2**20, zenoh=None, started=None, **kw):
+    """Real-time reach through a WriterProcess; ``hook(k, io, rt)`` runs at the safe point after tick k;
+    ``started(io)`` once the I/O process is up, before the first tick."""
     notices = []
     io = WriterProcess("panda", urdf_xml=panda.source.xml, zenoh=zenoh, capacity=capacity,
                        on_notice=lambda *n: notices.append(n), **kw)
+    if started is not None:
+        started(io)
     log = str(tmp_path / "run.mcap")
     io.open_log(log, {"skill_source": "x"})
     rt = Runtime(load_skill(REACH), panda, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
@@ -80,9 +84,20 @@ def test_a_stalled_writer_costs_counted_records_and_a_log_gap_event(panda, tmp_p
 
 def test_a_killed_writer_is_replaced_and_nothing_is_lost(panda, tmp_path):
     port = free_port()
-    client = open_session(connect=endpoint(port))
     heard = []  # the client's state stream: it resumes from the replacement (state is JSON, t first)
-    sub = client.declare_subscriber(Keys("panda").state, lambda s: heard.append(json.loads(s.payload.to_bytes())["t"]))
+    clients = []
+
+    def connect(io):
+        # the client connects once the I/O process listens (a client opened before that retries
+        # on a backoff that can outlast this 4 s run), and the run starts when it is connected
+        client = open_session(connect=endpoint(port))
+        clients.append(client)
+        client.declare_subscriber(Keys("panda").state, lambda s: heard.append(json.loads(s.payload.to_bytes())["t"]))
+        deadline = time.monotonic() + 10.0
+        while not list(client.info.peers_zid()) and not list(client.info.routers_zid()):
+            assert time.monotonic() < deadline, "the client did not connect to the I/O process within 10 s"
+            time.sleep(0.01)
+
     killed = []
 
     def kill(k, io, rt):
@@ -91,10 +106,11 @@ def test_a_killed_writer_is_replaced_and_nothing_is_lost(panda, tmp_path):
             os.kill(io.proc.pid, signal.SIGKILL)
 
     try:
-        ticks, result, stats, notices, log = _run(panda, tmp_path, 4.0, kill, zenoh={"listen": endpoint(port)})
+        ticks, result, stats, notices, log = _run(panda, tmp_path, 4.0, kill, zenoh={"listen": endpoint(port)},
+                                                  started=connect)
     finally:
-        sub.undeclare()
-        client.close()
+        for client in clients:
+            client.close()
     assert ticks == 4000 and stats["writer_restarts"] == 1 and stats["dropped_records"] == 0
     (kind, message), = [(n[1], n[2]) for n in notices]
     assert kind == "log_stopped" and f"pid {killed[0]}" in message and "killed by SIGKILL" in message
