@@ -31,13 +31,13 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from motorik.learners import LearnerError, ProcessPoolEpisodes, SerialEpisodes
 
 from ..loop.config import RuntimeConfig
+from .skill_episodes import _robot  # one robot per process, shared with the skill episodes
 from .world_runtime import WorldRuntime
 
 __all__ = ["WorldRollout", "WorldEpisodes", "WorldResult", "weights_source", "FAULT_RETURN"]
@@ -313,8 +313,6 @@ class WorldRollout:
 
     def run(self, theta, rng=None, on_tick=None) -> WorldResult:
         """One episode; ``on_tick(rt, record)`` is called after every tick (plots, studies)."""
-        from motorik.robots import load_robot
-
         th = self.clip(theta)
         sk = self.skill(th)
         robot = _robot(self.robot_name)
@@ -349,18 +347,6 @@ class WorldRollout:
 
     def __call__(self, theta, rng=None) -> float:
         return self.run(theta, rng).ret
-
-
-_ROBOTS: dict[str, Any] = {}
-
-
-def _robot(name: str):
-    robot = _ROBOTS.get(name)
-    if robot is None:
-        from motorik.robots import load_robot
-
-        robot = _ROBOTS[name] = load_robot(name)
-    return robot
 
 
 class WorldEpisodes:
