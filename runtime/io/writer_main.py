@@ -29,13 +29,11 @@ import signal
 import sys
 import threading
 import time
-import types
 from multiprocessing.connection import Connection
 
 from motorik.errors import MotorikError
 
 from . import handoff as H
-from .errors import WireError
 from .record_codec import RecordUnpacker
 from .ring import Ring, RingConsumer
 
@@ -298,26 +296,34 @@ class Writer:
         try:
             self._handle(kind, payload, end)
             return
-        except (TypeError, ValueError, UnicodeError):
+        except (TypeError, ValueError, UnicodeError) as exc:
+            failure = exc
             if kind in (H.RECORD, H.RECORD_PKL, H.EVENT):
                 try:
                     self._handle(kind, payload, end, clean=True)
                     return
-                except Exception:  # noqa: BLE001 - reported below, with its traceback
-                    pass
-        except Exception:  # noqa: BLE001 - a bug: reported below, with its traceback, and the drain goes on
-            pass
+                except Exception as again:  # noqa: BLE001 - reported below, with its traceback
+                    failure = again
+        except Exception as exc:  # noqa: BLE001 - a bug: reported below, with its traceback, and the drain goes on
+            failure = exc
+        self._report_bad(kind, failure)
+
+    def _report_bad(self, kind: int, exc: BaseException) -> None:
+        """Count a dropped message, print its traceback (the first three), and send a ``fault`` event.
+
+        The traceback is formatted from the exception itself: outside its ``except`` block
+        ``traceback.format_exc()`` has nothing left to format."""
         import traceback
 
         self.bad += 1
-        what = traceback.format_exc(limit=4)
+        what = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__, limit=4))
         if self.bad <= 3:
             print(f"motorik I/O process: message of kind {kind} dropped:\n{what}", file=sys.stderr, flush=True)
         try:
             self._publish_event(self.t_last, "fault", _clean(f"the I/O process could not handle a message (kind {kind}): "
                                                              f"{what.strip().splitlines()[-1]}"))
-        except Exception:  # noqa: BLE001 - reporting the failure failed too: it was printed above
-            pass
+        except Exception as failed:  # noqa: BLE001 - the drain must go on; the failure was printed above
+            print(f"motorik I/O process: the fault event could not be sent either: {failed!r}", file=sys.stderr, flush=True)
 
     def _handle(self, kind: int, payload, end: int, *, clean: bool = False) -> None:
         publish = end > self.skip_publish_until
