@@ -102,7 +102,8 @@ def production_round(robot, skill_path, seconds, log_path):
 
 def fast_round(robot, skill_path, n):
     """Fast mode as learning runs it (no I/O, no pacing): ``n`` ticks; returns (wall [s] per
-    tick for each block of 500 ticks, real-time factor of the whole)."""
+    tick for each block of up to 500 ticks, real-time factor of the whole, restarts of the
+    skill included as learning has them)."""
     from motorik.runtime.loop.config import RuntimeConfig
     from motorik.runtime.loop.tick import Runtime
     from motorik.tasks import load_skill
@@ -113,10 +114,10 @@ def fast_round(robot, skill_path, n):
     while done < n:
         t0 = time.perf_counter()
         k = rt.run(500 * rt.config.dt, until_done=True)
-        if k == 0 or k < 500:
-            rt.restart()
-        if k:
+        if k:  # the block's ticks only: the restart below is not a tick
             blocks.append((time.perf_counter() - t0) / k)
+        if k < 500:
+            rt.restart()
         done += max(k, 1)
     wall = time.perf_counter() - t_all
     return np.asarray(blocks), done * rt.config.dt / wall

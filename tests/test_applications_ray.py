@@ -60,3 +60,4 @@ def test_a_bad_address_is_refused():
 
     with pytest.raises(LearnerError, match="address must be"):
         RayEpisodes(noisy_rollout, returns_only=True, address="")
+

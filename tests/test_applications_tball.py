@@ -42,3 +42,16 @@ def test_a_few_updates_of_power_hit_much_farther():
     text = weights_source(ro.source, {"swing": theta[k:]}, ro.file)
     sk = loads_skill(text, name=ro.file)
     np.testing.assert_array_equal(sk.primitives["swing"].dmp.theta, theta[k:])
+
+
+def test_world_episodes_refuse_what_a_learner_should_not_send(rollout):
+    """The same checks as the skill episodes (one face, `RolloutEpisodes`): shape and finiteness."""
+    from motorik.runtime.learning.world_episodes import WorldEpisodes, WorldEpisodesError
+
+    with WorldEpisodes(rollout) as ep:
+        with pytest.raises(WorldEpisodesError, match=rf"thetas: expected shape \(B, {ep.n_params}\).*of skill 'tball'"):
+            ep.evaluate(np.zeros((1, ep.n_params + 1)))
+        bad = np.tile(ep.theta0, (1, 1))
+        bad[0, 0] = np.nan
+        with pytest.raises(WorldEpisodesError, match="finite"):
+            ep.evaluate(bad)

@@ -358,47 +358,16 @@ class SkillRollout:
         return self.run(theta).ret
 
 
-class SkillEpisodes:
-    """A skill file as `motorik.learners.Episodes`: ``evaluate(thetas (B, P)) -> returns (B,)``.
+class RolloutEpisodes:
+    """The `motorik.learners.Episodes` face over a rollout (``rollout.names/low/high/theta0/
+    n_params/clip/skill_name``) and an inner engine (``_inner``: serial, process pool, Ray).
 
-    Parameters
-    ----------
-    skill : str | os.PathLike | motorik.tasks.Skill
-    primitives : sequence of str
-        Also learn these primitives' DMP weights (appended after the learnables).
-    reward : SkillReward
-    max_duration : float
-        Episode time limit [s] (simulated).
-    dt, metric, q0 : passed to the `Runtime` (see `SkillRollout`).
-    workers : int
-        1: episodes run in this process (`SerialEpisodes`); > 1: in that many worker
-        processes (`ProcessPoolEpisodes`; use as a context manager or call `close`).
-        Returns are identical either way.
-    seed : int
-        Root of the per-rollout streams of `SerialEpisodes` (unused by the deterministic
-        episodes; kept so resumed sessions stay aligned).
-
-    Attributes
-    ----------
-    names : list of str (P,)
-        Parameter names in vector order; ``low``, ``high`` (P,) bounds; ``theta0`` (P,) the
-        skill's initial values; ``rollout``: the `SkillRollout` (``.run(theta)`` gives the terms).
+    ``evaluate`` checks what the learner hands over (shape (B, P), finite) and raises the
+    subclass's ``error``; the rest is the rollout's layout and the engine's batch counter.
     """
 
     returns_only = True
-
-    def __init__(self, skill, *, primitives: Sequence[str] = (), reward: SkillReward | None = None,
-                 max_duration: float = 20.0, dt: float = 1e-3, metric: str = "M^-2", q0=None,
-                 workers: int = 1, seed: int = 0):
-        self.rollout = SkillRollout(skill, primitives=primitives, reward=reward, max_duration=max_duration,
-                                    dt=dt, metric=metric, q0=q0)
-        if not (isinstance(workers, int) and workers >= 1):
-            raise SkillEpisodesError(f"workers: expected an integer >= 1, got {workers!r}")
-        self.workers = workers
-        if workers == 1:
-            self._inner = SerialEpisodes(self.rollout, returns_only=True, seed=seed)
-        else:
-            self._inner = ProcessPoolEpisodes(self.rollout, returns_only=True, seed=seed, workers=workers)
+    error: type = SkillEpisodesError
 
     # the layout, from the rollout
     names = property(lambda self: self.rollout.names)
@@ -425,15 +394,15 @@ class SkillEpisodes:
 
         Raises
         ------
-        SkillEpisodesError
+        error (the subclass's)
             ``thetas`` not (B, P) with this skill's P, or not finite.
         """
         th = np.asarray(thetas, float)
         if th.ndim != 2 or th.shape[1] != self.n_params or th.shape[0] < 1:
-            raise SkillEpisodesError(f"thetas: expected shape (B, {self.n_params}) for parameters "
+            raise self.error(f"thetas: expected shape (B, {self.n_params}) for parameters "
                                      f"[{', '.join(self.names)}] of skill '{self.rollout.skill_name}', got shape {th.shape}")
         if not np.all(np.isfinite(th)):
-            raise SkillEpisodesError("thetas: expected finite values (a NaN or inf came from the learner)")
+            raise self.error("thetas: expected finite values (a NaN or inf came from the learner)")
         return self._inner.evaluate(self.clip(th))
 
     def close(self) -> None:
@@ -446,3 +415,45 @@ class SkillEpisodes:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class SkillEpisodes(RolloutEpisodes):
+    """A skill file as `motorik.learners.Episodes`: ``evaluate(thetas (B, P)) -> returns (B,)``.
+
+    Parameters
+    ----------
+    skill : str | os.PathLike | motorik.tasks.Skill
+    primitives : sequence of str
+        Also learn these primitives' DMP weights (appended after the learnables).
+    reward : SkillReward
+    max_duration : float
+        Episode time limit [s] (simulated).
+    dt, metric, q0 : passed to the `Runtime` (see `SkillRollout`).
+    workers : int
+        1: episodes run in this process (`SerialEpisodes`); > 1: in that many worker
+        processes (`ProcessPoolEpisodes`; use as a context manager or call `close`).
+        Returns are identical either way.
+    seed : int
+        Root of the per-rollout streams of `SerialEpisodes` (unused by the deterministic
+        episodes; kept so resumed sessions stay aligned).
+
+    Attributes
+    ----------
+    names : list of str (P,)
+        Parameter names in vector order; ``low``, ``high`` (P,) bounds; ``theta0`` (P,) the
+        skill's initial values; ``rollout``: the `SkillRollout` (``.run(theta)`` gives the terms).
+    """
+
+    def __init__(self, skill, *, primitives: Sequence[str] = (), reward: SkillReward | None = None,
+                 max_duration: float = 20.0, dt: float = 1e-3, metric: str = "M^-2", q0=None,
+                 workers: int = 1, seed: int = 0):
+        self.rollout = SkillRollout(skill, primitives=primitives, reward=reward, max_duration=max_duration,
+                                    dt=dt, metric=metric, q0=q0)
+        if not (isinstance(workers, int) and workers >= 1):
+            raise SkillEpisodesError(f"workers: expected an integer >= 1, got {workers!r}")
+        self.workers = workers
+        if workers == 1:
+            self._inner = SerialEpisodes(self.rollout, returns_only=True, seed=seed)
+        else:
+            self._inner = ProcessPoolEpisodes(self.rollout, returns_only=True, seed=seed, workers=workers)
+

@@ -37,7 +37,7 @@ import numpy as np
 from motorik.learners import LearnerError, ProcessPoolEpisodes, SerialEpisodes
 
 from ..loop.config import RuntimeConfig
-from .skill_episodes import _robot  # one robot per process, shared with the skill episodes
+from .skill_episodes import RolloutEpisodes, _robot  # the Episodes face and the per-process robot
 from .world_runtime import WorldRuntime
 
 __all__ = ["WorldRollout", "WorldEpisodes", "WorldResult", "weights_source", "FAULT_RETURN"]
@@ -349,14 +349,14 @@ class WorldRollout:
         return self.run(theta, rng).ret
 
 
-class WorldEpisodes:
+class WorldEpisodes(RolloutEpisodes):
     """`motorik.learners.Episodes` over a `WorldRollout`: serial, ``workers`` processes, or Ray.
 
     ``ray``: None, ``"local"`` or a cluster address (``motorik[distributed]``); the same
     per-rollout seeds give the same returns in all three.
     """
 
-    returns_only = True
+    error = WorldEpisodesError
 
     def __init__(self, rollout: WorldRollout, *, workers: int = 1, seed: int = 0, ray: str | None = None):
         self.rollout = rollout
@@ -369,38 +369,6 @@ class WorldEpisodes:
         else:
             self._inner = SerialEpisodes(rollout, returns_only=True, seed=seed)
 
-    names = property(lambda self: self.rollout.names)
-    low = property(lambda self: self.rollout.low)
-    high = property(lambda self: self.rollout.high)
-    theta0 = property(lambda self: self.rollout.theta0)
-    n_params = property(lambda self: self.rollout.n_params)
-
-    @property
-    def batch_index(self) -> int:
-        return self._inner.batch_index
-
-    @batch_index.setter
-    def batch_index(self, v: int) -> None:
-        self._inner.batch_index = int(v)
-
-    def clip(self, theta) -> np.ndarray:
-        return self.rollout.clip(theta)
-
-    def evaluate(self, thetas) -> np.ndarray:
-        th = np.asarray(thetas, float)
-        if th.ndim != 2 or th.shape[1] != self.n_params:
-            raise WorldEpisodesError(f"thetas: expected shape (B, {self.n_params}), got {th.shape}")
-        return self._inner.evaluate(self.clip(th))
-
-    def close(self) -> None:
-        if hasattr(self._inner, "close"):
-            self._inner.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def weights_source(source: str, weights: dict[str, np.ndarray], file: str = "<string>") -> str:
