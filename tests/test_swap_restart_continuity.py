@@ -19,27 +19,7 @@ from motorik.runtime.control import compiled as compiled_core
 from motorik.runtime.loop.tick import Runtime, RuntimeConfig
 from motorik.tasks import loads_skill
 
-TWO_STEP = """
-skill: two_step
-robot: panda
-primitives:
-  first:
-    joints: [0]
-    discrete: {goal: [0.3], duration: 0.3, n_basis: 5}
-  second:
-    joints: [0]
-    discrete: {goal: [-0.2], duration: 0.3, n_basis: 5}
-automaton:
-  start: first
-  modes:
-    first:
-      active: [first]
-      exits:
-        - {to: second, when: "phase('first') >= 1"}
-    second:
-      active: [second]
-      final: true
-"""
+
 
 CORES = ["reference", pytest.param("compiled", marks=pytest.mark.skipif(
     not compiled_core.available(), reason="the compiled core is not built"))]
