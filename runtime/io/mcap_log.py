@@ -90,7 +90,7 @@ def _read_versions() -> dict[str, str]:
         try:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
-            pass
+            continue  # not installed (an optional extra): nothing to record
     return out
 
 

@@ -546,7 +546,7 @@ class Replayer:
                 try:
                     ent.undeclare()
                 except zenoh.ZError:
-                    pass
+                    continue  # the session closed under it: nothing left to undeclare
         self._publishers.clear()
         self._control = None
 
