@@ -18,6 +18,7 @@ from motorik.robots import load_robot
 from motorik.runtime.control import compiled as compiled_core
 from motorik.runtime.loop.tick import Runtime, RuntimeConfig
 from motorik.tasks import loads_skill
+from test_runtime import TWO_STEP  # the hot-swap test's skill, shared
 
 
 

@@ -79,6 +79,7 @@ class Writer:
         self._replies: list[tuple] = []
         self._replies_lock = threading.Lock()
         self._flushes = 0
+        self._handled_end = 0  # ring position after the last message handled
         self._next_reap = 0.0
         self._specs: dict[int, dict] = {int(k): v for k, v in (cfg.get("specs") or {}).items()}
         self._specs_ready = threading.Condition()
@@ -375,6 +376,13 @@ class Writer:
                 self.handle(kind, payload, end)
                 payload.release()
                 n += 1
+                log = self.log
+                if log is not None and log.active and log.flushes != self._flushes:
+                    # a chunk filled while this message was written: what came before it is on
+                    # disk, this one may be in the next chunk (kept: a replacement logs it again)
+                    self._flushes = log.flushes
+                    consumer.release(self._handled_end)
+                self._handled_end = end
                 if self.stop:
                     break
             consumer.set_published(max(self.skip_publish_until, batch[-1][2]))
@@ -385,7 +393,12 @@ class Writer:
         return n
 
     def _release(self) -> None:
-        """Release the ring up to what the log has handed to the OS (everything, without a log)."""
+        """Release the ring up to what the log has handed to the OS (everything, without a log).
+
+        After a flush of the whole log (``run``'s timed flush, between drains) that is every
+        message handled; a chunk that fills inside a batch is released message-exactly in
+        ``drain``. Releasing the whole batch there lost the records after the one that filled
+        the chunk when the writer was killed before the next flush (1 of 4000 in a test)."""
         log = self.log
         if log is None or not log.active:
             self.consumer.release(self.consumer.pos)
