@@ -1,6 +1,7 @@
 """Build of motorik's compiled tick core (runtime/control/core/*.cpp -> motorik.runtime.control._core).
 
-Everything else is configured in pyproject.toml. The core is C++17 with pybind11, Eigen and
+The package list (discovered from PACKAGE_DIRS) and the core are here; everything else is
+configured in pyproject.toml. The core is C++17 with pybind11, Eigen and
 Pinocchio: it calls Pinocchio's algorithms directly (through the explicit template
 instantiations in the ``pin`` wheel's libpinocchio_default), so it is compiled against the
 headers and libraries of the installed ``pin`` (its cmeel prefix) and Eigen from
@@ -15,6 +16,33 @@ import os
 
 from pybind11.setup_helpers import ParallelCompile, Pybind11Extension, build_ext
 from setuptools import setup
+
+# import name -> folder; every folder below one of these that holds an __init__.py is a
+# package (discovered, never listed by hand). `motorik` itself and `motorik.skills` (YAML
+# only) are namespace packages without an __init__.py.
+PACKAGE_DIRS = {
+    "motorik.errors": "errors",
+    "motorik.primitives": "primitives",
+    "motorik.robots": "robots",
+    "motorik.learners": "learners",
+    "motorik.tasks": "tasks",
+    "motorik.runtime": "runtime",
+    "motorik.skills": "skills",
+}
+
+
+def discover_packages() -> list[str]:
+    """Every package under PACKAGE_DIRS, as import names (sorted)."""
+    packages = []
+    for name, folder in PACKAGE_DIRS.items():
+        packages.append(name)
+        for dirpath, dirnames, files in os.walk(folder):
+            dirnames[:] = sorted(d for d in dirnames if d != "__pycache__" and not d.startswith("."))
+            if dirpath != folder and "__init__.py" in files:
+                rel = os.path.relpath(dirpath, folder).replace(os.sep, ".")
+                packages.append(f"{name}.{rel}")
+    return sorted(packages)
+
 
 
 def cmeel_prefix() -> str:
@@ -53,4 +81,4 @@ core = Pybind11Extension(
 
 # the core's sources compile in parallel (MOTORIK_BUILD_JOBS, default: every core)
 ParallelCompile("MOTORIK_BUILD_JOBS", default=0).install()
-setup(ext_modules=[core], cmdclass={"build_ext": build_ext})
+setup(packages=discover_packages(), package_dir=PACKAGE_DIRS, ext_modules=[core], cmdclass={"build_ext": build_ext})

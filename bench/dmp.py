@@ -29,10 +29,13 @@ from __future__ import annotations
 
 import argparse
 import platform
+import os
 import sys
 import time
 from importlib.metadata import version
 from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the checkout, for lab/
 
 import numpy as np
 
@@ -97,7 +100,7 @@ def fmt(x, unit):
 
 def real_demos():
     """(label, t (1000,), y (1000, n)): 2-D LASA letters and 7-D side-by-side combinations."""
-    from motorik.primitives.handwriting import _raw, lasa_shapes
+    from lab.fixtures.handwriting import _raw, lasa_shapes
 
     def resampled(name, k=0):
         t, p = _raw(name, k)

@@ -21,8 +21,11 @@ Timings on a shared machine are noisy: compare the ratios, measured in the same 
 
 import argparse
 import os
+import sys
 import platform
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the checkout, for lab/
 
 import numpy as np
 
@@ -130,8 +133,8 @@ def _table(title, reach, finals, budget, level_text):
 
 
 def efficiency(seeds, workers, out):
-    from motorik.learners.studies import dmp_studies, pointmass
-    from motorik.learners.studies.common import curves
+    from lab.learners import dmp_studies, pointmass
+    from lab.learners.common import curves
 
     t0 = time.time()
     pointmass.run(seeds=seeds, out=out, workers=workers)

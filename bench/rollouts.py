@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the checkout, for lab/
 
 import numpy as np
 
@@ -30,7 +33,7 @@ def main(argv=None) -> int:
 
     from motorik.learners import ProcessPoolEpisodes, SerialEpisodes
     from motorik.learners.ray_episodes import RayEpisodes
-    from motorik.runtime.learning.tball import SKILL
+    from lab.applications.tball import SKILL
     from motorik.runtime.learning.world_episodes import WorldRollout
 
     rollout = WorldRollout(SKILL)

@@ -5,7 +5,7 @@ skill, the calibration of the boundaries' confidences; beside a generic change-p
 
     .venv/bin/python bench/segment.py [--sequences 10] [--tolerance 0.05] [--calibrate] [--no-replay]
 
-Real data: LASA handwriting letters (motorik.primitives.handwriting; 30 shapes x 7 human
+Real data: LASA handwriting letters (lab.fixtures.handwriting; 30 shapes x 7 human
 demonstrations, 250 Hz, no added noise unless --noise), 4-6 letters per sequence, joined by
 rests (0.25-0.6 s) or with 5 % co-articulation (the next letter starts before the previous has
 ended), at 0.5x, 1x and 2x the recorded speed. The shapes are split in two: the even-indexed
@@ -13,7 +13,7 @@ ones calibrate the confidences (``--calibrate`` fits CALIBRATION of segmentation
 and prints it), the odd-indexed ones are scored. A boundary is right within +-tolerance of the
 rest, or of the overlap where both letters act (the F1 columns); the timing error is measured
 from the rest's middle / the next letter's onset; "F1 mid" scores against the overlap's middle
-instead. Synthetic data (motorik.primitives.synthetic, the tests' generator): minimum-jerk
+instead. Synthetic data (lab.fixtures.synthetic, the tests' generator): minimum-jerk
 multi-stroke demonstrations (rests and overlaps) and mixed discrete/rhythmic ones.
 
 Prints medians with p10/p90 per condition, the reliability table and expected calibration
@@ -37,12 +37,14 @@ from tqdm import tqdm
 
 import ruptures as rpt
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # the checkout, for lab/
 import motorik.primitives.segmentation as segmentation
-from motorik.primitives import PrimitiveLibrary, synthetic
+from lab.fixtures import synthetic
+from motorik.primitives import PrimitiveLibrary
 from motorik.primitives.demo_io import Demonstration
-from motorik.primitives.handwriting import lasa_sequence, lasa_shapes
+from lab.fixtures.handwriting import lasa_sequence, lasa_shapes
 from motorik.primitives.parse import parse_demonstration
-from motorik.primitives.scoring import expected_calibration_error, fit_logistic, kind_accuracy, reliability, score_boundaries
+from lab.fixtures.scoring import expected_calibration_error, fit_logistic, kind_accuracy, reliability, score_boundaries
 from motorik.primitives.smoothing import smooth
 from motorik.tasks.sequence import replay_kinematic, sequential_skill
 

@@ -11,7 +11,8 @@ the parameter vector of ``motorik learn``: ``learners/GUIDE.md``; a worked examp
 two-action policy: :mod:`motorik.learners.examples.point_mass`.
 """
 
-from .algorithms import PIBB, ActionPolicyGradient, DivergenceError, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM
+from .algorithms import (PIBB, ActionPolicyGradient, DivergenceError, EpisodicPolicyGradient, FiniteDifference, RewardWeightedEM,
+                         make_algorithm)
 from .bounded import BoundedSearch
 from .episodes import Episodes, History, ProcessPoolEpisodes, SerialEpisodes, stack_histories
 from .errors import LearnerError
@@ -24,5 +25,5 @@ __all__ = [
     "ActionPolicyGradient", "BoundedSearch", "CartPole", "DivergenceError", "Episodes", "EpisodicPolicyGradient", "FiniteDifference",
     "GatedMixturePolicy", "History", "LearnerError", "LearningSession", "LinearGaussianPolicy",
     "LinearQuadratic", "PIBB", "PendulumSwingUp", "ProcessPoolEpisodes", "RandomMDP",
-    "RewardWeightedEM", "SerialEpisodes", "SystemEpisodes", "estimators", "stack_histories",
+    "RewardWeightedEM", "SerialEpisodes", "SystemEpisodes", "estimators", "make_algorithm", "stack_histories",
 ]

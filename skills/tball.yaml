@@ -2,7 +2,7 @@ skill: tball
 robot: panda
 description: >
   T-ball (proposal Fig. 3.9): the Panda holds a bat and swings through a ball on a tee. The
-  swing is a joint-space DMP imitated from a teacher's demonstration (runtime/learning/tball.py:
+  swing is a joint-space DMP imitated from a teacher's demonstration (lab/applications/tball.py:
   minimum jerk from the wind-up through the ball, swung for a lower tee), which grazes the
   top of the ball; `motorik learn skills/tball.yaml` refines its weights and its duration so
   that the ball flies far along +y.

@@ -17,7 +17,7 @@ Shapes (``a`` = amplitude per dimension, ``φ = 2π p``):
 * ``sine``: every dimension ``a_i sin φ`` (in phase; zero amplitudes stay still).
 * ``figure_eight``: a planar "8" in the two dimensions with non-zero amplitude
   (``[0, 0.1, 0.05]``: the y-z plane), ``a_first sin 2φ``, ``a_second sin φ`` (as the
-  Table 4.1 study, `runtime/studies/figure_eight.py`).
+  Table 4.1 study, `lab/control/figure_eight.py`).
 * ``{demo: file.csv}``: one or more recorded cycles (CSV/NPZ as `motorik segment` reads
   them: a ``t`` column, then one column per dimension); ``period`` of the demonstration
   estimated unless ``{demo: f, period: T}`` states it; the anchor defaults to its mean and

@@ -4,13 +4,14 @@ Every ``import``/``from ... import`` in every module (also those inside function
 import is still a dependency) is resolved to an absolute module name and checked against
 the layering of README.md ("Layout"):
 
-- packages: ``primitives``, ``robots``, ``learners`` know nothing of each other (carve-out:
-  ``learners/studies`` may use ``primitives``); ``tasks`` imports only ``primitives``; the
-  ``runtime`` wires everything. ``motorik.errors`` (the common error root) is open to all.
+- packages: ``primitives``, ``robots``, ``learners`` know nothing of each other; ``tasks``
+  imports only ``primitives``; the ``runtime`` wires everything. ``motorik.errors`` (the
+  common error root) is open to all.
+- the product never imports the lab (``lab/``: studies, application drivers, fixtures,
+  uninstalled), nor ``bench`` or ``tests``: installed, they are not there.
 - rooms of the runtime follow one tick's path, imports one way:
   ``cli -> service -> {loop, io, learning} -> control``; ``learning`` may use ``loop`` (it runs
-  the tick) but ``io`` never imports ``loop``; ``studies`` stand apart on top of
-  ``control``/``loop``/``io``.
+  the tick) but ``io`` never imports ``loop``.
 """
 from __future__ import annotations
 
@@ -22,12 +23,14 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = ("primitives", "robots", "learners", "tasks", "runtime", "errors")
 
+# the checkout's folders beside the product: not installed, so the product may not import them
+OUTSIDE = ("lab", "bench", "tests")
+
 # package -> motorik packages it may import (besides itself and motorik.errors)
 PACKAGE_ALLOWED = {
     "primitives": set(),
     "robots": set(),
     "learners": set(),
-    "learners.studies": {"primitives"},
     "tasks": {"primitives"},
     "errors": set(),
     "runtime": {"primitives", "robots", "learners", "tasks"},
@@ -40,8 +43,7 @@ ROOM_ALLOWED = {
     "io": {"control"},
     "learning": {"control", "loop"},
     "service": {"control", "loop", "io", "learning"},
-    "studies": {"control", "loop", "io"},
-    "cli": {"control", "loop", "io", "learning", "service", "studies", ""},
+    "cli": {"control", "loop", "io", "learning", "service", ""},
     "": {"control", "loop", "io", "learning", "service"},
 }
 
@@ -69,7 +71,7 @@ def _imports(path: str, module: str, is_pkg: bool) -> list[tuple[int, str]]:
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            out += [(node.lineno, a.name) for a in node.names if a.name.startswith("motorik")]
+            out += [(node.lineno, a.name) for a in node.names if a.name.split(".")[0] in ("motorik", *OUTSIDE)]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 parts = package.split(".")
@@ -77,7 +79,9 @@ def _imports(path: str, module: str, is_pkg: bool) -> list[tuple[int, str]]:
                 name = f"{base}.{node.module}" if node.module else base
             else:
                 name = node.module or ""
-            if name.startswith("motorik"):
+            if name.split(".")[0] in OUTSIDE:
+                out.append((node.lineno, name))
+            elif name.startswith("motorik"):
                 if node.module is None or name == "motorik":  # `from . import x` / `from motorik import x`
                     out += [(node.lineno, f"{name}.{a.name}") for a in node.names]
                 else:
@@ -86,9 +90,9 @@ def _imports(path: str, module: str, is_pkg: bool) -> list[tuple[int, str]]:
 
 
 def _package(name: str) -> str:
+    if name.split(".")[0] in OUTSIDE:
+        return name.split(".")[0]  # never allowed: not in PACKAGE_ALLOWED of any package
     parts = name.split(".")[1:]
-    if parts[:2] == ["learners", "studies"]:
-        return "learners.studies"
     return parts[0] if parts else ""
 
 
@@ -116,7 +120,7 @@ def test_imports_follow_the_layering(path, module, is_pkg):
     bad = []
     for line, name in _imports(path, module, is_pkg):
         target = _package(name)
-        if target in ("", "errors") or target == pkg or (pkg == "learners.studies" and target == "learners"):
+        if target in ("", "errors") or target == pkg:
             pass
         elif target not in PACKAGE_ALLOWED[pkg]:
             bad.append(f"{os.path.relpath(path, ROOT)}:{line}: {pkg} imports {name}")
@@ -135,3 +139,8 @@ def test_the_checker_sees_a_violation(tmp_path):
     imports = _imports(str(f), "motorik.runtime.io.x", False)
     assert (1, "motorik.runtime.loop.tick") in imports and (2, "motorik.robots") in imports
     assert _room("motorik.runtime.loop.tick") == "loop" and "loop" not in ROOM_ALLOWED["io"]
+    g = tmp_path / "y.py"
+    g.write_text("import numpy\nfrom lab.applications.tball import tball_reward\nimport bench.tick\n")
+    imports = _imports(str(g), "motorik.runtime.learning.y", False)
+    assert imports == [(2, "lab.applications.tball"), (3, "bench.tick")]
+    assert all(_package(n) not in PACKAGE_ALLOWED["runtime"] for _, n in imports)

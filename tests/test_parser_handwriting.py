@@ -1,13 +1,13 @@
 """The parser on real human strokes (issue 15): LASA handwriting letters joined by rests or
-co-articulation (primitives/handwriting.py), a few sequences each; the full evaluation with
+co-articulation (lab/fixtures/handwriting.py), a few sequences each; the full evaluation with
 calibration is bench/segment.py."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from motorik.primitives.handwriting import lasa_sequence, lasa_shapes, lasa_stroke, stroke_sequence
-from motorik.primitives.scoring import kind_accuracy, score_boundaries
+from lab.fixtures.handwriting import lasa_sequence, lasa_shapes, lasa_stroke, stroke_sequence
+from lab.fixtures.scoring import kind_accuracy, score_boundaries
 from motorik.primitives.segmentation import segment
 
 TOL = 0.05  # [s]

@@ -237,7 +237,7 @@ def _ros2_joint_states(path, t, q, names, t0_ns=1_700_000_000_000_000_000, extra
 def test_ros2_joint_state_mcap_is_a_demonstration(tmp_path):
     """sensor_msgs/JointState in CDR (a ROS 2 bag): positions, joint names from the messages,
     time from the log time or the header stamp; then segmented like any demonstration."""
-    from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+    from lab.fixtures.handwriting import lasa_stroke, stroke_sequence
     from motorik.runtime.io.demo_mcap import read_mcap_demonstration
 
     strokes = [lasa_stroke(n, 1, scale=0.008) for n in ("Angle", "Sshape")]

@@ -8,7 +8,7 @@ import pytest
 
 from motorik.primitives import PrimitiveLibrary
 from motorik.primitives.demo_io import Demonstration
-from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+from lab.fixtures.handwriting import lasa_stroke, stroke_sequence
 from motorik.primitives.parse import parse_demonstration
 from motorik.robots import load_robot
 from motorik.runtime.loop.tick import Runtime

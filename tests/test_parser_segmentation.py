@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motorik.primitives import synthetic as ps
-from motorik.primitives.scoring import kind_accuracy, score_boundaries
+from lab.fixtures import synthetic as ps
+from lab.fixtures.scoring import kind_accuracy, score_boundaries
 from motorik.primitives.segmentation import segment
 from motorik.primitives.smoothing import measurement_noise, smooth
 

@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pytest
 
-from motorik.primitives import synthetic as ps
+from lab.fixtures import synthetic as ps
 
 from motorik.primitives import DiscreteDMP, PrimitiveError, PrimitiveLibrary, RhythmicDMP
 from motorik.primitives.demo_io import Demonstration
@@ -248,7 +248,7 @@ def test_emitted_skill_keeps_the_rests_and_the_timing(tmp_path):
     (0.83 s), rests between and a trailing rest. The skill holds for each rest (hold modes
     with durations), lasts as long as the demonstration, and its replay overlays the
     demonstration on the demonstration's own clock (no shift)."""
-    from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+    from lab.fixtures.handwriting import lasa_stroke, stroke_sequence
 
     strokes = [lasa_stroke(name, 2, scale=0.008) for name in ("Angle", "Sshape", "Leaf_1")]
     d = stroke_sequence(strokes, join="rest", rest=(0.4, 0.7), lead=0.83, tail=0.6, seed=3)
@@ -288,7 +288,7 @@ def test_cli_segment_help_documents_the_csv_layout(tmp_path, capsys):
 def test_cli_segment_ros2_bag(tmp_path):
     """A ROS 2 MCAP (sensor_msgs/JointState in CDR) parsed by `motorik segment --topic`; the
     joint names in the messages select the robot's joints."""
-    from motorik.primitives.handwriting import lasa_stroke, stroke_sequence
+    from lab.fixtures.handwriting import lasa_stroke, stroke_sequence
     from motorik.runtime.cli import main
     from test_parser_io import _ros2_joint_states
 

@@ -29,7 +29,7 @@ automaton:
       final: true
 """
 
-# the null-space gains the figure-eight study needs for N = I (runtime/studies/figure_eight.py)
+# the null-space gains the figure-eight study needs for N = I (lab/control/figure_eight.py)
 GAINS = dict(posture_kp=400.0, posture_kd=40.0)
 
 

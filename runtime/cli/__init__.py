@@ -27,7 +27,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("run", "run a skill in simulation: publish on Zenoh (loopback), log to MCAP"),
     "daemon": ("daemon", "a robot ticking in real time, commanded over Zenoh (loopback by default)"),
     "bench": ("bench", "run the benchmarks in bench/ (ratios against peers and the physical floor)"),
-    "figure-eight": ("figure_eight", "the Table 4.1 study: figure-eight tracking with three Gauss metrics"),
     "echo": ("echo", "subscribe to a Zenoh key and print each sample"),
     "learn": ("learn", "learn a skill's switch phases (and DMP weights) by episodic RL: power, enac, pibb"),
     "replay": ("replay", "republish an MCAP log on Zenoh with its original timing (under replay/)"),

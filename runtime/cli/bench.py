@@ -44,6 +44,6 @@ def run(args) -> int:
     status = 0
     for name in chosen:
         print(f"=== bench/{name}.py", flush=True)
-        rc = subprocess.call([sys.executable, os.path.join(bench_dir(), f"{name}.py")])
+        rc = subprocess.call([sys.executable, os.path.join(bench_dir(), f"{name}.py")])  # each script puts the checkout (lab/) on its path
         status = status or rc
     return status

@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import argparse
 
+from motorik.runtime.cli.shipped import skill_path
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("skills", nargs="+", metavar="SKILL", help="skill YAML files")
+    parser.add_argument("skills", nargs="+", metavar="SKILL", type=skill_path,
+                        help="skill YAML files, or names of shipped skills (reach, tball, ...)")
     parser.add_argument("--strict", action="store_true", help="treat warnings as errors")
     parser.add_argument("--quiet", "-q", action="store_true", help="print errors only")
     robot = parser.add_mutually_exclusive_group()

@@ -3,8 +3,7 @@
 Runs `skills/travelling_salesman.yaml` on the simulated Panda (DART, exact model) in real
 time, publishing every tick on an in-process Zenoh peer listening on tcp/127.0.0.1 and
 logging every channel to `runs/<stamp>.mcap`, then writes a PNG of the run next to it and
-re-simulates the log (`--resim`) to show the run is reproducible. `--figure-eight` also
-prints the Table 4.1 study.
+re-simulates the log (`--resim`) to show the run is reproducible.
 """
 from __future__ import annotations
 
@@ -20,7 +19,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--skill", default=_SKILL, help="skill to run (default: the travelling salesman)")
     p.add_argument("--fast", action="store_true", help="do not pace to the wall clock")
     p.add_argument("--out", default="runs", help="folder for the log and the plot (default runs/)")
-    p.add_argument("--figure-eight", action="store_true", help="also run the Table 4.1 figure-eight study")
 
 
 def run(args) -> int:
@@ -40,10 +38,4 @@ def run(args) -> int:
     report = resimulate(log)
     print("  " + report.line())
     print(f"  replay it:  .venv/bin/motorik replay {log}    (republishes under replay/motorik/panda/...)")
-    if args.figure_eight:
-        from motorik.runtime.cli import figure_eight
-
-        parser = argparse.ArgumentParser()
-        figure_eight.add_arguments(parser)
-        figure_eight.run(parser.parse_args([]))
     return 0 if not summary.fault and report.max_diff == 0.0 else 1

@@ -9,9 +9,11 @@ import argparse
 import os
 import sys
 
+from motorik.runtime.cli.shipped import skill_path
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("skill", metavar="SKILL", help="skill YAML file")
+    parser.add_argument("skill", metavar="SKILL", type=skill_path, help="skill YAML file or a shipped skill's name")
     parser.add_argument("--format", "-f", choices=("png", "svg", "mermaid", "dot"), default=None,
                         help="output format (default: from -o's extension, else png)")
     parser.add_argument("--output", "-o", default=None,

@@ -50,11 +50,14 @@ from pathlib import Path
 
 import numpy as np
 
-ALGOS = ("power", "enac", "pibb")
+from motorik.learners.algorithms import MIN_SAMPLES as MIN_ROLLOUTS
+from motorik.learners.algorithms import NAMES as ALGOS  # the one registry: power, enac, pibb
+from motorik.runtime.cli.shipped import skill_path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("skill", metavar="SKILL.yaml", help="skill file with a learnable: block")
+    p.add_argument("skill", metavar="SKILL.yaml", type=skill_path,
+                   help="skill file with a learnable: block (or a shipped skill's name)")
     p.add_argument("--algo", choices=ALGOS, default="power", help="learner (default power)")
     p.add_argument("--iterations", type=int, default=10, metavar="N", help="updates (default 10)")
     p.add_argument("--rollouts", type=int, default=8, metavar="K", help="episodes per update (default 8)")
@@ -80,9 +83,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-MIN_ROLLOUTS = {"power": 1, "enac": 2, "pibb": 2}  # enac regresses, pibb weights: one sample is no batch
-
-
 def _error(msg: str, **where):
     from motorik.runtime.learning.skill_episodes import SkillEpisodesError
 
@@ -90,16 +90,10 @@ def _error(msg: str, **where):
 
 
 def _algorithm(name: str, theta0, sigma, K: int, seed: int, lr: float):
-    from motorik.learners import PIBB, EpisodicPolicyGradient, RewardWeightedEM
+    """The learner by name (the one registry: `motorik.learners.make_algorithm`)."""
+    from motorik.learners import make_algorithm
 
-    if name == "power":
-        return RewardWeightedEM(theta0, sigma, n_samples=K, n_best=K, weighting="exp", adapt_sigma=True,
-                                n_best_sigma=K, seed=seed)
-    if name == "enac":
-        return EpisodicPolicyGradient(theta0, sigma, estimator="enac", n_samples=K, learning_rate=lr,
-                                      step="fisher", seed=seed)
-    return PIBB(theta0, np.diag(sigma**2), n_samples=K, eliteness=10.0, covar_update="decay", decay=0.9,
-                seed=seed)
+    return make_algorithm(name, theta0, sigma, n_samples=K, seed=seed, learning_rate=lr)
 
 
 def _fmt(names, values) -> str:

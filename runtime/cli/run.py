@@ -10,9 +10,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from motorik.runtime.cli.shipped import skill_path
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("skill", help="skill file (YAML)")
+    p.add_argument("skill", type=skill_path, help="skill file (YAML) or a shipped skill's name (reach, tball, ...)")
     p.add_argument("--fast", action="store_true", help="run as fast as possible (default: real time)")
     p.add_argument("--duration", type=float, default=None, help="seconds of simulated time (default: until the skill is done, at most 60 s)")
     p.add_argument("--log", default=None, help="MCAP log path, never overwritten (default: runs/<skill>-<stamp>-<run id>.mcap)")
