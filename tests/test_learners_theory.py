@@ -67,7 +67,8 @@ def test_theorem6_parametric_baseline_minimises_the_sampled_variance_and_helps()
     S, R = est.episodic_terms(g, r)
     psi = LinearQuadratic.quadratic_features(X[:, 0])
     np.testing.assert_allclose(est.reinforce(S, R, "parametric", psi=psi),
-                               np.mean(S * (R - psi @ est.parametric_baseline(S, R, psi))[:, None], 0), rtol=1e-12)
+                               np.mean(S * (R - psi @ est.parametric_baseline(S, R, psi))[:, None], 0), rtol=0,
+                               atol=1e-12 * np.abs(S).max() * np.abs(R).max())  # a mean of products: its terms' scale
 
 
 def test_349_vector_baseline_minimises_the_sum_of_all_covariance_elements():
@@ -118,14 +119,15 @@ def test_lambda_eligibility_estimator_has_the_predicted_bias_and_less_variance()
     p = _lq(horizon=8)
     _, _, r, g = _sample(p, 100_000, 3)
     grad = p.gradient(THETA)
-    np.testing.assert_allclose(_lambda_expectation(p, THETA, 1.0), grad, rtol=1e-10)
+    np.testing.assert_allclose(_lambda_expectation(p, THETA, 1.0), grad, rtol=0, atol=1e-10 * np.abs(grad).max())
     angles, variances = [], []
     for lam in (1.0, 0.5, 0.0):
         per = np.sum(est.eligibilities(g, lam) * r[..., None], axis=1)  # per-episode terms, no baseline
         pred = _lambda_expectation(p, THETA, lam)
         z = (per.mean(0) - pred) / (per.std(0) / np.sqrt(len(per)))
         assert np.all(np.abs(z) < 4), (lam, z)
-        np.testing.assert_allclose(est.gpomdp(g, r, "none", lam=lam), per.mean(0), rtol=1e-12)
+        np.testing.assert_allclose(est.gpomdp(g, r, "none", lam=lam), per.mean(0), rtol=0,
+                                   atol=1e-12 * np.abs(per).max())  # two summation orders of the same terms
         angles.append(np.degrees(np.arccos(np.clip(pred @ grad / np.linalg.norm(pred) / np.linalg.norm(grad), -1, 1))))
         variances.append(np.trace(np.cov(per.T)))
     assert angles[0] < 1e-6 < angles[1] < angles[2], angles
@@ -228,7 +230,7 @@ def test_theorem12_natural_steps_agree_to_first_order_only():
     w_th = p.natural_gradient(theta)
     F_h = J.T @ p.fisher(theta) @ J
     w_h = np.linalg.solve(F_h, J.T @ p.gradient(theta))
-    np.testing.assert_allclose(J @ w_h, w_th, rtol=1e-10)
+    np.testing.assert_allclose(J @ w_h, w_th, rtol=0, atol=1e-10 * np.abs(w_th).max())  # two linear solves
     _, _, r, g = _sample(p, 200, 8, theta)
     S, R = est.episodic_terms(g, r)
     np.testing.assert_allclose(J @ est.enac(S @ J, R)[0], est.enac(S, R)[0], rtol=1e-8)
@@ -332,7 +334,7 @@ def test_probability_matching_step_is_a_natural_gradient_step():
     step = wts @ (u - theta) / wts.sum()
     np.testing.assert_allclose(Sigma @ grad / J, (np.linalg.solve(np.linalg.inv(Sigma) + np.eye(2),
                                                                  np.linalg.solve(Sigma, theta) + c) - theta),
-                               rtol=1e-10)  # the exact EM mean, a product of Gaussians
+                               rtol=0, atol=1e-10 * (1.0 + np.abs(theta).max() + np.abs(c).max()))  # the exact EM mean, a product of Gaussians
     ang = lambda a, b: np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b)))  # noqa: E731
     assert ang(step, nat) < 1.0
     assert ang(grad, nat) > 30.0

@@ -26,5 +26,5 @@ def test_stats_percentiles_read_the_ring():
         st.lateness.append(x)
         st.compute.append(x)
     p50, = st.compute_percentiles(50)
-    np.testing.assert_allclose(p50, np.median(np.linspace(0.0, 1.0, 250)[-100:]), rtol=1e-12)
-    np.testing.assert_allclose(st.p99_jitter(), np.percentile(np.linspace(0.0, 1.0, 250)[-100:], 99), rtol=1e-12)
+    np.testing.assert_allclose(p50, np.median(np.linspace(0.0, 1.0, 250)[-100:]), rtol=0, atol=1e-12)  # values in [0, 1]
+    np.testing.assert_allclose(st.p99_jitter(), np.percentile(np.linspace(0.0, 1.0, 250)[-100:], 99), rtol=0, atol=1e-12)

@@ -261,7 +261,7 @@ def test_a_hold_whose_model_fails_keeps_the_last_gravity_torque_and_says_why(pan
     model.fail = True
     r = rt.tick()  # the skill's compute raises -> fault -> hold, whose compute raises too
     assert r.fault and r.label == SAFE_HOLD
-    np.testing.assert_allclose(r.u, g_good, rtol=1e-12)  # not zero: the last good gravity torque
+    np.testing.assert_allclose(r.u, g_good, rtol=0, atol=1e-12 * np.abs(g_good).max())  # not zero: the last good gravity torque
     assert any(k == "fault" and "holding the last good gravity torque" in m and "model lost" in m for k, m in events)
     for _ in range(5):
         r = rt.tick()

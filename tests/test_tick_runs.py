@@ -101,8 +101,10 @@ def test_a_hold_has_its_own_label_and_reason_and_release_goes_on(panda):
     last = records[-1]  # the safe hold's torque: damped gravity compensation at the tick's state
     rt.model.compute(last.q, last.qd)
     tau = rt.robot_limits.tau_max
-    np.testing.assert_allclose(last.u, np.clip(rt.model.g - rt.config.hold_kd * (rt.model.M @ last.qd), -tau, tau),
-                               rtol=1e-12, atol=1e-12)
+    # the same formula through numpy here and in the hold: equal up to the rounding of M @ qd
+    # (a BLAS reduction), so the tolerance is absolute, scaled to the torques' size
+    expected = np.clip(rt.model.g - rt.config.hold_kd * (rt.model.M @ last.qd), -tau, tau)
+    np.testing.assert_allclose(last.u, expected, rtol=0, atol=1e-12 * (1.0 + np.abs(expected).max()))
     assert rt.release() and not rt.release()
     r = rt.tick()
     assert r.label == "first" and r.fault == "" and rt._active.phase["first"] > phase
