@@ -57,6 +57,7 @@ from motorik.learners import LearnerError, ProcessPoolEpisodes, SerialEpisodes
 
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
+from .rollout import Rollout
 
 __all__ = ["SkillReward", "EpisodeResult", "SkillRollout", "SkillEpisodes", "SkillEpisodesError"]
 
@@ -206,7 +207,7 @@ def _robot(name: str):
     return robot
 
 
-class SkillRollout:
+class SkillRollout(Rollout):
     """One episode of a skill for a parameter vector: a picklable callable.
 
     ``rollout(theta (P,), rng=None) -> float`` (the signature `SerialEpisodes` and
@@ -231,6 +232,8 @@ class SkillRollout:
         Initial joint positions (default: the robot's rest posture).
     """
 
+    error = SkillEpisodesError
+
     def __init__(self, skill, *, primitives: Sequence[str] = (), reward: SkillReward | None = None,
                  max_duration: float = 20.0, dt: float = 1e-3, metric: str = "M^-2", q0=None):
         from motorik.tasks import Skill, load_skill
@@ -241,11 +244,7 @@ class SkillRollout:
             sk = load_skill(skill)
         else:
             raise SkillEpisodesError(f"skill: expected a skill file path or a motorik.tasks.Skill, got {type(skill).__name__}")
-        self.source = sk.source
-        self.file = sk.file
-        self.path = sk.path
-        self.base_dir = os.path.dirname(os.path.abspath(sk.path)) if sk.path else os.getcwd()
-        self.skill_name, self.robot_name = sk.name, sk.robot
+        self._bind_source(sk)
         self.reward = reward if reward is not None else SkillReward()
         if not isinstance(self.reward, SkillReward):
             raise SkillEpisodesError(f"reward: expected a SkillReward, got {type(self.reward).__name__}")
@@ -254,70 +253,17 @@ class SkillRollout:
         self.max_duration = float(max_duration)
         self.config = RuntimeConfig(dt=dt, metric=metric, realtime=False)
         self.q0 = None if q0 is None else np.asarray(q0, float).copy()
-        # -- the parameter layout (fixed for the lifetime of this object)
-        self.param_names = list(sk.parameters)
-        bounds = sk.parameter_bounds
         self.init_params = dict(sk.parameters)
-        names, low, high, init = list(self.param_names), [], [], []
-        for n in self.param_names:
-            lo, hi = bounds[n]
-            low.append(lo)
-            high.append(hi)
-            init.append(self.init_params[n])
-        self.weight_prims: list[tuple[str, int]] = []
         wb = self.reward.weight_bound
+        weights = []
         for p in primitives:
             spec = sk.primitives.get(p)
             if spec is None:
                 raise SkillEpisodesError(f"primitives (--weights): skill '{sk.name}' has no primitive {p!r}; it has: {', '.join(sk.primitives)}")
-            th = np.asarray(spec.dmp.theta, float)
-            self.weight_prims.append((p, th.size))
-            names += [f"{p}.theta[{i}]" for i in range(th.size)]
-            low += [-wb] * th.size
-            high += [wb] * th.size
-            init += list(np.clip(th, -wb, wb))
-        if not names:
-            raise SkillEpisodesError(f"skill '{sk.name}' ({sk.file}): nothing to learn: no 'learnable:' parameters "
-                                     f"and no primitives given whose DMP weights to learn (primitives= / --weights)")
-        self.names = names
-        self.low, self.high = np.array(low, float), np.array(high, float)
-        self.theta0 = np.array(init, float)
+            weights.append((p, np.clip(np.asarray(spec.dmp.theta, float), -wb, wb), -wb, wb))
+        self._bind_layout(sk, weights, f"skill '{sk.name}' ({sk.file}): nothing to learn: no 'learnable:' parameters "
+                                       f"and no primitives given whose DMP weights to learn (primitives= / --weights)")
         self._prio = {n: int(s.priority) for n, s in sk.primitives.items()}
-
-    @property
-    def n_params(self) -> int:
-        """P, the length of a parameter vector."""
-        return len(self.names)
-
-    def clip(self, theta) -> np.ndarray:
-        """``theta`` (P,) or (B, P) clipped to [low, high] (a new array)."""
-        return np.clip(np.asarray(theta, float), self.low, self.high)
-
-    def check_theta(self, theta) -> np.ndarray:
-        """``theta`` as a finite (P,) float array, or a `SkillEpisodesError` naming the shape."""
-        th = np.asarray(theta, float)
-        if th.shape != (self.n_params,):
-            raise SkillEpisodesError(f"theta: expected shape ({self.n_params},) for parameters "
-                                     f"[{', '.join(self.names)}] of skill '{self.skill_name}', got shape {th.shape}")
-        if not np.all(np.isfinite(th)):
-            raise SkillEpisodesError(f"theta: expected finite values, got {th.tolist()}")
-        return th
-
-    def skill(self, theta=None):
-        """A fresh `Skill` from the source with ``theta`` (P,) applied after clipping (None: initial values)."""
-        from motorik.tasks import loads_skill
-
-        sk = loads_skill(self.source, name=self.file, base_dir=self.base_dir)
-        sk.path = self.path
-        if theta is None:
-            return sk
-        th = self.clip(self.check_theta(theta))
-        k = len(self.param_names)
-        sk.set_parameters(dict(zip(self.param_names, th[:k].tolist())))
-        for p, size in self.weight_prims:
-            sk.primitives[p].dmp.theta = th[k: k + size]
-            k += size
-        return sk
 
     def run(self, theta) -> EpisodeResult:
         """Run one episode for ``theta`` (P,) and return every term of the return."""
@@ -353,10 +299,6 @@ class SkillRollout:
             ret = -(rw.w_time * self.max_duration + rw.fault_penalty + rw.unfinished_penalty) * 10.0
         return EpisodeResult(float(ret), float(T), acc.done and not acc.fault, acc.fault, via_sq, dict(acc.via_min),
                              acc.error_sq, acc.acc_sq, acc.torque_sq, acc.ticks, dict(zip(self.names, th.tolist())))
-
-    def __call__(self, theta, rng=None) -> float:
-        return self.run(theta).ret
-
 
 class RolloutEpisodes:
     """The `motorik.learners.Episodes` face over a rollout (``rollout.names/low/high/theta0/
@@ -443,6 +385,8 @@ class SkillEpisodes(RolloutEpisodes):
         Parameter names in vector order; ``low``, ``high`` (P,) bounds; ``theta0`` (P,) the
         skill's initial values; ``rollout``: the `SkillRollout` (``.run(theta)`` gives the terms).
     """
+
+    error = SkillEpisodesError
 
     def __init__(self, skill, *, primitives: Sequence[str] = (), reward: SkillReward | None = None,
                  max_duration: float = 20.0, dt: float = 1e-3, metric: str = "M^-2", q0=None,

@@ -38,6 +38,7 @@ from motorik.learners import LearnerError, ProcessPoolEpisodes, SerialEpisodes
 
 from ..loop.config import RuntimeConfig
 from .skill_episodes import RolloutEpisodes, _robot  # the Episodes face and the per-process robot
+from .rollout import Rollout
 from .world_runtime import WorldRuntime
 
 __all__ = ["WorldRollout", "WorldEpisodes", "WorldResult", "weights_source", "FAULT_RETURN"]
@@ -231,7 +232,7 @@ REWARDS = {"ball_distance": BallDistance, "tumble": Tumble, "tour": Tour}
 
 
 # -- the rollout ----------------------------------------------------------------------------
-class WorldRollout:
+class WorldRollout(Rollout):
     """One episode of a skill in its world for a parameter vector (picklable; see the module).
 
     Parameters
@@ -246,74 +247,31 @@ class WorldRollout:
         Randomizes the world after each reset (e.g. the box's pose); gets the rollout's rng.
     """
 
+    error = WorldEpisodesError
+
     def __init__(self, skill, *, dt: float = 1e-3, settle: float = 0.0, metric: str = "M^-2", pose=None):
         from motorik.tasks import Skill, load_skill
 
         sk = skill if isinstance(skill, Skill) else load_skill(skill)
         if sk.learning is None:
             raise WorldEpisodesError(f"{sk.file}: learning in the world needs a 'learning:' block (reward, weights, start)")
-        self.source, self.file, self.path = sk.source, sk.file, sk.path
-        self.base_dir = os.path.dirname(os.path.abspath(sk.path)) if sk.path else os.getcwd()
-        self.skill_name, self.robot_name = sk.name, sk.robot
+        self._bind_source(sk)
         self.spec = sk.learning
         self.config = RuntimeConfig(dt=dt, metric=metric, realtime=False)
         self.settle = float(settle)
         self.pose = pose
         self.max_duration = float(self.spec.max_duration)
         self.q0 = None if self.spec.start is None else np.asarray(self.spec.start, float)
-        names, low, high, init = [], [], [], []
-        self.param_names = list(sk.parameters)
-        for n in self.param_names:
-            lo, hi = sk.parameter_bounds[n]
-            names.append(n)
-            low.append(lo)
-            high.append(hi)
-            init.append(sk.parameters[n])
-        self.weight_prims: list[tuple[str, int]] = []
         span = self.spec.weight_span
+        weights = []
         for p in self.spec.weights:
             th = np.asarray(sk.primitives[p].dmp.theta, float)
-            self.weight_prims.append((p, th.size))
-            names += [f"{p}.theta[{i}]" for i in range(th.size)]
-            low += list(th - span)
-            high += list(th + span)
-            init += list(th)
-        if not names:
-            raise WorldEpisodesError(f"{sk.file}: nothing to learn (no learnables, no 'learning: weights')")
-        self.names = names
-        self.low, self.high = np.array(low, float), np.array(high, float)
-        self.theta0 = np.array(init, float)
-
-    @property
-    def n_params(self) -> int:
-        return len(self.names)
-
-    def clip(self, theta) -> np.ndarray:
-        return np.clip(np.asarray(theta, float), self.low, self.high)
-
-    def skill(self, theta=None):
-        """A fresh skill from the source with ``theta`` (P,) applied after clipping."""
-        from motorik.tasks import loads_skill
-
-        sk = loads_skill(self.source, name=self.file, base_dir=self.base_dir)
-        sk.path = self.path
-        if theta is None:
-            return sk
-        th = np.asarray(theta, float)
-        if th.shape != (self.n_params,) or not np.all(np.isfinite(th)):
-            raise WorldEpisodesError(f"theta: expected {self.n_params} finite values for [{', '.join(self.names[:6])}, ...], "
-                                     f"got shape {th.shape}")
-        th = self.clip(th)
-        k = len(self.param_names)
-        sk.set_parameters(dict(zip(self.param_names, th[:k].tolist())))
-        for p, size in self.weight_prims:
-            sk.primitives[p].dmp.theta = th[k: k + size]
-            k += size
-        return sk
+            weights.append((p, th, th - span, th + span))
+        self._bind_layout(sk, weights, f"{sk.file}: nothing to learn (no learnables, no 'learning: weights')")
 
     def run(self, theta, rng=None, on_tick=None) -> WorldResult:
         """One episode; ``on_tick(rt, record)`` is called after every tick (plots, studies)."""
-        th = self.clip(theta)
+        th = self.clip(self.check_theta(theta))
         sk = self.skill(th)
         robot = _robot(self.robot_name)
         reward = REWARDS[self.spec.reward["kind"]](self.spec.reward, self.config.dt, sk.scene)
@@ -346,7 +304,7 @@ class WorldRollout:
                            dict(zip(self.names, th.tolist())))
 
     def __call__(self, theta, rng=None) -> float:
-        return self.run(theta, rng).ret
+        return self.run(theta, rng).ret  # the pose randomization draws from rng
 
 
 class WorldEpisodes(RolloutEpisodes):
