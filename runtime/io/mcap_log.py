@@ -50,6 +50,7 @@ from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from .errors import WireError
 from .keys import Keys, LogClock
+from .mcap_scan import TORN_END_ERRORS  # noqa: F401 - re-exported: the readers catch it
 from .metadata import METADATA_NAME
 from . import ros2
 from .schemas import encode_log, encoding_of, schema_bytes
@@ -103,9 +104,6 @@ def _as_str(v: Any) -> str:
 # to the end of that write.
 _LOGGERS: "set[McapLogger]" = set()
 
-# What reading the torn end of a killed log raises: EndOfFile at a record boundary, a short
-# read inside a record (struct.error), a truncated compressed chunk (zstd), a bad length.
-TORN_END_ERRORS = (EndOfFile, McapError, struct.error, zstandard.ZstdError, ValueError)
 _PENDING: list[int] = []
 
 

@@ -27,13 +27,17 @@ from typing import Iterator
 
 import zstandard
 from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.opcode import Opcode
 from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message,
                           MessageIndex, Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 from mcap.writer import MCAP0_MAGIC
 
 from .errors import WireError
+
+# What reading the torn end of a killed log raises: EndOfFile at a record boundary, a short
+# read inside a record (struct.error), a truncated compressed chunk (zstd), a bad length.
+TORN_END_ERRORS = (EndOfFile, McapError, struct.error, zstandard.ZstdError, ValueError)
 
 __all__ = ["Damage", "LogScan", "check_mcap_file"]
 

@@ -50,9 +50,9 @@ def read_all_metadata(path) -> dict[str, dict[str, str]]:
     """Every metadata record of a log, complete or killed: ``{name: {key: text}}`` (raw strings)."""
     from mcap.reader import NonSeekingReader
 
-    from .mcap_log import TORN_END_ERRORS, check_magic
+    from .mcap_scan import TORN_END_ERRORS, check_mcap_file
 
-    check_magic(path)
+    check_mcap_file(path)
     out: dict[str, dict[str, str]] = {}
     with open(path, "rb") as f:
         try:
