@@ -40,11 +40,12 @@ class Robot:
             self.model.qdd_brake = np.array(braking, dtype=float)
         self.end_effector = end_effector or self.model.frame_names[-1]
 
-    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=()) -> Simulation:
+    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=(),
+                   robot_collision: bool = True, self_collision: bool = False) -> Simulation:
         """A new DART world with this robot at ``q_rest``, at rest, and the ``scene``'s objects
-        and ``sensors`` (see ``Simulation``)."""
+        and ``sensors``; with a scene the robot's links collide with its objects (see ``Simulation``)."""
         sim = Simulation(self.source, self.model.joint_names, self.model.tau_max, dt, joint_damping=joint_damping,
-                         scene=scene, sensors=sensors)
+                         scene=scene, sensors=sensors, robot_collision=robot_collision, self_collision=self_collision)
         sim.set_state(self.model.q_rest, np.zeros(self.model.nv))
         return sim
 

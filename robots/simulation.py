@@ -10,8 +10,11 @@ A world may also hold a *scene* (`SceneObject` s: ground, tables, boxes, balls, 
 welded to a link) and wrist force/torque *sensors*; DART then simulates contact (FCL on
 primitive shapes, Dantzig LCP with Coulomb friction and restitution). After every step the
 contacts are read once (`contacts`: who touches whom, forces), the sensors update, and
-object poses are cheap reads (`object_pose`, `object_states`). Without a scene nothing of
-this runs and the world is exactly the robot alone. DART's sleeping of resting bodies is
+object poses are cheap reads (`object_pose`, `object_states`). In a world with a scene the
+robot is built with its URDF's collision geometry, so its links collide with the objects
+(a reach into a table stops at its surface; self-collision off unless asked;
+`robot_collision.py`). Without a scene nothing of this runs and the world is exactly the
+robot alone. DART's sleeping of resting bodies is
 switched off: a box at rest on a table still reports its weight.
 """
 from __future__ import annotations
@@ -23,6 +26,7 @@ import dartpy as dart
 
 from .contacts import ContactReader
 from .errors import RobotError
+from .robot_collision import ignore_immobile_pairs, name_robot_shapes
 from .scene import SceneBuilder, SceneObject, isometry, rpy_matrix
 from .sensors import ForceTorqueSensor, ForceTorqueSensorSpec
 from .urdf_source import UrdfSource
@@ -49,10 +53,17 @@ class Simulation:
         Objects besides the robot (default none: the robot alone in empty space).
     sensors : sequence of ForceTorqueSensorSpec
         Wrist force/torque sensors on robot links.
+    robot_collision : bool
+        With a scene: the robot's links collide with its objects (their URDF collision
+        geometry; default). False: only attached tools collide (the world before issue 24).
+    self_collision : bool
+        With a scene and ``robot_collision``: the robot's non-adjacent links (and its tools)
+        also collide with each other (default off).
     """
 
     def __init__(self, source: UrdfSource, joint_names: list[str], tau_max: np.ndarray, dt: float = 1e-3,
-                 joint_damping: bool = False, scene=(), sensors=()):
+                 joint_damping: bool = False, scene=(), sensors=(), robot_collision: bool = True,
+                 self_collision: bool = False):
         if not (np.isfinite(dt) and dt > 0):
             raise RobotError(f"simulation time step dt must be positive, got {dt!r}")
         loader = dart.utils.DartLoader()
@@ -61,7 +72,9 @@ class Simulation:
         options = dart.utils.DartLoader.Options()
         options.mDefaultRootJointType = dart.utils.DartLoader.RootJointType.FIXED
         loader.setOptions(options)
-        skel = loader.parseSkeletonString(source.xml, dart.common.Uri(source.path))
+        in_scene = bool(scene or sensors)
+        collide = in_scene and robot_collision and bool(source.collision_xml)
+        skel = loader.parseSkeletonString(source.collision_xml if collide else source.xml, dart.common.Uri(source.path))
         if skel is None:
             raise RobotError(f"{source.path}: DART could not build a skeleton from this URDF")
         self.skeleton = skel
@@ -94,7 +107,13 @@ class Simulation:
         self.objects: dict = {}  # name -> scene.BuiltObject
         self.sensors: dict[str, ForceTorqueSensor] = {}
         self.contacts: ContactReader | None = None
-        if scene or sensors:
+        self.robot_collision = collide
+        self.robot_links: dict[str, str] = {}  # robot collision shape node -> link name
+        if collide:
+            self.robot_links = name_robot_shapes(skel)
+            skel.setSelfCollisionCheck(bool(self_collision))
+            skel.setAdjacentBodyCheck(False)
+        if in_scene:
             self._build_scene(list(scene), list(sensors))
 
     # -- the scene -----------------------------------------------------------------------
@@ -110,6 +129,7 @@ class Simulation:
         for obj in scene:
             builder.add(obj)
         self.objects = builder.objects
+        ignore_immobile_pairs(world, self.skeleton, builder.static)
         self._free = [b for b in self.objects.values() if b.spec.free]
         for b in self.objects.values():
             # a primitive free object's joint positions are [rotation vector; world position]
@@ -142,7 +162,7 @@ class Simulation:
             measured = self._subtree_names(body)
             self.sensors[spec.name] = ForceTorqueSensor(spec, body, measured)
             groups[spec.name] = measured
-        self.contacts = ContactReader(world, builder.shape_owner, groups)
+        self.contacts = ContactReader(world, {**self.robot_links, **builder.shape_owner}, groups)
         self._sensor_list = list(self.sensors.values())
 
     def _subtree_names(self, body) -> frozenset[str]:
@@ -285,7 +305,8 @@ class Simulation:
         group = self.world.getConstraintSolver().getCollisionGroup()
         option = dart.collision.CollisionOption()
         option.maxNumContacts = 1000
-        option.collisionFilter = dart.collision.BodyNodeCollisionFilter()  # as the constraint solver: no self pairs
+        # the constraint solver's own filter: its self-collision setting and immobile pairs
+        option.collisionFilter = self.world.getConstraintSolver().getCollisionOption().collisionFilter
         result = dart.collision.CollisionResult()
         group.collide(option, result)
         owner = self.contacts.owner

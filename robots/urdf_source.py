@@ -24,7 +24,12 @@ class UrdfSource:
     path : str
         The file it was read from (for messages and for resolving relative meshes).
     xml : str
-        The reduced URDF text (locked joints turned into fixed joints).
+        The reduced URDF text (locked joints turned into fixed joints), without geometry
+        unless ``keep_geometry``.
+    collision_xml : str
+        The same reduced text with the links' ``<collision>`` geometry kept (``<visual>``
+        dropped): what a DART world with a scene builds, so that the robot's links collide
+        with the scene's objects. The kinematic tree and inertias are those of ``xml``.
     package_dirs : dict[str, str]
         ``package://NAME`` roots DART needs to resolve mesh URIs.
     """
@@ -32,6 +37,7 @@ class UrdfSource:
     path: str
     xml: str
     package_dirs: dict[str, str] = field(default_factory=dict)
+    collision_xml: str = ""
 
 
 def read_urdf(path: str, *, lock_joints: tuple[str, ...] = (), keep_geometry: bool = False,
@@ -71,11 +77,6 @@ def read_urdf(path: str, *, lock_joints: tuple[str, ...] = (), keep_geometry: bo
         for tag in ("limit", "dynamics", "axis", "mimic"):
             for child in joint.findall(tag):
                 joint.remove(child)
-    if not keep_geometry:
-        for link in root.findall("link"):
-            for tag in ("visual", "collision"):
-                for child in link.findall(tag):
-                    link.remove(child)
     for mass in root.iter("mass"):
         # DART warns about (and may misbehave with) massless bodies such as the Panda's
         # link8 and hand_tcp; both engines read this same text, so they still agree exactly.
@@ -84,4 +85,15 @@ def read_urdf(path: str, *, lock_joints: tuple[str, ...] = (), keep_geometry: bo
     for joint in joints.values():
         if joint.get("type") in ("revolute", "prismatic", "continuous") and joint.find("axis") is None:
             ET.SubElement(joint, "axis", {"xyz": "1 0 0"})  # the URDF default, made explicit for DART
-    return UrdfSource(path=path, xml=ET.tostring(root, encoding="unicode"), package_dirs=dict(package_dirs or {}))
+    # the geometry goes last, so both texts carry the same locked joints, masses and axes
+    for link in root.findall("link"):
+        for child in link.findall("visual"):  # a collision world needs no meshes to draw (slow to load)
+            if not keep_geometry:
+                link.remove(child)
+    collision_xml = ET.tostring(root, encoding="unicode")
+    if not keep_geometry:
+        for link in root.findall("link"):
+            for child in link.findall("collision"):
+                link.remove(child)
+    return UrdfSource(path=path, xml=ET.tostring(root, encoding="unicode"), package_dirs=dict(package_dirs or {}),
+                      collision_xml=collision_xml)

@@ -6,7 +6,7 @@ description: >
   proposal 4.37-4.40, closed on the wrist force/torque sensor); then it lifts off.
 
 constants:
-  above: [0.45, 0.0, 0.50]          # [m] the hand 2 cm above the table (the sponge 1 cm above it)
+  above: [0.45, 0.0, 0.58]          # [m] the hand 13 cm above the table (the sponge 1 cm above it)
   rest: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 
 scene:
@@ -22,8 +22,8 @@ scene:
       shape: box
       size: [0.09, 0.06, 0.03]
       mass: 0.05
-      attach: panda_hand             # below the hand: its face is 4 cm beyond the hand frame
-      position: [0.0, 0.0, 0.025]
+      attach: panda_hand             # held by the fingers: its face is 12 cm beyond the hand frame,
+      position: [0.0, 0.0, 0.105]    # 7 mm beyond the fingertips (the robot's links collide too)
       friction: 0.3
       color: [0.95, 0.85, 0.2]
   sensors:

@@ -9,10 +9,12 @@ from motorik.runtime.loop.tick import Runtime
 from motorik.tasks import SkillError, loads_skill
 
 REST = "[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]"
+# the sponge is held by the fingers, its face 7 mm beyond their tips (the robot's links collide
+# with the table too); the touch goal puts that face 2 cm into the table
 SCENE = """scene:
   objects:
     table: {shape: box, size: [0.7, 0.9, 0.05], position: [0.5, 0.0, 0.425], fixed: true, friction: 0.5}
-    sponge: {shape: box, size: [0.09, 0.06, 0.03], mass: 0.05, attach: panda_hand, position: [0, 0, 0.025]}
+    sponge: {shape: box, size: [0.09, 0.06, 0.03], mass: 0.05, attach: panda_hand, position: [0, 0, 0.105]}
     ball: {shape: sphere, radius: 0.03, mass: 0.1, position: [0.75, 0.3, 0.4801]}
   sensors:
     hand: {link: panda_hand}
@@ -23,7 +25,7 @@ def press_skill(law="hybrid", target="8", extra=""):
     return f"""skill: press
 robot: panda
 {extra}{SCENE}primitives:
-  touch: {{frame: panda_hand, discrete: {{goal: [0.40, 0.0, 0.47], duration: 1.5}}}}
+  touch: {{frame: panda_hand, discrete: {{goal: [0.40, 0.0, 0.55], duration: 1.5}}}}
   press:
     frame: panda_hand
     discrete: {{duration: 1.0}}

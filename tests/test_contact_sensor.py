@@ -4,7 +4,8 @@ import pytest
 
 from motorik.robots import ForceTorqueSensorSpec, RobotError, SceneObject, load_robot
 
-SPONGE = SceneObject("sponge", "box", size=(0.12, 0.08, 0.04), mass=0.2, attach="panda_hand", position=(0, 0, 0.03),
+# held by the fingers: its face 1.7 cm beyond their tips (the robot's links collide with the table too)
+SPONGE = SceneObject("sponge", "box", size=(0.12, 0.08, 0.04), mass=0.2, attach="panda_hand", position=(0, 0, 0.11),
                      friction=0.8)
 
 
@@ -20,7 +21,8 @@ def table_under_the_sponge(panda, gap=1e-3):
     bottom = model.frame_position(q, "sponge")[2] - 0.02  # the hand points down: the sponge's lowest face
     top = bottom - gap
     xy = model.frame_position(q, "sponge")[:2]
-    return SceneObject("table", "box", size=(0.8, 0.8, 0.05), position=(xy[0], xy[1], top - 0.025), fixed=True,
+    # small enough to stay clear of the shoulder (the robot's links collide with it too)
+    return SceneObject("table", "box", size=(0.3, 0.3, 0.05), position=(xy[0], xy[1], top - 0.025), fixed=True,
                        friction=0.8), model
 
 
