@@ -385,6 +385,36 @@ class Simulation:
                 sensor.update(contacts)
         return clamped
 
+    # -- brakes ------------------------------------------------------------------------------
+    @property
+    def braked(self) -> bool:
+        """The robot's joint brakes are closed (`engage_brakes`)."""
+        return self._braked
+
+    _braked = False
+
+    def engage_brakes(self) -> None:
+        """Close the robot's joint brakes, as a real arm's close on a reflex: every joint stops
+        where it is and stays there whatever torque is commanded (DART's LOCKED actuators),
+        until `release_brakes`. The last resort when the torques cannot keep the joints inside
+        their limits (an unmodelled payload beyond what the motors carry)."""
+        self.skeleton.setVelocities(np.zeros(self.nv))
+        for i in range(self.skeleton.getNumJoints()):
+            joint = self.skeleton.getJoint(i)
+            if joint.getNumDofs():
+                joint.setActuatorType(dart.dynamics.ActuatorType.LOCKED)
+        self._braked = True
+
+    def release_brakes(self) -> None:
+        """Open the brakes: the joints are torque-controlled again (a no-op when they are open)."""
+        if not self._braked:
+            return
+        for i in range(self.skeleton.getNumJoints()):
+            joint = self.skeleton.getJoint(i)
+            if joint.getNumDofs():
+                joint.setActuatorType(dart.dynamics.ActuatorType.FORCE)
+        self._braked = False
+
     # dynamics as DART sees them, in the model's joint order (for cross-checks)
     def mass_matrix(self) -> np.ndarray:
         """DART's joint-space inertia at the current state, (nv, nv)."""

@@ -33,6 +33,15 @@ class RuntimeConfig:
         Damping of the safe hold [1/s]: ``u = G − hold_kd M q̇``.
     clamp_storm : int
         Consecutive ticks with a clamped torque that count as a fault.
+    watch_limits : bool or None
+        Watch the measured state against the robot's joint limits (runtime/loop/safety.py):
+        a joint beyond its position box or its velocity limit by the watch's margin is a
+        fault and a safe hold in the tick that measures it. None (default): as ``limits``
+        (the bare-Gauss studies that turn the limits off are not faulted for leaving them).
+    brake_after : float
+        [s] A violation that lasts this long inside the safe hold (the hold's torques cannot
+        bring it back: a payload beyond what the motors carry) closes the plant's brakes
+        (`Simulation.engage_brakes`); a plant without brakes ends the run.
     phase_stop_gain : float
         Phase stopping, ``coupling = gain · error²`` (Ijspeert et al.): a primitive whose
         tracking error grows waits for the robot. 0 disables it.
@@ -69,6 +78,8 @@ class RuntimeConfig:
     posture_kd: float = 10.0
     hold_kd: float = 20.0
     clamp_storm: int = 200
+    watch_limits: bool | None = None
+    brake_after: float = 0.01
     phase_stop_gain: float = 0.0
     realtime: bool = False
     rt_priority: int | None = None
@@ -85,7 +96,7 @@ class RuntimeConfig:
             raise RuntimeSetupError(f"config.rt_priority: expected an integer SCHED_FIFO priority 1-99, got {self.rt_priority!r}")
         if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
             raise RuntimeSetupError(f"config.dt: expected a positive period in seconds, got {self.dt!r}")
-        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain", "blend_time", "spin_margin"):
+        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain", "blend_time", "spin_margin", "brake_after"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)
@@ -99,5 +110,8 @@ class RuntimeConfig:
         if self.null_space not in ("proposal", "passive"):
             raise RuntimeSetupError(f"config.null_space: expected 'proposal' or 'passive', got {self.null_space!r}",
                                     field="null_space", value=self.null_space, expected="'proposal' or 'passive'")
+        if self.watch_limits is not None and not isinstance(self.watch_limits, bool):
+            raise RuntimeSetupError(f"config.watch_limits: expected true, false or null, got {self.watch_limits!r}",
+                                    field="watch_limits")
         if not isinstance(self.limits, bool):
             raise RuntimeSetupError(f"config.limits: expected true or false, got {self.limits!r}", field="limits")

@@ -1,11 +1,35 @@
-"""Safety of the loop: a state or torque that is not finite, the damped gravity-compensating hold."""
+"""Safety of the loop: a state or torque that is not finite, and the measured state against the limits.
+
+`finite` guards the tick against NaN/inf. `LimitWatch` watches what the robot *does*, not what
+the controller commands: the limits inside the solve (runtime/control/limits.py) bound the
+commanded accelerations for the controller's model, and a plant that differs from that model
+(an unmodelled payload, a contact impulse, a force law that presses beyond what the torques
+can balance) can still carry a joint past its box or its speed. The watch turns that into a
+fault of the tick, so the runtime goes to the safe hold in the tick that measured it.
+
+Violations, per joint ``i`` of the robot's own limits (the URDF's: a skill's tighter
+``limits:`` are the controller's business):
+
+* velocity: ``|q̇_i| > (1 + qd_margin) q̇max_i`` at once, or ``|q̇_i| > q̇max_i`` for ``grace``
+  consecutive ticks (a contact impulse may overshoot briefly, and the solve brakes it back at
+  the braking rate; a joint that stays beyond is carried by something the model lacks);
+* position: the distance outside the box, ``d_i = max(q_i − q_hi_i, q_lo_i − q_i, 0)``,
+  exceeds what is allowed, ``a_i``: ``a_i`` starts at ``d_i(t0) + q_margin`` (a run that
+  starts outside its box is brought back at the braking rate, not faulted) and ratchets
+  down, ``a_i ← min(a_i, d_i + q_margin)``, so a joint may come back but never go further
+  out than ``q_margin`` beyond the closest it has been.
+"""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-__all__ = ["finite"]
+__all__ = ["finite", "LimitWatch", "GRACE", "Q_MARGIN", "QD_MARGIN"]
+
+Q_MARGIN = 0.01  # [rad] beyond the position box (the solve keeps 1e-6 inside; contact may push a few mrad)
+QD_MARGIN = 0.10  # [-] relative, beyond the velocity limit (contact impulses overshoot by a few percent)
+GRACE = 0.008  # [s] beyond the velocity limit at all for this long is a violation (the issue's 10 ms, less a margin)
 
 
 def finite(*arrays: np.ndarray) -> bool:
@@ -15,3 +39,70 @@ def finite(*arrays: np.ndarray) -> bool:
         if not math.isfinite(a @ a):
             return False
     return True
+
+
+class LimitWatch:
+    """The measured ``(q, q̇)`` against a robot's joint limits (see the module docstring).
+
+    Parameters
+    ----------
+    limits : JointLimits
+        ``q_lower``, ``q_upper`` (nv,) [rad or m], ``qd_max`` (nv,) [rad/s]; ``±inf`` = unwatched.
+    q_margin : float
+        [rad or m] a joint may go this far beyond the closest it has been to its box.
+    qd_margin : float
+        [-] a joint may exceed its velocity limit by this fraction, for fewer than ``grace`` ticks.
+    grace : int
+        Ticks a joint may stay beyond its velocity limit (within the margin).
+    """
+
+    def __init__(self, limits, q_margin: float = Q_MARGIN, qd_margin: float = QD_MARGIN, grace: int = 8):
+        if not (math.isfinite(q_margin) and q_margin >= 0 and math.isfinite(qd_margin) and qd_margin >= 0):
+            raise ValueError(f"LimitWatch margins must be finite and >= 0, got {q_margin!r}, {qd_margin!r}")
+        self.names = list(limits.joint_names)
+        self.lo = np.array(limits.q_lower, dtype=float)
+        self.hi = np.array(limits.q_upper, dtype=float)
+        self.qd_limit = np.array(limits.qd_max, dtype=float)
+        self.qd_max = self.qd_limit * (1.0 + qd_margin)
+        self.q_margin = float(q_margin)
+        self.qd_margin = float(qd_margin)
+        self.grace = int(grace)
+        self.allowed = np.full(len(self.names), self.q_margin)
+        self._out = np.zeros(len(self.names))
+        self._over = np.zeros(len(self.names), dtype=np.int64)  # consecutive ticks beyond the velocity limit
+
+    def outside(self, q: np.ndarray) -> np.ndarray:
+        """Distance of each joint outside its position box, (nv,) [rad or m], 0 inside."""
+        out = self._out
+        np.subtract(q, self.hi, out=out)
+        np.maximum(out, self.lo - q, out=out)
+        np.maximum(out, 0.0, out=out)
+        return out
+
+    def rebase(self, q: np.ndarray) -> None:
+        """Allow each joint ``q_margin`` beyond where it is now (a start, a restart, a fault);
+        the velocity grace starts again."""
+        np.add(self.outside(q), self.q_margin, out=self.allowed)
+        self._over[:] = 0
+
+    def check(self, q: np.ndarray, qd: np.ndarray) -> str:
+        """"" if ``(q, q̇)`` is inside what is allowed, else one line naming the first joint
+        that is not, its value and its limit; then lowers the allowed distances (ratchet)."""
+        out = self.outside(q)
+        speed = np.abs(qd)
+        over = speed > self.qd_limit
+        self._over += over
+        self._over[~over] = 0
+        fast = (speed > self.qd_max) | (self._over >= self.grace)
+        far = out > self.allowed
+        text = ""
+        if fast.any():
+            i = int(np.flatnonzero(fast)[0])
+            text = (f"{self.names[i]} velocity {qd[i]:.4g} rad/s beyond its limit ±{self.qd_limit[i]:.4g} "
+                    + (f"(+{self.qd_margin:.0%})" if speed[i] > self.qd_max[i] else f"for {self._over[i]} ticks"))
+        elif far.any():
+            i = int(np.flatnonzero(far)[0])
+            text = (f"{self.names[i]} position {q[i]:.4g} is {out[i]:.4g} outside its limits "
+                    f"[{self.lo[i]:.4g}, {self.hi[i]:.4g}] (allowed: {self.allowed[i]:.4g})")
+        np.minimum(self.allowed, out + self.q_margin, out=self.allowed)
+        return text

@@ -49,7 +49,7 @@ from .active_skill import ActiveSkill
 from .config import RuntimeConfig
 from .pacing import Pacer, RealtimeStats, enter_rt_priority, pin_to_cpu
 from .record import TickRecord
-from .safety import finite
+from .safety import GRACE, LimitWatch, finite
 from .threads import limit_blas_threads
 
 SAFE_HOLD = "safe_hold"
@@ -118,6 +118,12 @@ class Runtime:
         self.config = dataclasses.replace(self.config, core="compiled" if self.compiled else "reference")
         self.robot_limits, notes = JointLimits.for_robot(self.model, braking=self.model.qdd_brake, where=robot.name)
         self._limit_notes = notes  # URDF joints without limits: said once, at the first tick
+        self.watch = (LimitWatch(self.robot_limits, grace=max(1, int(round(GRACE / self.config.dt))))
+                      if (self.config.limits if self.config.watch_limits is None else self.config.watch_limits) else None)
+        self._violation_run = 0  # consecutive ticks of a limit violation inside a fault's hold
+        self._brake_n = max(1, int(round(self.config.brake_after / self.config.dt)))
+        self.braked = False  # the plant's brakes closed after a hold that could not keep the limits
+        self.ended = ""  # why the run ended (a hold that could not keep the limits on a plant without brakes)
         self._external: set[str] = set()
         self._pending_skill = None
         self._active: ActiveSkill | None = None
@@ -241,6 +247,13 @@ class Runtime:
         self._restart = True
         self._fading = None
         self._clamp_run = 0
+        self._violation_run = 0
+        self.ended = ""
+        if self.braked:
+            self.sim.release_brakes()
+            self.braked = False
+        if self.watch is not None:
+            self.watch.rebase(self.sim.state()[0])  # a restart outside the box is brought back, not faulted
 
     @property
     def skill_done(self) -> bool:
@@ -331,6 +344,33 @@ class Runtime:
             self.held = False
             self.emit("fault", reason)
 
+    def _watch(self, q, qd, t) -> None:
+        """The measured state against the limits: a violation is a fault (safe hold from this
+        tick on); one that lasts ``brake_after`` inside the hold closes the brakes."""
+        violation = self.watch.check(q, qd)
+        if not violation:
+            self._violation_run = 0
+            return
+        if not self.fault or self.held:
+            self._enter_fault(f"limit violation at t={t:.4f} s: {violation}")
+            self.watch.rebase(q)  # inside the hold: a violation is one that does not come back
+            self._violation_run = 0
+            return
+        self._violation_run += 1
+        if self._violation_run < self._brake_n or self.braked or self.ended:
+            return
+        brakes = getattr(self.sim, "engage_brakes", None)
+        what = (f"the safe hold cannot keep the joints inside their limits ({violation}, "
+                f"{self._violation_run} ticks at t={t:.4f} s)")
+        if brakes is not None:
+            brakes()
+            self.braked = True
+            self.fault = f"brakes engaged: {what}"
+        else:
+            self.ended = f"run ended: {what}; the plant has no brakes"
+            self.fault = self.ended
+        self.emit("fault", self.fault)
+
     # -- the tick ----------------------------------------------------------------------
     def tick(self) -> TickRecord:
         """Advance by one period. Never raises for a fault in the skill or the state."""
@@ -355,6 +395,8 @@ class Runtime:
         t = sim.t
         active: tuple = ()
         state_ok = finite(q, qd)
+        if state_ok and self.watch is not None:
+            self._watch(q, qd, t)
         if self.fault or self.paused or self._active is None or not state_ok:
             if not state_ok:
                 self._enter_fault(f"non-finite state at t={t:.4f} s")
@@ -537,6 +579,8 @@ class Runtime:
                 if between_ticks is not None:
                     between_ticks()
                 if until_done and record.done:
+                    break
+                if self.ended:
                     break
                 if should_stop is not None and should_stop():
                     break
