@@ -9,6 +9,7 @@ import pinocchio as pin
 from .catalogue import CATALOGUE, CatalogueEntry
 from .errors import RobotError
 from .model import RobotModel
+from .payload import check_payload
 from .simulation import Simulation
 from .urdf_source import UrdfSource, read_urdf
 
@@ -52,8 +53,13 @@ class Robot:
     def tool_model(self, scene) -> RobotModel:
         """The robot's model with the objects of ``scene`` attached to its links (tools) added:
         their inertia joins the link's, and each becomes a frame of its name, so the controller
-        knows the bat it swings exactly as DART simulates it. The model itself if none is attached."""
-        return self.model.with_tools([o for o in scene if getattr(o, "attach", "")])
+        knows the bat it swings exactly as DART simulates it. The model itself if none is attached.
+
+        Raises RobotError naming the tool when the arm cannot hold it at its rest posture
+        (gravity torque beyond 90 % of a joint's torque limit: `payload.check_payload`)."""
+        tools = [o for o in scene if getattr(o, "attach", "")]
+        check_payload(self.model, tools)
+        return self.model.with_tools(tools)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, urdf={self.urdf_path!r}, nv={self.model.nv})"

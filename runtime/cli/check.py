@@ -9,7 +9,9 @@ Frame names and joint indices are checked against the skill's own robot (its ``r
 name, loaded from the catalogue or a URDF path, once per robot), so a misspelt frame such as
 ``panda_hnd`` is an error here and not only when the skill runs; ``--no-robot`` skips that
 (no robot model is imported). With a ``scene:`` the robot check also builds the world in
-DART (tool and sensor links, files DART cannot read, objects that start interpenetrating).
+DART (tool and sensor links, files DART cannot read, a tool the arm cannot carry, objects and
+links that start interpenetrating), and warns about what the torque limits cannot produce: a
+``force:`` target, tools the arm cannot hold in part of its joint box (runtime/control/capacity.py).
 ``--robot`` is accepted for scripts that still pass it.
 """
 from __future__ import annotations
@@ -48,11 +50,14 @@ def _robot_problems(skill, robots: dict) -> list:
         skill.validate_against(model.nv, model.frame_names)
     except SkillError as exc:
         return exc.problems
+    from motorik.runtime.control.capacity import capacity_problems
+
+    problems = []
     if getattr(skill, "scene", None) is not None:
         from motorik.runtime.control.scene_binding import scene_problems
 
-        return scene_problems(robot, skill)
-    return []
+        problems = scene_problems(robot, skill)
+    return problems + capacity_problems(robot, skill)
 
 
 def exc_text(exc) -> str:

@@ -3,7 +3,8 @@
 `build_world` turns the skill's `SceneSpec` (plain data from ``motorik.tasks``) into
 ``motorik.robots`` objects (same field names) and a `Simulation` holding them. What only
 the robot and DART can tell becomes a located `SkillError` at the object's line: a tool or
-sensor on a link the robot lacks, a file DART cannot read, objects that start
+sensor on a link the robot lacks, a file DART cannot read, a tool the arm cannot carry
+(`motorik.robots.payload`), objects (the robot's links among them) that start
 interpenetrating deeper than ``PENETRATION_TOLERANCE``.
 
 `SceneReadout` fills the tick's `Snapshot` after each physics step with what the skill's
@@ -44,7 +45,7 @@ def _locate(skill, exc, scene):
     msg = str(exc)
     for item in (*scene.objects, *scene.sensors):
         if f"'{item.name}'" in msg:
-            field = "attach" if "attach link" in msg else ("link" if "is not a link" in msg else "file" if "file" in msg else None)
+            field = "mass" if "cannot carry" in msg else "attach" if "attach link" in msg else ("link" if "is not a link" in msg else "file" if "file" in msg else None)
             return SkillError(msg, item.locs.get(field, item.loc) if field else item.loc)
     return SkillError(msg, scene.loc if scene.loc.file != "<string>" else Loc(skill.file, 1, 1))
 
@@ -67,6 +68,7 @@ def build_world(robot, skill, dt: float, *, joint_damping: bool = False, check_p
     try:
         objects, sensors = robot_scene(scene)
         sim = robot.simulation(dt, joint_damping=joint_damping, scene=objects, sensors=sensors)
+        robot.tool_model(objects)  # a tool the arm cannot carry is refused here, at its line
     except MotorikError as exc:
         raise _locate(skill, exc, scene) from None
     if check_penetration:
