@@ -27,6 +27,14 @@ guard or invariant that raises, a storm of torque clamps — never escapes: the 
 switches to a *safe hold* (damped gravity compensation ``u = G(q) − K_hold M q̇``, inside
 the torque limits; with the last good gravity torque when the model cannot give one),
 emits a ``fault`` event with the reason, and keeps ticking until told to start again.
+The measured state is watched against the robot's joint limits before every tick
+(`safety.LimitWatch`): a violation (a plant the model does not know: an unmodelled payload,
+a contact impulse, a force beyond what the torques balance) is such a fault. The hold cannot
+run away either: a violation that persists ``config.brake_after`` inside it (a payload beyond
+what the motors carry, which no torque inside the limits can hold) closes the plant's brakes
+(`Simulation.engage_brakes`, the joints locked where they are, as a real arm's brakes close
+on a reflex) and the fault says so; a plant without brakes ends the run (`run` returns,
+``ended`` says why). A restart opens the brakes.
 
 Real-time mode paces ticks to the wall clock (``time.perf_counter``) and counts every
 overrun; fast mode runs back to back. Both compute exactly the same records: the wall
