@@ -135,3 +135,29 @@ def test_a_force_target_beyond_the_torques_faults_within_10ms(panda):
     assert faulted.fault.startswith("limit violation") and faulted.label == "safe_hold", faulted.fault
     assert faulted.t - first <= 0.010 + 1e-9, (first, faulted.t)
     assert np.abs(r.qd).max() < 0.05 and not rt.braked  # the hold brought it to rest: no brakes needed
+
+
+class _NoBrakes:
+    """A real DART plant that offers no brakes (a plant protocol without ``engage_brakes``)."""
+
+    def __init__(self, sim):
+        self._sim = sim
+
+    def __getattr__(self, name):
+        if name in ("engage_brakes", "release_brakes"):
+            raise AttributeError(name)
+        return getattr(self._sim, name)
+
+
+def test_on_a_plant_without_brakes_a_hold_that_cannot_keep_the_limits_ends_the_run(panda):
+    """The 100 kg unmodelled payload on a plant without brakes: the run returns early, ``ended``
+    and the fault say why, and the hold's torques stayed inside their limits."""
+    tool = SceneObject("load", "box", size=(0.1, 0.1, 0.1), mass=100.0, attach="panda_hand", position=(0.0, 0.0, 0.1))
+    sim = _NoBrakes(panda.simulation(1e-3, scene=[tool]))
+    records = []
+    rt = Runtime(loads_skill(REACH), panda, config=RuntimeConfig(core="reference"), sim=sim, on_record=records.append)
+    n = rt.run(1.5, until_done=False)
+    assert n < 1500 and rt.ended.startswith("run ended") and "no brakes" in rt.fault, (n, rt.fault)
+    assert not rt.braked
+    u = np.array([r.u for r in records])
+    assert np.all(np.abs(u) <= rt.robot_limits.tau_max + 1e-9)
