@@ -65,6 +65,7 @@ def test_an_unmodelled_payload_faults_holds_and_brakes(panda, mass):
     assert records[faulted[0]].label == "safe_hold"
     assert rt.braked and sim.braked and rt.fault.startswith("brakes engaged")
     k_brake = next(k for k, r in enumerate(records) if r.fault.startswith("brakes"))
+    assert t[k_brake] - t[faulted[0]] <= rt.config.brake_after + 1e-9  # the hold ran away no longer than that
     assert np.isfinite(q).all() and np.isfinite(qd).all()
     assert np.abs(q[k_brake + 1:] - q[k_brake + 1]).max() <= 1e-12  # locked where it stopped
     assert np.all(np.abs(u) <= lim.tau_max + 1e-9)

@@ -28,7 +28,9 @@ import numpy as np
 __all__ = ["finite", "LimitWatch", "GRACE", "Q_MARGIN", "QD_MARGIN"]
 
 Q_MARGIN = 0.01  # [rad] beyond the position box (the solve keeps 1e-6 inside; contact may push a few mrad)
-QD_MARGIN = 0.10  # [-] relative, beyond the velocity limit (contact impulses overshoot by a few percent)
+# [-] relative, beyond the velocity limit at once: a contact impulse overshoots for a tick or two
+# (the T-ball bat hitting the ball: 1.104x for 2 ticks); what stays beyond is caught by GRACE
+QD_MARGIN = 0.25
 GRACE = 0.008  # [s] beyond the velocity limit at all for this long is a violation (the issue's 10 ms, less a margin)
 
 
@@ -79,11 +81,13 @@ class LimitWatch:
         np.maximum(out, 0.0, out=out)
         return out
 
-    def rebase(self, q: np.ndarray) -> None:
+    def rebase(self, q: np.ndarray, grace: bool = True) -> None:
         """Allow each joint ``q_margin`` beyond where it is now (a start, a restart, a fault);
-        the velocity grace starts again."""
+        ``grace``: the velocity grace starts again (not at a fault: a joint still beyond its
+        limit inside the hold stays a violation)."""
         np.add(self.outside(q), self.q_margin, out=self.allowed)
-        self._over[:] = 0
+        if grace:
+            self._over[:] = 0
 
     def check(self, q: np.ndarray, qd: np.ndarray) -> str:
         """"" if ``(q, q̇)`` is inside what is allowed, else one line naming the first joint

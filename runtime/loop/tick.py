@@ -361,7 +361,7 @@ class Runtime:
             return
         if not self.fault or self.held:
             self._enter_fault(f"limit violation at t={t:.4f} s: {violation}")
-            self.watch.rebase(q)  # inside the hold: a violation is one that does not come back
+            self.watch.rebase(q, grace=False)  # inside the hold: a violation is one that does not come back
             self._violation_run = 0
             return
         self._violation_run += 1
