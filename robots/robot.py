@@ -9,6 +9,7 @@ import pinocchio as pin
 from .catalogue import CATALOGUE, CatalogueEntry
 from .errors import RobotError
 from .model import RobotModel
+from .payload import check_payload
 from .simulation import Simulation
 from .urdf_source import UrdfSource, read_urdf
 
@@ -40,19 +41,25 @@ class Robot:
             self.model.qdd_brake = np.array(braking, dtype=float)
         self.end_effector = end_effector or self.model.frame_names[-1]
 
-    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=()) -> Simulation:
+    def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=(),
+                   robot_collision: bool = True, self_collision: bool = False) -> Simulation:
         """A new DART world with this robot at ``q_rest``, at rest, and the ``scene``'s objects
-        and ``sensors`` (see ``Simulation``)."""
+        and ``sensors``; with a scene the robot's links collide with its objects (see ``Simulation``)."""
         sim = Simulation(self.source, self.model.joint_names, self.model.tau_max, dt, joint_damping=joint_damping,
-                         scene=scene, sensors=sensors)
+                         scene=scene, sensors=sensors, robot_collision=robot_collision, self_collision=self_collision)
         sim.set_state(self.model.q_rest, np.zeros(self.model.nv))
         return sim
 
     def tool_model(self, scene) -> RobotModel:
         """The robot's model with the objects of ``scene`` attached to its links (tools) added:
         their inertia joins the link's, and each becomes a frame of its name, so the controller
-        knows the bat it swings exactly as DART simulates it. The model itself if none is attached."""
-        return self.model.with_tools([o for o in scene if getattr(o, "attach", "")])
+        knows the bat it swings exactly as DART simulates it. The model itself if none is attached.
+
+        Raises RobotError naming the tool when the arm cannot hold it at its rest posture
+        (gravity torque beyond 90 % of a joint's torque limit: `payload.check_payload`)."""
+        tools = [o for o in scene if getattr(o, "attach", "")]
+        check_payload(self.model, tools)
+        return self.model.with_tools(tools)
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, urdf={self.urdf_path!r}, nv={self.model.nv})"
