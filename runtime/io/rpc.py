@@ -16,6 +16,7 @@ import zenoh
 
 from motorik.errors import MotorikError
 
+from .body_limits import body_bytes_limit, check_structure
 from .errors import CommandError, WireError
 from .keys import Keys
 from .schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
@@ -38,15 +39,19 @@ def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None, *,
                   max_bytes: int = BODY_BYTES) -> tuple[str, dict, Any]:
     """The verb, JSON body (``request_id`` removed) and request id of a command query.
 
-    Raises :class:`WireError` naming what is wrong (a body over `max_bytes`: code
-    ``too_large``, before it is decoded; not JSON, not an object, a bad request id, an
-    unknown verb); its ``request_id`` attribute holds the id when it was read."""
+    Raises :class:`WireError` naming what is wrong (a body over its verb's byte limit,
+    `max_bytes` for ``load``, `body_limits.CONTROL_BODY_BYTES` for the others: code
+    ``too_large``, before it is decoded; a body over a structural limit of `body_limits`:
+    code ``too_large``, before anything else looks at it; not JSON, not an object, a bad
+    request id, an unknown verb); its ``request_id`` attribute holds the id when it was read."""
     key = str(query.key_expr)
     verb = key.rsplit("/", 1)[-1]
     size = len(query.payload) if query.payload is not None else 0
-    if size > max_bytes:
-        raise WireError(f"{key}: body of {size} bytes is too large (limit motorik.runtime.io.rpc.BODY_BYTES = "
-                        f"{max_bytes})", code="too_large")
+    limit = body_bytes_limit(verb, max_bytes)
+    if size > limit:
+        name = "rpc.BODY_BYTES" if limit == max_bytes else "body_limits.CONTROL_BODY_BYTES"
+        raise WireError(f"{key}: body of {size} bytes is too large (limit motorik.runtime.io.{name} = "
+                        f"{limit})", code="too_large")
     raw = query.payload.to_bytes() if size else b""
     body = decode_json(raw, what=f"{key}: body") if raw.strip() else {}
     if not isinstance(body, dict):
@@ -54,6 +59,11 @@ def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None, *,
     rid = body.pop("request_id", None)
     if rid is not None and not isinstance(rid, (str, int)):
         raise WireError(f"{key}: request_id: expected a string, got {type(rid).__name__}")
+    try:
+        check_structure(body, verb, key)
+    except WireError as exc:
+        exc.request_id = rid
+        raise
     if verbs is not None and verb not in verbs:
         exc = WireError(f"{key}: unknown verb {verb!r}; expected one of {sorted(verbs)}", code="unknown_verb")
         exc.request_id = rid
