@@ -4,11 +4,15 @@ Anything else is opt-in: a json5 config file (see ``runtime/config/README.md`` f
 user/password + access control) or ``allow_remote=True`` for a non-loopback endpoint given
 as a flag.
 
-Remote means authenticated: a session that *listens* on a non-loopback address must do so
-over TLS (``tls``/``quic`` with a listen certificate) with user/password authentication, or
-it is refused. ``insecure=True`` (``--insecure``) accepts such a listener without them, as
-an explicit choice: :func:`insecure_listeners` names them so the caller can warn at start
-and say so in ``info``.
+Remote means authenticated, both ways: a session that *listens* on a non-loopback address
+must do so over TLS (``tls``/``quic`` with a listen certificate) with user/password
+authentication, and one that *connects* to a non-loopback address (a router, another peer)
+must do so over TLS that verifies the other end (a root CA certificate) with a user and a
+password, or it is refused: an outbound link carries the same commands as an inbound one
+(a third party at a plain-TCP router could load and start a skill). ``insecure=True``
+(``--insecure``) accepts such an endpoint without them, as an explicit choice:
+:func:`insecure_listeners` and :func:`insecure_connectors` name them so the caller can warn at
+start and say so in ``info``.
 """
 from __future__ import annotations
 
@@ -26,9 +30,12 @@ from .keys import LOOPBACK
 from .schemas import encoding_of
 
 __all__ = ["DEFAULT_PORT", "LOOPBACK", "free_port", "endpoint", "check_endpoint", "session_config", "open_session",
-           "zenoh_encoding", "insecure_listeners", "listen_endpoints", "INSECURE_WARNING"]
+           "zenoh_encoding", "insecure_listeners", "insecure_connectors", "insecure_endpoints", "listen_endpoints",
+           "connect_endpoints", "INSECURE_WARNING"]
 
 DEFAULT_PORT = 7447
+ACCEPT_TIMEOUT_MS = 1000  # [ms] a connection gets to finish its Zenoh handshake (Zenoh's default: 10 000)
+ACCEPT_PENDING = 1024  # connections in their handshake at once (Zenoh's default: 100); the rest wait in the kernel
 
 _DEFAULTS = zenoh.Config()
 _ENDPOINT = re.compile(r"^(?P<proto>tcp|tls|quic|udp)/(?P<host>\[[0-9a-fA-F:]+\]|[^:/\s]+):(?P<port>\d{1,5})(?P<rest>[#?].*)?$")
@@ -75,26 +82,50 @@ def check_endpoint(ep: str, *, allow_remote: bool = False, field: str = "endpoin
 
 
 _LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
-INSECURE_WARNING = ("INSECURE: listening on {eps} without TLS and user/password authentication; anyone who "
-                    "reaches this address can command the robot (--insecure)")
+INSECURE_WARNING = ("INSECURE: listening on or connecting to {eps} without TLS and user/password authentication; "
+                    "anyone who reaches these addresses can command the robot (--insecure)")
 
 
 def _is_loopback(host: str) -> bool:
     return host in _LOOPBACK_HOSTS or host.startswith("127.")
 
 
-def listen_endpoints(cfg: zenoh.Config) -> list[str]:
-    """Every listen endpoint of `cfg` (a list, or per mode ``{router: [...], peer: [...]}``: the
-    session's own mode's)."""
-    value = json.loads(cfg.get_json("listen/endpoints"))
+def _endpoints(cfg: zenoh.Config, key: str) -> list[str]:
+    value = json.loads(cfg.get_json(key))
     if isinstance(value, dict):
         mode = json.loads(cfg.get_json("mode")) or "peer"
         value = value.get(mode) or []
     return [str(e) for e in value or []]
 
 
+def listen_endpoints(cfg: zenoh.Config) -> list[str]:
+    """Every listen endpoint of `cfg` (a list, or per mode ``{router: [...], peer: [...]}``: the
+    session's own mode's)."""
+    return _endpoints(cfg, "listen/endpoints")
+
+
+def connect_endpoints(cfg: zenoh.Config) -> list[str]:
+    """Every connect endpoint of `cfg` (a list, or per mode: the session's own mode's)."""
+    return _endpoints(cfg, "connect/endpoints")
+
+
 def _set(cfg: zenoh.Config, key: str) -> bool:
     return json.loads(cfg.get_json(key)) not in (None, "", [])
+
+
+def _auth(cfg: zenoh.Config, *, listening: bool) -> bool:
+    """User/password configured: a listener checks a dictionary (or one user), a connector
+    presents a user and a password."""
+    pair = _set(cfg, "transport/auth/usrpwd/user") and _set(cfg, "transport/auth/usrpwd/password")
+    return pair or (listening and _set(cfg, "transport/auth/usrpwd/dictionary_file"))
+
+
+def _remote(ep: str, secure_tls: bool, auth: bool) -> bool:
+    """`ep` reaches other machines without TLS + user/password."""
+    m = _ENDPOINT.match(ep)
+    if m is not None and _is_loopback(m["host"]):
+        return False
+    return not (m is not None and m["proto"] in ("tls", "quic") and secure_tls and auth)
 
 
 def insecure_listeners(cfg: zenoh.Config) -> list[str]:
@@ -104,17 +135,23 @@ def insecure_listeners(cfg: zenoh.Config) -> list[str]:
     listen certificate and key, and user/password authentication is configured (a
     dictionary file, or a user and a password)."""
     tls = _set(cfg, "transport/link/tls/listen_certificate") and _set(cfg, "transport/link/tls/listen_private_key")
-    auth = _set(cfg, "transport/auth/usrpwd/dictionary_file") or (
-        _set(cfg, "transport/auth/usrpwd/user") and _set(cfg, "transport/auth/usrpwd/password"))
-    out = []
-    for ep in listen_endpoints(cfg):
-        m = _ENDPOINT.match(ep)
-        if m is not None and _is_loopback(m["host"]):
-            continue
-        if m is not None and m["proto"] in ("tls", "quic") and tls and auth:
-            continue
-        out.append(ep)
-    return out
+    auth = _auth(cfg, listening=True)
+    return [ep for ep in listen_endpoints(cfg) if _remote(ep, tls, auth)]
+
+
+def insecure_connectors(cfg: zenoh.Config) -> list[str]:
+    """The connect endpoints of `cfg` that reach other machines without TLS + user/password.
+
+    A connector is secure when it is on the loopback, or when it is ``tls``/``quic`` with a
+    root CA certificate to verify the other end by, and a user and a password to present."""
+    tls = _set(cfg, "transport/link/tls/root_ca_certificate")
+    auth = _auth(cfg, listening=False)
+    return [ep for ep in connect_endpoints(cfg) if _remote(ep, tls, auth)]
+
+
+def insecure_endpoints(cfg: zenoh.Config) -> list[str]:
+    """:func:`insecure_listeners` then :func:`insecure_connectors` (what ``info.insecure`` names)."""
+    return insecure_listeners(cfg) + insecure_connectors(cfg)
 
 
 def _as_list(x: str | Iterable[str] | None) -> list[str] | None:
@@ -153,11 +190,12 @@ def session_config(
     allow_remote : bool
         Accept non-loopback endpoints in `listen`/`connect`.
     insecure : bool
-        Accept a non-loopback listener without TLS + user/password (implies `allow_remote`);
-        without it such a listener, from a flag or a file, is refused.
+        Accept a non-loopback listener or connector without TLS + user/password (implies
+        `allow_remote`); without it such an endpoint, from a flag or a file, is refused.
 
     Safe defaults: multicast and gossip scouting off, timestamping on, no listener on any
-    interface but the ones given.
+    interface but the ones given, a handshake bounded in time (`ACCEPT_TIMEOUT_MS`) with
+    room for `ACCEPT_PENDING` at once (idle connections cannot lock out new clients).
     """
     if config is None:
         cfg = zenoh.Config()
@@ -182,6 +220,14 @@ def session_config(
             cfg.insert_json5(key, "false")
     if _unset(cfg, "timestamping/enabled"):
         cfg.insert_json5("timestamping/enabled", "true")
+    # idle connections must not lock out new clients: Zenoh keeps at most `accept_pending`
+    # connections in their handshake, each for up to `accept_timeout`; at its defaults (100,
+    # 10 s) 100 idle TCP connections made a new client wait ~12 s. A handshake on a LAN takes
+    # milliseconds, so give it ACCEPT_TIMEOUT_MS, and room for ACCEPT_PENDING of them.
+    for key, value in (("transport/unicast/accept_timeout", ACCEPT_TIMEOUT_MS),
+                       ("transport/unicast/accept_pending", ACCEPT_PENDING)):
+        if _unset(cfg, key):
+            cfg.insert_json5(key, str(value))
     allow_remote = allow_remote or insecure
     listen_l, connect_l = _as_list(listen), _as_list(connect)
     if listen_l is not None:
@@ -201,6 +247,13 @@ def session_config(
             f"listen: {', '.join(exposed)} accepts other machines without TLS and user/password authentication; "
             "give a --zenoh-config with both (see runtime/config/robot.json5), or pass --insecure to accept "
             "unauthenticated remote commands", code="insecure", field="listen")
+    outbound = insecure_connectors(cfg)
+    if outbound and not insecure:
+        raise WireError(
+            f"connect: {', '.join(outbound)} reaches other machines without TLS and user/password authentication "
+            "(whoever else is at that address can command the robot through it); give a config with tls/ endpoints, "
+            "transport/link/tls/root_ca_certificate and transport/auth/usrpwd user and password (see "
+            "runtime/config/operator.json5), or pass --insecure", code="insecure", field="connect")
     return cfg
 
 
