@@ -79,7 +79,9 @@ def test_a_stalled_writer_costs_counted_records_and_a_log_gap_event(panda, tmp_p
     assert len(states) == ticks - dropped and states == sorted(states)
     (gap,) = _events(log, "log_gap")
     assert gap["message"].startswith(f"{dropped} records from t=") and "ring full" in gap["message"]
-    assert [n[1] for n in notices] == ["log_gap"] and is_complete(log) and result["records"] == len(states)
+    # one gap for the whole stall (not one per record); the ~1 s of silence was reported and its end
+    assert [n[1] for n in notices] == ["io_silent", "log_gap", "io_back"], notices
+    assert is_complete(log) and result["records"] == len(states)
 
 
 def test_a_killed_writer_is_replaced_and_nothing_is_lost(panda, tmp_path):

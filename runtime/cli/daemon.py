@@ -80,6 +80,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="free disk space [MiB] a run's log needs: start refused below it, log stopped below it (default 32)")
     p.add_argument("--on-log-fault", choices=("continue", "hold"), default="continue",
                    help="when a log stops (disk full or failing): the robot goes on (default) or holds with a fault")
+    p.add_argument("--io-restarts", type=int, default=3, metavar="N",
+                   help="I/O process deaths replaced within a minute; past that the robot holds and the daemon exits "
+                        "with status 3 (default 3)")
+    p.add_argument("--io-silence", type=float, default=1.0, metavar="S",
+                   help="seconds without a heartbeat from the I/O process (stopped, stuck) before a running skill "
+                        "holds; 0: never (default 1)")
+    p.add_argument("--on-io-lost", choices=("exit", "hold"), default="exit",
+                   help="past the restart budget: hold the robot and exit 3 (default), or hold and stay up")
     p.add_argument("--fast", action="store_true", help="do not pace ticks to the wall clock (tests)")
     p.add_argument("--dt", type=float, default=1e-3)
     p.add_argument("--rt-priority", type=int, default=None, metavar="P",
@@ -115,7 +123,8 @@ def run(args) -> int:
                     config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
                     state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
                     log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
-                    log_profile=args.log_profile)
+                    log_profile=args.log_profile, io_restarts=args.io_restarts,
+                    io_silence=args.io_silence or None, on_io_lost=args.on_io_lost)
     info = daemon.io.info
     eps = info.get("locators") or []
     print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)
@@ -124,5 +133,6 @@ def run(args) -> int:
     if info.get("live_url"):
         print(f"live view: {info['live_url']}", flush=True)
     daemon.serve_forever(args.duration)
-    print("daemon stopped", file=sys.stderr, flush=True)
-    return 0
+    print("daemon stopped" + (f" (exit status {daemon.exit_code}: its I/O is lost)" if daemon.exit_code else ""),
+          file=sys.stderr, flush=True)
+    return daemon.exit_code

@@ -17,14 +17,24 @@ unlinks it when a child exits.
 
 Nothing is lost silently:
 
-- ring full (the writer fell behind): the record is dropped and counted; before the next
-  record the tick pushes a ``LOSS`` message that the writer publishes and logs as a
-  ``log_gap`` event. Events are never dropped while a bounded backlog has room.
+- ring full (the writer fell behind): the record is dropped and counted; once the ring has
+  room again (a quarter of it free: the writer drains again; or after a second of losses,
+  while it drains slower than the tick pushes) the tick pushes one ``LOSS`` message for the
+  whole gap, which the writer publishes and logs as one ``log_gap`` event
+  with the count. (Pushed as soon as a LOSS alone fitted, a stopped writer's gap of 535
+  records came out as 535 gaps of one.) Events are never dropped while a bounded backlog
+  has room.
 - the writer dies (SIGKILL, crash): ``supervise`` notices within 64 ticks, pushes a
   ``log_stopped`` event and starts a replacement, which resumes at the first record its
   predecessor had not written to disk (records are released only once on disk) into a
   continuation log ``<stem>.cont<n>.mcap``; the dead writer's log is read by
-  ``motorik log recover``. A fourth death within a minute and it gives up (counted, reported).
+  ``motorik log recover``. Past the restart budget (`max_restarts` deaths within
+  `RESPAWN_WINDOW`) it gives up: an ``io_lost`` notice (the service holds the robot and
+  says why; the daemon exits when it cannot serve), the loss counted.
+- the writer is alive but silent (SIGSTOP, stuck): it beats the ring's heartbeat at least
+  once per drained batch; when the heartbeat is older than `silence` seconds (a starting
+  replacement gets `start_timeout`), ``supervise`` reports ``io_silent`` once (the service
+  holds the robot: nobody can reach it to stop it), and ``io_back`` when it beats again.
 - the disk fails or fills: the writer stops the log (``storage.GuardedLog``), publishes a
   ``log_stopped`` event and tells us; ``on_notice`` hands it to the service at the safe
   point (which may hold the robot).
@@ -63,6 +73,9 @@ CHECK_EVERY = 64  # ticks between two looks at the writer's health (a waitpid an
 MAX_BACKLOG = 4096  # events kept in the tick's process while the ring is full
 RESPAWN_LIMIT = 3  # writer deaths tolerated within RESPAWN_WINDOW
 RESPAWN_WINDOW = 60.0  # [s]
+SILENCE = 1.0  # [s] of no heartbeat from a ready I/O process before it is reported silent
+LOSS_ROOM = 4  # a gap is reported once 1/LOSS_ROOM of the ring is free again ...
+LOSS_EVERY = 1.0  # [s of simulated time] ... or once it is this long (a writer that drains slower than we push)
 
 
 def _describe_exit(code: int | None) -> str:
@@ -115,9 +128,13 @@ class WriterProcess:
         Ring size [B] (default 4 MiB: ~12 s of 1 kHz records).
     on_notice : callable(t, kind, message), optional
         Called at the safe point (from :meth:`supervise`) for what the I/O layer reports:
-        ``log_stopped`` (disk fault, writer died), ``log_gap``.
+        ``log_stopped`` (disk fault, writer died), ``log_gap``, ``io_lost`` (the restart
+        budget is spent: no I/O process any more), ``io_silent`` / ``io_back`` (no heartbeat
+        for `silence` seconds / beating again).
     respawn : bool
-        Replace a writer that dies, up to `max_restarts` times within a minute.
+        Replace a writer that dies, up to `max_restarts` times within `RESPAWN_WINDOW`.
+    silence : float or None
+        [s] without a heartbeat from a ready I/O process before ``io_silent`` (None: never).
     start_timeout : float
         [s] to wait for the I/O process to be ready (Zenoh session open, live view bound).
     rt_priority : int, optional
@@ -143,7 +160,7 @@ class WriterProcess:
                  prefix: str = "", capacity: int = DEFAULT_CAPACITY, on_notice: Callable | None = None,
                  respawn: bool = True, start_timeout: float = 30.0, parent_frame: str = "world",
                  live_t0_ns: int | None = None, rt_priority: int | None = None, max_restarts: int = RESPAWN_LIMIT,
-                 frames=(), ros2: dict | None = None):
+                 frames=(), ros2: dict | None = None, silence: float | None = SILENCE):
         if zenoh is not None:
             from .session import session_config
 
@@ -158,6 +175,9 @@ class WriterProcess:
         self.on_notice = on_notice
         self.respawn = respawn
         self.max_restarts = int(max_restarts)
+        self.silence = None if silence is None else float(silence)
+        self._silent = False
+        self._alive_since = 0  # [ns, CLOCK_MONOTONIC] the current process started, then became ready
         self.start_timeout = float(start_timeout)
         self.ring = Ring.create(capacity)
         self.producer = RingProducer(self.ring)
@@ -215,6 +235,7 @@ class WriterProcess:
         proc.stdin.write(json.dumps(cfg, default=str).encode())
         proc.stdin.close()
         self.proc = proc
+        self._alive_since = time.monotonic_ns()
         self.conn = Connection(ours.detach())
         self._ready = threading.Event()
         self._fatal: tuple | None = None
@@ -260,6 +281,7 @@ class WriterProcess:
                 self._notices.append(tuple(msg[1:]))
             elif kind == "ready":
                 self.info = msg[1]
+                self._alive_since = time.monotonic_ns()
                 self._ready.set()
             elif kind == "fatal":
                 self._fatal = tuple(msg[1:])
@@ -389,7 +411,12 @@ class WriterProcess:
         backlog, push = self._backlog, self.producer.push
         while backlog and push(*backlog[0]):
             backlog.popleft()
-        if not backlog and self._loss is not None and push(H.LOSS, marshal.dumps(tuple(self._loss))):
+        loss = self._loss
+        # one gap per stall: reported once the writer drains again (room for a quarter of the ring),
+        # or after LOSS_EVERY of them while it drains slower than we push
+        if (not backlog and loss is not None
+                and (self.ring.capacity - self.ring.used() >= self.ring.capacity // LOSS_ROOM or loss[3] - loss[2] >= LOSS_EVERY)
+                and push(H.LOSS, marshal.dumps(tuple(loss)))):
             self._notices.append((self._loss[3], "log_gap", H.gap_message(*self._loss)))
             self._loss = None
         self._pending = bool(backlog or foreign or self._loss is not None)
@@ -409,10 +436,29 @@ class WriterProcess:
             self._flush_pending()
         if not self._dead and not self._closing and self.proc.poll() is not None:
             self._writer_died()
+        if self.silence is not None and not self._dead and not self._closing:
+            self._watch_heartbeat()
         while self._notices:
             t, kind, message = self._notices.popleft()
             if self.on_notice is not None:
                 self.on_notice(t, kind, message)
+
+    def _watch_heartbeat(self) -> None:
+        """``io_silent`` once when the I/O process has not beaten the heartbeat for `silence`
+        seconds since it became ready (`start_timeout` while it starts), ``io_back`` when it does again."""
+        now = time.monotonic_ns()
+        ready = self._ready.is_set()
+        last = max(self.ring.heartbeat_ns, self._alive_since) if ready else self._alive_since
+        limit = self.silence if ready else max(self.silence, self.start_timeout)
+        quiet = (now - last) / 1e9
+        if quiet > limit and not self._silent:
+            self._silent = True
+            what = "has not drained the ring" if ready else "has not become ready"
+            self._notices.append((self._t, "io_silent", f"the I/O process (pid {self.proc.pid}) {what} for {quiet:.1f} s "
+                                  f"(stopped or stuck; limit {limit:g} s): no command can reach the robot"))
+        elif quiet <= limit and self._silent:
+            self._silent = False
+            self._notices.append((self._t, "io_back", f"the I/O process (pid {self.proc.pid}) drains the ring again"))
 
     def _writer_died(self) -> None:
         pid, why = self.proc.pid, _describe_exit(self.proc.returncode)
@@ -433,8 +479,11 @@ class WriterProcess:
             self._start(resume=True)
         else:
             self._dead = True
-            self._notices.append((self._t, "log_stopped", message + f"; {len(self._deaths)} deaths within "
-                                  f"{RESPAWN_WINDOW:.0f} s: no more publishing or logging in this run"))
+            why = f"{len(self._deaths)} deaths within {RESPAWN_WINDOW:.0f} s" if self.respawn else "no restarts allowed"
+            budget = f"restart budget {self.max_restarts} per {RESPAWN_WINDOW:.0f} s" if self.respawn else "respawn off"
+            self._notices.append((self._t, "log_stopped", message + f"; {why}: no more publishing or logging in this run "
+                                  f"({budget})"))
+            self._notices.append((self._t, "io_lost", message + f"; {why} ({budget}): no listener, no state, no log"))
 
     def _continuation(self, spec: dict) -> dict:
         p = Path(spec["path"])

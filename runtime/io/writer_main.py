@@ -99,15 +99,18 @@ class Writer:
         z = cfg.get("zenoh")
         if z is not None:
             from .bus import Bus
-            from .session import INSECURE_WARNING, insecure_listeners, open_session, session_config
+            from .session import INSECURE_WARNING, insecure_connectors, insecure_listeners, open_session, session_config
 
             kw = dict(listen=z.get("listen"), connect=z.get("connect"), allow_remote=z.get("allow_remote", False),
                       insecure=z.get("insecure", False))
-            exposed = insecure_listeners(session_config(z.get("config"), **kw))
+            resolved = session_config(z.get("config"), **kw)
+            listeners, connectors = insecure_listeners(resolved), insecure_connectors(resolved)
+            exposed = listeners + connectors
             self.session = open_session(z.get("config"), **kw)
             extra = dict(cfg.get("info") or {})
             if exposed:
-                extra["insecure"] = {"listeners": exposed, "warning": INSECURE_WARNING.format(eps=", ".join(exposed))}
+                extra["insecure"] = {"listeners": listeners, "connectors": connectors,
+                                     "warning": INSECURE_WARNING.format(eps=", ".join(exposed))}
             self.bus = Bus(self.session, self.robot, prefix=self.prefix, info=extra)
             if cfg.get("verbs") is not None:
                 self.verbs = frozenset(cfg["verbs"])
@@ -386,6 +389,7 @@ class Writer:
                 if self.stop:
                     break
             consumer.set_published(max(self.skip_publish_until, batch[-1][2]))
+            consumer.beat(time.monotonic_ns())  # alive while busy too: the tick holds the robot on silence
             self._release()
             if self.stop:
                 break

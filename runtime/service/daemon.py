@@ -57,6 +57,13 @@ arrive there, are sized and parsed, and reach the command desk here with their c
 (``on_log_fault``: ``continue``, or ``hold`` the robot: state ``holding``, label ``holding``,
 until ``resume``, ``start`` or ``stop``).
 
+A daemon without I/O holds the robot and says so: an I/O process that dies is replaced up to
+``io_restarts`` times a minute; past that budget the robot holds, the daemon prints why on
+stderr and (``on_io_lost="exit"``, the default) stops with `exit_code` 3, since nobody can
+command it any more (``"hold"``: it stays up, holding). An I/O process that is alive but
+silent for ``io_silence`` seconds (SIGSTOPped, stuck: an operator who cannot reach the robot
+cannot stop it) holds a running skill too, printed; ``resume`` goes on once it is back.
+
 Loading is untrusted input: the text (or the file, which must resolve inside the skill
 directories, as must every file it names: `motorik.tasks.paths`) is checked by a worker
 process under hard limits (`skill_check`), then built here bounded by `motorik.tasks.input_limits`.
@@ -120,19 +127,36 @@ class Daemon:
         [B] free space a run's log needs (``start`` is refused below it; the log stops below it).
     on_log_fault : {"continue", "hold"}
         What a stopped log does to a running skill: nothing, or `hold` it.
+    io_restarts : int
+        I/O process deaths replaced within a minute (the restart budget); the next one is ``io_lost``.
+    io_silence : float or None
+        [s] without a heartbeat from the I/O process before a running skill holds (None: never).
+    on_io_lost : {"exit", "hold"}
+        After the restart budget: hold and stop serving (`exit_code` 3), or hold and stay up.
 
     Attributes
     ----------
     state : State
         The daemon's state (`daemon_states`); changed only at the loop's safe point.
+    exit_code : int
+        0, or 3 once the daemon stopped because its I/O is lost (`on_io_lost` ``exit``).
     """
 
     def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
                  state_every: int = 1, log: bool = True, foxglove_port: int | None = None, zenoh: dict | None = None,
                  log_min_free: int = MIN_FREE, on_log_fault: str = "continue", ros2: dict | None = None,
-                 log_profile: str = "motorik"):
+                 log_profile: str = "motorik", io_restarts: int = 3, io_silence: float | None = 1.0,
+                 on_io_lost: str = "exit"):
         if on_log_fault not in ("continue", "hold"):
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
+        if on_io_lost not in ("exit", "hold"):
+            raise WireError(f"on_io_lost: {on_io_lost!r}; expected 'exit' or 'hold'")
+        if int(io_restarts) < 0 or (io_silence is not None and not float(io_silence) > 0):
+            raise WireError(f"io_restarts {io_restarts!r} / io_silence {io_silence!r}: expected a count >= 0 and "
+                            "a positive number of seconds (or None)")
+        self.on_io_lost = on_io_lost
+        self.exit_code = 0
+        self._io_supervision = {"max_restarts": int(io_restarts), "silence": io_silence}
         config = config or RuntimeConfig(realtime=True)
         self.robot = robot
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
@@ -199,7 +223,8 @@ class Daemon:
                 zenoh["listen"] = endpoint(DEFAULT_PORT)
             self.io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh, info=info, verbs=VERBS,
                                     state_every=state_every, foxglove_port=foxglove_port, on_notice=self._on_notice,
-                                    rt_priority=io_priority(config.rt_priority), frames=frames, ros2=ros2)
+                                    rt_priority=io_priority(config.rt_priority), frames=frames, ros2=ros2,
+                                    **self._io_supervision)
 
     @property
     def running(self) -> bool:
@@ -247,6 +272,27 @@ class Daemon:
             self.log_fault = message
             if self.on_log_fault == "hold" and self.state in ACTIVE:
                 self.hold(f"log stopped: {message}")
+        elif kind == "io_silent":
+            self._warn(f"{message}; the robot holds" if self.state in ACTIVE else message)
+            if self.state in ACTIVE:
+                self.hold(f"I/O silent: {message}")
+        elif kind == "io_back":
+            self._warn(message + ("; the robot holds until `resume`" if self.state is State.HOLDING else ""))
+        elif kind == "io_lost":
+            self.hold(f"I/O lost: {message}")
+            if self.on_io_lost == "exit":
+                self._warn(f"{message}; the robot holds and the daemon stops (exit status 3): it cannot serve")
+                self.exit_code = 3
+                self._stop = True
+            else:
+                self._warn(f"{message}; the robot holds (on_io_lost=hold): it cannot be commanded any more")
+
+    @staticmethod
+    def _warn(line: str) -> None:
+        """What the operator must see even with no I/O left: one line on stderr."""
+        import sys
+
+        print(f"motorik daemon: {line}", file=sys.stderr, flush=True)
 
     def _at_safe_point(self, fn, *args, timeout: float = SAFE_POINT_SECONDS):
         if threading.get_ident() == self._loop_thread:

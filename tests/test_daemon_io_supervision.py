@@ -1,0 +1,59 @@
+"""A daemon without I/O holds the robot and says so (issue 24, item 4).
+
+After the 4th I/O-process death in a minute the daemon went on running the skill with no
+listener, no state, no log, no hold, and printed nothing; a 15 s SIGSTOP of the I/O process
+left commands unanswerable while the skill kept running, with no hold.
+"""
+import os
+import signal
+import time
+
+from motorik.runtime.io import call
+from test_daemon import LOAD_TIMEOUT, start_daemon, stop
+
+
+def io_pid(daemon_pid: int) -> int:
+    """The daemon's I/O process (``motorik.runtime.io.writer_main``) among its children."""
+    for tid in os.listdir(f"/proc/{daemon_pid}/task"):
+        with open(f"/proc/{daemon_pid}/task/{tid}/children") as f:
+            for pid in f.read().split():
+                with open(f"/proc/{pid}/cmdline", "rb") as c:
+                    if b"motorik.runtime.io.writer_main" in c.read():
+                        return int(pid)
+    raise AssertionError("no I/O process among the daemon's children")
+
+
+def test_a_silent_io_process_holds_a_running_skill_until_resume(tmp_path):
+    proc, session = start_daemon(tmp_path, "--io-silence", "0.5")
+    try:
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
+        assert call(session, "panda", "pause", timeout=LOAD_TIMEOUT)["state"] == "paused"
+        pid = io_pid(proc.pid)
+        os.kill(pid, signal.SIGSTOP)  # alive, draining nothing, answering nobody
+        time.sleep(2.0)
+        os.kill(pid, signal.SIGCONT)
+        st = call(session, "panda", "status", timeout=LOAD_TIMEOUT)
+        assert st["state"] == "holding" and st["hold_reason"].startswith("I/O silent: the I/O process"), st
+        assert "no command can reach the robot" in st["hold_reason"]
+        assert call(session, "panda", "resume", timeout=LOAD_TIMEOUT)["state"] == "running"  # the operator goes on
+    finally:
+        session.close()
+        stop(proc)
+    err = proc.stderr.read()
+    assert "has not drained the ring for" in err and "the robot holds" in err and "drains the ring again" in err, err
+    assert "Traceback" not in err, err
+
+
+def test_past_the_restart_budget_the_robot_holds_and_the_daemon_exits_3(tmp_path):
+    proc, session = start_daemon(tmp_path, "--io-restarts", "0")
+    try:
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
+        os.kill(io_pid(proc.pid), signal.SIGKILL)
+        code = proc.wait(timeout=60)  # before: it ran on deaf and silent, for ever
+    finally:
+        session.close()
+        stop(proc)
+    err = proc.stderr.read()
+    assert code == 3, err
+    assert "killed by SIGKILL" in err and "no restarts allowed" not in err and "1 deaths within 60 s" in err, err
+    assert "the robot holds and the daemon stops (exit status 3): it cannot serve" in err, err
