@@ -170,9 +170,10 @@ def test_state_and_events_arrive_with_declared_encoding_and_qos(pair):
     assert states[0].timestamp is not None  # timestamping on
     (event,) = [s for s in got if str(s.key_expr) == k.events]
     assert event.payload.to_bytes() == ev
-    assert event.congestion_control == zenoh.CongestionControl.BLOCK
+    assert event.congestion_control == zenoh.CongestionControl.DROP  # a stopped subscriber stalls nobody
     assert str(event.encoding) == "application/json;motorik.Event"
-    assert json.loads(ev) == {"t": 0.02, "kind": "transition", "message": "reach -> hold", "source": "reach", "target": "hold"}
+    assert json.loads(ev) == {"t": 0.02, "kind": "transition", "message": "reach -> hold", "source": "reach",
+                              "target": "hold", "seq": 1}
     for s in subs:
         s.undeclare()
     bus.close()

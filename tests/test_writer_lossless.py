@@ -1,5 +1,6 @@
 """Nothing lost through the I/O process (issue 11): a 20 s real-time run logs every tick's record, and its
-events reach the log and a Zenoh subscriber complete and in tick order (BLOCK), beside a DROP state stream."""
+events reach the log and a Zenoh subscriber complete and in tick order (DROP, numbered: what a starved subscriber
+missed it fetches from events/history), beside a DROP state stream."""
 from __future__ import annotations
 
 import json
@@ -10,6 +11,7 @@ import zenoh
 
 from motorik.robots import load_robot
 from motorik.runtime.io import Keys, endpoint, free_port, open_session
+from motorik.runtime.io.bus import event_history
 from motorik.runtime.io.mcap_log import is_complete, read_messages
 from motorik.runtime.io.writer import WriterProcess
 from motorik.runtime.loop.tick import Runtime, RuntimeConfig
@@ -51,11 +53,19 @@ def test_a_20_s_real_time_run_loses_nothing(tmp_path):
     try:
         ticks = rt.run(20.0, until_done=False, between_ticks=between)
         result = io.close_log()
-        stats = io.close()
         n_logged = sum(1 for m in read_messages(log, topics=[keys.events]))
         end = time.monotonic() + 5  # the last events may still be on their way to us
         while len(heard) < n_logged and time.monotonic() < end:
             time.sleep(0.01)
+        # events are DROP: a subscriber starved of CPU may miss some, and sees the gap in seq;
+        # it fills the gap from events/history while the I/O process is up
+        first = min(json.loads(m.data)["seq"] for m in read_messages(log, topics=[keys.events]))
+        got = {e["seq"]: e for e, _ in heard}
+        missed = sorted(set(range(first, first + n_logged)) - set(got))
+        if missed:
+            for e in event_history(client, keys, since=missed[0] - 1, timeout=5.0)["events"]:
+                got.setdefault(e["seq"], e)
+        stats = io.close()
     finally:
         for s in subs:
             s.undeclare()
@@ -67,7 +77,9 @@ def test_a_20_s_real_time_run_loses_nothing(tmp_path):
     events = [json.loads(m.data) for m in read_messages(log, topics=[keys.events])]
     assert [e["message"] for e in events if e["kind"] == "probe"] == sent and len(sent) == 400
     assert [e["t"] for e in events] == sorted(e["t"] for e in events)  # tick order, the skill's events among them
-    # on Zenoh: every event (BLOCK, reliable) in the same order; state (DROP) at most one sample per tick
-    assert [e for e, _ in heard] == events
-    assert all(cc == zenoh.CongestionControl.BLOCK for _, cc in heard)
+    # on Zenoh: every event (DROP, reliable, numbered) in the same order, once the gaps a starved subscriber
+    # saw are filled from the history; state (DROP) at most one sample per tick
+    assert [got[n] for n in sorted(got) if n >= first] == events, f"{len(missed)} missed"
+    assert [e["seq"] for e, _ in heard] == sorted(e["seq"] for e, _ in heard)
+    assert all(cc == zenoh.CongestionControl.DROP for _, cc in heard)
     assert 0.5 * ticks < states[0] <= ticks

@@ -6,13 +6,23 @@ Keys (``keys.py``), under ``[<prefix>/]motorik/<robot>/``:
 key             kind                         payload (declared encoding)
 ==============  ===========================  ==================================================
 ``state``       publication, DROP            ``application/json;motorik.State``, one per tick
-``events``      publication, BLOCK           ``application/json;motorik.Event``
+``events``      publication, DROP            ``application/json;motorik.Event`` with ``seq``
+``events/       queryable                    ``{first, last, events}``: the last
+history``                                    `EVENT_HISTORY` events, ``?since=<seq>``
 ``tf``          publication, DROP            ``application/json;foxglove.FrameTransforms``
 ``cmd/<verb>``  queryable                    JSON object in, ``motorik.Reply`` or error
                                              ``motorik.Error`` ``{code, message}`` out
 ``info``        queryable                    ``motorik.Info``: keys and schemas
 ``alive``       liveliness token             (none) while the runtime runs
 ==============  ===========================  ==================================================
+
+No subscriber can stall the publisher: every publication is congestion DROP, so a
+subscriber that stops reading (SIGSTOP, a full socket) loses its own samples and nobody
+else's (with BLOCK events, one stopped viewer froze the I/O process's drain for 5 s, Zenoh's
+``wait_before_close``, and every other client's state and replies with it). Events are not
+silently lost for that: each carries a sequence number ``seq`` (1, 2, ... per bus), so a
+subscriber sees a gap, and the ``events/history`` queryable answers the last
+`EVENT_HISTORY` of them after a given ``seq`` (:func:`event_history`).
 
 Sessions come from ``session.open_session`` (safe by default). Callbacks of Zenoh
 subscribers and queryables run on Zenoh's threads; :class:`Bus` offers either that
@@ -21,6 +31,8 @@ subscribers and queryables run on Zenoh's threads; :class:`Bus` offers either th
 """
 from __future__ import annotations
 
+import collections
+import threading
 from typing import Any, Callable, Iterable
 
 import zenoh
@@ -31,7 +43,10 @@ from .rpc import Handler, answer
 from .schemas import ERROR, EVENT, FRAME_TRANSFORMS, INFO, REPLY, SCHEMAS, STATE, encode_event, encode_json, encoding_of
 from .session import zenoh_encoding
 
-__all__ = ["Bus", "state_publisher", "event_publisher"]
+__all__ = ["Bus", "state_publisher", "event_publisher", "event_history", "EVENT_HISTORY", "HISTORY_REPLY"]
+
+EVENT_HISTORY = 1024  # events kept for ``events/history``
+HISTORY_REPLY = 256  # events in one history reply at most (ask again from its ``last``)
 
 
 def state_publisher(session: zenoh.Session, keys: Keys, *, express: bool = True) -> zenoh.Publisher:
@@ -46,13 +61,18 @@ def state_publisher(session: zenoh.Session, keys: Keys, *, express: bool = True)
 
 
 def event_publisher(session: zenoh.Session, keys: Keys) -> zenoh.Publisher:
-    """Pre-declared event publisher: congestion BLOCK and reliable, so no event is lost;
-    ``express`` (sent at once, not batched: events are rare and a batch still queued when
-    the session closes would be lost)."""
+    """Pre-declared event publisher: reliable, congestion DROP (a subscriber that stops
+    reading loses its own events, which it can fetch from ``events/history`` by their
+    ``seq``, and never stalls the publisher or the other subscribers); ``express`` (sent at
+    once, not batched: events are rare and a batch still queued when the session closes
+    would be lost)."""
     return session.declare_publisher(
         keys.events,
         encoding=zenoh_encoding(EVENT),
-        congestion_control=zenoh.CongestionControl.BLOCK,
+        congestion_control=zenoh.CongestionControl.DROP,
+        # its own transmission queue, ahead of the 1 kHz state stream (DATA): a healthy
+        # subscriber on a loaded host does not lose events to the state flood
+        priority=zenoh.Priority.DATA_HIGH,
         reliability=zenoh.Reliability.RELIABLE,
         express=True,
     )
@@ -87,6 +107,10 @@ class Bus:
             self.keys.tf, encoding=zenoh_encoding(FRAME_TRANSFORMS), congestion_control=zenoh.CongestionControl.DROP
         )
         self._info_q = session.declare_queryable(self.keys.info, self._on_info)
+        self._seq = 0
+        self._history: collections.deque = collections.deque(maxlen=EVENT_HISTORY)  # (seq, payload)
+        self._history_lock = threading.Lock()
+        self._history_q = session.declare_queryable(self.keys.events_history, self._on_history)
         self._cmd_q: zenoh.Queryable | None = None
         self._handler: Handler | None = None
         self._verbs: frozenset[str] | None = None
@@ -99,14 +123,43 @@ class Bus:
 
     # -- publications ----------------------------------------------------------------
     def publish_event(self, t: float, kind: str, message: str, **fields: Any) -> bytes:
-        """Publish one ``motorik.Event`` (BLOCK) and return its bytes (for the logger)."""
-        payload = encode_event(t, kind, message, **fields)
+        """Publish one ``motorik.Event`` (DROP) with the next ``seq``, keep it for
+        ``events/history``, and return its bytes (for the logger)."""
+        with self._history_lock:
+            self._seq += 1
+            payload = encode_event(t, kind, message, **fields, seq=self._seq)
+            self._history.append((self._seq, payload))
         self._event_pub.put(payload)
         return payload
 
     def publish_event_bytes(self, payload: bytes) -> None:
-        """Publish one already encoded ``motorik.Event`` (BLOCK)."""
+        """Publish one already encoded ``motorik.Event`` (DROP) as it is: no ``seq``, no history
+        (a replay republishes a log's events with the ``seq`` they had)."""
         self._event_pub.put(payload)
+
+    def _on_history(self, query: zenoh.Query) -> None:
+        """``events/history[?since=<seq>]``: ``{first, last, events}``, the kept events after
+        `since` (at most `HISTORY_REPLY`; ``first``/``last`` are the oldest and newest ``seq``
+        kept, so a client knows what is gone for good)."""
+        try:
+            raw = query.parameters.get("since") if query.parameters is not None else None
+            try:
+                since = int(raw) if raw not in (None, "") else 0
+            except ValueError:
+                query.reply_err(encode_json({"code": "bad_request", "message": f"{self.keys.events_history}: since="
+                                             f"{str(raw)[:40]!r}; expected an integer sequence number"}))
+                return
+            with self._history_lock:
+                kept = list(self._history)
+                last = self._seq
+            first = kept[0][0] if kept else last + 1
+            after = [p for n, p in kept if n > since][:HISTORY_REPLY]
+            body = b'{"first":%d,"last":%d,"events":[%s]}' % (first, last, b",".join(after))
+            query.reply(self.keys.events_history, body, encoding=zenoh.Encoding.APPLICATION_JSON)
+        except zenoh.ZError:
+            pass  # the querier went away
+        finally:
+            query.drop()
 
     # -- info ------------------------------------------------------------------------
     def info(self) -> dict[str, Any]:
@@ -114,7 +167,10 @@ class Bus:
         k = self.keys
         keys = {
             "state": {"key": k.state, "kind": "publication", "encoding": encoding_of(STATE), "congestion": "drop"},
-            "events": {"key": k.events, "kind": "publication", "encoding": encoding_of(EVENT), "congestion": "block"},
+            "events": {"key": k.events, "kind": "publication", "encoding": encoding_of(EVENT), "congestion": "drop",
+                       "history": k.events_history},
+            "events_history": {"key": k.events_history, "kind": "queryable", "encoding": "application/json",
+                               "parameters": "since=<seq>", "keeps": EVENT_HISTORY, "per_reply": HISTORY_REPLY},
             "tf": {"key": k.tf, "kind": "publication", "encoding": encoding_of(FRAME_TRANSFORMS), "congestion": "drop"},
             "cmd": {"key": k.cmd_all, "kind": "queryable", "encoding": "application/json",
                     "reply": encoding_of(REPLY), "error": encoding_of(ERROR),
@@ -190,7 +246,8 @@ class Bus:
         if self._closed:
             return
         self._closed = True
-        for entity in (self._token, self._cmd_q, self._info_q, self._tf_pub, self._event_pub, self._state_pub):
+        for entity in (self._token, self._cmd_q, self._info_q, self._history_q, self._tf_pub, self._event_pub,
+                       self._state_pub):
             if entity is not None:
                 try:
                     entity.undeclare()
@@ -202,3 +259,20 @@ class Bus:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def event_history(session: zenoh.Session, keys: Keys | str, since: int = 0, *, timeout: float = 2.0) -> dict:
+    """The events a robot's bus published after sequence number `since` and still keeps:
+    ``{first, last, events}`` (events as dicts, oldest first, at most `HISTORY_REPLY`; ask
+    again with ``since=events[-1]["seq"]`` while it is below ``last``). A subscriber that
+    sees a gap in ``seq`` (it was too slow, or joined late) fills it from here.
+
+    Raises `WireError` (code ``timeout``) when nobody answered."""
+    from .schemas import decode_json
+
+    k = keys if isinstance(keys, Keys) else Keys(keys)
+    for reply in session.get(f"{k.events_history}?since={int(since)}", timeout=timeout):
+        if reply.ok is not None:
+            return decode_json(reply.ok.payload.to_bytes(), what=f"{k.events_history}: reply")
+        raise WireError(f"{k.events_history}: error reply {reply.err.payload.to_bytes()[:200]!r}")
+    raise WireError(f"{k.events_history}: no reply within {timeout} s", code="timeout")

@@ -61,6 +61,11 @@ class Keys:
         return f"{self.root}/events"
 
     @property
+    def events_history(self) -> str:
+        """Queryable: the last events published, ``?since=<seq>`` (``bus.event_history``)."""
+        return f"{self.root}/events/history"
+
+    @property
     def tf(self) -> str:
         return f"{self.root}/tf"
 

@@ -152,9 +152,10 @@ class RecordSink:
                 self.logger.log_tf(cdr, r.t)
 
     def event(self, t: float, kind: str, message: str, publish: bool = True) -> None:
-        payload = encode_event(t, kind, message)
         if publish and self.bus is not None:
-            self.bus.publish_event_bytes(payload)
+            payload = self.bus.publish_event(t, kind, message)  # with its seq, in the log too
+        else:
+            payload = encode_event(t, kind, message)
         if self.logger is not None:
             self.logger.log_event(payload, t, kind=kind, message=message)
         if publish and self.live is not None:
