@@ -44,6 +44,15 @@ def test_bodies_at_the_limits_pass_and_a_loads_text_is_bounded_by_bytes_only():
         L.check_structure({"value": [float("inf")]}, "set", "k")
 
 
+def test_the_quote_bound_never_refuses_what_the_structure_allows():
+    import orjson
+
+    ok = {"yaml": 'a: "b"\nc: [\'"\', "\\\\"]\n' * 2000, **{f"k{i}": f"v{i}\\" for i in range(200)}}
+    L.check_raw(orjson.dumps(ok), "k")  # escaped quotes in the text, values ending in a backslash
+    with pytest.raises(WireError, match="at least 2050 strings"):
+        L.check_raw(orjson.dumps({f"k{i}": "v" for i in range(1025)}), "k")
+
+
 def _big_object(keys: int) -> bytes:
     return b"{" + b",".join(b'"k%06d":1' % i for i in range(keys)) + b"}"
 
@@ -68,8 +77,12 @@ def test_the_campaigns_bodies_are_refused_in_the_io_process(daemon):
     assert 3.5e6 < len(big) < 4 << 20
     err = _error(session, "status", big)
     assert err["code"] == "too_large" and "body_limits.CONTROL_BODY_BYTES = 65536" in err["message"], err
-    err = _error(session, "load", big)  # decoded (a load may be this large), refused by its shape
-    assert err["code"] == "too_large" and "body: 330000 keys" in err["message"] and "MAX_ITEMS" in err["message"], err
+    err = _error(session, "load", big)  # a load may be this large: refused by its quotes, before decoding
+    assert err["code"] == "too_large" and "body: at least 330000 strings" in err["message"], err
+    assert "MAX_TOTAL_ITEMS" in err["message"], err
+    escaped = b"{" + b",".join(b'"k%06d\\\\":1' % i for i in range(1000)) + b"}"  # keys ending in an escaped backslash
+    err = _error(session, "load", escaped)  # under the quote bound: decoded, then refused by its shape
+    assert err["code"] == "too_large" and "body: 1000 keys" in err["message"] and "MAX_ITEMS" in err["message"], err
     err = _error(session, "load", b'{"yaml": "x", "a": [' + b"0," * 1_900_000 + b"0]}")  # the 1.9 M-element list
     assert err["code"] == "too_large" and "field 'a': 1900001 elements" in err["message"], err
     call(session, "panda", "status", timeout=LOAD_TIMEOUT)

@@ -7,6 +7,7 @@ the process that receives it (the I/O process of a daemon), before it goes anywh
 
 - bytes, before it is decoded, per verb: a ``load`` carries skill text and may use
   `rpc.BODY_BYTES`; every other verb's body is a few fields (`CONTROL_BODY_BYTES`);
+- strings, before decoding, by counting quotes (`check_raw`: C speed, never wrong);
 - structure, after decoding, in one walk that stops at the first excess (so its cost is
   bounded by the limits, not by the body): nesting depth, items per object or list, items
   in all, the length of a key or of a string other than a load's text, the size of a number.
@@ -20,7 +21,7 @@ import math
 
 from .errors import WireError
 
-__all__ = ["CONTROL_BODY_BYTES", "MAX_DEPTH", "MAX_ITEMS", "MAX_TOTAL_ITEMS", "MAX_KEY_CHARS", "MAX_STRING_CHARS",
+__all__ = ["check_raw", "CONTROL_BODY_BYTES", "MAX_DEPTH", "MAX_ITEMS", "MAX_TOTAL_ITEMS", "MAX_KEY_CHARS", "MAX_STRING_CHARS",
            "MAX_INT", "TEXT_FIELDS", "body_bytes_limit", "check_structure"]
 
 CONTROL_BODY_BYTES = 64 << 10  # [B] a body of any verb but load (a goal vector is ~200 B)
@@ -40,6 +41,18 @@ def _limit(name: str) -> str:
 def body_bytes_limit(verb: str, load_bytes: int) -> int:
     """The byte limit of a `verb`'s body: `load_bytes` for ``load``, `CONTROL_BODY_BYTES` else."""
     return load_bytes if verb == "load" else min(CONTROL_BODY_BYTES, load_bytes)
+
+
+def check_raw(raw: bytes, what: str) -> None:
+    """Refuse, before decoding, a body that certainly holds more strings than a body within
+    `MAX_TOTAL_ITEMS` can (a key and its string value per item): decoding the campaign's
+    330 000 keys took the I/O process 80-470 ms, counting its quotes ~1 ms. A quote is a
+    delimiter unless escaped, and ``count('"') - count('\\"')`` never exceeds the delimiters
+    (an escaped backslash before a closing quote only lowers it): never a false refusal."""
+    strings_at_least = (raw.count(b'"') - raw.count(b'\\"')) // 2
+    if strings_at_least > 2 * MAX_TOTAL_ITEMS + 1:
+        raise WireError(f"{what}: body: at least {strings_at_least} strings, over what "
+                        f"{_limit('MAX_TOTAL_ITEMS')} keys and elements can hold", code="too_large")
 
 
 def check_structure(body, verb: str, what: str) -> None:

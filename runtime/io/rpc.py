@@ -16,7 +16,7 @@ import zenoh
 
 from motorik.errors import MotorikError
 
-from .body_limits import body_bytes_limit, check_structure
+from .body_limits import body_bytes_limit, check_raw, check_structure
 from .errors import CommandError, WireError
 from .keys import Keys
 from .schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
@@ -53,6 +53,7 @@ def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None, *,
         raise WireError(f"{key}: body of {size} bytes is too large (limit motorik.runtime.io.{name} = "
                         f"{limit})", code="too_large")
     raw = query.payload.to_bytes() if size else b""
+    check_raw(raw, key)
     body = decode_json(raw, what=f"{key}: body") if raw.strip() else {}
     if not isinstance(body, dict):
         raise WireError(f"{key}: body: expected a JSON object, got {type(body).__name__}")
