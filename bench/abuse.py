@@ -1,6 +1,7 @@
-"""The loop's rate while the daemon is under attack (issue 17), against its own idle rate.
+"""The loop's rate while the daemon is under attack (issues 17 and 24), against its own idle rate.
 
     .venv/bin/python bench/abuse.py [--idle 8] [--loads 100] [--clients 4] [--clients-seconds 10]
+                                    [--phases hostile,clients,body,stopped,idleconn] [--attack-seconds 10]
 
 A real-time daemon (1 kHz, logging on) in its own process; a state subscriber in another
 process records every sample's simulated time ``t`` and its arrival time (CLOCK_MONOTONIC,
@@ -14,7 +15,18 @@ publisher does not count as a lost tick. Phases, in this order:
    description); every reply must be an error naming the case's limit;
 3. ``idle`` again;
 4. ``clients``: `--clients` clients, each looping load (reach.yaml) / start / stop;
-5. ``idle`` again.
+5. ``idle`` again;
+6. ``body``: one client sends, back to back, ``status`` queries with a 3.8 MB body of
+   330 000 keys, and ``load`` queries with the same body and with a 1.9 M-element list, under
+   the load byte limit (each must be refused ``too_large`` naming its limit), then ``idle``;
+7. ``stopped``: a subscriber of state, events and tf in another process is SIGSTOPped while
+   events flow (a paused skill gets 50 ``event`` commands a second), then ``idle``;
+8. ``idleconn``: 150 TCP connections to the daemon's port that never speak, renewed every
+   5 s; a fresh client connects every second and its time to its first state sample is
+   printed; then ``idle``.
+
+`--phases` picks among ``hostile, clients, body, stopped, idleconn`` (issue 24's target:
+during body, stopped and idleconn the rate within 5 % of idle, status answered within 50 ms).
 
 A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
 shows whether a load ever blocks it, and it reads the daemon's overrun count. Printed: per
@@ -159,6 +171,114 @@ def clients_phase(endpoint_: str, n_clients: int, seconds: float) -> dict:
     return counts
 
 
+def big_status_body(keys: int = 330_000) -> bytes:
+    """~3.8 MB of a JSON object with `keys` keys (under the 4 MiB byte limit)."""
+    return b"{" + b",".join(b'"k%06d":1' % i for i in range(keys)) + b"}"
+
+
+def body_phase(session, seconds: float) -> dict:
+    """Back-to-back hostile bodies; every reply must be ``too_large`` naming its limit."""
+    import zenoh
+
+    bodies = [("status", big_status_body()), ("load", big_status_body()),
+              ("load", b'{"yaml": "x", "a": [' + b"0," * 1_900_000 + b"0]}")]  # the 1.9 M-element list
+    out = {"sent": 0, "too_large_naming_limit": 0, "other": []}
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for verb, body in bodies:
+            replies = list(session.get(f"motorik/panda/cmd/{verb}", payload=body, timeout=10.0))
+            out["sent"] += 1
+            err = replies[0].err if replies else None
+            doc = json.loads(err.payload.to_bytes()) if err is not None else {}
+            if doc.get("code") == "too_large" and "motorik.runtime.io." in doc.get("message", ""):
+                out["too_large_naming_limit"] += 1
+            else:
+                out["other"].append(str(doc)[:200] if doc else "no error reply")
+    del zenoh
+    return out
+
+
+STOPPED_SUBSCRIBER = r"""
+import sys, time
+from motorik.runtime.io import open_session
+with open_session(connect=sys.argv[1]) as s:
+    subs = [s.declare_subscriber(f"motorik/panda/{k}", lambda sample: time.sleep(0.01)) for k in ("state", "events", "tf")]
+    print("ready", flush=True)
+    sys.stdin.read()
+"""
+
+
+def stopped_phase(session, ep: str, seconds: float) -> dict:
+    """A subscriber of state/events/tf that is SIGSTOPped while a paused skill gets 50 events/s."""
+    import signal as sig
+
+    for verb, body in (("load", {"path": "reach.yaml", "start": True}), ("pause", {})):
+        call(session, "panda", verb, body, timeout=30.0)
+    victim = subprocess.Popen([sys.executable, "-c", STOPPED_SUBSCRIBER, ep], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    victim.stdout.readline()
+    time.sleep(1.0)
+    os.kill(victim.pid, sig.SIGSTOP)
+    sent = failed = 0
+    end = time.monotonic() + seconds
+    try:
+        while time.monotonic() < end:
+            try:
+                call(session, "panda", "event", {"name": f"ping{sent}"}, timeout=5.0)
+            except CommandError:
+                failed += 1
+            sent += 1
+            time.sleep(0.02)
+    finally:
+        os.kill(victim.pid, sig.SIGKILL)
+        victim.wait()
+        call(session, "panda", "stop", {}, timeout=30.0)
+    return {"events_sent": sent, "event_commands_failed": failed}
+
+
+def idleconn_phase(port: int, ep: str, seconds: float, n: int = 150, renew: float = 5.0) -> dict:
+    """`n` TCP connections that never speak, renewed every `renew` s; a fresh client each
+    second measures its connect-to-first-state time."""
+    import socket
+
+    socks: list = []
+    stop = threading.Event()
+
+    def attacker():
+        while not stop.is_set():
+            for c in socks:
+                c.close()
+            socks.clear()
+            for _ in range(n):
+                c = socket.create_connection(("127.0.0.1", port), timeout=2.0)
+                socks.append(c)
+            stop.wait(renew)
+        for c in socks:
+            c.close()
+
+    t = threading.Thread(target=attacker, daemon=True)
+    t.start()
+    firsts = []
+    end = time.monotonic() + seconds
+    try:
+        time.sleep(0.5)
+        while time.monotonic() < end:
+            t0 = time.monotonic()
+            got = threading.Event()
+            with open_session(connect=ep) as s:
+                sub = s.declare_subscriber("motorik/panda/state", lambda _s: got.set())
+                ok = got.wait(15.0)
+                sub.undeclare()
+            firsts.append(time.monotonic() - t0 if ok else float("inf"))
+            time.sleep(max(0.0, 1.0 - (time.monotonic() - t0)))
+    finally:
+        stop.set()
+        t.join()
+    f = np.asarray(firsts)
+    return {"clients": len(f), "first_state_s_median": float(np.median(f)) if len(f) else None,
+            "first_state_s_max": float(f.max()) if len(f) else None, "no_state_within_15_s": int(np.isinf(f).sum())}
+
+
 def window_rates(wall_ns: np.ndarray, sim: np.ndarray, a: int, b: int, width: float = 1.0) -> list[float]:
     rates = []
     w = int(width * 1e9)
@@ -186,8 +306,15 @@ def main() -> int:
     ap.add_argument("--rt-priority", type=int, default=None, metavar="P",
                     help="run the daemon's loop under SCHED_FIFO P (needs root/CAP_SYS_NICE): other work on the "
                          "host then cannot take its core, and what is left is the daemon's own contention")
+    ap.add_argument("--phases", default="hostile,clients,body,stopped,idleconn",
+                    help="comma-separated attacks, each followed by an idle phase")
+    ap.add_argument("--attack-seconds", type=float, default=10.0, help="seconds of each body/stopped/idleconn phase")
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "abuse"))
     args = ap.parse_args()
+    wanted = [p for p in args.phases.split(",") if p]
+    unknown = set(wanted) - {"hostile", "clients", "body", "stopped", "idleconn"}
+    if unknown:
+        ap.error(f"--phases: unknown {sorted(unknown)}")
     os.makedirs(args.out, exist_ok=True)
     port = free_port()
     ep = endpoint(port)
@@ -217,11 +344,17 @@ def main() -> int:
             cpu.append((name, c1[0] - c0[0], c1[1] - c0[1], (marks[-1][2] - a) / 1e9))
             return result
 
+        attacks = {"hostile": lambda: hostile_phase(session, args.loads),
+                   "clients": lambda: clients_phase(ep, args.clients, args.clients_seconds),
+                   "body": lambda: body_phase(session, args.attack_seconds),
+                   "stopped": lambda: stopped_phase(session, ep, args.attack_seconds),
+                   "idleconn": lambda: idleconn_phase(port, ep, args.attack_seconds)}
+        results = {}
         phase("idle", lambda: time.sleep(args.idle))
-        hostile = phase("hostile", lambda: hostile_phase(session, args.loads))
-        phase("idle", lambda: time.sleep(args.idle))
-        clients = phase("clients", lambda: clients_phase(ep, args.clients, args.clients_seconds))
-        phase("idle", lambda: time.sleep(args.idle))
+        for name in wanted:
+            results[name] = phase(name, attacks[name])
+            phase("idle", lambda: time.sleep(args.idle))
+        hostile, clients = results.get("hostile", []), results.get("clients")
         poller.stop.set()
         poller.join()
         sub.stdin.close()
@@ -317,13 +450,27 @@ def main() -> int:
         print(f"  {case:18s} {c['refused_naming_limit']:3d}/{c['n']:<3d} {sorted(c['codes'])} "
               f"{np.median(c['seconds']):.3f} [{max(c['seconds']):.3f}]")
     print(f"clients phase: {clients}; daemon stderr tracebacks: {tracebacks}")
-    ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98 for p in ("hostile", "clients"))
-    print(f"target (rate >= 98 % of idle during hostile loads and 4 clients, 0 tracebacks, every hostile load "
-          f"refused naming its limit): {'met' if ok and not tracebacks and all(c['refused_naming_limit'] == c['n'] for c in by_case.values()) else 'NOT met'}")
+    for name in ("body", "stopped", "idleconn"):
+        if name in results:
+            print(f"{name} phase: {results[name]}")
+    old17 = [p for p in ("hostile", "clients") if p in summary]
+    if old17:
+        ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98 for p in old17)
+        print(f"target (issue 17: rate >= 98 % of idle during {' and '.join(old17)}, 0 tracebacks, every hostile load "
+              f"refused naming its limit): {'met' if ok and not tracebacks and all(c['refused_naming_limit'] == c['n'] for c in by_case.values()) else 'NOT met'}")
+    for name in [p for p in ("body", "stopped", "idleconn") if p in summary]:
+        s = summary[name]
+        st = s["status_ms"]
+        met = (min(s["ratio_to_idle"], s["clock_ratio_to_idle"]) >= 0.95 and st["max"] is not None and st["max"] <= 50.0
+               and not st["failed"])
+        print(f"target (issue 24, {name}: rate within 5 % of idle ({s['ratio_to_idle']:.3f}, clock {s['clock_ratio_to_idle']:.3f}), "
+              f"every status within 50 ms (max {st['max'] or float('nan'):.1f} ms, {st['failed']} failed)): "
+              f"{'met' if met else 'NOT met'}")
     for c in by_case.values():
         c["codes"] = sorted(c["codes"])
     with open(os.path.join(args.out, "abuse.json"), "w") as f:
         json.dump({"summary": summary, "hostile": by_case, "clients": clients, "tracebacks": tracebacks,
+                   "attacks": {k: v for k, v in results.items() if k not in ("hostile", "clients")},
                    "args": vars(args)}, f, indent=1)
     plot(wall, sim, marks, os.path.join(args.out, "abuse.png"))
     return 0
@@ -343,14 +490,14 @@ def plot(wall, sim, marks, path):
         rates.append((round((sim[m].max() - sim[m].min()) / DT) + 1) / 0.25 if m.sum() >= 2 else np.nan)
     fig, ax = plt.subplots(figsize=(10, 4))
     ax.plot((edges - t0) / 1e9, rates, lw=0.8)
-    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf"}
+    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf", "body": "#fdb", "stopped": "#dfd", "idleconn": "#ddd"}
     for name, a, b in marks:
         ax.axvspan((a - t0) / 1e9, (b - t0) / 1e9, color=colors[name], zorder=0)
         ax.text((a - t0) / 1e9, 10, name, fontsize=8)
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("ticks per second (0.25 s windows)")
     ax.set_ylim(0, 1100)
-    ax.set_title("bench/abuse.py: the daemon's loop rate under hostile loads and 4 clients", fontsize=9)
+    ax.set_title("bench/abuse.py: the daemon's loop rate under attack, against idle", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
