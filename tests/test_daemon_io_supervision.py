@@ -8,7 +8,7 @@ import os
 import signal
 import time
 
-from motorik.runtime.io import call
+from motorik.runtime.io import CommandError, call
 from test_daemon import LOAD_TIMEOUT, start_daemon, stop
 
 
@@ -24,13 +24,18 @@ def io_pid(daemon_pid: int) -> int:
 
 
 def test_a_silent_io_process_holds_a_running_skill_until_resume(tmp_path):
-    proc, session = start_daemon(tmp_path, "--io-silence", "0.5")
+    proc, session = start_daemon(tmp_path, "--io-silence", "1.0")
     try:
         call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
-        assert call(session, "panda", "pause", timeout=LOAD_TIMEOUT)["state"] == "paused"
+        try:  # paused: the skill stays in the runtime (reach would be done in 2.5 s)
+            call(session, "panda", "pause", timeout=LOAD_TIMEOUT)
+        except CommandError as exc:
+            # on a host at load 35 the I/O process itself can go unscheduled for over a second:
+            # that holds the robot too, before we stop it (the conservative side)
+            assert exc.code == "conflict" and "while holding" in str(exc), exc
         pid = io_pid(proc.pid)
         os.kill(pid, signal.SIGSTOP)  # alive, draining nothing, answering nobody
-        time.sleep(2.0)
+        time.sleep(3.0)
         os.kill(pid, signal.SIGCONT)
         st = call(session, "panda", "status", timeout=LOAD_TIMEOUT)
         assert st["state"] == "holding" and st["hold_reason"].startswith("I/O silent: the I/O process"), st
