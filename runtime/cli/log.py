@@ -26,33 +26,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def log_info(path: str | Path) -> dict:
     """Summary of a log: complete?, channels (topic, schema, encoding, count), span, metadata,
-    damage (every damaged stretch), torn tail (a killed writer's last write) [B]."""
-    from mcap.records import Channel, Message, Schema
+    damage (every damaged stretch), torn tail (a killed writer's last write) [B].
 
-    from motorik.runtime.io.mcap_log import is_complete
+    One bounded pass (`LogScan`: the limits of `motorik.runtime.io.log_limits`), whatever the
+    file holds: a file over a limit is reported as damage naming it."""
+    from mcap.records import Channel, Message, Metadata, Schema
+
     from motorik.runtime.io.mcap_scan import LogScan, check_mcap_file
-    from motorik.runtime.io.metadata import read_all_metadata
 
     path = check_mcap_file(path)
     scan = LogScan(path)
     channels: dict[str, dict] = {}
     schemas, by_id = {}, {}
+    metadata: dict[str, dict[str, str]] = {}
     t_first = t_last = None
     for rec in scan.records():
-        if isinstance(rec, Schema):
-            schemas[rec.id] = rec.name
-        elif isinstance(rec, Channel):
-            by_id[rec.id] = rec.topic
-            channels.setdefault(rec.topic, {"schema": schemas.get(rec.schema_id, ""),
-                                            "encoding": rec.metadata.get("encoding", rec.message_encoding), "messages": 0})
-        elif isinstance(rec, Message):
+        if isinstance(rec, Message):
             topic = by_id.get(rec.channel_id)
             if topic is not None:
                 channels[topic]["messages"] += 1
             t_first = rec.log_time if t_first is None else min(t_first, rec.log_time)
             t_last = rec.log_time if t_last is None else max(t_last, rec.log_time)
-    metadata = read_all_metadata(path)
-    return {"file": str(path), "complete": scan.complete and is_complete(path), "bytes": path.stat().st_size,
+        elif isinstance(rec, Schema):
+            schemas[rec.id] = rec.name
+        elif isinstance(rec, Channel):
+            by_id[rec.id] = rec.topic
+            channels.setdefault(rec.topic, {"schema": schemas.get(rec.schema_id, ""),
+                                            "encoding": rec.metadata.get("encoding", rec.message_encoding), "messages": 0})
+        elif isinstance(rec, Metadata):
+            metadata[rec.name] = dict(rec.metadata)
+    return {"file": str(path), "complete": scan.complete, "bytes": path.stat().st_size,
             "messages": sum(c["messages"] for c in channels.values()), "claimed_messages": scan.claimed_messages,
             "start_ns": t_first, "end_ns": t_last,
             "duration_s": None if t_first is None else (t_last - t_first) / 1e9,

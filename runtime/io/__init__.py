@@ -7,7 +7,7 @@ encodings), ``session`` (safe Zenoh sessions), ``rpc`` (commands: ``answer``/``c
 (what crosses it), ``writer`` (the tick's side of the I/O process), ``writer_main`` (the I/O
 process), ``local`` (the same in the tick's process: fast mode), ``storage`` (log names, free
 space, a log that stops on a disk fault), ``mcap_log`` (the disk log), ``mcap_scan`` (reading
-past damage), ``metadata`` (what a run log records about itself), ``recover``, ``replay``,
+past damage, bounded by ``log_limits``), ``metadata`` (what a run log records about itself), ``recover``, ``replay``,
 ``live`` (Foxglove live view), ``demo_mcap`` (demonstrations read from logs). It never
 imports the loop: records arrive as plain objects.
 

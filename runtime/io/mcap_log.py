@@ -24,7 +24,7 @@ Layout of a motorik log
 Crash safety: the chunk in progress is closed and flushed to the OS every ``flush_period``
 seconds of wall clock or of log time (default 50 ms) and whenever it exceeds ``chunk_size``,
 so a SIGKILL loses at most the last ~50 ms. Such a file has no footer: read it with
-:func:`read_messages` (which falls back to the non-seeking reader) or rewrite it with
+:func:`read_messages` (a bounded scan that reads killed and damaged logs alike) or rewrite it with
 ``motorik log recover``. SIGINT/SIGTERM inside :func:`graceful_termination` close it complete.
 """
 from __future__ import annotations
@@ -44,9 +44,8 @@ from typing import IO, Any, Callable, Iterator, Mapping, NamedTuple
 
 import zstandard
 from mcap.exceptions import EndOfFile, McapError
-from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
-from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
+from mcap.writer import CompressionType, Writer
 
 from .errors import WireError
 from .keys import Keys, LogClock
@@ -453,12 +452,17 @@ class LoggedMessage(NamedTuple):
 
 
 def is_complete(path: str | os.PathLike) -> bool:
-    """Whether `path` ends with a footer and a summary (the stock indexed reader can read it)."""
+    """Whether `path` ends with a footer and the closing magic, and nothing outside its chunks is
+    damaged (one bounded pass that decompresses no chunk: `mcap_scan.LogScan(chunks=False)`)."""
+    from .mcap_scan import LogScan
+
     try:
-        with open(path, "rb") as f:
-            return make_reader(f).get_summary() is not None
-    except (McapError, EndOfFile, ValueError, OSError, AssertionError):
+        scan = LogScan(path, chunks=False)
+    except WireError:
         return False
+    for _ in scan.records():
+        pass
+    return scan.complete and not scan.damage
 
 
 def _channel_encoding(channel: Any, schema: Any) -> str:
@@ -470,17 +474,16 @@ def _channel_encoding(channel: Any, schema: Any) -> str:
 
 def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None,
                   on_damage: Callable[[Any], None] | None = None) -> Iterator[LoggedMessage]:
-    """Iterate the messages of a log, complete, killed or damaged.
+    """Iterate the messages of a log, complete, killed or damaged, in file order.
 
-    A complete file is read with the indexed reader in log-time order (chunk CRCs checked); a
-    file without footer (a SIGKILLed run) by :class:`~motorik.runtime.io.mcap_scan.LogScan` in
-    file order, up to its torn end. Chunks are flushed in time order, so file order is
-    log-time order per channel.
+    One bounded pass of :class:`~motorik.runtime.io.mcap_scan.LogScan` (chunk CRCs checked,
+    the limits of `log_limits`), up to the torn end of a killed log. Chunks are flushed in
+    time order, so file order is log-time order per channel (the order the logger wrote).
 
-    Damage (a chunk whose CRC fails, a record that does not parse) raises :class:`WireError`
-    naming where, unless `on_damage` is given: then the scan skips every damaged stretch, calls
-    ``on_damage(damage)`` for each (a ``mcap_scan.Damage``: offset, reason, messages lost) and
-    goes on with the next intact chunk.
+    Damage (a chunk whose CRC fails, a record that does not parse, a file over a limit)
+    raises :class:`WireError` naming where, unless `on_damage` is given: then the scan skips
+    every damaged stretch, calls ``on_damage(damage)`` for each (a ``mcap_scan.Damage``:
+    offset, reason, messages lost) and goes on with the next intact chunk.
 
     Raises
     ------
@@ -490,41 +493,33 @@ def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None,
     from .mcap_scan import LogScan, check_mcap_file
 
     path = check_mcap_file(path)
-    if is_complete(path) and on_damage is None:
-        with open(path, "rb") as f:
-            try:
-                for schema, channel, msg in make_reader(f, validate_crcs=True).iter_messages(topics=topics, log_time_order=True):
-                    yield _logged(schema, channel, msg)
-            except TORN_END_ERRORS as exc:
-                raise WireError(f"{path}: damaged log ({exc}); `motorik log info {path}` says where, "
-                                f"`motorik log recover {path}` keeps every undamaged chunk") from None
-        return
     scan = LogScan(path)
     schemas: dict[int, Any] = {}
     channels: dict[int, Any] = {}
     reported = 0
     wanted = None if topics is None else set(topics)
+
+    def report(d) -> None:
+        if on_damage is None:
+            raise WireError(f"{path}: damaged log: {d.line()}; `motorik log recover {path}` keeps every undamaged "
+                            "chunk")
+        on_damage(d)
+
     for rec in scan.records():
         while reported < len(scan.damage):
-            d = scan.damage[reported]
             reported += 1
-            if on_damage is None:
-                raise WireError(f"{path}: damaged log: {d.line()}; `motorik log recover {path}` keeps every undamaged "
-                                "chunk")
-            on_damage(d)
-        if isinstance(rec, Schema):
-            schemas.setdefault(rec.id, rec)
-        elif isinstance(rec, Channel):
-            channels.setdefault(rec.id, rec)
-        elif isinstance(rec, Message):
+            report(scan.damage[reported - 1])
+        if isinstance(rec, Message):
             ch = channels.get(rec.channel_id)
             if ch is None or (wanted is not None and ch.topic not in wanted):
                 continue
             yield _logged(schemas.get(ch.schema_id), ch, rec)
+        elif isinstance(rec, Schema):
+            schemas.setdefault(rec.id, rec)
+        elif isinstance(rec, Channel):
+            channels.setdefault(rec.id, rec)
     for d in scan.damage[reported:]:
-        if on_damage is None:
-            raise WireError(f"{path}: damaged log: {d.line()}; `motorik log recover {path}` keeps every undamaged chunk")
-        on_damage(d)
+        report(d)
 
 
 def _logged(schema: Any, channel: Any, msg: Any) -> LoggedMessage:

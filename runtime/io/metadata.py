@@ -47,19 +47,18 @@ def run_metadata(skill, config, q0, qd0=None, **extra) -> dict:
 
 
 def read_all_metadata(path) -> dict[str, dict[str, str]]:
-    """Every metadata record of a log, complete or killed: ``{name: {key: text}}`` (raw strings)."""
-    from mcap.reader import NonSeekingReader
+    """Every metadata record of a log, complete, killed or damaged: ``{name: {key: text}}`` (raw strings).
 
-    from .mcap_log import TORN_END_ERRORS, check_magic
+    Read with a bounded scan that decompresses no chunk (`LogScan(chunks=False)`): damage is
+    passed over, a killed log gives what was before its torn end."""
+    from mcap.records import Metadata
 
-    check_magic(path)
+    from .mcap_scan import LogScan
+
     out: dict[str, dict[str, str]] = {}
-    with open(path, "rb") as f:
-        try:
-            for record in NonSeekingReader(f).iter_metadata():
-                out[record.name] = dict(record.metadata)
-        except TORN_END_ERRORS:
-            pass  # a killed log: what was before the torn end is what there is
+    for record in LogScan(path, chunks=False).records():
+        if isinstance(record, Metadata):
+            out[record.name] = dict(record.metadata)
     return out
 
 

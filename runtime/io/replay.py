@@ -16,11 +16,12 @@ never on the wire itself) is republished *as events* (``motorik.Event`` on the e
 when the filter keeps it without the events channel; with both, its lines are the events'
 copies and are not sent twice.
 
-The log is read in one pass with chunk and data-section CRCs checked. A killed log (no
-footer) is replayed up to its torn end (the record being written when the writer died);
-damage anywhere else (a bad CRC, an undecodable chunk, a record that does not parse while
-the file goes on) is a `WireError` naming the byte offset and what is lost, never a replay of
-part of the file that exits as if it were whole.
+The log is read in one bounded pass (`mcap_scan.LogScan`: chunk and data-section CRCs
+checked, the limits of `log_limits`). A killed log (no footer) is replayed up to its torn end
+(the record being written when the writer died); damage anywhere else (a bad CRC, an
+undecodable chunk, a record that does not parse while the file goes on, a file over a limit)
+is a `WireError` naming the byte offset and what is lost, never a replay of part of the file
+that exits as if it were whole.
 
 Control while running (queries, same reply format as ``cmd/<verb>``):
 ``<control>/pause``, ``<control>/resume``, ``<control>/status``, ``<control>/stop`` where
@@ -38,13 +39,12 @@ from pathlib import Path
 from typing import Callable
 
 import zenoh
-from mcap.exceptions import McapError
-from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import Channel, DataEnd, Message, Metadata, Schema
 
 from .errors import WireError
 from .keys import REPLAY_PREFIX
-from .mcap_log import TORN_END_ERRORS, LoggedMessage, check_magic
+from .mcap_log import LoggedMessage
+from .mcap_scan import LogScan
 from .metadata import METADATA_NAME
 from .rpc import answer
 from .schemas import EVENT, LOG, encode_event, encoding_of
@@ -103,6 +103,9 @@ def _encoding(channel: Channel, schema: Schema | None) -> str:
 def read_log(path: str | os.PathLike) -> LogContents:
     """Every message of a log, CRCs checked; a torn end of a killed log is allowed, other damage is not.
 
+    One bounded pass of `LogScan` (the limits of `log_limits`: a file over one is damage too).
+    Damage in the summary section (after the data end record) costs no message and is passed over.
+
     Raises
     ------
     WireError
@@ -110,86 +113,42 @@ def read_log(path: str | os.PathLike) -> LogContents:
         (<what>): K messages readable before it; try `motorik log recover`"``.
     """
     path = Path(path)
-    check_magic(path)
-    size = path.stat().st_size
+    scan = LogScan(path)
+    size = scan.size
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     out: list[LoggedMessage] = []
     started: int | None = None
-    complete = data_end = False
-    with open(path, "rb") as f:
-        reader = StreamReader(f, emit_chunks=True, validate_crcs=True, record_size_limit=max(size, 1 << 20))
-        records = reader.records
-        start = f.tell()
-        biggest = 0
-
-        def take(rec) -> None:
-            nonlocal started, complete, data_end
-            if isinstance(rec, Schema):
-                schemas[rec.id] = rec
-            elif isinstance(rec, Channel):
-                channels[rec.id] = rec
-            elif isinstance(rec, Message):
-                ch = channels.get(rec.channel_id)
-                if ch is None:
-                    raise McapError(f"message on unknown channel {rec.channel_id}")
-                sc = schemas.get(ch.schema_id)
-                out.append(LoggedMessage(ch.topic, sc.name if sc is not None else "", _encoding(ch, sc),
-                                         rec.log_time, rec.publish_time, rec.sequence, bytes(rec.data)))
-            elif isinstance(rec, Metadata) and rec.name == METADATA_NAME and "started_ns" in rec.metadata:
-                started = int(rec.metadata["started_ns"])
-            elif isinstance(rec, DataEnd):
-                data_end = True
-            elif isinstance(rec, Footer):
-                complete = True
-
-        while True:
-            start = f.tell()
+    data_end = False
+    for rec in scan.records():
+        if scan.damage and not data_end:
+            break
+        if isinstance(rec, Message):
+            ch = channels.get(rec.channel_id)
+            if ch is None:
+                raise WireError(f"{path}: a message at log time {rec.log_time} ns is on channel {rec.channel_id}, "
+                                "which no channel record before it declares; try `motorik log recover`")
+            sc = schemas.get(ch.schema_id)
+            out.append(LoggedMessage(ch.topic, sc.name if sc is not None else "", _encoding(ch, sc),
+                                     rec.log_time, rec.publish_time, rec.sequence, rec.data))
+        elif isinstance(rec, Schema):
+            schemas.setdefault(rec.id, rec)
+        elif isinstance(rec, Channel):
+            channels.setdefault(rec.id, rec)
+        elif isinstance(rec, Metadata) and rec.name == METADATA_NAME and "started_ns" in rec.metadata:
             try:
-                rec = next(records)
-                if isinstance(rec, Chunk):
-                    biggest = max(biggest, f.tell() - start)
-                    for inner in breakup_chunk(rec, validate_crc=True):
-                        take(inner)
-                else:
-                    take(rec)
-            except StopIteration:
-                break
-            except (*TORN_END_ERRORS, MemoryError) as exc:
-                if data_end:  # the data section was read whole (and its CRC checked): the rest is an index
-                    break
-                f.seek(start)
-                head = f.read(9)
-                claimed = start + 9 + int.from_bytes(head[1:9], "little") if len(head) == 9 else size + 1
-                tail = size - start
-                # a killed writer leaves at most the chunk it was writing (and its indexes) cut off,
-                # and nothing readable after it; a bad length field mid-file has whole records after it
-                if claimed > size and tail <= max(4 * biggest, 1 << 20) and not _records_after(f, start + 1, size):
-                    return LogContents(out, False, tail, size, started)
-                what = str(exc) or type(exc).__name__
-                raise WireError(f"{path}: damaged at byte {start} of {size} ({what}): {len(out)} messages are "
-                                f"readable before it, {tail} bytes from there on are not; replaying part of it "
-                                f"would look whole: try `motorik log recover {path}`") from None
-    return LogContents(out, complete, 0, size, started)
-
-
-_OPCODES = frozenset(range(0x01, 0x11))  # MCAP record opcodes (header .. data end)
-_CHUNK = 0x06
-
-
-def _records_after(f, pos: int, size: int) -> bool:
-    """Whether a whole chunk record starts somewhere in ``[pos, size)`` and is followed by another
-    record or the end of the file: data after a damaged length field, which a torn end never has."""
-    f.seek(pos)
-    tail = f.read(size - pos)
-    i = tail.find(bytes([_CHUNK]))
-    while i >= 0:
-        if i + 9 <= len(tail):
-            end = i + 9 + int.from_bytes(tail[i + 1:i + 9], "little")
-            if end == len(tail) or (end < len(tail) and tail[end] in _OPCODES and end > i + 9 + 40):
-                return True
-        i = tail.find(bytes([_CHUNK]), i + 1)
-    return False
+                started = int(rec.metadata["started_ns"])
+            except ValueError:
+                raise WireError(f"{path}: metadata '{METADATA_NAME}' started_ns: {rec.metadata['started_ns'][:40]!r}; "
+                                "expected an integer [ns]", field="started_ns") from None
+        elif isinstance(rec, DataEnd):
+            data_end = True  # the data section was read whole (its CRC checked): the rest is an index
+    if scan.damage and not data_end:
+        d = scan.damage[0]
+        raise WireError(f"{path}: damaged at byte {d.offset} of {size} ({d.reason}): {len(out)} messages are "
+                        f"readable before it, {size - d.offset} bytes from there on are not; replaying part of it "
+                        f"would look whole: try `motorik log recover {path}`")
+    return LogContents(out, scan.complete, scan.torn_tail, size, started)
 
 
 def _span(messages: list[LoggedMessage]) -> str:

@@ -78,13 +78,15 @@ def resimulate(path) -> ResimReport:
     for key in ("skill_source", "robot", "config", "q0"):
         if key not in meta:
             raise WireError(f"{path}: metadata has no '{key}'; cannot re-simulate this log")
+    for _ in read_messages(path, topics=[]):  # damage is named before the robot and its world are built
+        pass
     robot = load_robot(meta["robot"])
     skill = loads_skill(meta["skill_source"], name=str(meta.get("skill_path") or "<log>"))
     if meta.get("skill_state") is not None:
         apply_skill_state(skill, meta["skill_state"], f"{path}: metadata 'skill_state'")
     cfg = meta["config"]
     keys = Keys(robot.name)
-    logged = [json.loads(m.data) for m in read_messages(path, topics=[keys.state])]
+    logged = [_state_record(path, i, m) for i, m in enumerate(read_messages(path, topics=[keys.state]))]
     if not logged:
         raise WireError(f"{path}: no records on {keys.state}")
     commands = _logged_commands(path, keys.events)
@@ -119,6 +121,22 @@ def resimulate(path) -> ResimReport:
         du = max(du, float(np.abs(np.asarray(ref["u"]) - r.u).max()))
         mismatches += ref.get("mode") != r.label
     return ResimReport(compared, dq, dqd, du, mismatches)
+
+
+def _state_record(path, i: int, m) -> dict:
+    """The logged state record `m` (the `i`-th on its topic) decoded, with the fields a comparison
+    reads (``t`` [s]; ``q``, ``qd``, ``u``); a located WireError when it is not one."""
+    where = f"{path}: {m.topic} message {i} (log time {m.log_time} ns)"
+    try:
+        r = json.loads(m.data)
+    except ValueError as exc:
+        raise WireError(f"{where}: not JSON ({exc}); expected a motorik.State record", field="state") from None
+    if not isinstance(r, dict) or not isinstance(r.get("t"), (int, float)) or isinstance(r.get("t"), bool):
+        raise WireError(f"{where}: expected a motorik.State object with a number 't' [s]", field="state")
+    for k in ("q", "qd", "u"):
+        if not isinstance(r.get(k), list):
+            raise WireError(f"{where}: field '{k}' is {type(r.get(k)).__name__}, expected a list", field=k)
+    return r
 
 
 def _logged_commands(path, topic: str) -> list[Command]:
