@@ -14,7 +14,18 @@ publisher does not count as a lost tick. Phases, in this order:
    description); every reply must be an error naming the case's limit;
 3. ``idle`` again;
 4. ``clients``: `--clients` clients, each looping load (reach.yaml) / start / stop;
-5. ``idle`` again.
+5. ``idle`` again;
+6. ``logs`` (issue 24 item 8): every log tool (``log info``, ``log recover``, ``replay``,
+   ``replay --resim``) on every hostile MCAP file of ``tests/log_abuse_cases.py`` (decompression
+   bombs, 39 M messages in a 147 KB chunk, fake record headers, a sparse 10 GiB file, a record
+   claiming 2**63 B, ...), `--log-repeats` times each, as subprocesses beside the daemon: wall
+   time (median, p10, p90), peak RSS (``wait4``), exit status and whether the message names the
+   case's limit or damage; the floor is the same tool on a real run log (``skills/reach.yaml``,
+   4035 messages) in the same run. Target: every tool ends within 10 s and 512 MB with its
+   located message;
+7. ``idle`` again.
+
+``--logs-only`` runs phase 6 alone, without a daemon.
 
 A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
 shows whether a load ever blocks it, and it reads the daemon's overrun count. Printed: per
@@ -41,6 +52,7 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(ROOT, "tests"))
 
 from abuse_cases import HOSTILE  # noqa: E402
+from log_abuse_cases import CASES as LOG_CASES, run_tool, tools as log_tools  # noqa: E402
 
 from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session  # noqa: E402
 
@@ -159,6 +171,71 @@ def clients_phase(endpoint_: str, n_clients: int, seconds: float) -> dict:
     return counts
 
 
+def logs_phase(repeats: int) -> dict:
+    """Every log tool on every hostile MCAP case and on a real run log (the floor), `repeats` times each.
+
+    Returns ``{case: {tool: {"seconds": [...], "rss_mb": [...], "rc": [...], "located": [...]}}}``."""
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from motorik.runtime.service.run_session import run_skill_file
+
+    work = Path(tempfile.mkdtemp(prefix="abuse-mcap-"))
+    files = {"floor": work / "reach.mcap"}
+    run_skill_file(os.path.join(ROOT, "skills", "reach.yaml"), fast=True, bus=False, log_path=str(files["floor"]))
+    for case, (make, _) in LOG_CASES.items():
+        files[case] = work / f"{case}.mcap"
+        make(files[case])
+    out: dict = {}
+    jobs = [(case, tool) for case in files for tool in ("info", "recover", "replay", "resim")]
+    for case, tool in tqdm(jobs * repeats, desc="log tools", unit="run", leave=False):
+        args = log_tools(files[case], free_port())[tool]
+        for p in work.glob("*.recovered.mcap"):
+            p.unlink()
+        r = run_tool(args, timeout=120.0)
+        words = "identical" if case == "floor" and tool == "resim" else (
+            "" if case == "floor" else LOG_CASES[case][1])
+        row = out.setdefault(case, {}).setdefault(tool, {"seconds": [], "rss_mb": [], "rc": [], "located": [],
+                                                         "tracebacks": 0, "message": ""})
+        text = r["out"] + r["err"]
+        row["seconds"].append(r["seconds"])
+        row["rss_mb"].append(r["rss_mb"])
+        row["rc"].append(r["rc"] if not r["killed"] else "killed")
+        row["located"].append(words in text)
+        row["tracebacks"] += text.count("Traceback")
+        row["message"] = text.strip().splitlines()[-1][:160] if text.strip() else ""
+    for p in work.iterdir():
+        p.unlink()
+    work.rmdir()
+    return out
+
+
+def print_logs(logs: dict) -> bool:
+    """The logs phase's table; whether every hostile case met the target (10 s, 512 MB, located, no traceback)."""
+    print("log tools on hostile MCAP files (wall s: median [p10, p90], ratio of the median to the same tool on "
+          "the floor log; peak RSS MB; exit status; message names the limit/damage):")
+    print(f"  {'case':14s} {'tool':8s} {'median':>7s} {'p10':>6s} {'p90':>6s} {'ratio':>6s} {'RSS MB':>7s} "
+          f"{'exit':>6s} located")
+    ok = True
+    floor = {t: float(np.median(r["seconds"])) for t, r in logs["floor"].items()}
+    for case, by_tool in logs.items():
+        for tool, r in by_tool.items():
+            sec = np.asarray(r["seconds"])
+            rcs = sorted({str(x) for x in r["rc"]})
+            located = all(r["located"])
+            print(f"  {case:14s} {tool:8s} {np.median(sec):7.2f} {np.percentile(sec, 10):6.2f} "
+                  f"{np.percentile(sec, 90):6.2f} {np.median(sec) / floor[tool]:6.2f} {max(r['rss_mb']):7.0f} "
+                  f"{','.join(rcs):>6s} {'yes' if located else 'NO'}{'' if not r['tracebacks'] else ' TRACEBACK'}")
+            if case != "floor":
+                ok &= bool(sec.max() <= 10.0 and max(r["rss_mb"]) <= 512 and located and not r["tracebacks"])
+    hostile = [(max(r["seconds"]), max(r["rss_mb"])) for c, t in logs.items() if c != "floor" for r in t.values()]
+    print(f"target (every tool on every hostile file ends within 10 s and 512 MB, its message located, no "
+          f"traceback): {'met' if ok else 'NOT met'} (slowest run {max(h[0] for h in hostile):.2f} s, largest "
+          f"peak RSS {max(h[1] for h in hostile):.0f} MB)")
+    return ok
+
+
 def window_rates(wall_ns: np.ndarray, sim: np.ndarray, a: int, b: int, width: float = 1.0) -> list[float]:
     rates = []
     w = int(width * 1e9)
@@ -186,9 +263,20 @@ def main() -> int:
     ap.add_argument("--rt-priority", type=int, default=None, metavar="P",
                     help="run the daemon's loop under SCHED_FIFO P (needs root/CAP_SYS_NICE): other work on the "
                          "host then cannot take its core, and what is left is the daemon's own contention")
+    ap.add_argument("--log-repeats", type=int, default=3, help="runs of each log tool on each hostile MCAP file")
+    ap.add_argument("--logs-only", action="store_true", help="only the log tools on hostile MCAP files (no daemon)")
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "abuse"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
+    if args.logs_only:
+        print(f"bench/abuse.py --logs-only: python {platform.python_version()}, {os.cpu_count()} cores, load average "
+              f"{os.getloadavg()[0]:.1f} at the start")
+        logs = logs_phase(args.log_repeats)
+        print_logs(logs)
+        print(f"load average {os.getloadavg()[0]:.1f} at the end (other work on the host makes times noisy)")
+        with open(os.path.join(args.out, "abuse_logs.json"), "w") as f:
+            json.dump(logs, f, indent=1)
+        return 0
     port = free_port()
     ep = endpoint(port)
     logs = tempfile.mkdtemp(prefix="abuse-logs-")
@@ -221,6 +309,8 @@ def main() -> int:
         hostile = phase("hostile", lambda: hostile_phase(session, args.loads))
         phase("idle", lambda: time.sleep(args.idle))
         clients = phase("clients", lambda: clients_phase(ep, args.clients, args.clients_seconds))
+        phase("idle", lambda: time.sleep(args.idle))
+        logs = phase("logs", lambda: logs_phase(args.log_repeats))
         phase("idle", lambda: time.sleep(args.idle))
         poller.stop.set()
         poller.join()
@@ -317,13 +407,15 @@ def main() -> int:
         print(f"  {case:18s} {c['refused_naming_limit']:3d}/{c['n']:<3d} {sorted(c['codes'])} "
               f"{np.median(c['seconds']):.3f} [{max(c['seconds']):.3f}]")
     print(f"clients phase: {clients}; daemon stderr tracebacks: {tracebacks}")
-    ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98 for p in ("hostile", "clients"))
-    print(f"target (rate >= 98 % of idle during hostile loads and 4 clients, 0 tracebacks, every hostile load "
+    print_logs(logs)
+    ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98
+             for p in ("hostile", "clients", "logs"))
+    print(f"target (rate >= 98 % of idle during hostile loads, 4 clients and the log tools, 0 tracebacks, every hostile load "
           f"refused naming its limit): {'met' if ok and not tracebacks and all(c['refused_naming_limit'] == c['n'] for c in by_case.values()) else 'NOT met'}")
     for c in by_case.values():
         c["codes"] = sorted(c["codes"])
     with open(os.path.join(args.out, "abuse.json"), "w") as f:
-        json.dump({"summary": summary, "hostile": by_case, "clients": clients, "tracebacks": tracebacks,
+        json.dump({"summary": summary, "hostile": by_case, "clients": clients, "tracebacks": tracebacks, "logs": logs,
                    "args": vars(args)}, f, indent=1)
     plot(wall, sim, marks, os.path.join(args.out, "abuse.png"))
     return 0
@@ -343,7 +435,7 @@ def plot(wall, sim, marks, path):
         rates.append((round((sim[m].max() - sim[m].min()) / DT) + 1) / 0.25 if m.sum() >= 2 else np.nan)
     fig, ax = plt.subplots(figsize=(10, 4))
     ax.plot((edges - t0) / 1e9, rates, lw=0.8)
-    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf"}
+    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf", "logs": "#dfd"}
     for name, a, b in marks:
         ax.axvspan((a - t0) / 1e9, (b - t0) / 1e9, color=colors[name], zorder=0)
         ax.text((a - t0) / 1e9, 10, name, fontsize=8)

@@ -180,11 +180,28 @@ CASES = {
 }
 
 
+# runs the CLI and, at exit, writes its own peak resident set (VmHWM: of this program only, reset by
+# exec; ru_maxrss would also count the parent's pages it was forked or vforked with)
+_WRAP = r"""
+import atexit, runpy, sys
+def _hwm():
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                sys.stderr.write("\n@vmhwm " + line.split()[1] + "\n")
+                sys.stderr.flush()
+atexit.register(_hwm)
+sys.argv = ["motorik", *sys.argv[1:]]
+runpy.run_module("motorik.runtime.cli", run_name="__main__", alter_sys=True)
+"""
+
+
 def run_tool(args: list[str], timeout: float = 60.0, address_space: int | None = None) -> dict:
     """Run ``python -m motorik.runtime.cli *args`` to its end (killed after `timeout` [s]).
 
-    Returns ``{"rc", "out", "err", "seconds", "rss_mb", "killed"}``: ``rss_mb`` is the child's peak
-    resident set (``ru_maxrss`` from ``wait4``); `address_space` [B], when given, is its
+    Returns ``{"rc", "out", "err", "seconds", "rss_mb", "killed"}``: ``rss_mb`` is the tool's peak
+    resident set (VmHWM at its exit; ``ru_maxrss`` from ``wait4``, an upper bound that includes
+    the caller's pages, when it was killed); `address_space` [B], when given, is its
     ``RLIMIT_AS``, so that a tool gone wrong fails there instead of taking the machine's memory."""
     import resource
     import subprocess
@@ -199,8 +216,9 @@ def run_tool(args: list[str], timeout: float = 60.0, address_space: int | None =
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         t0 = time.monotonic()
-        proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", *args], stdin=subprocess.DEVNULL,
-                                stdout=out, stderr=err, preexec_fn=limit, env=env)
+        proc = subprocess.Popen([sys.executable, "-c", _WRAP, *args], stdin=subprocess.DEVNULL,
+                                stdout=out, stderr=err, preexec_fn=limit if address_space is not None else None,
+                                env=env)
         killed = False
         while True:
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
@@ -216,9 +234,12 @@ def run_tool(args: list[str], timeout: float = 60.0, address_space: int | None =
         proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here: Popen must not wait for it again
         out.seek(0)
         err.seek(0)
-        return {"rc": proc.returncode, "out": out.read().decode(errors="replace"),
-                "err": err.read().decode(errors="replace"), "seconds": seconds, "rss_mb": usage.ru_maxrss / 1024,
-                "killed": killed}
+        text = err.read().decode(errors="replace")
+        hwm = [line for line in text.splitlines() if line.startswith("@vmhwm ")]
+        rss_mb = int(hwm[-1].split()[1]) / 1024 if hwm else usage.ru_maxrss / 1024
+        text = "\n".join(line for line in text.splitlines() if not line.startswith("@vmhwm ")).strip("\n")
+        return {"rc": proc.returncode, "out": out.read().decode(errors="replace"), "err": text,
+                "seconds": seconds, "rss_mb": rss_mb, "killed": killed}
 
 
 def tools(path: Path, port: int) -> dict[str, list[str]]:
