@@ -90,7 +90,11 @@ class Simulation:
         self.nv = len(joint_names)
         self.tau_max = np.asarray(tau_max, dtype=float).copy()
         self.clamp_count = 0  # ticks in which at least one torque was clamped
+        # the step path's buffers, allocated once: the clamped command, its DART-ordered copy,
+        # the clamp mask (`step` returns this one; the next step overwrites it), -tau_max
         self._u = np.zeros(self.nv)
+        self._u_dart = np.zeros(self.nv)
+        self._clamped = np.zeros(self.nv, dtype=bool)
         self.objects: dict = {}  # name -> scene.BuiltObject
         self.sensors: dict[str, ForceTorqueSensor] = {}
         self.contacts: ContactReader | None = None
@@ -301,6 +305,16 @@ class Simulation:
         return sorted((a, b, d) for (a, b), d in deepest.items() if d > tolerance)
 
     @property
+    def tau_max(self) -> np.ndarray:
+        """Torque limits (nv,) [N m] that `step` clamps to (setting them also sets the lower bound)."""
+        return self._tau_max
+
+    @tau_max.setter
+    def tau_max(self, value) -> None:
+        tau = np.array(value, dtype=float).reshape(self.nv)
+        self._tau_max, self._neg_tau = tau, -tau
+
+    @property
     def t(self) -> float:
         """Simulated time [s]."""
         return self.world.getTime()
@@ -335,27 +349,40 @@ class Simulation:
         self.skeleton.setVelocities(self._to_dart(qd))
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Current ``(q, qd)``, each a new array of shape (nv,)."""
-        return (np.array(self._from_dart(self.skeleton.getPositions())),
-                np.array(self._from_dart(self.skeleton.getVelocities())))
+        """Current ``(q, qd)``, each a new array of shape (nv,) (the caller may keep them)."""
+        skel = self.skeleton
+        if self._identity:  # dartpy hands out a fresh array already: no second copy
+            return skel.getPositions(), skel.getVelocities()
+        return skel.getPositions()[self._perm], skel.getVelocities()[self._perm]
 
     def step(self, u) -> np.ndarray:
         """Apply torques ``u`` (nv,) [N m] for one step of ``dt``; returns the clamp mask (nv,).
 
         Torques beyond ``±tau_max`` are clamped; the returned boolean mask says which
-        joints were, and ``clamp_count`` counts the steps with any clamp. NaN torques are
-        refused (RobotError) rather than fed to the integrator.
+        joints were (a buffer the next step overwrites: copy it to keep it), and
+        ``clamp_count`` counts the steps with any clamp. NaN or inf torques are refused
+        (RobotError) rather than fed to the integrator: this is the tick's one finite check
+        of its command. Allocates nothing on the way (the buffers are the simulation's).
         """
-        u = np.asarray(u, dtype=float)
+        if not isinstance(u, np.ndarray) or u.dtype != np.float64:
+            u = np.asarray(u, dtype=float)
         if u.shape != (self.nv,):
             raise RobotError(f"step: u has shape {u.shape}, expected ({self.nv},)")
         if not math.isfinite(u @ u):  # NaN/inf propagate into the dot product (cheaper than isfinite().all())
             raise RobotError(f"step: torque command contains NaN or inf: {u}")
-        np.clip(u, -self.tau_max, self.tau_max, out=self._u)
-        clamped = self._u != u
-        if clamped.any():
+        v = self._u
+        # two ufuncs into the buffer: np.clip's Python wrapper costs more than the clamp itself
+        np.maximum(u, self._neg_tau, out=v)
+        np.minimum(v, self._tau_max, out=v)
+        clamped = self._clamped
+        np.not_equal(v, u, out=clamped)
+        if np.count_nonzero(clamped):
             self.clamp_count += 1
-        self.skeleton.setForces(self._to_dart(self._u))
+        if self._identity:
+            self.skeleton.setForces(v)
+        else:
+            self._u_dart[self._perm] = v
+            self.skeleton.setForces(self._u_dart)
         self.world.step()
         contacts = self.contacts
         if contacts is not None:

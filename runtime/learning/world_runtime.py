@@ -17,7 +17,12 @@ tick already has (no copy of its loop):
 
 Every record handed to ``on_record`` is a `WorldTickRecord`: the tick's `TickRecord` plus
 ``objects``, the (k, 13) object states after the step (position, quaternion x y z w, linear
-and angular velocity; `Simulation.object_states`) for the state record, tf and the log.
+and angular velocity; `Simulation.object_states`) for the state record, tf and the log, and
+``wrenches``, the (s, 6) readings of the force/torque sensors after the step (the wrench
+channels of the log, ``io.scene_view``). Both are the tick's own hooks, not a copy of its
+code: the world's readouts reach the guards through ``ActiveSkill``'s ``readout`` and the
+record is made by ``Runtime._make_record``. Without an ``on_record`` no world record is made
+(learning reads the simulation directly and pays nothing for it).
 
 It lives in ``runtime/learning`` because that is the lowest room that may build on the
 tick (``loop``) and that both the service (run, daemon, resim) and the learners' episodes
@@ -25,45 +30,28 @@ can import; the hooks it uses are listed in its methods.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..control.errors import RuntimeSetupError
 from ..control.force_binding import ForcePrimitive
 from ..control.scene_binding import SceneReadout, build_world, robot_scene
-from ..loop.active_skill import ActiveSkill
 from ..loop.config import RuntimeConfig
 from ..loop.record import TickRecord
 from ..loop.tick import Runtime
 
 __all__ = ["WorldRuntime", "WorldTickRecord", "make_runtime", "scene_key"]
 
-_RECORD_FIELDS = tuple(f.name for f in fields(TickRecord))
-
-
 @dataclass(slots=True)
 class WorldTickRecord(TickRecord):
-    """A `TickRecord` with the world: ``objects`` (k, 13) after this tick's physics step, rows
+    """A `TickRecord` with the world after this tick's physics step: ``objects`` (k, 13), rows
     in the scene's object order (position [m], quaternion x y z w, linear [m/s] and angular
-    [rad/s] velocity, world frame)."""
+    [rad/s] velocity, world frame); ``wrenches`` (s, 6), rows in the scene's sensor order
+    (measured force [N] and torque [N m], world-aligned axes at the sensor's link)."""
 
     objects: np.ndarray = None
-
-
-class _WorldActiveSkill(ActiveSkill):
-    """An `ActiveSkill` whose snapshot also carries the world (hook: before the graph step,
-    on the reference and on the compiled path). ``readout`` is set by `WorldRuntime._install`."""
-
-    readout: SceneReadout
-
-    def control(self, t, q, qd, model, dt, phase_stop_gain, external, emit):
-        self.readout.fill(self._snapshot)  # the snapshot begin() made; control() fills the rest
-        return super().control(t, q, qd, model, dt, phase_stop_gain, external, emit)
-
-    def control_compiled(self, t, q, qd, model, external, emit):
-        self.readout.fill(self._snapshot)
-        return super().control_compiled(t, q, qd, model, external, emit)
+    wrenches: np.ndarray = None
 
 
 def scene_key(scene) -> tuple:
@@ -89,9 +77,10 @@ class WorldRuntime(Runtime):
             sim = build_world(robot, skill, config.dt)
         if controller_model is None:
             controller_model = robot.tool_model(list(self._scene_key[0]) if self._scene_key else [])
-        self._user_on_record = on_record
         super().__init__(skill, robot, config=config, sim=sim, controller_model=controller_model, q0=q0,
-                         on_record=self._record if on_record is not None else None, on_event=on_event)
+                         on_record=on_record, on_event=on_event)
+        self._sensor_list = list(self.sim.sensors.values())
+        self._make_record = self._world_record
 
     # -- binding: force primitives and the one world -------------------------------------
     def bind(self, skill):
@@ -106,13 +95,9 @@ class WorldRuntime(Runtime):
                 bound[name] = ForcePrimitive(spec, self.model, self.sim, skill.parameters)
         return bound
 
-    def _install(self, skill, bound) -> None:
-        # Runtime._install (its choice of the compiled or the reference path kept), then the
-        # ActiveSkill it made reads the world too (hook: the ActiveSkill the tick runs)
-        super()._install(skill, bound)
-        act = self._active
-        act.__class__ = _WorldActiveSkill
-        act.readout = SceneReadout(skill, self.sim)
+    def _readout(self, skill) -> SceneReadout:
+        """The hook of `Runtime._install`: the skill's guards read this world every tick."""
+        return SceneReadout(skill, self.sim)
 
     # -- faults and resets -----------------------------------------------------------------
     def tick(self):
@@ -133,9 +118,14 @@ class WorldRuntime(Runtime):
         if self.sim.objects or self.sim.sensors:
             self.sim.reset_scene()
 
-    def _record(self, r: TickRecord) -> None:
-        rec = WorldTickRecord(*(getattr(r, f) for f in _RECORD_FIELDS), objects=self.sim.object_states())
-        self._user_on_record(rec)
+    def _world_record(self, *fields) -> TickRecord:
+        """The tick's record with the world's readouts (`Runtime._make_record`'s hook); a plain
+        `TickRecord` when nobody takes records (``on_record`` None: learning)."""
+        if self.on_record is None:
+            return TickRecord(*fields)
+        sensors = self._sensor_list
+        wrenches = np.array([s.wrench for s in sensors]) if sensors else np.zeros((0, 6))
+        return WorldTickRecord(*fields, self.sim.object_states(), wrenches)
 
 
 def make_runtime(skill, robot, **kwargs) -> Runtime:

@@ -43,9 +43,15 @@ class ActiveSkill:
         From ``Runtime.bind``.
     limits : JointLimits
         This skill's joint limits (the robot's, tightened by the skill's ``limits:``).
+    compiled : (CompiledModel, CompiledSkill), optional
+        The compiled core's model and skill (None: the reference path).
+    readout : object with ``fill(snapshot)``, optional
+        The world's readouts (``control.scene_binding.SceneReadout``: object positions,
+        contacts, forces) copied into the guards' snapshot before every graph step, on both
+        paths: the hook a runtime with a world sets (None: a robot alone).
     """
 
-    def __init__(self, skill, bound, limits, compiled=None):
+    def __init__(self, skill, bound, limits, compiled=None, readout=None):
         self.skill = skill
         self.bound = bound
         self.limits = limits
@@ -55,6 +61,7 @@ class ActiveSkill:
         self.errors: dict[str, float] = {}
         self.phase: dict[str, float] = {}
         self.compiled = compiled  # (CompiledModel, CompiledSkill), or None for the reference path
+        self.readout = readout
         self._index_cache: dict = {}
 
     def begin(self) -> None:
@@ -76,6 +83,8 @@ class ActiveSkill:
                 emit) -> SkillStep:
         """One tick of the skill at skill time ``t`` [s] (see the module docstring)."""
         S = self._snapshot
+        if self.readout is not None:
+            self.readout.fill(S)
         S.t = t
         S.q, S.qd = q, qd
         bound = self.bound
@@ -131,6 +140,8 @@ class ActiveSkill:
         where a primitive starts (its current value comes from the Python kinematics)."""
         cmodel, core = self.compiled
         S = self._snapshot
+        if self.readout is not None:
+            self.readout.fill(S)
         S.t = t
         S.q, S.qd = q, qd
         S.phase, S.done, S.errors = self.phase, self._done, self.errors

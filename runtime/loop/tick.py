@@ -39,6 +39,8 @@ from typing import Callable
 
 import numpy as np
 
+from motorik.robots.errors import RobotError
+
 from ..control import compiled as compiled_core
 from ..control.binding import BoundPrimitive
 from ..control.nullspace import null_space_law, stacked_rows
@@ -129,6 +131,9 @@ class Runtime:
         self._limit_seen: dict = {}  # (joint, kind, side) -> last tick it bound
         self._outside_reported = np.zeros(nv, dtype=bool)
         self._k = 0
+        # what a tick's record is made by: TickRecord's fields in order; a runtime with a world
+        # appends its readouts (learning/world_runtime.py: the one hook for records)
+        self._make_record = TickRecord
         self.fault = ""
         self.held = False  # the fault is a hold asked for from outside (`hold`), not one of the tick
         self.paused = False
@@ -212,8 +217,13 @@ class Runtime:
         if self._config_reason:
             reason = self._config_reason
         self.reference_reason = reason
-        self._active = ActiveSkill(skill, bound, limits, compiled)
+        self._active = ActiveSkill(skill, bound, limits, compiled, self._readout(skill))
         self._restart = True
+
+    def _readout(self, skill):
+        """What the skill's guards read of the world, filled into their snapshot every tick
+        (`ActiveSkill`'s ``readout`` hook): None for a robot alone."""
+        return None
 
     def swap(self, skill, bound=None) -> None:
         """Hot reload: replace the skill at the next tick boundary without stopping the robot.
@@ -368,12 +378,16 @@ class Runtime:
                 self._enter_fault(f"{type(exc).__name__}: {exc}")
                 u = self._hold_torque(q, qd)
                 label, active = SAFE_HOLD, ()
-        if not finite(u):
+        try:
+            clamped = sim.step(u)  # the plant's finite check is the tick's one check of its command
+        except RobotError:
+            if finite(u):  # not a NaN command: a fault of the plant itself, not the skill's
+                raise
             self._enter_fault(f"non-finite torque at t={t:.4f} s")
             u = self._hold_torque(q, qd)
             label, active = SAFE_HOLD, ()
-        clamped = sim.step(u)
-        n_clamped = int(clamped.sum())
+            clamped = sim.step(u)
+        n_clamped = int(np.count_nonzero(clamped))
         self._clamp_run = self._clamp_run + 1 if n_clamped else 0
         if self._clamp_run >= cfg.clamp_storm and not self.fault:
             self._enter_fault(f"torque clamp storm: {self._clamp_run} consecutive clamped ticks")
@@ -381,8 +395,8 @@ class Runtime:
         skill_done = self.skill_done
         errors = dict(self._active.errors) if (active and self._active is not None) else {}
         blend = self._blend_k / self._blend_n if self._fading is not None else 1.0
-        record = TickRecord(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
-                            self.fault, events, skill_done, limits, blend)
+        record = self._make_record(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
+                                   self.fault, events, skill_done, limits, blend)
         if self.on_record is not None:
             self.on_record(record)
         return record
