@@ -2,16 +2,24 @@
 what was asked, the world's readouts (object poses, the sensor wrench) in the record and the log."""
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
 import pytest
 
 from motorik.robots import RobotError, load_robot
-from motorik.runtime.learning.world_runtime import WorldRuntime
+from motorik.runtime.io.local import LocalIO
+from motorik.runtime.io.mcap_log import McapLogger, read_messages
+from motorik.runtime.io.scene_view import SceneSink
+from motorik.runtime.io.schemas import WRENCH
+from motorik.runtime.io.writer import WriterProcess
+from motorik.runtime.control.scene_binding import robot_scene
+from motorik.runtime.learning.world_runtime import WorldRuntime, WorldTickRecord
 from motorik.runtime.loop.active_skill import ActiveSkill
 from motorik.runtime.loop.config import RuntimeConfig
 from motorik.runtime.loop.tick import Runtime
+from motorik.runtime.service.run_session import run_skill_file
 from motorik.tasks import load_skill
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
@@ -79,7 +87,64 @@ def test_a_nan_command_still_ends_in_the_safe_hold(panda):
     assert rt.sim.t == pytest.approx(t + 1e-3, abs=1e-12)  # the plant stepped once, with the hold
 
 
-# -- the world: readouts as hooks ----------------------------------------------------------
+# -- fast mode does only what was asked ----------------------------------------------------
+class _Counting:
+    """Counts the state encodings of a sink (the encoder itself still runs)."""
+
+    def __init__(self, enc):
+        self.enc, self.n = enc, 0
+
+    def encode(self, *a, **kw):
+        self.n += 1
+        return self.enc.encode(*a, **kw)
+
+
+def test_nothing_published_or_logged_encodes_nothing(panda, tmp_path):
+    skill = load_skill(os.path.join(SKILLS, "reach.yaml"))
+    idle = LocalIO(panda.model, robot="panda", frames=["panda_hand"])
+    idle.sink._enc = counting = _Counting(idle.sink._enc)
+    rt = Runtime(skill, panda, config=RuntimeConfig(realtime=False), on_record=idle.record, on_event=idle.event)
+    rt.run(0.2, until_done=False)
+    assert idle.records == 200 and counting.n == 0
+    idle.close()
+    # the same sink with a log encodes every record: the count above could have been 200
+    logged = LocalIO(panda.model, robot="panda", frames=["panda_hand"])
+    logged.sink._enc = counting = _Counting(logged.sink._enc)
+    logged.open_log(tmp_path / "x.mcap", {"skill_source": "x"})
+    rt = Runtime(skill, panda, config=RuntimeConfig(realtime=False), on_record=logged.record, on_event=logged.event)
+    rt.run(0.2, until_done=False)
+    logged.close()
+    assert counting.n == 200
+
+
+def test_a_fast_run_through_a_full_ring_waits_for_the_writer_and_logs_every_record(panda, tmp_path):
+    skill = load_skill(os.path.join(SKILLS, "reach.yaml"))
+    logged = {}
+    for wait in (0.0, 5.0):
+        io = WriterProcess("panda", urdf_xml=panda.source.xml, zenoh=None, capacity=4096, backpressure=wait)
+        try:
+            io.open_log(tmp_path / f"wait{wait}.mcap", {"skill_source": "x"})
+            rt = Runtime(skill, panda, config=RuntimeConfig(realtime=False), on_record=io.record, on_event=io.event)
+            rt.run(0.4, until_done=False)
+            result = io.close_log()
+            logged[wait] = (result["records"], io.dropped_records)
+        finally:
+            io.close()
+    assert logged[5.0] == (400, 0)
+    assert logged[0.0][1] > 0 and logged[0.0][0] + logged[0.0][1] == 400  # 4 KiB without waiting: drops
+
+
+def test_motorik_run_fast_with_a_log_goes_through_the_io_process(tmp_path):
+    log = str(tmp_path / "reach.mcap")
+    s = run_skill_file(os.path.join(SKILLS, "reach.yaml"), fast=True, bus=False, log_path=log, duration=0.3)
+    assert s.io.get("writer") and s.io["dropped_records"] == 0
+    states = [m for m in read_messages(log, topics=["motorik/panda/state"])]
+    assert len(states) == s.ticks == 300
+    s = run_skill_file(os.path.join(SKILLS, "reach.yaml"), fast=True, bus=False, log_path=None, duration=0.3)
+    assert not s.io.get("writer") and s.ticks == 300
+
+
+# -- the world: readouts as hooks, in the record and the log ------------------------------
 def test_a_world_skill_runs_a_plain_active_skill_with_the_readout_hook(panda):
     skill = load_skill(os.path.join(SKILLS, "wipe_table.yaml"))
     rt = WorldRuntime(skill, panda, config=RuntimeConfig(realtime=False))
@@ -89,3 +154,52 @@ def test_a_world_skill_runs_a_plain_active_skill_with_the_readout_hook(panda):
     assert type(rt._active) is ActiveSkill and rt._active.readout is not None  # a hot swap keeps the world
     plain = Runtime(load_skill(os.path.join(SKILLS, "reach.yaml")), panda)
     assert plain._active.readout is None
+
+
+def test_the_log_holds_each_ticks_measured_wrench_and_object_poses(panda, tmp_path):
+    skill = load_skill(os.path.join(SKILLS, "wipe_table.yaml"))
+    objects, sensors = robot_scene(skill.scene)
+    path = tmp_path / "wipe.mcap"
+    seen = []
+    with McapLogger(path, robot="panda") as log:
+        sink = SceneSink(objects, "panda", logger=log, sensors=sensors)
+
+        def on_record(r):
+            seen.append((r.t, r.wrenches.copy(), r.objects.copy()))
+            sink(r)
+
+        rt = WorldRuntime(skill, panda, config=RuntimeConfig(realtime=False), on_record=on_record)
+        for _ in range(150):
+            r = rt.tick()
+            assert isinstance(r, WorldTickRecord) and r.wrenches.shape == (1, 6)
+            np.testing.assert_array_equal(r.wrenches[0], rt.sim.sensors["hand"].wrench)
+    msgs = list(read_messages(path, topics=["motorik/panda/wrench/hand"]))
+    assert len(msgs) == 150 and {m.schema for m in msgs} == {WRENCH}
+    for m, (t, w, _) in zip(msgs, seen):
+        d = json.loads(m.data)
+        assert d["header"]["frame_id"] == "panda_hand"
+        got = [d["wrench"]["force"][k] for k in "xyz"] + [d["wrench"]["torque"][k] for k in "xyz"]
+        assert got == w[0].tolist()  # JSON's shortest round-trip floats: exactly the reading
+    assert np.abs(np.array([s[1] for s in seen])).max() > 0.0  # the sensor's seeded noise: not all zero
+    tf = [json.loads(m.data) for m in read_messages(path, topics=["motorik/panda/tf"])]
+    sponge = [x for doc in tf for x in doc["transforms"] if x["child_frame_id"] == "sponge"]
+    assert len(sponge) == 15  # every 10th record
+    np.testing.assert_allclose([sponge[-1]["translation"][k] for k in "xyz"], seen[140][2][1, :3], atol=0.0)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_motorik_run_logs_wipe_tables_wrench_and_objects_through_the_io_process(tmp_path, fast):
+    log = str(tmp_path / "wipe.mcap")
+    s = run_skill_file(os.path.join(SKILLS, "wipe_table.yaml"), fast=fast, bus=False, log_path=log, duration=0.2)
+    assert s.io.get("writer") and s.io["dropped_records"] == 0  # the ring and the I/O process, as real time
+    assert s.ticks == 200
+    by_topic: dict = {}
+    for m in read_messages(log):
+        by_topic.setdefault(m.topic, []).append(m)
+    wrench = [json.loads(m.data) for m in by_topic["motorik/panda/wrench/hand"]]
+    assert len(wrench) == 200 and {m.schema for m in by_topic["motorik/panda/wrench/hand"]} == {WRENCH}
+    assert all(d["header"]["frame_id"] == "panda_hand" for d in wrench)
+    assert max(abs(d["wrench"]["force"]["z"]) for d in wrench) > 0.0  # the sensor's noise (0.2 N): a reading
+    frames = {x["child_frame_id"] for m in by_topic["motorik/panda/tf"] for x in json.loads(m.data)["transforms"]}
+    assert {"table", "sponge", "panda_hand"} <= frames  # the objects beside the robot's links
+    assert by_topic["motorik/panda/scene"][0].schema == "foxglove.SceneUpdate"

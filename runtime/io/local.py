@@ -81,7 +81,8 @@ class LocalIO:
         self.sink(r)
 
     def event(self, t: float, kind: str, message: str) -> None:
-        self.sink.event(t, kind, message)
+        if not self.sink.idle:  # as for records: nothing to encode for nobody
+            self.sink.event(t, kind, message)
 
     def serve(self, handler: Callable[[str, dict], Any] | None = None, *, submit: Submit | None = None) -> None:
         """Answer ``cmd/<verb>``: with ``handler(verb, body)`` on a Zenoh thread, or through

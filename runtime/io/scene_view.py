@@ -1,4 +1,5 @@
-"""The world on the wire: object poses on ``tf``, the objects' shapes as ``foxglove.SceneUpdate``.
+"""The world on the wire: object poses on ``tf``, the objects' shapes as ``foxglove.SceneUpdate``,
+the force/torque sensors' wrenches.
 
 `SceneSink` is an ``on_record`` companion of `RecordSink` for runs whose records carry the
 world (``record.objects``, (k, 13): position, quaternion x y z w, velocities; see
@@ -9,16 +10,19 @@ the first record and then every ``scene_every`` seconds of log time it logs a
 object, attached to its frame, as a cube, sphere or cylinder of its size and colour (a
 plane as a 4 m x 4 m slab, a capsule as its cylinder and end spheres, a file object as its
 bounding box is not known here and is drawn as a small marker cube). A 3D panel then shows
-the ball fly and the box tip.
+the ball fly and the box tip. Records that carry ``wrenches`` ((s, 6): each sensor's measured
+``[F; τ]`` after the step) give one ``motorik.WrenchStamped`` per sensor and record on
+``motorik/<robot>/wrench/<sensor>`` in the log (not yet on the bus or the live view): a Plot panel draws the contact
+force of ``wipe_table`` from ``.wrench.force.z``.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .keys import LogClock
-from .schemas import SCENE_UPDATE, encode_frame_transforms, encode_json
+from .schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench
 
-__all__ = ["SceneSink", "scene_entities"]
+__all__ = ["SceneSink", "scene_config", "scene_entities", "scene_sink_from_config"]
 
 
 def _stamp(t_ns: int) -> dict:
@@ -71,43 +75,103 @@ class SceneSink:
         Object frames every n-th record.
     scene_every : float
         Re-send the scene update this often [s of log time] (late-joining viewers).
+    sensors : sequence of ForceTorqueSensorSpec-like
+        The scene's sensors in the simulation's order (rows of ``record.wrenches``; ``name``
+        and ``link``: the channel and the wrench's frame).
+    wrench_every : int
+        A wrench message every n-th record (1: every tick, what a force plot wants).
     """
 
     def __init__(self, objects, robot: str, *, bus=None, logger=None, live=None, tf_every: int = 10,
-                 scene_every: float = 2.0, parent_frame: str = "world"):
+                 scene_every: float = 2.0, parent_frame: str = "world", sensors=(), wrench_every: int = 1):
         self.objects = list(objects)
         self.names = [o.name for o in self.objects]
-        self.bus, self.logger, self.live = bus, logger, live
+        self.bus, self.live = bus, live
         self.tf_every = max(1, int(tf_every))
         self.scene_every = float(scene_every)
         self._parent = parent_frame
         self._n = 0
-        self._last_scene = None
         self._topic = f"motorik/{robot}/scene"
+        self.sensors = [(str(x.name), str(x.link)) for x in sensors]
+        self.wrench_every = max(1, int(wrench_every))
+        self._wrench_topics = [f"motorik/{robot}/wrench/{name}" for name, _ in self.sensors]
+        self.logger = logger
+
+    @property
+    def logger(self):
+        """The log written to (None: none); setting one registers its channels and sends the
+        scene update with its first record (an I/O process opens and closes logs as it runs)."""
+        return self._logger
+
+    @logger.setter
+    def logger(self, logger) -> None:
+        self._logger = logger
+        self._last_scene = None
         self._channel = logger.channel(self._topic, SCENE_UPDATE, published=False) if logger is not None else None
+        self._wrench_channels = [logger.channel(topic, WRENCH, published=False) for topic in self._wrench_topics] \
+            if logger is not None else []
 
     def _clock(self):
         clock = self.logger if self.logger is not None else self.live
         return clock.log_time if clock is not None else LogClock(0)
 
-    def __call__(self, r) -> None:
+    def __call__(self, r, publish: bool = True) -> None:
+        """Publish (unless `publish` is False: a replacement I/O process catching up) and log
+        the world of record `r`; records without ``objects``/``wrenches`` pass by."""
         objects = getattr(r, "objects", None)
         n = self._n
         self._n = n + 1
-        if objects is None or not len(objects):
+        wrenches = getattr(r, "wrenches", None)
+        if wrenches is not None and self._wrench_channels and n % self.wrench_every == 0:
+            self._wrenches(r.t, wrenches)
+        if objects is None or not len(objects) or not self.names:
             return
         t_ns = self._clock()(r.t)
-        if self._last_scene is None or r.t - self._last_scene >= self.scene_every:
+        if self.logger is not None and (self._last_scene is None or r.t - self._last_scene >= self.scene_every):
             self._last_scene = r.t
             payload = encode_json({"deletions": [], "entities": scene_entities(self.objects, t_ns)})
-            if self.logger is not None:
-                self.logger.write(self._channel, payload, t_ns)
+            self.logger.write(self._channel, payload, t_ns)
         if n % self.tf_every == 0:
-            states = np.asarray(objects)
+            # (k, 13) in the tick's process; flat when it crossed the ring (the codec keeps dtypes, not shapes)
+            states = np.asarray(objects, dtype=float).reshape(len(self.names), 13)
             payload = encode_frame_transforms(t_ns, self._parent, self.names, states[:, 0:3], states[:, 3:7])
-            if self.bus is not None:
+            if publish and self.bus is not None:
                 self.bus.publish_tf(payload)
             if self.logger is not None:
                 self.logger.log_tf(payload, r.t)
-            if self.live is not None:
+            if publish and self.live is not None:
                 self.live.tf(payload, r.t)
+
+    def _wrenches(self, t: float, wrenches) -> None:
+        w = np.asarray(wrenches, dtype=float)
+        if w.size != 6 * len(self.sensors):
+            return  # a record of another scene: nothing of it is this sink's
+        w = w.reshape(len(self.sensors), 6)
+        t_ns = self._clock()(t)
+        for i, (name, link) in enumerate(self.sensors):
+            self.logger.write(self._wrench_channels[i], encode_wrench(t_ns, link, w[i]), t_ns)
+
+
+def scene_config(objects, sensors) -> dict:
+    """What an I/O process needs of a scene to build its `SceneSink` (JSON-able): the objects'
+    names, shapes, sizes and colours, the sensors' names and links, in the simulation's order."""
+    return {"objects": [{"name": str(o.name), "shape": str(o.shape), "size": [float(x) for x in o.size],
+                         "color": [float(x) for x in o.color]} for o in objects],
+            "sensors": [{"name": str(x.name), "link": str(x.link)} for x in sensors]}
+
+
+def scene_sink_from_config(cfg: dict, robot: str, **kw) -> "SceneSink":
+    """The `SceneSink` of a `scene_config` (in the I/O process). Raises WireError for a config
+    that is not one."""
+    from types import SimpleNamespace
+
+    from .errors import WireError
+
+    try:
+        objects = [SimpleNamespace(name=str(o["name"]), shape=str(o["shape"]), size=tuple(float(x) for x in o["size"]),
+                                   color=tuple(float(x) for x in o["color"])) for o in cfg.get("objects", ())]
+        sensors = [SimpleNamespace(name=str(x["name"]), link=str(x["link"])) for x in cfg.get("sensors", ())]
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise WireError(f"scene: {exc!r}; expected {{objects: [{{name, shape, size, color}}], sensors: [{{name, link}}]}}",
+                        field="scene") from None
+    return SceneSink(objects, robot, sensors=sensors, **kw)

@@ -20,6 +20,12 @@ Schemas
     The viewer's well-known schema for link poses, so a 3D panel can follow the robot.
 ``foxglove.Log``
     Each event is mirrored as a log line in the MCAP file so a Log panel follows events.
+``motorik.WrenchStamped``
+    A force/torque sensor's measured wrench, one channel per sensor
+    (``motorik/<robot>/wrench/<sensor>``), in the field layout of ROS 2's
+    ``geometry_msgs/msg/WrenchStamped``: ``{header: {stamp: {sec, nsec}, frame_id},
+    wrench: {force: {x, y, z}, torque: {x, y, z}}}`` [N, N m, world-aligned axes at the
+    sensor's link]; a Plot panel reads ``/motorik/<robot>/wrench/<sensor>.wrench.force.z``.
 ``motorik.Reply`` / ``motorik.Error`` / ``motorik.Info``
     Command replies ``{ok, request_id, result}``, error replies ``{code, message}``, and the
     ``info`` queryable's description of keys and schemas.
@@ -36,9 +42,9 @@ from .errors import WireError
 
 __all__ = [
     "WireError",
-    "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO", "SCENE_UPDATE",
+    "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO", "SCENE_UPDATE", "WRENCH",
     "SCHEMAS", "encoding_of", "schema_name_of_encoding", "schema_bytes",
-    "StateEncoder", "frame_poses", "encode_event", "encode_frame_transforms", "encode_log",
+    "StateEncoder", "frame_poses", "encode_event", "encode_frame_transforms", "encode_log", "encode_wrench",
     "encode_json", "decode_json",
 ]
 
@@ -49,6 +55,7 @@ EVENT = "motorik.Event"
 FRAME_TRANSFORMS = "foxglove.FrameTransforms"
 LOG = "foxglove.Log"
 SCENE_UPDATE = "foxglove.SceneUpdate"
+WRENCH = "motorik.WrenchStamped"
 REPLY = "motorik.Reply"
 ERROR = "motorik.Error"
 INFO = "motorik.Info"
@@ -254,6 +261,22 @@ _SCENE_UPDATE_SCHEMA: dict[str, Any] = {
     },
 }
 
+# a sensor's wrench in the field layout of geometry_msgs/msg/WrenchStamped (JSON)
+_WRENCH_SCHEMA: dict[str, Any] = {
+    "title": WRENCH,
+    "description": "Measured force [N] and torque [N m] of a force/torque sensor, world-aligned axes at its link "
+                   "(geometry_msgs/msg/WrenchStamped's fields). Plot paths: .wrench.force.z, .wrench.torque.x.",
+    "type": "object",
+    "properties": {
+        "header": {"type": "object", "properties": {"stamp": _TIME, "frame_id": {"type": "string"}},
+                   "required": ["stamp", "frame_id"]},
+        "wrench": {"type": "object", "properties": {"force": {"title": "Vector3", **_VEC3},
+                                                   "torque": {"title": "Vector3", **_VEC3}},
+                   "required": ["force", "torque"]},
+    },
+    "required": ["header", "wrench"],
+}
+
 SCHEMAS: dict[str, dict[str, Any]] = {
     STATE: _STATE_SCHEMA,
     EVENT: _EVENT_SCHEMA,
@@ -263,6 +286,7 @@ SCHEMAS: dict[str, dict[str, Any]] = {
     ERROR: _ERROR_SCHEMA,
     INFO: _INFO_SCHEMA,
     SCENE_UPDATE: _SCENE_UPDATE_SCHEMA,
+    WRENCH: _WRENCH_SCHEMA,
 }
 
 
@@ -401,6 +425,19 @@ def encode_event(t: float, kind: str, message: str, **fields: Any) -> bytes:
 def _stamp(t_ns: int) -> dict[str, int]:
     sec, nsec = divmod(int(t_ns), 1_000_000_000)
     return {"sec": sec, "nsec": nsec}
+
+
+def encode_wrench(t_ns: int, frame_id: str, wrench) -> bytes:
+    """``motorik.WrenchStamped`` bytes: `wrench` (6,) ``[F; τ]`` [N, N m] stamped `t_ns` [ns
+    on the log's time axis], in `frame_id` (the sensor's link)."""
+    w = np.asarray(wrench, dtype=float)
+    if w.shape != (6,):
+        raise WireError(f"wrench: expected 6 numbers [fx, fy, fz, tx, ty, tz], got shape {w.shape}")
+    f0, f1, f2, t0, t1, t2 = w.tolist()
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return _dumps({"header": {"stamp": {"sec": sec, "nsec": nsec}, "frame_id": frame_id},
+                   "wrench": {"force": {"x": f0, "y": f1, "z": f2}, "torque": {"x": t0, "y": t1, "z": t2}}},
+                  option=_OPTIONS)
 
 
 def encode_frame_transforms(

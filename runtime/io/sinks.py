@@ -94,9 +94,17 @@ class RecordSink:
         return frame_poses(self.frames, [x.translation for x in oMf],
                            [pin.Quaternion(x.rotation).coeffs() for x in oMf])  # x, y, z, w
 
+    @property
+    def idle(self) -> bool:
+        """Nothing would be published or logged (no bus, log, live view or mirror): a record
+        is then only counted, not encoded (fast mode with ``--no-log --no-bus``)."""
+        return self.bus is None and self.logger is None and self.live is None and self.ros2 is None
+
     def __call__(self, r, publish: bool = True) -> None:
         n = self._n
         self._n = n + 1
+        if self.bus is None and self.logger is None and self.live is None and self.ros2 is None:
+            return  # nobody reads it: no JSON, no frame poses (the count keeps state_every's phase)
         stamp = getattr(r, "wall_ns", None)
         if stamp is None:  # in-process (LocalIO): the record arrives as the tick hands it over
             stamp = time.time_ns()

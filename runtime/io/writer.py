@@ -125,6 +125,16 @@ class WriterProcess:
         see :func:`io_priority`): under load its records still leave promptly.
     frames, ros2 :
         As for ``local.LocalIO`` (frame poses in the state; the ROS 2 mirror's options).
+    scene : dict, optional
+        ``scene_view.scene_config(objects, sensors)`` of a skill with a scene: its records
+        (``WorldTickRecord``: objects, wrenches) cross the ring like any other, and the I/O
+        process publishes and logs the object frames, the scene update and the wrenches.
+    backpressure : float
+        0 (real time): a record that finds the ring full is dropped and counted at once.
+        > 0 (fast mode, which has no deadline to protect): the tick waits up to this many
+        seconds [s] for the writer to release room (sleeping 0.1 ms at a time, looking at
+        the writer's health), so a fast run's log is complete; after that, or when the
+        writer died, the record is dropped and counted as in real time.
 
     Raises
     ------
@@ -143,7 +153,7 @@ class WriterProcess:
                  prefix: str = "", capacity: int = DEFAULT_CAPACITY, on_notice: Callable | None = None,
                  respawn: bool = True, start_timeout: float = 30.0, parent_frame: str = "world",
                  live_t0_ns: int | None = None, rt_priority: int | None = None, max_restarts: int = RESPAWN_LIMIT,
-                 frames=(), ros2: dict | None = None):
+                 frames=(), ros2: dict | None = None, backpressure: float = 0.0, scene: dict | None = None):
         if zenoh is not None:
             from .session import session_config
 
@@ -154,8 +164,9 @@ class WriterProcess:
                           "verbs": list(verbs) if verbs is not None else None, "state_every": int(state_every),
                           "tf_every": int(tf_every) if urdf_xml else 0, "parent_frame": parent_frame,
                           "foxglove": None if foxglove_port is None else {"port": int(foxglove_port), "t0_ns": live_t0_ns},
-                          "rt_priority": rt_priority, "frames": list(frames), "ros2": ros2}
+                          "rt_priority": rt_priority, "frames": list(frames), "ros2": ros2, "scene": scene}
         self.on_notice = on_notice
+        self.backpressure = max(0.0, float(backpressure))
         self.respawn = respawn
         self.max_restarts = int(max_restarts)
         self.start_timeout = float(start_timeout)
@@ -327,10 +338,23 @@ class WriterProcess:
             self._bind(r)
         kind, data = packer.pack(r)
         self._t = r.t
-        if self.producer.push(kind, data):
+        if self.producer.push(kind, data) or (self.backpressure and self._wait_push(kind, data)):
             self.records += 1
         else:
             self._lose(r.t, records=1)
+
+    def _wait_push(self, kind: int, payload: bytes) -> bool:
+        """Fast mode's full ring: wait (bounded by `backpressure` [s]) for the writer to
+        release room; False when it does not in time or is not alive to do it."""
+        end = time.monotonic() + self.backpressure
+        push = self.producer.push
+        while time.monotonic() < end:
+            if self.proc.poll() is not None:
+                return False  # a dead writer releases nothing; supervise() replaces it
+            time.sleep(1e-4)
+            if push(kind, payload):
+                return True
+        return False
 
     def event(self, t: float, kind: str, message: str) -> None:
         """``on_event``: push one event (kept in a bounded backlog while the ring is full)."""

@@ -61,6 +61,7 @@ class Writer:
         self.prefix = cfg.get("prefix", "")
         self.unpacker = RecordUnpacker(cfg["layout"]) if cfg.get("layout") else None
         self.session = self.bus = self.live = None
+        self.scene = None  # the world's sink (object frames, scene update, wrenches) of a skill with a scene
         self.log = None
         self.log_result: dict | None = None
         self.records = self.events = self.published = 0
@@ -142,6 +143,11 @@ class Writer:
                                tf_every=cfg.get("tf_every", 0), parent_frame=cfg.get("parent_frame", "world"),
                                frames=frames if model is not None else (), ros2=self.mirror,
                                joint_names=(cfg.get("info") or {}).get("joint_names"))
+        if cfg.get("scene"):
+            from .scene_view import scene_sink_from_config
+
+            self.scene = scene_sink_from_config(cfg["scene"], self.robot, bus=self.bus, live=self.live,
+                                                parent_frame=cfg.get("parent_frame", "world"))
         if cfg.get("log"):
             self._open_log(cfg["log"])
         return info
@@ -247,6 +253,8 @@ class Writer:
             self._log_stopped(self.t_last, f"{spec.get('path')}: the log cannot be opened: {exc}", False)
             return
         self.sink.logger = self.log
+        if self.scene is not None:
+            self.scene.logger = self.log
         self.consumer.set_log_state(H.LOG_OPEN)
         self._flushes = self.log.flushes
 
@@ -262,6 +270,8 @@ class Writer:
         result = self.log.close()
         result["records"] = self.logged_records
         self.sink.logger = None
+        if self.scene is not None:
+            self.scene.logger = None
         self.log = None
         self.logged_records = 0
         if not result["stopped"]:
@@ -273,6 +283,8 @@ class Writer:
         self.consumer.set_log_state(H.LOG_STOPPED)
         if self.sink.logger is not None:
             self.sink.logger = None
+        if self.scene is not None:
+            self.scene.logger = None
         self._publish_event(t, "log_stopped", reason, log=False)
         self.send("notice", t, "log_stopped", reason)
 
@@ -336,6 +348,8 @@ class Writer:
             self.t_last = r.t
             # a replacement writer logs what never reached the disk and publishes nothing twice
             self.sink(r, publish)
+            if self.scene is not None:
+                self.scene(r, publish)
             if self.log is not None and self.log.active:
                 self.logged_records += 1
         elif kind == H.EVENT:

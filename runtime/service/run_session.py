@@ -25,6 +25,7 @@ LOG_FAULT_POLICIES = ("continue", "hold")
 
 
 _HOLD_FOREVER = 1e9  # [s] of simulated time: "until stopped" for Runtime.run
+FAST_BACKPRESSURE = 5.0  # [s] a fast run waits at most for the I/O process to make room for a record
 
 
 @dataclass
@@ -182,8 +183,10 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
-    tick only pushes its record into a ring. Fast mode does it in this process
-    (``io.local``), unless `io_process` says otherwise. `log_min_free` [B]: the log is
+    tick only pushes its record into a ring. Fast mode does the same when it publishes or
+    logs (the tick waits for room rather than drop a record) and runs with no I/O at all
+    (``io.local`` with nothing to encode) when it does neither; a skill with a scene
+    publishes and logs in this process (``io.local``); `io_process` overrides the choice. `log_min_free` [B]: the log is
     refused before the start, and stopped while running, below this free space;
     `on_log_fault`: ``"continue"`` (the run goes on when the log stops) or ``"hold"`` (the
     robot goes to the safe hold with a fault). The log never overwrites a file (`reserved_log`:
@@ -211,10 +214,19 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
 
     frames = pose_frames(robot, skill)
     config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
-    # a skill with a scene publishes and logs its objects from this process (io.scene_view over
-    # LocalIO): the I/O process's ring carries the robot's records, not the world's (yet)
+    # whatever is published or logged leaves through the ring and the I/O process, in fast mode
+    # too (waiting for room instead of dropping: `backpressure`), so that encoding and the disk
+    # cost the tick's process a pack and a push; a skill with a scene sends its world the same
+    # way (the records carry objects and wrenches; the I/O process has the scene's sink). A fast
+    # run that publishes and logs nothing gets LocalIO, whose sink then encodes nothing.
     has_scene = getattr(skill, "scene", None) is not None
-    use_process = (not fast and not has_scene) if io_process is None else bool(io_process)
+    wanted = bool(log_path) or bus or foxglove_port is not None
+    use_process = (not fast or wanted) if io_process is None else bool(io_process)
+    scene_parts = None
+    if has_scene:
+        from ..control.scene_binding import robot_scene
+
+        scene_parts = robot_scene(skill.scene)  # (objects, sensors) in the simulation's order
     endpoint_used = None
     stack = contextlib.ExitStack()
     notices: list = []
@@ -243,13 +255,16 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             if not reserved_log:
                 reserve_log_path(log_path, field="--log")
         if use_process:
+            from ..io.scene_view import scene_config
             from ..io.writer import WriterProcess, io_priority
 
             zenoh_opts = ({"config": zenoh_config, "listen": endpoint_used, "connect": connect,
                            "allow_remote": allow_remote, "insecure": insecure} if bus else None)
             io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh_opts, info=info, state_every=state_every,
                                foxglove_port=foxglove_port, live_t0_ns=t0_ns, on_notice=on_notice, capacity=ring_bytes,
-                               rt_priority=io_priority(rt_priority), frames=frames, ros2=ros2)
+                               rt_priority=io_priority(rt_priority), frames=frames, ros2=ros2,
+                               backpressure=FAST_BACKPRESSURE if fast else 0.0,
+                               scene=scene_config(*scene_parts) if scene_parts is not None else None)
         else:
             from ..io.local import LocalIO
 
@@ -277,14 +292,14 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
         record_to_io = io.record
-        # the world's objects: their frames on tf and their shapes as a scene update (runtime/io/scene_view.py)
+        # in-process I/O: the world's objects' frames on tf, their shapes as a scene update, the
+        # sensors' wrenches on their channels (runtime/io/scene_view.py)
         scene = None
-        if getattr(skill, "scene", None) is not None:
-            from ..control.scene_binding import robot_scene
+        if scene_parts is not None and not use_process:  # the I/O process has its own
             from ..io.scene_view import SceneSink
 
-            scene = SceneSink(robot_scene(skill.scene)[0], robot.name, bus=getattr(io, "bus", None),
-                              logger=getattr(io, "log", None), live=getattr(io, "live", None))
+            scene = SceneSink(scene_parts[0], robot.name, bus=getattr(io, "bus", None), logger=getattr(io, "log", None),
+                              live=getattr(io, "live", None), sensors=scene_parts[1])
 
         def on_record(r):
             record_to_io(r)
