@@ -79,38 +79,72 @@ class ActiveSkill:
         self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
         self._kinematics = CoreKinematics(self.compiled[0]) if self.compiled else None  # arrival, compiled path
 
-    def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
-                emit) -> SkillStep:
-        """One tick of the skill at skill time ``t`` [s] (see the module docstring)."""
+    def _graph(self, t: float, q, qd, frames, external: frozenset, emit, model, core=None):
+        """What a tick of either path does before the numeric work: the snapshot (the world's
+        readouts, state, the previous tick's phases/done flags/errors, frame positions,
+        external events), the graph step, the done flag, the (re)start of the primitives the
+        graph started (from the robot's current position and velocity) and the resets, the
+        events and transitions said. ``core``: the compiled skill, told of every start and
+        reset (None: the reference path). Returns the graph's step."""
         S = self._snapshot
         if self.readout is not None:
             self.readout.fill(S)
         S.t = t
         S.q, S.qd = q, qd
-        bound = self.bound
         # phases/done flags change only for active primitives: they are refreshed after each
-        # advance below, so this snapshot holds the values after the previous tick
+        # advance, so this snapshot holds the values after the previous tick
         S.phase, S.done, S.errors = self.phase, self._done, self.errors
-        pos = self._positions
-        for f in self.frames:
-            pos[f] = model.position(f).copy()
-        S.frames = pos
+        S.frames = frames
         S.events = external
         step = self.skill.graph.step(S)
         self.label = step.label
+        bound = self.bound
         # a final mode/marking ends the skill once its own primitives have finished (a final
         # "hold" mode still holds for its duration)
-        self.done = step.done and all(bound[n].dmp.done for n in step.active)
+        if core is None:
+            self.done = step.done and all(bound[n].dmp.done for n in step.active)
+        else:
+            index, done_flags = core.index, core.done
+            self.done = step.done and all(done_flags[index[n]] for n in step.active)
         resets = step.resets
-        for name in step.started:
-            bound[name].start(model, q, qd, resets.get(name))
+        if step.started:
+            if core is not None:  # the compiled path computes the Python model only where a primitive starts
+                model.compute(q, qd)
+            for name in step.started:
+                bound[name].start(model, q, qd, resets.get(name))
+                if core is not None:
+                    core.start(name)
         for name, r in resets.items():
             if name not in step.started and name in bound:
                 bound[name].apply(r)
+                if core is not None:
+                    core.sync(name)
         for name in step.events:
             emit("event", name)
         for tr in step.transitions:  # mode/place switches: from, to, the guard that fired, time
             emit("transition", tr.message)
+        return step
+
+    def _retract(self, step, core=None) -> None:
+        """The primitives the graph stopped this tick leave the guards' snapshot (and the core)."""
+        S = self._snapshot
+        for name in step.stopped:
+            self.errors.pop(name, None)
+            self.bound[name].retract(S)
+            if core is not None:
+                core.stop(name)
+
+    def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
+                emit) -> SkillStep:
+        """One tick of the skill at skill time ``t`` [s] on the reference path (see the module
+        docstring): the graph (`_graph`), then every active primitive advances its DMP one
+        period in Python and yields its constraint rows, grouped by priority."""
+        pos = self._positions
+        for f in self.frames:
+            pos[f] = model.position(f).copy()
+        step = self._graph(t, q, qd, pos, external, emit, model)
+        S = self._snapshot
+        bound = self.bound
         levels: list[list] = []
         last_priority = None
         gain = phase_stop_gain
@@ -127,61 +161,32 @@ class ActiveSkill:
                 levels.append([])
                 last_priority = bp.priority
             levels[-1].append(Ab)
-        for name in step.stopped:
-            self.errors.pop(name, None)
-            bound[name].retract(S)
+        self._retract(step)
         return SkillStep(levels, active, step.events)
 
     def control_compiled(self, t: float, q, qd, model, external: frozenset, emit):
-        """`control` through the compiled core: the graph steps here, the numeric work (DMP
-        steps, rows, limits, null-space law, solve) is one call. Returns ``(u, active,
-        events)`` with ``u`` (m,) a view the next tick overwrites. The runtime has called
-        ``cmodel.compute(q, qd)``; ``model`` (the Python model) is computed here only on a tick
-        where a primitive starts (its current value comes from the Python kinematics)."""
+        """`control` through the compiled core: the same graph step (`_graph`), then the
+        numeric work (DMP steps, rows, limits, null-space law, solve) is one call. Returns
+        ``(u, active, events)`` with ``u`` (m,) a view the next tick overwrites. The runtime
+        has called ``cmodel.compute(q, qd)``; ``model`` (the Python model) is computed only on
+        a tick where a primitive starts (its current value comes from the Python kinematics)."""
         cmodel, core = self.compiled
+        step = self._graph(t, q, qd, cmodel.positions, external, emit, model, core)
         S = self._snapshot
-        if self.readout is not None:
-            self.readout.fill(S)
-        S.t = t
-        S.q, S.qd = q, qd
-        S.phase, S.done, S.errors = self.phase, self._done, self.errors
-        S.frames = cmodel.positions
-        S.events = external
-        step = self.skill.graph.step(S)
-        self.label = step.label
-        index = core.index
-        done_flags = core.done
-        self.done = step.done and all(done_flags[index[n]] for n in step.active)
         bound = self.bound
-        resets = step.resets
-        if step.started:
-            model.compute(q, qd)
-            for name in step.started:
-                bound[name].start(model, q, qd, resets.get(name))
-                core.start(name)
-        for name, r in resets.items():
-            if name not in step.started and name in bound:
-                bound[name].apply(r)
-                core.sync(name)
-        for name in step.events:
-            emit("event", name)
-        for tr in step.transitions:
-            emit("transition", tr.message)
         active = step.active
         core.sync_changed(active)
         idx = self._index_cache.get(active)
         if idx is None:
+            index = core.index
             idx = self._index_cache[active] = [index[n] for n in active]
         u = core.tick(idx, q, qd)
-        phase, err = core.phase, core.error
+        phase, err, done_flags = core.phase, core.error, core.done
         for n, i in zip(active, idx):
             self.phase[n] = float(phase[i])
             self._done[n] = bool(done_flags[i])
             self.errors[n] = float(err[i])
             bound[n].arrival(self._kinematics, q, qd)  # from the core's kinematics of this tick's state
             bound[n].report(S)
-        for name in step.stopped:
-            self.errors.pop(name, None)
-            bound[name].retract(S)
-            core.stop(name)
+        self._retract(step, core)
         return u, active, step.events

@@ -424,11 +424,7 @@ class Runtime:
         bounds = act.limits.bounds(q, qd, cfg.dt) if cfg.limits else None
         if cfg.limits and bounds.outside.any():
             self._report_outside(q, act.limits)
-        if self._external:
-            external, self._external = frozenset(self._external), set()
-        else:
-            external = frozenset()
-        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, external, self.emit)
+        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, self._take_external(), self.emit)
         # (Thm 16) joint-space law in the remaining null space
         u1 = self.posture.u1(model, q, qd, stacked_rows(step.levels) if self._rows_for_posture else None)
         F = -model.h
@@ -441,11 +437,7 @@ class Runtime:
             old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet)
             u1_old = self.posture.u1(model, q, qd, stacked_rows(old.levels)) if self._rows_for_posture else u1
             sol_old = self.solver.solve(model.M, F, old.levels, u1=u1_old, bounds=bounds)
-            self._blend_k += 1
-            beta = self._blend_k / self._blend_n
-            u = (1.0 - beta) * sol_old.u + beta * u
-            if self._blend_k >= self._blend_n:
-                self._fading = None
+            u = self._blend(sol_old.u, u)
         damping = max(sol.damping) if sol.damping else 0.0
         limits = self._limit_report(sol, act.limits) if sol.limited else ()
         phase = act.phase
@@ -458,29 +450,37 @@ class Runtime:
         cmodel.compute(q, qd)
         np.copyto(self._last_gravity, cmodel.g)  # what a hold falls back on if the model fails later
         self._have_gravity = True
-        if self._external:
-            external, self._external = frozenset(self._external), set()
-        else:
-            external = frozenset()
-        u, active, events = act.control_compiled(t - self.t0, q, qd, self.model, external, self.emit)
+        u, active, events = act.control_compiled(t - self.t0, q, qd, self.model, self._take_external(), self.emit)
         u = u.copy()  # the core's buffer is overwritten by the next tick; the record keeps this one
         fading = self._fading
         if fading is not None:
             fading.compiled[0].compute(q, qd)
             u_old, _, _ = fading.control_compiled(t - self.t0, q, qd, self.model, frozenset(), _quiet)
-            self._blend_k += 1
-            beta = self._blend_k / self._blend_n
-            u = (1.0 - beta) * u_old + beta * u
-            if self._blend_k >= self._blend_n:
-                self._fading = None
+            u = self._blend(u_old, u)
         limits = ()
         if cfg.limits:
-            if core.core.outside.any():
+            if np.count_nonzero(core.core.outside):
                 self._report_outside(q, act.limits)
             if core.limited:
                 limits = self._limit_report(_CoreSolution(core), act.limits, core)
         phase = act.phase
         return u, tuple((n, phase[n]) for n in active), events, core.damping, limits
+
+    def _take_external(self) -> frozenset:
+        """The external events posted since the last tick (both paths' graph steps see them once)."""
+        if not self._external:
+            return frozenset()
+        external, self._external = frozenset(self._external), set()
+        return external
+
+    def _blend(self, u_old, u_new):
+        """One step of a hot-swap blend (both paths): ``(1 − β) u_old + β u_new`` with β rising
+        linearly to 1 over ``config.blend_time``; the old skill is dropped when β reaches 1."""
+        self._blend_k += 1
+        beta = self._blend_k / self._blend_n
+        if self._blend_k >= self._blend_n:
+            self._fading = None
+        return (1.0 - beta) * u_old + beta * u_new
 
     def _limit_report(self, sol, lim: JointLimits, core=None) -> tuple:
         """Names of the bounds that bind (``"panda_joint6 velocity upper"``); a ``limit`` event
