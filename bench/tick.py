@@ -1,7 +1,9 @@
 """The tick as it runs in production, beside the physics floor, and a stage breakdown that adds up.
 
 Floor (the physics a 1 kHz tick cannot avoid), measured in the same run, in rounds
-interleaved with the runtime's: Pinocchio ``computeAllTerms`` + one DART ``world.step``.
+interleaved with the runtime's: Pinocchio ``computeAllTerms`` of the controller's model + one
+raw DART ``world.step`` of **the skill's own world** (its scene's objects, contacts and
+sensors; the robot alone for a skill without a scene).
 
 Production pass (nothing wrapped): each skill runs in real time at 1 kHz exactly as
 ``motorik run`` runs it — the compiled core where the skill allows it, joint limits on,
@@ -16,8 +18,13 @@ rows, limits, null-space law, Gauss solve), the DART step and the record push, e
 per tick; "other" is the tick minus their sum (bookkeeping in Python), so the rows add up to
 the instrumented tick, whose median is printed beside the production one.
 
-Usage: python bench/tick.py [--seconds 10] [--skills fork_join travelling_salesman] [--rounds 5]
-Prints medians with p10/p90 and the ratio to the floor (target: tick <= 6x floor).
+Fast mode as a user runs it (``run_skill_file(fast=True)``, what ``motorik run --fast
+--no-bus --no-plot`` calls): wall time per tick of whole runs without a log and with
+``--log``, against the fast ``Runtime.tick()`` loop of the same skill measured in the same run
+(targets: within 1.2x without a log, 1.5x with one).
+
+Usage: python bench/tick.py [--seconds 10] [--skills fork_join wipe_table] [--rounds 3]
+Prints medians with p10/p90 and the ratio to the floor (target: tick <= 4x floor).
 """
 from __future__ import annotations
 
@@ -45,12 +52,23 @@ def _row(name, a_us, floor_us, width=22):
     return f"{name:<{width}} {med:>8.1f} [{p10:>7.1f}, {p90:>7.1f}]  {med / floor_us:>6.2f}x"
 
 
-def floor_round(robot, n):
-    """``n`` (computeAllTerms, DART step) pairs on the rest posture; returns their sums [us]."""
+def _runtime(robot, skill, **kw):
+    """The runtime `motorik run` builds for `skill` (with its world when it has a scene)."""
+    from motorik.runtime.learning.world_runtime import make_runtime
+
+    return make_runtime(skill, robot, **kw)
+
+
+def floor_round(robot, skill_path, n):
+    """``n`` (computeAllTerms, DART step) pairs on the rest posture, with the controller's model
+    and the raw ``world.step`` of the skill's own world; returns their sums [us]."""
     import pinocchio as pin
 
-    m = robot.model
-    sim = robot.simulation(1e-3)
+    from motorik.runtime.loop.config import RuntimeConfig
+    from motorik.tasks import load_skill
+
+    rt = _runtime(robot, load_skill(skill_path), config=RuntimeConfig(realtime=False))
+    m, sim = rt.model, rt.sim
     q, qd = m.q_rest.copy(), np.zeros(m.nv)
     u = m.gravity(q)
     out = np.empty(n)
@@ -82,7 +100,7 @@ def production_round(robot, skill_path, seconds, log_path):
     io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"listen": endpoint(port)}, state_every=1)
     viewer = CountingSubscriber(endpoint(port))
     try:
-        rt = Runtime(skill, robot, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
+        rt = _runtime(robot, skill, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
         io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
         n_total = int(round(seconds / rt.config.dt))
         k = 0
@@ -90,7 +108,7 @@ def production_round(robot, skill_path, seconds, log_path):
             k += rt.run((n_total - k) * rt.config.dt, until_done=True, between_ticks=io.supervise)
             if k < n_total:
                 rt.restart()
-        path = rt.config.core
+        path = "reference" if rt.reference_reason else rt.config.core  # the path this skill took
         compute = np.asarray(rt.realtime.compute, dtype=float) * 1e6
         stats = rt.realtime.as_dict()
         log = io.close_log()
@@ -105,10 +123,9 @@ def fast_round(robot, skill_path, n):
     tick for each block of up to 500 ticks, real-time factor of the whole, restarts of the
     skill included as learning has them)."""
     from motorik.runtime.loop.config import RuntimeConfig
-    from motorik.runtime.loop.tick import Runtime
     from motorik.tasks import load_skill
 
-    rt = Runtime(load_skill(skill_path), robot, config=RuntimeConfig(realtime=False))
+    rt = _runtime(robot, load_skill(skill_path), config=RuntimeConfig(realtime=False))
     blocks, done = [], 0
     t_all = time.perf_counter()
     while done < n:
@@ -146,7 +163,7 @@ def stage_round(robot, skill_path, n):
         setattr(obj, attr, wrapper)
 
     try:
-        rt = Runtime(skill, robot, config=RuntimeConfig(realtime=False), on_record=io.record, on_event=io.event)
+        rt = _runtime(robot, skill, config=RuntimeConfig(realtime=False), on_record=io.record, on_event=io.event)
         rt.on_record = io.record
         timed(rt, "on_record", "push")
         timed(rt.sim, "step", "sim")
@@ -176,12 +193,30 @@ def stage_round(robot, skill_path, n):
         io.close()
 
 
+def user_fast_round(skill_path, log_dir, n_runs):
+    """``n_runs`` whole runs as ``motorik run --fast --no-bus --no-plot`` makes them, without a
+    log and with ``--log``; returns (per-tick wall [s] of each run without, with a log; the
+    last log's records and ticks)."""
+    from motorik.runtime.service.run_session import run_skill_file
+
+    plain, logged, last = [], [], (0, 0)
+    for i in range(n_runs):
+        s = run_skill_file(skill_path, fast=True, bus=False, log_path=None, plot_path=None)
+        plain.append(s.wall_s / max(s.ticks, 1))
+        log = os.path.join(log_dir, f"user-{os.path.basename(skill_path)}-{i}.mcap")
+        s = run_skill_file(skill_path, fast=True, bus=False, log_path=log, plot_path=None)
+        logged.append(s.wall_s / max(s.ticks, 1))
+        last = (int((s.log_result or {}).get("records") or 0), s.ticks)
+    return np.asarray(plain), np.asarray(logged), last
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="real-time seconds per skill per round")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--skills", nargs="+", default=["fork_join", "travelling_salesman"])
     ap.add_argument("--stage-ticks", type=int, default=3000)
+    ap.add_argument("--user-runs", type=int, default=3, help="whole `motorik run --fast` runs per variant")
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -200,7 +235,7 @@ def main(argv=None) -> int:
         path = os.path.join(SKILLS, f"{name}.yaml")
         floors, ticks, overruns, n_ticks, taken, logged, received = [], [], 0, 0, "", 0, 0
         for r in range(args.rounds):
-            floors.append(floor_round(robot, 2000))
+            floors.append(floor_round(robot, path, 2000))
             compute, stats, taken, log, got = production_round(robot, path, args.seconds,
                                                                os.path.join(tmp, f"{name}-{r}.mcap"))
             received += max(got, 0)
@@ -208,23 +243,32 @@ def main(argv=None) -> int:
             overruns += stats["overruns"]
             n_ticks += stats["ticks"]
             logged += int((log or {}).get("records", 0))
-        floors.append(floor_round(robot, 2000))
+        floors.append(floor_round(robot, path, 2000))
         floor = np.concatenate(floors)
         tick = np.concatenate(ticks)
         f50 = _q(floor, 50)
         stage, stage_path = stage_round(robot, path, args.stage_ticks)
         fast_blocks, rt_factor = fast_round(robot, path, args.stage_ticks)
+        user_plain, user_log, (user_records, user_ticks) = user_fast_round(path, tmp, args.user_runs)
         print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
               f"(stage pass: {stage_path!r})")
         print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
         print(_row("floor (cAT + DART)", floor, f50))
-        print(_row("production tick", tick, f50) + f"   p99 {_q(tick, 99):.1f} us; target <= 6x: "
-              + ("met" if _q(tick, 50) <= 6 * f50 else "NOT met"))
+        print(_row("production tick", tick, f50) + f"   p99 {_q(tick, 99):.1f} us; target <= 4x: "
+              + ("met" if _q(tick, 50) <= 4 * f50 else "NOT met"))
         print(f"  overruns {overruns} of {n_ticks} ticks ({100 * overruns / max(n_ticks, 1):.2f} %); "
               f"records logged {logged} of {n_ticks}; states received by the viewer (another process) {received}")
         print(f"fast mode (no I/O, no pacing, as learning runs): {_q(fast_blocks, 50) * 1e6:.1f} us per tick "
               f"[p10 {_q(fast_blocks, 10) * 1e6:.1f}, p90 {_q(fast_blocks, 90) * 1e6:.1f}] over blocks of 500, "
               f"{rt_factor:.1f}x real time (target >= 30x: {'met' if rt_factor >= 30 else 'NOT met'})")
+        fast50 = _q(fast_blocks, 50) * 1e6
+        for what, a, target in (("no log", user_plain, 1.2), ("--log", user_log, 1.5)):
+            med = _q(a, 50) * 1e6
+            print(f"motorik run --fast --no-bus ({what}): {med:.1f} us per tick [p10 {_q(a, 10) * 1e6:.1f}, "
+                  f"p90 {_q(a, 90) * 1e6:.1f}] over {len(a)} runs, {1e-3 / (med * 1e-6):.1f}x real time, "
+                  f"{med / fast50:.2f}x the fast Runtime.tick() loop (target <= {target}x: "
+                  f"{'met' if med <= target * fast50 else 'NOT met'}), {med / f50:.2f}x floor")
+        print(f"  the last --log run logged {user_records} records of {user_ticks} ticks")
         print("stage pass (instrumented; rows add up to its tick):")
         for key in ("graph", "model", "core", "sim", "push", "other", "tick"):
             print("  " + _row(key, stage[key], f50, width=20))

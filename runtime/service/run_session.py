@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+from math import isfinite
 import signal
 import sys
 import time
@@ -108,9 +109,10 @@ class _Trace:
 
     def __call__(self, r):
         self.last = r
-        for k, v in r.errors.items():
-            if np.isfinite(v):
-                self.max_errors[k] = max(self.max_errors.get(k, 0.0), v)
+        worst = self.max_errors
+        for k, v in r.errors.items():  # every tick: math.isfinite, not numpy's ufunc on a scalar
+            if isfinite(v) and not v <= worst.get(k, -1.0):
+                worst[k] = v
         if self.n % self.every == 0:
             i = len(self.t)
             self.t.append(r.t)
