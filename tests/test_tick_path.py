@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 
 import numpy as np
 import pytest
@@ -203,3 +204,27 @@ def test_motorik_run_logs_wipe_tables_wrench_and_objects_through_the_io_process(
     frames = {x["child_frame_id"] for m in by_topic["motorik/panda/tf"] for x in json.loads(m.data)["transforms"]}
     assert {"table", "sponge", "panda_hand"} <= frames  # the objects beside the robot's links
     assert by_topic["motorik/panda/scene"][0].schema == "foxglove.SceneUpdate"
+
+
+def test_a_stuck_writer_costs_a_fast_run_one_bounded_wait_not_one_per_tick(panda, tmp_path):
+    import signal
+
+    skill = load_skill(os.path.join(SKILLS, "reach.yaml"))
+    io = WriterProcess("panda", urdf_xml=panda.source.xml, zenoh=None, capacity=4096, backpressure=0.2)
+    try:
+        io.open_log(tmp_path / "stuck.mcap", {"skill_source": "x"})
+        rt = Runtime(skill, panda, config=RuntimeConfig(realtime=False), on_record=io.record, on_event=io.event)
+        os.kill(io.proc.pid, signal.SIGSTOP)  # alive, releasing nothing: the ring fills within a few ticks
+        try:
+            assert rt.run(0.3, until_done=False) == 300
+        finally:
+            os.kill(io.proc.pid, signal.SIGCONT)
+        assert io.stalls == 1 and io.dropped_records > 0 and io.records + io.dropped_records == 300
+        end = time.monotonic() + 20
+        while io.ring.used() and time.monotonic() < end:  # the writer runs again and drains the ring
+            time.sleep(0.01)
+        before = io.records
+        rt.run(0.1, until_done=False)
+        assert io.records > before and io.records + io.dropped_records == 400  # records pass again
+    finally:
+        io.close()

@@ -167,6 +167,8 @@ class WriterProcess:
                           "rt_priority": rt_priority, "frames": list(frames), "ros2": ros2, "scene": scene}
         self.on_notice = on_notice
         self.backpressure = max(0.0, float(backpressure))
+        self._stalled = False  # a backpressure wait timed out: no waiting until the ring has room again
+        self.stalls = 0  # backpressure waits that timed out
         self.respawn = respawn
         self.max_restarts = int(max_restarts)
         self.start_timeout = float(start_timeout)
@@ -338,14 +340,22 @@ class WriterProcess:
             self._bind(r)
         kind, data = packer.pack(r)
         self._t = r.t
-        if self.producer.push(kind, data) or (self.backpressure and self._wait_push(kind, data)):
+        if self.producer.push(kind, data):
+            self.records += 1
+            self._stalled = False
+        elif self.backpressure and self._wait_push(kind, data):
             self.records += 1
         else:
             self._lose(r.t, records=1)
 
     def _wait_push(self, kind: int, payload: bytes) -> bool:
         """Fast mode's full ring: wait (bounded by `backpressure` [s]) for the writer to
-        release room; False when it does not in time or is not alive to do it."""
+        release room; False when it does not in time or is not alive to do it. After one
+        wait that timed out (a writer alive but stuck: stopped, a stalled disk) no record
+        waits again until one passes without waiting: the run goes on at its own speed,
+        dropping and counting, instead of `backpressure` seconds per tick."""
+        if self._stalled:
+            return False
         end = time.monotonic() + self.backpressure
         push = self.producer.push
         while time.monotonic() < end:
@@ -354,6 +364,8 @@ class WriterProcess:
             time.sleep(1e-4)
             if push(kind, payload):
                 return True
+        self._stalled = True
+        self.stalls += 1
         return False
 
     def event(self, t: float, kind: str, message: str) -> None:
