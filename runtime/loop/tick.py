@@ -47,6 +47,8 @@ from typing import Callable
 
 import numpy as np
 
+from motorik.robots.errors import RobotError
+
 from ..control import compiled as compiled_core
 from ..control.binding import BoundPrimitive
 from ..control.nullspace import null_space_law, stacked_rows
@@ -143,6 +145,9 @@ class Runtime:
         self._limit_seen: dict = {}  # (joint, kind, side) -> last tick it bound
         self._outside_reported = np.zeros(nv, dtype=bool)
         self._k = 0
+        # what a tick's record is made by: TickRecord's fields in order; a runtime with a world
+        # appends its readouts (learning/world_runtime.py: the one hook for records)
+        self._make_record = TickRecord
         self.fault = ""
         self.held = False  # the fault is a hold asked for from outside (`hold`), not one of the tick
         self.paused = False
@@ -226,8 +231,13 @@ class Runtime:
         if self._config_reason:
             reason = self._config_reason
         self.reference_reason = reason
-        self._active = ActiveSkill(skill, bound, limits, compiled)
+        self._active = ActiveSkill(skill, bound, limits, compiled, self._readout(skill))
         self._restart = True
+
+    def _readout(self, skill):
+        """What the skill's guards read of the world, filled into their snapshot every tick
+        (`ActiveSkill`'s ``readout`` hook): None for a robot alone."""
+        return None
 
     def swap(self, skill, bound=None) -> None:
         """Hot reload: replace the skill at the next tick boundary without stopping the robot.
@@ -418,12 +428,16 @@ class Runtime:
                 self._enter_fault(f"{type(exc).__name__}: {exc}")
                 u = self._hold_torque(q, qd)
                 label, active = SAFE_HOLD, ()
-        if not finite(u):
+        try:
+            clamped = sim.step(u)  # the plant's finite check is the tick's one check of its command
+        except RobotError:
+            if finite(u):  # not a NaN command: a fault of the plant itself, not the skill's
+                raise
             self._enter_fault(f"non-finite torque at t={t:.4f} s")
             u = self._hold_torque(q, qd)
             label, active = SAFE_HOLD, ()
-        clamped = sim.step(u)
-        n_clamped = int(clamped.sum())
+            clamped = sim.step(u)
+        n_clamped = int(np.count_nonzero(clamped))
         self._clamp_run = self._clamp_run + 1 if n_clamped else 0
         if self._clamp_run >= cfg.clamp_storm and not self.fault:
             self._enter_fault(f"torque clamp storm: {self._clamp_run} consecutive clamped ticks")
@@ -431,8 +445,8 @@ class Runtime:
         skill_done = self.skill_done
         errors = dict(self._active.errors) if (active and self._active is not None) else {}
         blend = self._blend_k / self._blend_n if self._fading is not None else 1.0
-        record = TickRecord(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
-                            self.fault, events, skill_done, limits, blend)
+        record = self._make_record(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
+                                   self.fault, events, skill_done, limits, blend)
         if self.on_record is not None:
             self.on_record(record)
         return record
@@ -460,11 +474,7 @@ class Runtime:
         bounds = act.limits.bounds(q, qd, cfg.dt) if cfg.limits else None
         if cfg.limits and bounds.outside.any():
             self._report_outside(q, act.limits)
-        if self._external:
-            external, self._external = frozenset(self._external), set()
-        else:
-            external = frozenset()
-        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, external, self.emit)
+        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, self._take_external(), self.emit)
         # (Thm 16) joint-space law in the remaining null space
         u1 = self.posture.u1(model, q, qd, stacked_rows(step.levels) if self._rows_for_posture else None)
         F = -model.h
@@ -477,11 +487,7 @@ class Runtime:
             old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet)
             u1_old = self.posture.u1(model, q, qd, stacked_rows(old.levels)) if self._rows_for_posture else u1
             sol_old = self.solver.solve(model.M, F, old.levels, u1=u1_old, bounds=bounds)
-            self._blend_k += 1
-            beta = self._blend_k / self._blend_n
-            u = (1.0 - beta) * sol_old.u + beta * u
-            if self._blend_k >= self._blend_n:
-                self._fading = None
+            u = self._blend(sol_old.u, u)
         damping = max(sol.damping) if sol.damping else 0.0
         limits = self._limit_report(sol, act.limits) if sol.limited else ()
         phase = act.phase
@@ -494,29 +500,37 @@ class Runtime:
         cmodel.compute(q, qd)
         np.copyto(self._last_gravity, cmodel.g)  # what a hold falls back on if the model fails later
         self._have_gravity = True
-        if self._external:
-            external, self._external = frozenset(self._external), set()
-        else:
-            external = frozenset()
-        u, active, events = act.control_compiled(t - self.t0, q, qd, self.model, external, self.emit)
+        u, active, events = act.control_compiled(t - self.t0, q, qd, self.model, self._take_external(), self.emit)
         u = u.copy()  # the core's buffer is overwritten by the next tick; the record keeps this one
         fading = self._fading
         if fading is not None:
             fading.compiled[0].compute(q, qd)
             u_old, _, _ = fading.control_compiled(t - self.t0, q, qd, self.model, frozenset(), _quiet)
-            self._blend_k += 1
-            beta = self._blend_k / self._blend_n
-            u = (1.0 - beta) * u_old + beta * u
-            if self._blend_k >= self._blend_n:
-                self._fading = None
+            u = self._blend(u_old, u)
         limits = ()
         if cfg.limits:
-            if core.core.outside.any():
+            if np.count_nonzero(core.core.outside):
                 self._report_outside(q, act.limits)
             if core.limited:
                 limits = self._limit_report(_CoreSolution(core), act.limits, core)
         phase = act.phase
         return u, tuple((n, phase[n]) for n in active), events, core.damping, limits
+
+    def _take_external(self) -> frozenset:
+        """The external events posted since the last tick (both paths' graph steps see them once)."""
+        if not self._external:
+            return frozenset()
+        external, self._external = frozenset(self._external), set()
+        return external
+
+    def _blend(self, u_old, u_new):
+        """One step of a hot-swap blend (both paths): ``(1 − β) u_old + β u_new`` with β rising
+        linearly to 1 over ``config.blend_time``; the old skill is dropped when β reaches 1."""
+        self._blend_k += 1
+        beta = self._blend_k / self._blend_n
+        if self._blend_k >= self._blend_n:
+            self._fading = None
+        return (1.0 - beta) * u_old + beta * u_new
 
     def _limit_report(self, sol, lim: JointLimits, core=None) -> tuple:
         """Names of the bounds that bind (``"panda_joint6 velocity upper"``); a ``limit`` event
