@@ -12,7 +12,7 @@ from .errors import PrimitiveError
 from .imitation import trajectory_design
 from .rollout import Rollout
 from .transformation import PHASE_EPS, TransformationSystem, VectorParameter
-from .validation import MIN_SAMPLES, count, demonstration, finite_array, positive
+from .validation import MIN_SAMPLES, count, demonstration, duration, finite_array, positive
 
 DEFAULT_ALPHA_S = math.log(100.0)  # s(tau) = 0.01: the forcing term is 1 % of its start at t = tau
 SCALED_MIN_FRACTION = 0.5  # auto goal scaling: |g - y0| must be >= this part of the range
@@ -55,7 +55,7 @@ class DiscreteDMP(TransformationSystem):
                  channels=None) -> None:
         super().__init__(n_dims, n_basis, alpha_z, beta_z, channels)
         self._alpha_s = positive(alpha_s, "alpha_s")
-        self._tau = positive(tau, "tau")
+        self._tau = duration(tau, "tau")
         self._y0 = np.zeros(self._n) if y0 is None else self._vector(y0, "y0")
         self._g = np.zeros(self._n) if g is None else self._vector(g, "g")
         if scale_reference is None:
@@ -84,7 +84,7 @@ class DiscreteDMP(TransformationSystem):
 
     @tau.setter
     def tau(self, value) -> None:
-        self._tau = positive(value, "tau")
+        self._tau = duration(value, "tau")
         self._dirty = True
         self._param_version += 1
 

@@ -13,7 +13,7 @@ from .errors import PrimitiveError
 from .period import estimate_period
 from .rollout import Rollout
 from .transformation import PHASE_EPS, TransformationSystem, VectorParameter
-from .validation import positive
+from .validation import duration, positive
 
 
 class RhythmicDMP(TransformationSystem):
@@ -46,7 +46,7 @@ class RhythmicDMP(TransformationSystem):
                  g=None, y0=None, yd0=None, theta=None, n_cycles: int | None = None,
                  alpha_z: float = 25.0, beta_z: float | None = None, channels=None) -> None:
         super().__init__(n_dims, n_basis, alpha_z, beta_z, channels)
-        self._period = positive(period, "period")
+        self._period = duration(period, "period")
         self._amp = self._vector(amplitude, "amplitude")
         self._g = np.zeros(self._n) if g is None else self._vector(g, "g")
         self._y0 = self._g.copy() if y0 is None else self._vector(y0, "y0")
@@ -73,7 +73,7 @@ class RhythmicDMP(TransformationSystem):
 
     @period.setter
     def period(self, value) -> None:
-        self._period = positive(value, "period")
+        self._period = duration(value, "period")
         self._dirty = True
         self._param_version += 1
 

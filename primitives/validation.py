@@ -7,6 +7,11 @@ import numpy as np
 from .errors import PrimitiveError
 
 MIN_SAMPLES = 10  # below this, derivatives of a demonstration are not meaningful
+# [s] the time constants a DMP accepts (a discrete duration, a rhythmic period or tau). The
+# spring's generator holds K/tau^2 and D/tau: at 1e-300 s or 1e300 s squaring overflows (the
+# tick died on it at a hot swap, issue 24); a millisecond to ~11.6 days covers every skill.
+DURATION_MIN = 1e-3
+DURATION_MAX = 1e6
 
 
 def finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
@@ -37,6 +42,17 @@ def positive(value, name: str) -> float:
         raise PrimitiveError(f"{name}: expected a positive number, got {value!r}") from None
     if not (np.isfinite(v) and v > 0.0):
         raise PrimitiveError(f"{name}: expected a positive finite number, got {value!r}")
+    return v
+
+
+def duration(value, name: str) -> float:
+    """A DMP time constant [s]: positive, finite and in [`DURATION_MIN`, `DURATION_MAX`];
+    a `PrimitiveError` naming the bound otherwise."""
+    v = positive(value, name)
+    if not DURATION_MIN <= v <= DURATION_MAX:
+        raise PrimitiveError(f"{name}: {v!r} s is outside [{DURATION_MIN:g}, {DURATION_MAX:g}] s "
+                             f"(limit primitives.validation.DURATION_{'MIN' if v < DURATION_MIN else 'MAX'})",
+                             field=name, value=v, expected=f"a duration in [{DURATION_MIN:g}, {DURATION_MAX:g}] s")
     return v
 
 

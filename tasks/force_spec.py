@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from . import value_limits as VL
 from .errors import Loc, Problems, did_you_mean
 from .schema import check_map
 from .yamlsrc import Y
@@ -100,10 +101,11 @@ def parse_force(node: Y, space, env, P: Problems, what: str) -> ForceSpec | None
         else:
             target_param, target = t.v, float(env.params[t.v])
             env.params_used.add(t.v)
-    elif _num(t) and t.v >= 0:
+    elif _num(t) and 0 <= t.v <= VL.FORCE_MAX:
         target = float(t.v)
     else:
-        P.error(f"{what} force: 'target' must be a force >= 0 [N] or a learnable's name, got {t.v!r}", t.loc)
+        P.error(f"{what} force: 'target' must be a force {VL.within(None, 'FORCE_MAX', 'N')} or a learnable's name, "
+                f"got {t.v!r}", t.loc)
     gains = {}
     for key in ("gain", "kp", "kd", "mass", "damping", "stiffness"):
         if key in v:

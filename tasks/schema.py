@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable
 
+from . import value_limits as VL
 from .errors import Problems, did_you_mean
 from .yamlsrc import Y, type_name
 
@@ -24,6 +25,17 @@ def _names(n: Y) -> bool:
 
 def _vec(n: Y) -> bool:
     return isinstance(n.v, list) and len(n.v) > 0 and all(_is_num(i.v) for i in n.v)
+
+
+def _in(lo: float, hi: float) -> Callable[[Y], bool]:
+    """A finite number in [lo, hi] (`value_limits`: finite but absurd values are refused here)."""
+    return lambda n: _is_num(n.v) and lo <= n.v <= hi
+
+
+def _gains(hi: float) -> Callable[[Y], bool]:
+    """A number in [0, hi] or a non-empty list of them."""
+    ok = _in(0.0, hi)
+    return lambda n: ok(n) or (isinstance(n.v, list) and len(n.v) > 0 and all(ok(i) for i in n.v))
 
 
 # kind -> (test, what the message says was expected)
@@ -41,8 +53,16 @@ KINDS: dict[str, tuple[Callable[[Y], bool], str]] = {
     "vec": (_vec, "a non-empty list of numbers"),
     "vec_or_name": (lambda n: _vec(n) or (isinstance(n.v, str) and n.v.isidentifier()),
                     "a list of numbers or the name of a constant"),
-    "gain": (lambda n: (_is_num(n.v) and n.v >= 0) or (_vec(n) and all(i.v >= 0 for i in n.v)),
-             "a number >= 0 or a list of them (one per dimension)"),
+    "gain": (_gains(VL.GAIN_MAX), f"a number {VL.within(None, 'GAIN_MAX')} or a list of them (one per dimension)"),
+    "amplitude": (_gains(VL.AMPLITUDE_MAX),
+                  f"a number {VL.within(None, 'AMPLITUDE_MAX')} or a list of them (one per dimension)"),
+    "duration": (_in(VL.DURATION_MIN, VL.DURATION_MAX), f"a duration {VL.within('DURATION_MIN', 'DURATION_MAX', 's')}"),
+    "weight": (_in(VL.WEIGHT_MIN, VL.WEIGHT_MAX), f"a weight {VL.within('WEIGHT_MIN', 'WEIGHT_MAX')}"),
+    "priority": (lambda n: type(n.v) is int and 0 <= n.v <= VL.PRIORITY_MAX,
+                 f"an integer {VL.within(None, 'PRIORITY_MAX')}"),
+    "force_gain": (_in(0.0, VL.GAIN_MAX), f"a number {VL.within(None, 'GAIN_MAX')}"),
+    "stiffness": (lambda n: _in(0.0, VL.GAIN_MAX)(n) and n.v > 0, f"a number > 0 {VL.within(None, 'GAIN_MAX')}"),
+    "inertia": (_in(VL.MASS_MIN, VL.MASS_MAX), f"a mass {VL.within('MASS_MIN', 'MASS_MAX', 'kg')}"),
     "expr": (lambda n: isinstance(n.v, (str, bool)) or _is_num(n.v), "an expression (text, number or true/false)"),
     "criteria": (lambda n: isinstance(n.v, (str, bool, dict)), "a criterion: an expression or {all: [...]}, {any: [...]}, {phase: 0.99} ..."),
     "base": (lambda n: _names(n), "the name (or list of names) of entries to extend"),
@@ -139,14 +159,14 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "name": ("str", False, "the primitive's name in 'library'"),
         "dmp": ("any", False, "a DMP instance (the Python builder only)"),
         "goal": ("vec_or_name", False, "override the goal of a 'file'/'library' primitive"),
-        "duration": ("pos", False, "override tau [s] of a 'file'/'library' primitive"),
+        "duration": ("duration", False, "override tau [s] of a 'file'/'library' primitive"),
         "joints": ("any", False, "joint indices the primitive drives (model q order)"),
         "frame": ("str", False, "frame the primitive drives (with position/orientation)"),
         "position": ("bool", False, "drive the frame position (default true)"),
         "orientation": ("bool", False, "drive the frame orientation (default false)"),
         "gains": ("map", False, "{kp, kd} of the attractor (default kp 100, kd = 2 sqrt(kp))"),
-        "priority": ("int", False, "0 = highest (default 0); larger = lower, in the null space of higher"),
-        "weight": ("pos", False, "weight within its priority level (default 1)"),
+        "priority": ("priority", False, "0 = highest (default 0); larger = lower, in the null space of higher"),
+        "weight": ("weight", False, "weight within its priority level (default 1)"),
         "done_when": ("criteria", False, "completion criterion (default {phase: 1.0})"),
         "force": ("map", False, "press on the world: {law, sensor, normal, target, ...} (tasks/force_spec.py)"),
     },
@@ -155,22 +175,22 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "sensor": ("str", True, "the scene's force/torque sensor whose measurement closes the loop"),
         "normal": ("any", False, "surface normal [x, y, z], world axes, away from the surface (default [0, 0, 1])"),
         "target": ("any", True, "force [N] pressed along -normal, or the name of a learnable"),
-        "gain": ("nonneg", False, "hybrid: integral gain of the measured force error [1/s] (default 5)"),
-        "kp": ("nonneg", False, "hybrid: stiffness holding the frame on its surface point [1/s²] (default 100)"),
-        "kd": ("nonneg", False, "hybrid: damping of that hold [1/s] (default 20)"),
-        "mass": ("pos", False, "impedance: desired inertia M_d [kg], above the arm's apparent mass (default 10)"),
-        "damping": ("nonneg", False, "impedance: desired damping D_d [N s/m] (default 200)"),
-        "stiffness": ("pos", False, "impedance: desired stiffness P_d [N/m] (default 1000)"),
+        "gain": ("force_gain", False, "hybrid: integral gain of the measured force error [1/s] (default 5)"),
+        "kp": ("force_gain", False, "hybrid: stiffness holding the frame on its surface point [1/s²] (default 100)"),
+        "kd": ("force_gain", False, "hybrid: damping of that hold [1/s] (default 20)"),
+        "mass": ("inertia", False, "impedance: desired inertia M_d [kg], above the arm's apparent mass (default 10)"),
+        "damping": ("force_gain", False, "impedance: desired damping D_d [N s/m] (default 200)"),
+        "stiffness": ("stiffness", False, "impedance: desired stiffness P_d [N/m] (default 1000)"),
     },
     "discrete": {
         "goal": ("vec_or_name", False, "goal in the primitive's space (default zeros; often set by a reset)"),
-        "duration": ("pos", False, "tau [s], the nominal duration (default 1)"),
+        "duration": ("duration", False, "tau [s], the nominal duration (default 1)"),
         "n_basis": ("count", False, "number of basis functions (default 10)"),
         "weights": ("weights", False, "forcing weights; omitted = zero forcing (a smooth point-to-point move)"),
     },
     "rhythmic": {
-        "period": ("pos", False, "period [s] (default 1; with a demo shape: the demonstration's)"),
-        "amplitude": ("gain", False, "amplitude [m | rad] of a shape, one number or one per dimension "
+        "period": ("duration", False, "period [s] (default 1; with a demo shape: the demonstration's)"),
+        "amplitude": ("amplitude", False, "amplitude [m | rad] of a shape, one number or one per dimension "
                                      "(required by sine/figure_eight; a scale of a demo or of weights, default 1)"),
         "anchor": ("vec_or_name", False, "the centre the oscillation is about (default zeros; a demo: its mean)"),
         "n_basis": ("count", False, "number of basis functions (default 10; 30 with a shape)"),

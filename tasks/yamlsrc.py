@@ -23,6 +23,9 @@ from . import input_limits as limits
 from .errors import Loc, SkillError
 
 _SURROGATE = re.compile("[\ud800-\udfff]")
+# YAML 1.2's core-schema float (PyYAML resolves YAML 1.1, whose exponent needs a sign: there
+# `mass: 1.0e12` is the string "1.0e12" and the error said "got a string"); plain scalars only
+_FLOAT_12 = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)[eE][-+]?[0-9]+")
 
 @dataclass(slots=True)
 class Y:
@@ -85,7 +88,9 @@ def parse_yaml(text: str, file: str = "<string>") -> Y:
     """
     check_text(text, file)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_DepthLoader)
+    except _TooDeep as exc:
+        raise SkillError(f"nested too deeply (more than {MAX_DEPTH} levels)", _loc(exc.mark, file)) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         loc = _loc(mark, file) if mark is not None else Loc(file, 1, 1)
@@ -102,6 +107,33 @@ def parse_yaml(text: str, file: str = "<string>") -> Y:
         return _convert(node, file, depth=0)
     except RecursionError:
         raise SkillError("malformed YAML: nested too deeply", _loc(node.start_mark, file)) from None
+
+
+MAX_DEPTH = 64  # levels of nested lists/mappings (a skill needs about 6)
+
+
+class _TooDeep(Exception):
+    def __init__(self, mark):
+        super().__init__()
+        self.mark = mark
+
+
+class _DepthLoader(yaml.SafeLoader):
+    """The safe loader, refusing a document nested deeper than `MAX_DEPTH` while it composes:
+    PyYAML's scanner keeps one possible key per open flow collection and scans them all at
+    every token, so 10^5 nested brackets took 9.4 s (over the checker's time limit) before
+    the composer's recursion failed; refused at level 65 it takes microseconds."""
+
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _TooDeep(self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
 
 def check_text(text: str, file: str = "<string>") -> None:
@@ -186,17 +218,22 @@ def _scalar(node: yaml.ScalarNode, loc: Loc) -> Any:
         bad = _SURROGATE.search(node.value)
         if bad is not None:  # from an escape such as "\ud800"
             raise SkillError(f"lone surrogate U+{ord(bad.group()):04X} in a string: not valid Unicode", loc)
+        if node.style is None and _FLOAT_12.fullmatch(node.value):
+            return float(node.value)  # 1.0e12, 1e-3: a number in YAML 1.2 (inf when over the range: refused later)
         return node.value
     try:
         return yaml.constructor.SafeConstructor().construct_object(node)
     except (yaml.YAMLError, ValueError, OverflowError):
-        raise SkillError(f"cannot read scalar {node.value!r} as {tag.rsplit(':', 1)[-1]}", loc) from None
+        text = node.value if len(node.value) <= 40 else f"{node.value[:20]}... ({len(node.value)} characters)"
+        raise SkillError(f"cannot read scalar {text!r} as {tag.rsplit(':', 1)[-1]}"
+                         + (" (Python reads integers of at most 4300 digits)" if tag.endswith(":int") else ""),
+                         loc) from None
 
 
 def _convert(node: yaml.Node, file: str, depth: int) -> Y:
     loc = _loc(node.start_mark, file)
-    if depth > 64:
-        raise SkillError("nested too deeply (more than 64 levels)", loc)
+    if depth > MAX_DEPTH:
+        raise SkillError(f"nested too deeply (more than {MAX_DEPTH} levels)", loc)
     if isinstance(node, yaml.ScalarNode):
         return Y(_scalar(node, loc), loc, quoted=node.style in ("'", '"'))
     if isinstance(node, yaml.SequenceNode):

@@ -96,7 +96,7 @@ def test_a_rhythmic_primitive_that_cannot_move_is_a_check_warning():
     ("{shape: {demo: nowhere.csv}}", "nowhere", "demonstration 'nowhere.csv' not found"),
     ("{shape: {demo: w.csv, perod: 1}}", "perod", "unknown key 'perod' (did you mean 'period'?)"),
     ("{shape: [1]}", "[1]", "'shape' must be a shape name (sine, figure_eight) or {demo: file.csv}"),
-    ("{amplitude: -1, shape: sine}", "-1", "'amplitude' must be a number >= 0"),
+    ("{amplitude: -1, shape: sine}", "-1", "'amplitude' must be a number in [0, 1000]"),
 ])
 def test_bad_shapes_are_located_errors(block, at, message):
     prefix = "  wave: {frame: panda_hand, rhythmic: "

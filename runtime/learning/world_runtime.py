@@ -106,13 +106,13 @@ class WorldRuntime(Runtime):
                 bound[name] = ForcePrimitive(spec, self.model, self.sim, skill.parameters)
         return bound
 
-    def _install(self, skill, bound) -> None:
-        # Runtime._install (its choice of the compiled or the reference path kept), then the
+    def prepare(self, skill, bound=None):
+        # Runtime.prepare (its choice of the compiled or the reference path kept), then the
         # ActiveSkill it made reads the world too (hook: the ActiveSkill the tick runs)
-        super()._install(skill, bound)
-        act = self._active
+        act = super().prepare(skill, bound)
         act.__class__ = _WorldActiveSkill
         act.readout = SceneReadout(skill, self.sim)
+        return act
 
     # -- faults and resets -----------------------------------------------------------------
     def tick(self):

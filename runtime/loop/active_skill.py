@@ -55,6 +55,7 @@ class ActiveSkill:
         self.errors: dict[str, float] = {}
         self.phase: dict[str, float] = {}
         self.compiled = compiled  # (CompiledModel, CompiledSkill), or None for the reference path
+        self.core_reason = ""  # why it runs on the reference path although the core is built ("" if it does not)
         self._index_cache: dict = {}
 
     def begin(self) -> None:

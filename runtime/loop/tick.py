@@ -39,6 +39,8 @@ from typing import Callable
 
 import numpy as np
 
+from motorik.errors import MotorikError
+
 from ..control import compiled as compiled_core
 from ..control.binding import BoundPrimitive
 from ..control.nullspace import null_space_law, stacked_rows
@@ -176,20 +178,29 @@ class Runtime:
                                           where=str(skill.path or skill.name))
         return limits
 
-    def load(self, skill) -> None:
+    def load(self, skill, prepared: ActiveSkill | None = None) -> None:
         """Make ``skill`` the current skill (binds it to the robot; restarts it at the next tick).
 
         ``None`` unloads: the robot idles in damped gravity compensation. Either way a hot
-        swap not yet done (`swap`) is dropped: the last load wins."""
+        swap not yet done (`swap`) is dropped: the last load wins. ``prepared``: what
+        `prepare` made of ``skill`` beforehand (off the loop's thread), else it is made here."""
         self._pending_skill = None
         if skill is None:
             self._active = None
             self._fading = None
             self._restart = False
             return
-        self._install(skill, self.bind(skill))
+        self._install(prepared if prepared is not None else self.prepare(skill))
 
-    def _install(self, skill, bound) -> None:
+    def prepare(self, skill, bound: dict | None = None) -> ActiveSkill:
+        """Everything the tick needs to run ``skill``, built now and not in the tick: the bound
+        primitives (`bind`), the skill's joint limits and, on the compiled path, its core.
+
+        Reads the runtime's configuration only, so a command thread can call it while the
+        loop ticks (a hot swap then installs the finished object at a tick boundary). Raises
+        RuntimeSetupError or the skill's SkillError/PrimitiveError naming what is wrong (a
+        value the core cannot take included: the error says so); nothing changes then."""
+        bound = self.bind(skill) if bound is None else bound
         limits = self._skill_limits(skill)
         compiled = None
         reason = ""
@@ -201,31 +212,46 @@ class Runtime:
             elif self.config.limits and not compiled_core.bounded():
                 reason = (f"skill {skill.name!r}: the compiled core does not enforce joint limits; this skill runs "
                           f"on the reference path")
-            if reason:
-                self._core_notes.append(reason)
             else:
                 cfg = self.config
                 frames = [bp.frame for bp in bound.values() if bp.frame is not None] + sorted(getattr(skill, "frames_used", ()))
-                cmodel = compiled_core.CompiledModel(self.model, frames)
-                compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
-                                                                cfg.phase_stop_gain, limits if cfg.limits else None))
-        if self._config_reason:
-            reason = self._config_reason
-        self.reference_reason = reason
-        self._active = ActiveSkill(skill, bound, limits, compiled)
+                try:
+                    cmodel = compiled_core.CompiledModel(self.model, frames)
+                    compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
+                                                                    cfg.phase_stop_gain, limits if cfg.limits else None))
+                except MotorikError:
+                    raise
+                except (ArithmeticError, ValueError, TypeError) as exc:
+                    # a value that passed every check but not the core's arithmetic: the load is
+                    # refused, never the tick's problem (issue 24: an OverflowError here killed it)
+                    raise RuntimeSetupError(f"{skill.path or skill.name}: the compiled core cannot take this skill "
+                                            f"({type(exc).__name__}: {exc})") from None
+        warm = getattr(getattr(skill, "graph", None), "warm", None)
+        if warm is not None:  # a Petri net's per-marking tables, built here rather than at its first ticks
+            warm()
+        act = ActiveSkill(skill, bound, limits, compiled)
+        act.core_reason = reason
+        return act
+
+    def _install(self, act: ActiveSkill) -> None:
+        """Make the prepared ``act`` the running skill (at a tick boundary: assignments only)."""
+        if act.core_reason:
+            self._core_notes.append(act.core_reason)
+        self.reference_reason = self._config_reason or act.core_reason
+        self._active = act
         self._restart = True
 
-    def swap(self, skill, bound=None) -> None:
+    def swap(self, skill, bound=None, prepared: ActiveSkill | None = None) -> None:
         """Hot reload: replace the skill at the next tick boundary without stopping the robot.
 
-        The new skill is bound (and so validated) now; an error raises here and the running
-        skill goes on untouched. At the next tick the new graph starts and its primitives
-        start from the robot's current position and velocity; for ``config.blend_time`` the
-        commanded torque blends linearly from the old skill's stack to the new one's, so
-        the acceleration does not jump.
+        The new skill is prepared (bound, validated, its compiled core built: `prepare`) now,
+        unless ``prepared`` is given; an error raises here and the running skill goes on
+        untouched. At the next tick the new graph starts and its primitives start from the
+        robot's current position and velocity; for ``config.blend_time`` the commanded torque
+        blends linearly from the old skill's stack to the new one's, so the acceleration does
+        not jump.
         """
-        bound = self.bind(skill) if bound is None else bound
-        self._pending_skill = (skill, bound)
+        self._pending_skill = prepared if prepared is not None else self.prepare(skill, bound)
 
     def reset(self, q0=None, qd0=None) -> None:
         """Put the robot at ``q0`` (default: the initial posture) at rest and restart the skill."""
@@ -339,15 +365,21 @@ class Runtime:
             for note in self._limit_notes:
                 self.emit("limit", note)
         if self._pending_skill is not None:
-            self._swap_in(*self._pending_skill)
-            self._pending_skill = None
+            pending, self._pending_skill = self._pending_skill, None
+            try:
+                self._swap_in(pending)
+            except Exception as exc:  # noqa: BLE001 - whatever a skill carries: a fault and the safe hold, never the loop
+                self._enter_fault(f"hot swap of skill {pending.skill.name!r} failed: {type(exc).__name__}: {exc}")
         if self._core_notes:
             for note in self._core_notes:
                 self.emit("core", note)
             self._core_notes = []
         if self._restart and not self.fault and self._active is not None:
-            self._active.begin()
             self._restart = False
+            try:
+                self._active.begin()
+            except Exception as exc:  # noqa: BLE001 - a graph that cannot start faults; the loop lives
+                self._enter_fault(f"skill {self._active.skill.name!r} could not start: {type(exc).__name__}: {exc}")
         q, qd = sim.state()
         events: tuple = ()
         damping = 0.0
@@ -387,9 +419,10 @@ class Runtime:
             self.on_record(record)
         return record
 
-    def _swap_in(self, skill, bound) -> None:
+    def _swap_in(self, act: ActiveSkill) -> None:
         old = self._active
-        self._install(skill, bound)
+        skill = act.skill
+        self._install(act)
         n = int(round(self.config.blend_time / self.config.dt))
         if n > 0 and old is not None and not self.fault and not self.paused:
             self._fading, self._blend_k, self._blend_n = old, 0, n

@@ -234,8 +234,17 @@ class Daemon:
         if skill is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
         log = self._new_log(skill)
+        # built here, off the loop, unless this very skill object is running (its primitives are
+        # in the tick's hands then: it is rebuilt at the safe point, as before)
+        prepared = None
+        if not (self.state is State.RUNNING and self.runtime.skill is skill):
+            try:
+                prepared = self.runtime.prepare(skill)
+            except BaseException:
+                self._discard(log)
+                raise
         try:
-            return self._at_safe_point(self._cmd_start, body, log, skill)
+            return self._at_safe_point(self._cmd_start, body, log, skill, prepared)
         except BaseException:
             self._discard(log)
             raise
@@ -327,10 +336,12 @@ class Daemon:
             raise SkillError("the skill declares a 'scene:'; the daemon runs skills without a world: "
                              "run it with `motorik run`", skill.scene.loc if getattr(skill.scene, "loc", None) else None)
         skill.warnings = [w for w in warnings if w.severity == "warning"]
-        bound = self.runtime.bind(skill)  # validated against the robot here: an error replies, nothing changes
+        # bound, validated against the robot and its core built here, on the command's thread:
+        # an error replies and nothing changes; the safe point only installs the finished object
+        prepared = self.runtime.prepare(skill)
         log = self._new_log(skill) if start else None
         try:
-            result = self._at_safe_point(self._install, skill, bound, bool(start), log)
+            result = self._at_safe_point(self._install, skill, prepared, bool(start), log)
         except BaseException:
             self._discard(log)
             raise
@@ -350,7 +361,7 @@ class Daemon:
         except OSError as exc:
             raise WireError(f"cmd/load: cannot read the skill file: {exc.strerror}", code="forbidden") from None
 
-    def _install(self, skill, bound, start: bool, log=None) -> dict:
+    def _install(self, skill, prepared, start: bool, log=None) -> dict:
         previous = self.state
         rt = self.runtime
         if self.state in ACTIVE and self.loaded is not None and skill.name == self.loaded.name:
@@ -358,7 +369,7 @@ class Daemon:
             # and the command blends over config.blend_time (Runtime.swap, which emits "reload");
             # a stop, start or load before that tick drops the swap (Runtime.load)
             self._discard(log)
-            rt.swap(skill, bound)
+            rt.swap(skill, prepared=prepared)
             self.loaded = skill
             self._run_ticks = 0
             self._record("load", {"skill_source": skill.source, "skill_path": str(skill.path or "")})
@@ -371,7 +382,7 @@ class Daemon:
         did = f"loaded skill {skill.name!r}" + (f" (stopped {stopped!r})" if stopped else "")
         if start:
             try:
-                self._cmd_start({}, log, skill)
+                self._cmd_start({}, log, skill, prepared)
             except MotorikError as exc:
                 raise WireError(f"cmd/load: {did}, but it did not start (state {self.state}): {exc}",
                                 code=getattr(exc, "code", "bad_request")) from None
@@ -465,8 +476,9 @@ class Daemon:
         self._close_log()
         return name
 
-    def _cmd_start(self, body, log=None, skill=None):
-        """At the safe point; the `log` file was reserved for `skill` beforehand (`_start`), else here."""
+    def _cmd_start(self, body, log=None, skill=None, prepared=None):
+        """At the safe point; the `log` file was reserved for `skill` beforehand (`_start`), else
+        here; ``prepared``: `Runtime.prepare` of `skill`, made off the loop (None: made here)."""
         _only(body, "start")
         if self.loaded is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
@@ -474,17 +486,19 @@ class Daemon:
         nxt = next_state(previous, "start")
         rt = self.runtime
         # everything that can fail comes first: the robot stays as it was if any of it does
-        rt.bind(self.loaded)
         if skill is not self.loaded:  # none prepared, or another load came in between
             self._discard(log)
             log = self._new_log(self.loaded)
+            prepared = None
+        if prepared is None or prepared.skill is not self.loaded:
+            prepared = rt.prepare(self.loaded)
         try:
             self._use_log(log)
         except BaseException:
             self._discard(log)
             raise
         try:
-            rt.load(self.loaded)
+            rt.load(self.loaded, prepared)
             rt.restart()
             rt.paused = False
         except BaseException:

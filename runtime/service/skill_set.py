@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from motorik.errors import MotorikError
+
 from ..io.errors import WireError
 from .command_body import field, only
 
@@ -45,7 +47,10 @@ def apply_set(skill, body: dict) -> tuple[dict, str]:
     if param == "tau":
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not (math.isfinite(value) and value > 0):
             raise WireError("cmd/set: field 'value': tau must be a positive number of seconds")
-        dmp.tau = float(value)
+        try:
+            dmp.tau = float(value)
+        except MotorikError as exc:  # outside the DMP's duration bounds: refused, tau unchanged
+            raise WireError(f"cmd/set: field 'value': {exc}", field="value", value=float(value)) from None
         resolved = float(value)
     else:
         ok = isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)

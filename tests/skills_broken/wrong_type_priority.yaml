@@ -1,4 +1,4 @@
-# expect: 5:40: primitive 'reach': 'priority' must be an integer >= 0, got a string 'high'
+# expect: 5:40: primitive 'reach': 'priority' must be an integer in [0, 1000] (limit tasks.value_limits.PRIORITY_MAX = 1000), got a string 'high'
 skill: b
 robot: panda
 primitives:
