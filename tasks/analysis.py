@@ -109,13 +109,19 @@ def reachability(net: Any, limit: int | None = None, work: int | None = None
     `limit` caps the markings (default `limits.PETRI_MARKINGS`), `work` the enabling tests
     plus covering comparisons (default `limits.PETRI_FIRINGS`).
 
+    Only the transitions with an input place marked (and those without inputs) are tested
+    at a marking, and a marking is compared only with the ancestors that hold fewer tokens
+    (a strict covering has more tokens in all): a 2000-place chain was N^3 place
+    comparisons (23 s, over the checker's time limit; issue 24) and is now N tests.
+
     Returns
     -------
     G : nx.DiGraph
-        Nodes are marking tuples (attribute 'path': transition names from the initial
-        marking; attribute 'expanded': True when its successors were all computed — only
-        False on the frontier of an incomplete exploration or an unbounded branch); edges
-        carry the transition name as 'label'.
+        Nodes are marking tuples (attribute 'parent': the marking it was first reached
+        from, None for the initial one, and 'via': that transition's name: `path`;
+        attribute 'expanded': True when its successors were all computed — only False on
+        the frontier of an incomplete exploration or an unbounded branch); edges carry the
+        transition name as 'label'.
     unbounded : set of int
         Indices of places shown unbounded (a marking strictly covering an ancestor).
     complete : bool
@@ -125,24 +131,39 @@ def reachability(net: Any, limit: int | None = None, work: int | None = None
     budget = limits.PETRI_FIRINGS if work is None else work
     G = nx.DiGraph()
     m0 = net.initial
-    G.add_node(m0, path=())
+    G.add_node(m0, parent=None, via="")
     parent: dict[tuple, tuple | None] = {m0: None}
+    # the fewest tokens on the path from the initial marking to each marking (itself included)
+    fewest: dict[tuple, int] = {m0: sum(m0)}
     queue = deque([m0])
     unbounded: set[int] = set()
     complete = True
     fallbacks = [p for p in net._plist if p._fb >= 0]
-    n_tr = len(net.transitions)
+    live = [tr for tr in net.transitions if tr.guard.const is None or tr.guard.const]
+    by_input: list[list] = [[] for _ in net._plist]  # place index -> transitions consuming from it
+    sources = []  # transitions without inputs: enabled by any marking (capacities aside)
+    for tr in live:
+        if tr._in:
+            for i, _ in tr._in:
+                by_input[i].append(tr)
+        else:
+            sources.append(tr)
+    order = {id(tr): k for k, tr in enumerate(net.transitions)}
     while queue:
-        budget -= n_tr
+        m = queue.popleft()
+        seen: dict[int, Any] = {id(tr): tr for tr in sources}
+        for i, k in enumerate(m):
+            if k:
+                for tr in by_input[i]:
+                    seen[id(tr)] = tr
+        candidates = sorted(seen.values(), key=lambda tr: order[id(tr)])  # declaration order, as before
+        budget -= len(candidates) + 1
         if budget < 0:
             complete = False
             break
-        m = queue.popleft()
         G.nodes[m]["expanded"] = True
         moves = []
-        for tr in net.transitions:
-            if tr.guard.const is not None and not tr.guard.const:
-                continue
+        for tr in candidates:
             if not net.enabled(m, tr):
                 continue
             nm = list(m)
@@ -161,20 +182,25 @@ def reachability(net: Any, limit: int | None = None, work: int | None = None
             G.add_edge(m, nt, label=label)
             if nt in parent:
                 continue
-            # Karp-Miller: strictly covering an ancestor means the difference can be pumped
-            a = m
+            # Karp-Miller: strictly covering an ancestor means the difference can be pumped;
+            # a covering ancestor has strictly fewer tokens, so none can when none has
+            total = sum(nt)
             pumped = False
+            a = m if fewest[m] < total else None
             while a is not None:
                 budget -= 1
                 # a place with a capacity behaves like one with a complement place: it must
                 # be equal, not larger, for the covering to be pumpable
-                if nt != a and all(x >= y if c is None else x == y for x, y, c in zip(nt, a, net._cap)):
+                if sum(a) < total and all(x >= y if c is None else x == y for x, y, c in zip(nt, a, net._cap)):
                     unbounded |= {i for i, (x, y) in enumerate(zip(nt, a)) if x > y}
                     pumped = True
                     break
                 a = parent[a]
+                if a is not None and fewest[a] >= total:
+                    break  # no ancestor further up holds fewer tokens
             parent[nt] = m
-            G.nodes[nt]["path"] = (*G.nodes[m]["path"], label)
+            fewest[nt] = min(fewest[m], total)
+            G.add_node(nt, parent=m, via=label)
             if pumped:
                 continue  # do not explore an unbounded branch further
             if len(parent) >= limit:
@@ -184,6 +210,15 @@ def reachability(net: Any, limit: int | None = None, work: int | None = None
                 break
             queue.append(nt)
     return G, unbounded, complete
+
+
+def path(G: nx.DiGraph, m) -> tuple[str, ...]:
+    """The transitions from the initial marking to `m` in the graph of `reachability`."""
+    out = []
+    while G.nodes[m].get("parent") is not None:
+        out.append(G.nodes[m]["via"])
+        m = G.nodes[m]["parent"]
+    return tuple(reversed(out))
 
 
 def _petri(skill: Any, G=None) -> list[Problem]:
@@ -212,8 +247,8 @@ def _petri(skill: Any, G=None) -> list[Problem]:
         # an unexpanded marking on the frontier has no known successors yet: never a deadlock
         dead = [m for m in expanded if G.out_degree(m) == 0 and m not in finals]
         for m in dead[:MAX_DEADLOCKS_LISTED]:
-            path = " -> ".join(G.nodes[m].get("path", ())) or "the initial marking"
-            out.append(_err(f"deadlock: marking {net.marking_label(m)} (after {path}) enables no transition "
+            via = " -> ".join(path(G, m)) or "the initial marking"
+            out.append(_err(f"deadlock: marking {net.marking_label(m)} (after {via}) enables no transition "
                             "and is not final", plist[next((i for i, k in enumerate(m) if k), 0)].loc))
         if len(dead) > MAX_DEADLOCKS_LISTED:
             out.append(_err(f"... and {len(dead) - MAX_DEADLOCKS_LISTED} more deadlocked markings (the first "

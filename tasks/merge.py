@@ -85,9 +85,14 @@ def resolve_bases(section: Y, what: str, P: Problems) -> dict[str, Y]:
         return result
 
     out: dict[str, Y] = {}
-    for name in raw:
-        node = resolve(name, ())
-        if isinstance(node.v, dict) and isinstance(node.v.get("abstract"), Y) and node.v["abstract"].v is True:
-            continue
-        out[name] = node
+    try:
+        for name in raw:
+            node = resolve(name, ())
+            if isinstance(node.v, dict) and isinstance(node.v.get("abstract"), Y) and node.v["abstract"].v is True:
+                continue
+            out[name] = node
+    finally:
+        # the recursive closure refers to itself through its cell, a cycle that held the whole
+        # YAML tree (18 000 objects of a 3000-place net) for the garbage collector: broken here
+        resolve = None  # noqa: F841
     return out

@@ -143,6 +143,20 @@ class PetriNet(TaskGraph):
             info = self._cache[key] = (st, enabled, guarded, st_done)
         return info
 
+    def warm(self, successors: int = 16) -> None:
+        """Compute now (off the tick) what the first steps look up per marking: the initial
+        marking's and those of up to `successors` markings one firing away (guards ignored).
+        Each costs O(places + transitions): ~6 ms for a 3000-place fork, once per load, which
+        the tick paid at its first step and at the fork before (issue 24)."""
+        _, enabled, _, _ = self._info(self.initial)
+        for tr in enabled[:successors]:
+            m = list(self.initial)
+            for i, w in tr._in:
+                m[i] -= w
+            for i, w in tr._out:
+                m[i] += w
+            self._info(tuple(m))
+
     # -- interface -------------------------------------------------------------------
     def reset(self) -> None:
         self._m = list(self.initial)

@@ -106,6 +106,38 @@ automaton:
 """
 
 
+def fork_join(n: int = 3000, name: str = "forkjoin") -> str:
+    """A Petri net that forks one token into `n` places and joins them again: `n` + 2 places,
+    2 transitions (each with `n` arcs), 3 markings; ~24 bytes a place (3000 places: 72 KB)."""
+    mids = [f"m{i}" for i in range(n)]
+    out = [f"skill: {name}", "robot: panda", "primitives:",
+           "  p: {joints: [0], discrete: {goal: [0.0], duration: 0.05}}", "petri:", "  places:",
+           "    a: {active: p}", "    z: {active: p}"]
+    out += [f"    {m}:" for m in mids]
+    out += ["  marking: [a]", "  transitions:",
+            "    fork: {in: a, out: [" + ", ".join(mids) + "], when: \"done('p')\"}",
+            "    join: {in: [" + ", ".join(mids) + "], out: z}", "  final: [z]"]
+    return "\n".join(out) + "\n"
+
+
+def chain(n: int = 2000, name: str = "chain") -> str:
+    """A Petri net of `n` places in a row, one token passed along: `n` markings."""
+    out = [f"skill: {name}", "robot: panda", "primitives:", "  p: {joints: [0], discrete: {goal: [0.0], duration: 0.05}}",
+           "petri:", "  places:", "    c0: {active: p}"]
+    out += [f"    c{i}:" for i in range(1, n)]
+    out += ["  marking: [c0]", "  transitions:"]
+    out += [f"    t{i}: {{in: c{i}, out: c{i + 1}}}" for i in range(n - 1)]
+    out.append(f"  final: [c{n - 1}]")
+    return "\n".join(out) + "\n"
+
+
+def many_tokens(k: int = 10**9, name: str = "tokens") -> str:
+    """One place holding `k` tokens, drained one at a time into another."""
+    return (f"skill: {name}\nrobot: panda\nprimitives:\n  p: {{joints: [0], discrete: {{goal: [0.0]}}}}\n"
+            "petri:\n  places:\n    a: {active: p}\n    b:\n"
+            f"  marking: {{a: {k}}}\n  transitions:\n    t: {{in: a, out: b}}\n  final: [{{b: {k}}}]\n")
+
+
 # the hostile loads of bench/abuse.py, each with the limit its error reply must name over the wire
 HOSTILE = {
     "billion_laughs": (billion_laughs, "YAML_NODES"),

@@ -65,6 +65,7 @@ Commands are queued per client and lane (`command_desk`): a load never delays a
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import signal
@@ -83,6 +84,7 @@ from motorik.tasks.yamlsrc import check_text
 from ..io.errors import WireError
 from ..io.metadata import run_metadata
 from ..io.storage import MIN_FREE, check_free_space, unique_log_path
+from ..loop import gc_guard
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
 from .command_desk import CommandDesk
@@ -135,6 +137,7 @@ class Daemon:
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
         config = config or RuntimeConfig(realtime=True)
         self.robot = robot
+        self._gc = session is None  # the daemon's own process: keep the collector off the tick (gc_guard)
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
         self.paths = SkillPaths(self.skill_dirs)
         self.log_dir = Path(log_dir)
@@ -177,7 +180,14 @@ class Daemon:
             raise
         # every command goes through `handle` (a subclass may wrap it: the CLI prints a line per command)
         self.desk = CommandDesk(self.handle)
+        if self._gc:
+            gc_guard.settle()  # what the daemon is made of is never walked by a collection again
         self.io.serve(submit=self.desk.submit)
+
+    def _building(self):
+        """`gc_guard.building` in a daemon that owns its process (with an I/O process); a no-op
+        in a caller's process (tests, fast mode): its heap is not ours to freeze."""
+        return gc_guard.building() if self._gc else contextlib.nullcontext()
 
     def _open_io(self, robot, session, zenoh, info, config, state_every, foxglove_port, frames, ros2) -> None:
         if session is not None:
@@ -239,7 +249,8 @@ class Daemon:
         prepared = None
         if not (self.state is State.RUNNING and self.runtime.skill is skill):
             try:
-                prepared = self.runtime.prepare(skill)
+                with self._building():
+                    prepared = self.runtime.prepare(skill)
             except BaseException:
                 self._discard(log)
                 raise
@@ -327,18 +338,21 @@ class Daemon:
         check_text(text, name)  # size and surrogates, before the text goes anywhere
         # the full check runs in the worker process under hard limits ...
         warnings = self.checker.check(text, name=name, base_dir=base_dir)
-        # ... and only a text it accepted is built here (bounded by the same limits; no re-analysis)
-        skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
-        P.raise_if_errors()
+        # ... and only a text it accepted is built here (bounded by the same limits; no re-analysis),
+        # with no garbage collection walking it (a full one stalled the tick: gc_guard)
+        with self._building():
+            skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
+            P.raise_if_errors()
+            if getattr(skill, "scene", None) is None:
+                # bound, validated against the robot and its core built here, on the command's
+                # thread: an error replies and nothing changes; the safe point only installs it
+                prepared = self.runtime.prepare(skill)
         if getattr(skill, "scene", None) is not None:
             # the daemon's runtime simulates the robot alone; a skill that needs its world would
             # read objects and forces that are not there (and fault at its first guard)
             raise SkillError("the skill declares a 'scene:'; the daemon runs skills without a world: "
                              "run it with `motorik run`", skill.scene.loc if getattr(skill.scene, "loc", None) else None)
         skill.warnings = [w for w in warnings if w.severity == "warning"]
-        # bound, validated against the robot and its core built here, on the command's thread:
-        # an error replies and nothing changes; the safe point only installs the finished object
-        prepared = self.runtime.prepare(skill)
         log = self._new_log(skill) if start else None
         try:
             result = self._at_safe_point(self._install, skill, prepared, bool(start), log)
