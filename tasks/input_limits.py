@@ -19,6 +19,7 @@ N_BASIS             5 000      basis functions of one primitive
 PRIMITIVE_PARAMS    200 000    forcing weights (n_dims x n_basis) summed over all primitives
 PETRI_MARKINGS      20 000     markings the Petri net analysis explores
 PETRI_FIRINGS       2 000 000  transition-enabling tests + ancestor comparisons in that analysis
+MESH_BYTES          64 Mi      bytes of one mesh file a scene names (a 1 GB sparse .stl cost check 5 s, 1.25 GB)
 ==================  =========  =================================================================
 
 Petri nets over ``PETRI_MARKINGS`` are not refused: the analysis reports that it stopped
@@ -27,7 +28,7 @@ and checks only the part it explored (no deadlock is reported from the unexplore
 from __future__ import annotations
 
 __all__ = ["SKILL_CHARS", "YAML_NODES", "YAML_ALIASES", "DESCRIPTION_CHARS", "EXPR_NODES", "SKILL_EXPR_NODES",
-           "N_BASIS", "PRIMITIVE_PARAMS", "PETRI_MARKINGS", "PETRI_FIRINGS", "named"]
+           "N_BASIS", "PRIMITIVE_PARAMS", "PETRI_MARKINGS", "PETRI_FIRINGS", "MESH_BYTES", "named"]
 
 SKILL_CHARS = 1 << 20
 YAML_NODES = 100_000
@@ -39,6 +40,7 @@ N_BASIS = 5_000
 PRIMITIVE_PARAMS = 200_000
 PETRI_MARKINGS = 20_000
 PETRI_FIRINGS = 2_000_000
+MESH_BYTES = 64 << 20
 
 
 def named(name: str) -> str:

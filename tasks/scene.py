@@ -30,6 +30,8 @@ import math
 import os
 from dataclasses import dataclass, field
 
+from . import input_limits
+from . import value_limits as VL
 from .errors import Loc, Problems, SkillError, did_you_mean
 from .paths import UNCONFINED, SkillPaths
 from .schema import check_map
@@ -273,6 +275,9 @@ def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str, paths: Ski
                 pass  # reported: not found, or forbidden
             elif not os.access(path, os.R_OK) or os.path.getsize(path) == 0:
                 P.error(f"{what}: file '{rel}' cannot be read or is empty", v["file"].loc)
+            elif shape == "mesh" and os.path.getsize(path) > input_limits.MESH_BYTES:
+                P.error(f"{what}: mesh file '{rel}' has {os.path.getsize(path)} bytes, more than "
+                        f"{input_limits.MESH_BYTES} ({input_limits.named('MESH_BYTES')})", v["file"].loc)
     elif "file" in v:
         P.error(f"{what}: a {shape} takes no 'file'", v["file"].loc)
     # motion: fixed / attached / free
@@ -291,8 +296,8 @@ def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str, paths: Ski
         if shape in ("urdf", "sdf", "plane"):
             P.error(f"{what}: a {shape} takes no 'mass'"
                     + (" (the file declares its masses)" if shape != "plane" else ""), m.loc)
-        elif not _num(m) or m.v < 0:
-            P.error(f"{what}: mass must be a number >= 0 [kg], got {m.v!r}", m.loc)
+        elif not _num(m) or not 0 <= m.v <= VL.OBJECT_MASS_MAX:
+            P.error(f"{what}: mass must be a number {VL.within(None, 'OBJECT_MASS_MAX', 'kg')}, got {m.v!r}", m.loc)
         elif m.v == 0 and not fixed:
             P.error(f"{what}: mass must be > 0 kg for an object that moves (or make it fixed: true)", m.loc)
         else:

@@ -134,7 +134,7 @@ automaton:
 @pytest.mark.parametrize("change,message", [
     (("sensor: hand", "sensor: hnd"), "unknown sensor 'hnd' (did you mean 'hand'?)"),
     (("law: hybrid", "law: hybird"), "unknown law 'hybird' (did you mean 'hybrid'?)"),
-    (("target: 8", "target: -3"), "'target' must be a force >= 0 [N] or a learnable's name"),
+    (("target: 8", "target: -3"), "'target' must be a force in [0, 1000] N (limit tasks.value_limits.FORCE_MAX = 1000) or a learnable's name"),
     (("target: 8", "target: pushh"), "'target' names no learnable parameter 'pushh'"),
     (("frame: panda_hand\n    discrete: {duration: 1.0}", "joints: [0, 1, 2]\n    discrete: {duration: 1.0}"),
      "only a frame-position primitive"),

@@ -75,7 +75,7 @@ def test_a_scene_file_is_read_relative_to_the_skill_and_its_errors_point_into_it
     assert skill.scene.file.endswith(os.path.join("scenes", "w.yaml"))
     (tmp_path / "scenes" / "bad.yaml").write_text("objects:\n  ball: {shape: sphere, radius: 0.1, mass: -2}\n")
     exc, _ = error_at(skill_text(scene="scene: scenes/bad.yaml\n"), tmp_path)
-    assert str(exc).startswith(f"{tmp_path / 'scenes' / 'bad.yaml'}:2:44: ") and "mass must be a number >= 0" in str(exc)
+    assert str(exc).startswith(f"{tmp_path / 'scenes' / 'bad.yaml'}:2:44: ") and "mass must be a number in [0, 10000] kg" in str(exc)
     exc, path = error_at(skill_text(scene="scene: scenes/none.yaml\n"), tmp_path)
     assert str(exc).startswith(f"{path}:3:8: scene file 'scenes/none.yaml' not found (looked in {tmp_path})")
 
@@ -90,7 +90,7 @@ OBJ = "scene:\n  objects:\n    b: "
 # (scene block, the text the first error points at, message)
 BROKEN = [
     (OBJ + "{shape: cone, radius: 1}\n", "cone", "unknown shape 'cone'"),
-    (OBJ + "{shape: box, size: [1, 1, 1], mass: -1}\n", "-1", "mass must be a number >= 0"),
+    (OBJ + "{shape: box, size: [1, 1, 1], mass: -1}\n", "-1", "mass must be a number in [0, 10000] kg"),
     (OBJ + "{shape: box, size: [1, 1, 1]}\n", "b: {", "missing 'mass' [kg]"),
     (OBJ + "{shape: box, size: [1, 1, 1], mass: 0}\n", "0}", "mass must be > 0 kg for an object that moves"),
     (OBJ + "{shape: box, radius: 1, mass: 1}\n", "radius", "a box takes no 'radius'"),

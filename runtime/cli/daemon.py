@@ -11,11 +11,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import threading
 import time
 
 _PRINT = threading.Lock()  # commands are answered on Zenoh threads: one line at a time
+# what a client's text must not do to the operator's terminal: C0/C1 controls (ESC[2J clears
+# it), DEL, and the bidirectional overrides that reorder what is shown
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+
+
+def printable(text: str) -> str:
+    """`text` with every control character escaped (``\\x1b``, ``\\u202e``): safe to print."""
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}" if ord(m.group()) < 0x100 else f"\\u{ord(m.group()):04x}",
+                        text)
 
 
 def _short(body) -> str:
@@ -36,7 +46,7 @@ def command_line(verb: str, body, outcome: str, seconds: float) -> str:
     """``HH:MM:SS.mmm <verb> <body> -> <outcome> (<ms> ms)``: what the daemon prints per command."""
     now = time.time()
     stamp = time.strftime("%H:%M:%S", time.localtime(now)) + f".{int(now % 1 * 1000):03d}"
-    return f"{stamp} {verb} {_short(body)} -> {outcome} ({seconds * 1e3:.1f} ms)"
+    return printable(f"{stamp} {verb} {_short(body)} -> {outcome} ({seconds * 1e3:.1f} ms)")
 
 
 def _printing(cls):
@@ -118,7 +128,12 @@ def run(args) -> int:
                     log_profile=args.log_profile)
     info = daemon.io.info
     eps = info.get("locators") or []
-    print(f"listening on {listen or (eps[0] if eps else 'the configured endpoints')}", flush=True)
+    if not listen and not eps and args.zenoh_config:  # the endpoints the config names (issue 24: none were printed)
+        from motorik.runtime.io.session import listen_endpoints, session_config
+
+        eps = listen_endpoints(session_config(args.zenoh_config))
+    print(f"listening on {listen or (', '.join(eps) if eps else 'no endpoint (the Zenoh config has no listen endpoints)')}",
+          flush=True)
     if info.get("insecure"):
         print("motorik daemon: WARNING: " + INSECURE_WARNING.format(eps=", ".join(info["insecure"])), file=sys.stderr, flush=True)
     if info.get("live_url"):

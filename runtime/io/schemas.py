@@ -308,6 +308,10 @@ def decode_json(payload: bytes | bytearray | memoryview | str, *, what: str = "p
         raise WireError(f"{what}: not UTF-8 ({exc.reason} at byte {exc.start}); expected a JSON text") from None
     except json.JSONDecodeError as exc:
         raise WireError(f"{what}: line {exc.lineno} column {exc.colno}: {exc.msg}; expected a JSON object") from None
+    except RecursionError:  # issue 24: 10^5 nested arrays answered 'internal'
+        raise WireError(f"{what}: nested too deeply for a JSON command body; expected a JSON object") from None
+    except ValueError as exc:  # an integer over Python's 4300 digits (answered 'internal')
+        raise WireError(f"{what}: {str(exc).split(';')[0]}; expected a JSON object of plain numbers") from None
 
 
 class StateEncoder:

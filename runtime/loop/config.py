@@ -10,6 +10,14 @@ from ..control.errors import RuntimeSetupError
 __all__ = ["RuntimeConfig"]
 
 
+# [s] the tick periods a runtime takes: at 10 s a tick is no control loop (nothing brakes in
+# time), at 1e-9 s a real-time daemon never came up (issue 24); a real-time tick is paced by
+# sleeping and spinning, which needs at least 0.1 ms
+DT_MIN = 1e-5
+DT_MAX = 0.1
+DT_MIN_REALTIME = 1e-4
+
+
 @dataclass
 class RuntimeConfig:
     """Options of a `Runtime` (explicit fields; unknown ones are a TypeError).
@@ -83,8 +91,15 @@ class RuntimeConfig:
     def __post_init__(self):
         if self.rt_priority is not None and not (isinstance(self.rt_priority, int) and 1 <= self.rt_priority <= 99):
             raise RuntimeSetupError(f"config.rt_priority: expected an integer SCHED_FIFO priority 1-99, got {self.rt_priority!r}")
-        if not (isinstance(self.dt, (int, float)) and math.isfinite(self.dt) and self.dt > 0):
-            raise RuntimeSetupError(f"config.dt: expected a positive period in seconds, got {self.dt!r}")
+        if not (isinstance(self.dt, (int, float)) and not isinstance(self.dt, bool) and math.isfinite(self.dt)
+                and DT_MIN <= self.dt <= DT_MAX):
+            raise RuntimeSetupError(f"config.dt: expected a period in [{DT_MIN:g}, {DT_MAX:g}] s "
+                                    f"(limit runtime.loop.config.DT_MIN/DT_MAX), got {self.dt!r}", field="dt",
+                                    value=self.dt, expected=f"[{DT_MIN:g}, {DT_MAX:g}] s")
+        if self.realtime and self.dt < DT_MIN_REALTIME:
+            raise RuntimeSetupError(f"config.dt: {self.dt!r} s is shorter than a real-time tick can be paced "
+                                    f"(limit runtime.loop.config.DT_MIN_REALTIME = {DT_MIN_REALTIME:g} s)", field="dt",
+                                    value=self.dt, expected=f">= {DT_MIN_REALTIME:g} s in real time")
         for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain", "blend_time", "spin_margin"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):

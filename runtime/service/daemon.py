@@ -139,7 +139,8 @@ class Daemon:
         self.robot = robot
         self._gc = session is None  # the daemon's own process: keep the collector off the tick (gc_guard)
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
-        self.paths = SkillPaths(self.skill_dirs)
+        # as configured (a directory behind a symlink is then accepted by its link's path too: SkillPaths)
+        self.paths = SkillPaths([os.path.abspath(d) for d in skill_dirs])
         self.log_dir = Path(log_dir)
         self.log_enabled = log
         self.log_min_free = int(log_min_free)
