@@ -1,6 +1,7 @@
 """The loop's rate while the daemon is under attack (issue 17), against its own idle rate.
 
-    .venv/bin/python bench/abuse.py [--idle 8] [--loads 100] [--clients 4] [--clients-seconds 10]
+    .venv/bin/python bench/abuse.py [--idle 8] [--loads 100] [--clients 4] [--clients-seconds 10] [--petri 20]
+    .venv/bin/python bench/abuse.py --property 10000      # generated command sequences (issue 24)
 
 A real-time daemon (1 kHz, logging on) in its own process; a state subscriber in another
 process records every sample's simulated time ``t`` and its arrival time (CLOCK_MONOTONIC,
@@ -14,7 +15,18 @@ publisher does not count as a lost tick. Phases, in this order:
    description); every reply must be an error naming the case's limit;
 3. ``idle`` again;
 4. ``clients``: `--clients` clients, each looping load (reach.yaml) / start / stop;
-5. ``idle`` again.
+5. ``idle`` again;
+6. ``petri``: `--petri` loads of a 3000-place fork/join Petri net (72 KB, within every limit;
+   issue 24), started by the first and hot-swapped by the others; target: rate within 5 % of
+   idle and status answered within 50 ms;
+7. ``idle`` again.
+
+``--phases`` picks some of hostile, clients, petri (each followed by an idle phase).
+
+``--property N`` instead sends N generated command sequences (tests/command_strategies.py:
+loads carrying absurd values, swaps, sets, starts) and prints how many replies were
+successes, located errors, ``internal`` or unlocated errors, and whether the daemon exited
+(it is restarted then, and counted); target: 0 exits, 0 internal replies.
 
 A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
 shows whether a load ever blocks it, and it reads the daemon's overrun count. Printed: per
@@ -40,7 +52,7 @@ import numpy as np
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(ROOT, "tests"))
 
-from abuse_cases import HOSTILE  # noqa: E402
+from abuse_cases import HOSTILE, fork_join  # noqa: E402
 
 from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session  # noqa: E402
 
@@ -62,8 +74,8 @@ sys.stdout.write(orjson.dumps({"wall": wall, "sim": sim}).decode())
 """
 
 
-def start_daemon(log_dir: str, port: int, rt_priority: int | None = None) -> subprocess.Popen:
-    extra = ["--rt-priority", str(rt_priority)] if rt_priority else []
+def start_daemon(log_dir: str, port: int, rt_priority: int | None = None, quiet: bool = False) -> subprocess.Popen:
+    extra = (["--rt-priority", str(rt_priority)] if rt_priority else []) + (["-q"] if quiet else [])
     proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "daemon", "--listen", endpoint(port),
                              "--skills", os.path.join(ROOT, "skills"), "--log-dir", log_dir, *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
@@ -84,9 +96,12 @@ def wait_ready(session, timeout=60.0) -> None:
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s] (all its threads)."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
+    """utime + stime of a process [s] (all its threads); 0 for one that has exited meanwhile."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
@@ -132,6 +147,22 @@ def hostile_phase(session, n: int) -> list[dict]:
         out.append({"case": case, "code": code, "names_limit": HOSTILE[case][1] in msg,
                     "seconds": time.monotonic() - t0, "message": msg[:200]})
     return out
+
+
+def petri_phase(session, n: int, places: int = 3000) -> dict:
+    """`n` loads of a `places`-place fork/join: the first starts it, the others hot-swap it."""
+    text = fork_join(places)
+    seconds, codes = [], {}
+    for i in range(n):
+        t0 = time.monotonic()
+        try:
+            call(session, "panda", "load", {"yaml": text, "start": i == 0}, timeout=120.0)
+            code = "ok"
+        except CommandError as exc:
+            code = exc.code
+        seconds.append(time.monotonic() - t0)
+        codes[code] = codes.get(code, 0) + 1
+    return {"n": n, "places": places, "bytes": len(text), "codes": codes, "seconds": seconds}
 
 
 def clients_phase(endpoint_: str, n_clients: int, seconds: float) -> dict:
@@ -183,12 +214,21 @@ def main() -> int:
     ap.add_argument("--loads", type=int, default=100)
     ap.add_argument("--clients", type=int, default=4)
     ap.add_argument("--clients-seconds", type=float, default=10.0)
+    ap.add_argument("--petri", type=int, default=20, help="loads of the 3000-place fork/join")
+    ap.add_argument("--phases", default="hostile,clients,petri", help="which of hostile, clients, petri to run")
+    ap.add_argument("--property", type=int, default=0, metavar="N",
+                    help="run N generated command sequences instead of the phases (issue 24)")
+    ap.add_argument("--max-seconds", type=float, default=None,
+                    help="--property: stop after this many seconds (and say how many sequences ran)")
     ap.add_argument("--rt-priority", type=int, default=None, metavar="P",
                     help="run the daemon's loop under SCHED_FIFO P (needs root/CAP_SYS_NICE): other work on the "
                          "host then cannot take its core, and what is left is the daemon's own contention")
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "abuse"))
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
+    if args.property:
+        return property_mode(args)
+    chosen = [p for p in args.phases.split(",") if p]
     port = free_port()
     ep = endpoint(port)
     logs = tempfile.mkdtemp(prefix="abuse-logs-")
@@ -218,10 +258,17 @@ def main() -> int:
             return result
 
         phase("idle", lambda: time.sleep(args.idle))
-        hostile = phase("hostile", lambda: hostile_phase(session, args.loads))
-        phase("idle", lambda: time.sleep(args.idle))
-        clients = phase("clients", lambda: clients_phase(ep, args.clients, args.clients_seconds))
-        phase("idle", lambda: time.sleep(args.idle))
+        hostile, clients, petri = [], {}, None
+        if "hostile" in chosen:
+            hostile = phase("hostile", lambda: hostile_phase(session, args.loads))
+            phase("idle", lambda: time.sleep(args.idle))
+        if "clients" in chosen:
+            clients = phase("clients", lambda: clients_phase(ep, args.clients, args.clients_seconds))
+            phase("idle", lambda: time.sleep(args.idle))
+        if "petri" in chosen:
+            petri = phase("petri", lambda: petri_phase(session, args.petri))
+            call(session, "panda", "stop", timeout=10.0)
+            phase("idle", lambda: time.sleep(args.idle))
         poller.stop.set()
         poller.join()
         sub.stdin.close()
@@ -236,6 +283,8 @@ def main() -> int:
         if sub is not None and sub.poll() is None:
             sub.kill()
     err = daemon.stderr.read()
+    with open(os.path.join(args.out, "daemon-stderr.txt"), "w") as f:  # what a traceback count points at
+        f.write(err)
     wall, sim = np.asarray(rec["wall"], dtype=np.int64), np.asarray(rec["sim"])
     rows = {}
     for name, a, b in marks:
@@ -317,14 +366,22 @@ def main() -> int:
         print(f"  {case:18s} {c['refused_naming_limit']:3d}/{c['n']:<3d} {sorted(c['codes'])} "
               f"{np.median(c['seconds']):.3f} [{max(c['seconds']):.3f}]")
     print(f"clients phase: {clients}; daemon stderr tracebacks: {tracebacks}")
-    ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98 for p in ("hostile", "clients"))
+    if petri is not None:
+        s, sec = summary["petri"], np.asarray(petri["seconds"])
+        print(f"petri phase: {petri['n']} loads of a {petri['places']}-place fork/join ({petri['bytes'] / 1e3:.0f} KB), "
+              f"replies {petri['codes']}, load reply s median {np.median(sec):.2f} p10 {np.percentile(sec, 10):.2f} "
+              f"p90 {np.percentile(sec, 90):.2f}; rate {s['ratio_to_idle']:.3f} of idle (clock {s['clock_ratio_to_idle']:.3f}), "
+              f"status max {s['status_ms']['max'] or float('nan'):.1f} ms; target (>= 0.95 of idle, status <= 50 ms): "
+              f"{'met' if min(s['ratio_to_idle'], s['clock_ratio_to_idle']) >= 0.95 and (s['status_ms']['max'] or 1e9) <= 50 else 'NOT met'}")
+    ok = all(min(summary[p]["ratio_to_idle"], summary[p]["clock_ratio_to_idle"]) >= 0.98 for p in ("hostile", "clients")
+             if p in summary)
     print(f"target (rate >= 98 % of idle during hostile loads and 4 clients, 0 tracebacks, every hostile load "
           f"refused naming its limit): {'met' if ok and not tracebacks and all(c['refused_naming_limit'] == c['n'] for c in by_case.values()) else 'NOT met'}")
     for c in by_case.values():
         c["codes"] = sorted(c["codes"])
     with open(os.path.join(args.out, "abuse.json"), "w") as f:
-        json.dump({"summary": summary, "hostile": by_case, "clients": clients, "tracebacks": tracebacks,
-                   "args": vars(args)}, f, indent=1)
+        json.dump({"summary": summary, "hostile": by_case, "clients": clients, "petri": petri,
+                   "tracebacks": tracebacks, "args": vars(args)}, f, indent=1)
     plot(wall, sim, marks, os.path.join(args.out, "abuse.png"))
     return 0
 
@@ -343,7 +400,7 @@ def plot(wall, sim, marks, path):
         rates.append((round((sim[m].max() - sim[m].min()) / DT) + 1) / 0.25 if m.sum() >= 2 else np.nan)
     fig, ax = plt.subplots(figsize=(10, 4))
     ax.plot((edges - t0) / 1e9, rates, lw=0.8)
-    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf"}
+    colors = {"idle": "0.9", "hostile": "#fdd", "clients": "#ddf", "petri": "#dfd"}
     for name, a, b in marks:
         ax.axvspan((a - t0) / 1e9, (b - t0) / 1e9, color=colors[name], zorder=0)
         ax.text((a - t0) / 1e9, 10, name, fontsize=8)
@@ -353,6 +410,83 @@ def plot(wall, sim, marks, path):
     ax.set_title("bench/abuse.py: the daemon's loop rate under hostile loads and 4 clients", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+
+
+def property_mode(args) -> int:
+    """``--property N``: N generated sequences against one daemon (restarted if it exits)."""
+    from hypothesis import HealthCheck, Phase, given, settings
+
+    from command_strategies import judge, send, sequences
+
+    logs = tempfile.mkdtemp(prefix="abuse-property-")
+    port = free_port()
+    ep = endpoint(port)
+    state = {"daemon": start_daemon(logs, port, args.rt_priority, quiet=True), "exits": 0, "sequences": 0,
+             "commands": 0, "ok": 0, "located": 0, "internal": 0, "unlocated": 0, "busy": 0, "examples": []}
+    session = open_session(connect=ep)
+    wait_ready(session)
+    t_start = time.monotonic()
+    stderr_parts: list[str] = []
+
+    @settings(max_examples=args.property, deadline=None, database=None, derandomize=True, phases=[Phase.generate],
+              suppress_health_check=list(HealthCheck))
+    @given(seq=sequences)
+    def one(seq):
+        if args.max_seconds is not None and time.monotonic() - t_start > args.max_seconds:
+            return  # out of time: the remaining examples are counted as not run
+        state["sequences"] += 1
+        for verb, body in seq:
+            _, exc = send(session, verb, body, timeout=60.0)
+            state["commands"] += 1
+            bad = judge(verb, exc)
+            if exc is None:
+                state["ok"] += 1
+            elif exc.code in ("busy", "timeout"):
+                state["busy"] += 1
+            elif bad:
+                state["internal" if exc.code == "internal" else "unlocated"] += 1
+                if len(state["examples"]) < 5:
+                    state["examples"].append(bad[:300])
+            else:
+                state["located"] += 1
+            if state["daemon"].poll() is not None:  # it exited: count, keep its stderr, start another
+                state["exits"] += 1
+                stderr_parts.append(state["daemon"].stderr.read())
+                state["daemon"] = start_daemon(logs, port, args.rt_priority, quiet=True)
+                wait_ready(session)
+                break
+        if state["sequences"] % 500 == 0:
+            print(f"  {state['sequences']} sequences, {state['commands']} commands, {time.monotonic() - t_start:.0f} s",
+                  flush=True)
+
+    try:
+        one()
+    finally:
+        session.close()
+        d = state["daemon"]
+        d.terminate()
+        try:
+            d.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            d.kill()
+        stderr_parts.append(d.stderr.read())
+    err = "".join(stderr_parts)
+    with open(os.path.join(args.out, "property-stderr.txt"), "w") as f:
+        f.write(err)
+    print(f"bench/abuse.py --property: {state['sequences']} generated sequences, {state['commands']} commands in "
+          f"{time.monotonic() - t_start:.0f} s against a daemon on {ep} (real time, logging on), {os.cpu_count()} cores, "
+          f"load average {os.getloadavg()[0]:.1f} at the end")
+    print(f"  replies: ok {state['ok']}, located errors {state['located']}, busy/timeout {state['busy']}, "
+          f"internal {state['internal']}, unlocated {state['unlocated']}")
+    print(f"  daemon exits: {state['exits']}; tracebacks in its stderr: {err.count('Traceback')}")
+    for e in state["examples"]:
+        print("  e.g.", e)
+    met = state["exits"] == 0 and state["internal"] == 0 and err.count("Traceback") == 0
+    print(f"target (0 exits, 0 internal replies over >= 10 000 sequences): "
+          f"{'met' if met and state['sequences'] >= 10_000 else 'NOT met' if not met else 'met for ' + str(state['sequences'])}")
+    with open(os.path.join(args.out, "property.json"), "w") as f:
+        json.dump({k: v for k, v in state.items() if k != "daemon"}, f, indent=1)
+    return 0
 
 
 if __name__ == "__main__":
