@@ -72,6 +72,7 @@ Commands are queued per client and lane (`command_desk`): a load never delays a
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import signal
@@ -90,6 +91,7 @@ from motorik.tasks.yamlsrc import check_text
 from ..io.errors import WireError
 from ..io.metadata import run_metadata
 from ..io.storage import MIN_FREE, check_free_space, unique_log_path
+from ..loop import gc_guard
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
 from .command_desk import CommandDesk
@@ -159,8 +161,10 @@ class Daemon:
         self._io_supervision = {"max_restarts": int(io_restarts), "silence": io_silence}
         config = config or RuntimeConfig(realtime=True)
         self.robot = robot
+        self._gc = session is None  # the daemon's own process: keep the collector off the tick (gc_guard)
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
-        self.paths = SkillPaths(self.skill_dirs)
+        # as configured (a directory behind a symlink is then accepted by its link's path too: SkillPaths)
+        self.paths = SkillPaths([os.path.abspath(d) for d in skill_dirs])
         self.log_dir = Path(log_dir)
         self.log_enabled = log
         self.log_min_free = int(log_min_free)
@@ -201,7 +205,14 @@ class Daemon:
             raise
         # every command goes through `handle` (a subclass may wrap it: the CLI prints a line per command)
         self.desk = CommandDesk(self.handle)
+        if self._gc:
+            gc_guard.settle()  # what the daemon is made of is never walked by a collection again
         self.io.serve(submit=self.desk.submit)
+
+    def _building(self):
+        """`gc_guard.building` in a daemon that owns its process (with an I/O process); a no-op
+        in a caller's process (tests, fast mode): its heap is not ours to freeze."""
+        return gc_guard.building() if self._gc else contextlib.nullcontext()
 
     def _open_io(self, robot, session, zenoh, info, config, state_every, foxglove_port, frames, ros2) -> None:
         if session is not None:
@@ -259,8 +270,18 @@ class Daemon:
         if skill is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
         log = self._new_log(skill)
+        # built here, off the loop, unless this very skill object is running (its primitives are
+        # in the tick's hands then: it is rebuilt at the safe point, as before)
+        prepared = None
+        if not (self.state is State.RUNNING and self.runtime.skill is skill):
+            try:
+                with self._building():
+                    prepared = self.runtime.prepare(skill)
+            except BaseException:
+                self._discard(log)
+                raise
         try:
-            return self._at_safe_point(self._cmd_start, body, log, skill)
+            return self._at_safe_point(self._cmd_start, body, log, skill, prepared)
         except BaseException:
             self._discard(log)
             raise
@@ -364,19 +385,24 @@ class Daemon:
         check_text(text, name)  # size and surrogates, before the text goes anywhere
         # the full check runs in the worker process under hard limits ...
         warnings = self.checker.check(text, name=name, base_dir=base_dir)
-        # ... and only a text it accepted is built here (bounded by the same limits; no re-analysis)
-        skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
-        P.raise_if_errors()
+        # ... and only a text it accepted is built here (bounded by the same limits; no re-analysis),
+        # with no garbage collection walking it (a full one stalled the tick: gc_guard)
+        with self._building():
+            skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
+            P.raise_if_errors()
+            if getattr(skill, "scene", None) is None:
+                # bound, validated against the robot and its core built here, on the command's
+                # thread: an error replies and nothing changes; the safe point only installs it
+                prepared = self.runtime.prepare(skill)
         if getattr(skill, "scene", None) is not None:
             # the daemon's runtime simulates the robot alone; a skill that needs its world would
             # read objects and forces that are not there (and fault at its first guard)
             raise SkillError("the skill declares a 'scene:'; the daemon runs skills without a world: "
                              "run it with `motorik run`", skill.scene.loc if getattr(skill.scene, "loc", None) else None)
         skill.warnings = [w for w in warnings if w.severity == "warning"]
-        bound = self.runtime.bind(skill)  # validated against the robot here: an error replies, nothing changes
         log = self._new_log(skill) if start else None
         try:
-            result = self._at_safe_point(self._install, skill, bound, bool(start), log)
+            result = self._at_safe_point(self._install, skill, prepared, bool(start), log)
         except BaseException:
             self._discard(log)
             raise
@@ -396,7 +422,7 @@ class Daemon:
         except OSError as exc:
             raise WireError(f"cmd/load: cannot read the skill file: {exc.strerror}", code="forbidden") from None
 
-    def _install(self, skill, bound, start: bool, log=None) -> dict:
+    def _install(self, skill, prepared, start: bool, log=None) -> dict:
         previous = self.state
         rt = self.runtime
         if self.state in ACTIVE and self.loaded is not None and skill.name == self.loaded.name:
@@ -404,7 +430,7 @@ class Daemon:
             # and the command blends over config.blend_time (Runtime.swap, which emits "reload");
             # a stop, start or load before that tick drops the swap (Runtime.load)
             self._discard(log)
-            rt.swap(skill, bound)
+            rt.swap(skill, prepared=prepared)
             self.loaded = skill
             self._run_ticks = 0
             self._record("load", {"skill_source": skill.source, "skill_path": str(skill.path or "")})
@@ -417,7 +443,7 @@ class Daemon:
         did = f"loaded skill {skill.name!r}" + (f" (stopped {stopped!r})" if stopped else "")
         if start:
             try:
-                self._cmd_start({}, log, skill)
+                self._cmd_start({}, log, skill, prepared)
             except MotorikError as exc:
                 raise WireError(f"cmd/load: {did}, but it did not start (state {self.state}): {exc}",
                                 code=getattr(exc, "code", "bad_request")) from None
@@ -511,8 +537,9 @@ class Daemon:
         self._close_log()
         return name
 
-    def _cmd_start(self, body, log=None, skill=None):
-        """At the safe point; the `log` file was reserved for `skill` beforehand (`_start`), else here."""
+    def _cmd_start(self, body, log=None, skill=None, prepared=None):
+        """At the safe point; the `log` file was reserved for `skill` beforehand (`_start`), else
+        here; ``prepared``: `Runtime.prepare` of `skill`, made off the loop (None: made here)."""
         _only(body, "start")
         if self.loaded is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
@@ -520,17 +547,19 @@ class Daemon:
         nxt = next_state(previous, "start")
         rt = self.runtime
         # everything that can fail comes first: the robot stays as it was if any of it does
-        rt.bind(self.loaded)
         if skill is not self.loaded:  # none prepared, or another load came in between
             self._discard(log)
             log = self._new_log(self.loaded)
+            prepared = None
+        if prepared is None or prepared.skill is not self.loaded:
+            prepared = rt.prepare(self.loaded)
         try:
             self._use_log(log)
         except BaseException:
             self._discard(log)
             raise
         try:
-            rt.load(self.loaded)
+            rt.load(self.loaded, prepared)
             rt.restart()
             rt.paused = False
         except BaseException:
