@@ -1,7 +1,7 @@
 """runtime/loop: ``config.null_space`` selects the null-space law of the tick (runtime/control/nullspace.py).
 
-The compiled core computes only the proposal's law, so "passive" runs on the reference path
-and the runtime says so. The reach runs without joint limits so that the law alone keeps the
+Both paths compute both laws (the compiled core's passive law is held equal to the
+reference in tests/test_core_force.py); "passive" keeps the compiled core. The reach runs without joint limits so that the law alone keeps the
 redundant joints in check (with limits both laws are capped by the velocity limits)."""
 import numpy as np
 import pytest
@@ -77,16 +77,16 @@ def test_for_the_inverse_squared_metric_both_laws_give_the_same_command(panda):
 
 
 @pytest.mark.skipif(not compiled_core.available(), reason="compiled core not built")
-def test_passive_falls_back_to_the_reference_path_and_says_so(panda):
-    rt, records, events = _run(panda, 3, metric="I", null_space="passive", core="auto")
-    assert rt.config.core == "reference" and rt._active.compiled is None
-    assert "null_space='passive'" in rt.reference_reason
-    notes = [m for k, m in events if k == "core"]
-    assert len(notes) == 1 and "reference path" in notes[0]  # said once, not every tick
-    # the proposal's law keeps the compiled core when the skill and the limits allow it
-    rt2, _, events2 = _run(panda, 3, metric="I", null_space="proposal", core="auto")
-    assert rt2.config.core == "compiled" and rt2._active.compiled is not None
-    assert rt2.reference_reason == "" and not [m for k, m in events2 if k == "core"]
+def test_passive_runs_on_the_compiled_core_and_keeps_the_identity_metric_bounded(panda, identity_runs):
+    """The compiled core computes the passive law: no reference path, no "core" note, and the
+    identity-metric run is the reference's (the runaway the law prevents included)."""
+    rt, records, events = _run(panda, 1500, metric="I", null_space="passive", core="auto")
+    assert rt.config.core == "compiled" and rt._active.compiled is not None
+    assert rt.reference_reason == "" and not [m for k, m in events if k == "core"]
+    _, ref, _ = identity_runs["passive"]
+    worst = max(float(np.abs(a.u - b.u).max()) / (1.0 + float(np.abs(a.u).max())) for a, b in zip(ref, records))
+    assert worst < 1e-10, worst
+    assert _max_qd(records) < 10.0
 
 
 def test_passive_survives_a_hot_swap_blend(panda):

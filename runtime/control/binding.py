@@ -241,7 +241,8 @@ class BoundPrimitive(ArrivalReport):
         """``goal``, ``goal_dist``, ``goal_angle`` and ``speed`` at the cached state (see the module doc).
 
         `model` needs ``position(frame)``, ``rotation(frame)`` and ``jacobian(frame)`` of the
-        cached kinematics (a `RobotModel`, or `CoreKinematics` on the compiled path). The goal
+        cached kinematics (a `RobotModel`); the compiled path computes the same values in the
+        core (``PrimitiveCore::arrival``, `CompiledSkill.report`) and the tests hold them equal. The goal
         is read from the DMP every tick (a copy), so it follows resets and ``set``. Lives in
         the tick: the small vectors go through Python floats (``math.dist``/``hypot``), several
         times faster than numpy on 3-vectors; the goal's rotation matrix is kept until the
@@ -293,23 +294,3 @@ class BoundPrimitive(ArrivalReport):
                 lam_inv = J @ np.linalg.solve(model.M, J.T)  # Λ⁻¹ = J M⁻¹ Jᵀ [1/kg]
             x_d = x_d + (lam_inv @ F) / kp  # [m] or [rad]: Λ⁻¹ F / K_P
         return x_d, yd[pos], ydd[pos]
-
-
-class CoreKinematics:
-    """``position``/``rotation``/``jacobian`` by frame name over a `CompiledModel`'s cached
-    kinematics, for `BoundPrimitive.arrival` on the compiled path (the Python model is not
-    computed every tick there)."""
-
-    __slots__ = ("_core", "_slots", "_positions")
-
-    def __init__(self, cmodel):
-        self._core, self._slots, self._positions = cmodel.core, cmodel.slots, cmodel.positions
-
-    def position(self, frame: str) -> np.ndarray:
-        return self._positions[frame]
-
-    def rotation(self, frame: str) -> np.ndarray:
-        return np.asarray(self._core.rotation(self._slots[frame]))
-
-    def jacobian(self, frame: str) -> np.ndarray:
-        return np.asarray(self._core.jacobian(self._slots[frame]))

@@ -7,11 +7,20 @@ One tick is then::
 
     CompiledModel.compute(q, qd)           Pinocchio: M, h, g, the frames' J, J̇q̇, poses
     (the task graph steps in Python, reading phases/errors/frame positions from the core)
-    CompiledSkill.tick(active, q, qd)      DMP steps -> rows -> limits -> null-space law -> solve -> u
+    CompiledSkill.tick(active, q, qd)      DMP steps -> rows -> arrival -> limits -> null-space law -> solve -> u
 
-The pure-Python path (`ActiveSkill.control` with `GaussSolver`, `BoundPrimitive`, the DMP's
-own ``step``) is the reference implementation: it computes the same numbers and the tests
-hold the two equal (to 1e-10). Validation happens here, at bind time, never in the tick.
+Every primitive kind is computed there: joint and frame (position / orientation / pose)
+attractors with their stiffness, damping and force channels, and the pressing primitives'
+force laws (`ForcePrimitive`: hybrid 4.37-4.40, impedance 4.32-4.33, push), which close their
+loop on the sensor wrench copied into the core before each tick; the null-space law is the
+proposal's or the passive one (nullspace.py); the arrival values the guards read (goal
+distance, goal angle, speed) come out of the same call. A steady-state tick does not
+allocate (tests/test_core_alloc.py).
+
+The pure-Python path (`ActiveSkill.control` with `GaussSolver`, `BoundPrimitive`,
+`ForcePrimitive`, the DMP's own ``step``) is the reference implementation: it computes the
+same numbers and the tests hold the two equal (to 1e-10; tests/test_core_tick.py,
+tests/test_core_force.py). Validation happens here, at bind time, never in the tick.
 
 The Python DMP objects stay the source of the primitives' *parameters* (a graph reset sets
 ``g``/``tau`` on the DMP, then `CompiledSkill.sync` copies the derived arrays over); the
@@ -33,8 +42,9 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
 else:
     _IMPORT_ERROR = ""
 
-# the core's space codes (core/primitive_core.hpp)
+# the core's space codes and force laws (core/primitive_core.hpp)
 _JOINT, _POSITION, _ORIENTATION, _POSE = 0, 1, 2, 3
+_LAWS = {"hybrid": 1, "push": 2, "impedance": 3}
 
 
 def available() -> bool:
@@ -53,19 +63,26 @@ def bounded() -> bool:
 
 
 def supports(bp) -> bool:
-    """Whether the core computes this bound primitive's constraint (joint and frame attractors
-    with their channels); a skill with any other constraint runs on the reference path."""
+    """Whether the core computes this bound primitive's constraint: joint and frame attractors
+    with their channels (`BoundPrimitive`), and the pressing primitives' force laws hybrid,
+    impedance and push (`ForcePrimitive`); a skill with any other constraint runs on the
+    reference path."""
     from .binding import BoundPrimitive
     from .constraints.frame_attractor import FrameAttractor
     from .constraints.joint_attractor import JointAttractor
+    from .force_binding import ForcePrimitive
 
-    # exactly a BoundPrimitive: a pressing primitive (force_binding) has an attractor too, but
-    # its law (hybrid/impedance rows, the measured force) lives only in the reference path
+    if type(bp) is ForcePrimitive:
+        return bp.law in _LAWS and bp.dmp.n_dims == 3
     return type(bp) is BoundPrimitive and type(bp.constraint) in (JointAttractor, FrameAttractor)
 
 
 def _gain(g):
     return np.asarray(g, dtype=float)
+
+
+def _is_force(bp) -> bool:
+    return hasattr(bp, "law")  # a ForcePrimitive (force_binding); supports() has checked its law
 
 
 class CompiledModel:
@@ -113,7 +130,8 @@ class CompiledSkill:
         Shared by every skill of the runtime (one model compute per tick).
     solver : GaussSolver
         Its metric, factor and tolerances are copied.
-    posture : PostureLaw
+    posture : PostureLaw or PassivePostureLaw
+        The null-space law (the passive one projects onto the task rows' null space in the core).
     dt, phase_stop_gain : float
     limits : JointLimits or None
         None: no bounds (config limits=False).
@@ -133,19 +151,38 @@ class CompiledSkill:
         self.limits = limits
         if limits is not None:
             self.core.set_limits(limits.q_lower, limits.q_upper, limits.qd_max, limits.tau_max, limits.braking)
+        from .nullspace import PassivePostureLaw
+
+        if isinstance(posture, PassivePostureLaw):
+            self.core.set_passive(True, posture.rank_tol)
         self.index: dict[str, int] = {}
         self.versions: list[int] = [-1] * len(bound)  # the DMP's param_version last copied, per index
         for name, bp in bound.items():
             self.index[name] = self._add(bp, cmodel, nv)
         self.names = list(bound)
-        # views of the core's per-primitive outputs (updated in place by every tick)
+        # views of the core's per-primitive outputs (updated in place by every tick; taken after
+        # every primitive is added, as the core's storage is then fixed)
         self.phase = self.core.phase
         self.error = self.core.error
         self.done = self.core.done
+        self.goal_dist = self.core.goal_dist
+        self.goal_angle = self.core.goal_angle
+        self.speed = self.core.speed
+        self.force_meas = self.core.force_meas
+        self.force_cmd = self.core.force_cmd
+        self.goals = [self.core.goal_view(i) for i in range(len(bound))]
         self.u = self.core.u
+        # force primitives: (index, the core's wrench view, the sensor's wrench view, the primitive)
+        self._force = [(i, self.core.wrench_view(i), self.bound[n].sensor.wrench, self.bound[n])
+                       for n, i in self.index.items() if _is_force(self.bound[n])]
+        for i, _, _, bp in self._force:
+            if bp.law in ("hybrid", "push"):  # the attractor's set-point is the DMP's position: the core's, live
+                bp.constraint.x_d = self.core.desired_view(i)
         self._tick = self.core.tick
 
     def _add(self, bp, cmodel: CompiledModel, nv: int) -> int:
+        if _is_force(bp):
+            return self._add_force(bp, cmodel)
         if bp.kind == "joint":
             space, joints, slot = _JOINT, [int(j) for j in bp.joints], -1
         else:
@@ -155,6 +192,23 @@ class CompiledSkill:
         i = self.core.add_primitive(bp.name, space, joints, slot, bp.priority, bp.weight, _gain(c.kp), _gain(c.kd),
                                     bp.dmp.n_dims, bp.dmp.n_basis, [int(x) for x in bp._pos], [int(x) for x in bp._force],
                                     [int(x) for x in bp._stiff], [int(x) for x in bp._damp])
+        self._set_dmp(i, bp)
+        return i
+
+    def _add_force(self, bp, cmodel: CompiledModel) -> int:
+        from .force_binding import ORIENTATION_KD, ORIENTATION_KP
+
+        spec = bp.spec.force
+        c = bp.constraint
+        if bp.law == "impedance":  # the attractor gains are unused: the impedance replaces them
+            kp, kd = 0.0, 0.0
+            Md, Dd, Pd = float(spec.mass), float(spec.damping), float(spec.stiffness)
+        else:
+            kp, kd = _gain(c.kp), _gain(c.kd)
+            Md, Dd, Pd = 1.0, 0.0, 0.0
+        i = self.core.add_force_primitive(bp.name, cmodel.slots[bp.frame], bp.priority, bp.weight, kp, kd,
+                                          bp.dmp.n_basis, _LAWS[bp.law], bp.n, bp.T, bp.target, bp.gain,
+                                          float(spec.kp), float(spec.kd), Md, Dd, Pd, ORIENTATION_KP, ORIENTATION_KD)
         self._set_dmp(i, bp)
         return i
 
@@ -173,6 +227,8 @@ class CompiledSkill:
         y, yd = bp.dmp.state
         self._set_dmp(i, bp)
         self.core.start(i, y, yd)
+        if _is_force(bp):  # where it started pressing (ForcePrimitive.start set it on the Python side)
+            self.core.start_force(i, bp._x_s, bp.orient.R_d, bp._depth if bp.law == "impedance" else 0.0)
 
     def sync(self, name: str) -> None:
         """A reset changed the primitive's parameters on its DMP (``g``, ``tau``, ...): copy them.
@@ -180,7 +236,7 @@ class CompiledSkill:
         An orientation primitive's state, which the core owns while it runs, is re-expressed
         about a new goal as `BoundPrimitive.rechart` does on the reference path."""
         bp, i = self.bound[name], self.index[name]
-        if bp._ori_dims is None:
+        if getattr(bp, "_ori_dims", None) is None:
             self._set_dmp(i, bp)
             return
         g_old = self.core.anchor(i)
@@ -207,11 +263,37 @@ class CompiledSkill:
     # -- the tick --------------------------------------------------------------------------
     def tick(self, active_idx, q, qd):
         """Step the active primitives (indices, highest priority first) and solve; returns ``u``
-        (a view, overwritten by the next tick). Raises ControlError naming what failed."""
+        (a view, overwritten by the next tick). Raises ControlError naming what failed.
+
+        Each force primitive's law reads its sensor's wrench as of the last physics step (copied
+        into the core here); afterwards the primitive's ``force_meas``/``force_cmd`` say what the
+        core measured and commanded and its ``error``, as on the reference path (a hybrid/push
+        primitive's ``constraint.x_d`` is a live view of the core's DMP position)."""
+        force = self._force
+        for _, dst, src, _ in force:
+            np.copyto(dst, src)
         status = self._tick(active_idx, q, qd)
         if status:
             raise ControlError(self.core.message)
+        if force:
+            meas, cmd, err = self.force_meas, self.force_cmd, self.error
+            for i, _, _, bp in force:
+                bp.force_meas, bp.force_cmd, bp.error = float(meas[i]), float(cmd[i]), float(err[i])
         return self.u
+
+    def report(self, names, idx, S) -> None:
+        """Arrival of the primitives ``names`` (their core indices ``idx``) after this tick, as
+        `ArrivalReport.report` writes it into a `motorik.tasks.Snapshot` (``goals``,
+        ``goal_dist``, ``goal_angle``, ``speeds``), and onto the bound primitives (``goal``,
+        ``goal_dist``, ``goal_angle``, ``speed``): computed in the core (`PrimitiveCore::arrival`)."""
+        bound, goals = self.bound, self.goals
+        dist, angle, speed = self.goal_dist.tolist(), self.goal_angle.tolist(), self.speed.tolist()
+        Sg, Sd, Sa, Ss = S.goals, S.goal_dist, S.goal_angle, S.speeds
+        for n, i in zip(names, idx):
+            bp = bound[n]
+            g = bp.goal = goals[i].copy()
+            d, a, v = bp.goal_dist, bp.goal_angle, bp.speed = dist[i], angle[i], speed[i]
+            Sg[n], Sd[n], Sa[n], Ss[n] = g, d, a, v
 
     @property
     def limited(self) -> bool:

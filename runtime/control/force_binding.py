@@ -95,6 +95,7 @@ class ForcePrimitive(ArrivalReport):
     kind = "frame"
     joints = None
     position, orientation = True, False
+    constraint_rows = 6  # three of the law, three holding the orientation
 
     def __init__(self, spec, model, sim, params=None):
         f = spec.force

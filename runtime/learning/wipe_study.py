@@ -81,6 +81,7 @@ def run_wipe(skill_path: str = SKILL, *, wipe_time: float | None = None, settle:
                 t_wipe = r.t
             if r.t >= t_wipe + settle:
                 n = w.n
+                rt.model.compute(r.q, r.qd)  # the tick's state (the compiled path does not compute the Python model)
                 rows.append((r.t, float(n @ sensor.true_wrench[:3]), w.force_meas, w.force_cmd,
                              *rt.model.position("panda_hand"), *w.constraint.x_d, w.error))
         if r.done or r.fault:

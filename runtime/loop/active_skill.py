@@ -15,8 +15,6 @@ import math
 
 import numpy as np
 
-from ..control.binding import CoreKinematics
-
 __all__ = ["ActiveSkill", "SkillStep"]
 
 
@@ -70,7 +68,6 @@ class ActiveSkill:
         self.label = ""
         self.done = False
         self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
-        self._kinematics = CoreKinematics(self.compiled[0]) if self.compiled else None  # arrival, compiled path
 
     def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
                 emit) -> SkillStep:
@@ -167,8 +164,7 @@ class ActiveSkill:
             self.phase[n] = float(phase[i])
             self._done[n] = bool(done_flags[i])
             self.errors[n] = float(err[i])
-            bound[n].arrival(self._kinematics, q, qd)  # from the core's kinematics of this tick's state
-            bound[n].report(S)
+        core.report(active, idx, S)  # goal, goal distance/angle, speed: computed in the core
         for name in step.stopped:
             self.errors.pop(name, None)
             bound[name].retract(S)

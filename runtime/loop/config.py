@@ -26,9 +26,7 @@ class RuntimeConfig:
         How that PD enters (runtime/control/nullspace.py): "proposal" (Sec. 4.4, projected by
         the metric's own projector; not dissipative for ``N = I``) or "passive" (projected onto
         the tasks' null space with the minimum-norm projector first: passive under every
-        metric). The same command for ``N = M⁻²``. The compiled core computes only "proposal":
-        with "passive" every skill runs on the reference path (``config.core`` becomes
-        "reference", ``Runtime.reference_reason`` says why, and so does a "core" event).
+        metric). The same command for ``N = M⁻²``. The compiled core computes both.
     hold_kd : float
         Damping of the safe hold [1/s]: ``u = G − hold_kd M q̇``.
     clamp_storm : int

@@ -14,7 +14,7 @@ One tick (``Runtime.tick``), in this order and nothing else:
    solved by the Gauss principle under metric N, with the joint-space law
    ``u1 = C q̇ + G + M (K_P (q_rest − q) − K_D q̇)`` in the remaining null space (Thm 16;
    ``config.null_space="passive"`` projects the PD onto the tasks' null space first,
-   runtime/control/nullspace.py, on the reference path only), all inside the joint limits (the highest priority); during a hot-swap blend the old skill's
+   runtime/control/nullspace.py), all inside the joint limits (the highest priority); during a hot-swap blend the old skill's
    stack is solved too and the commands are blended;
 6. the torques go to DART; one `TickRecord` is produced.
 
@@ -107,10 +107,6 @@ class Runtime:
         # config the core cannot compute, or a skill whose constraints it cannot): kept in
         # `reference_reason` and said once, as a "core" event at the next tick
         self._config_reason = ""
-        if self.compiled and self._rows_for_posture:
-            self.compiled = False
-            self._config_reason = (f"config.null_space={self.config.null_space!r}: the compiled core computes only "
-                                   f"the proposal's null-space law; every skill runs on the reference path")
         self._core_notes = [self._config_reason] if self._config_reason else []
         self.reference_reason = self._config_reason
         # the path actually taken goes into the config (and so into a log's metadata: --resim

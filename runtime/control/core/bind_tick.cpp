@@ -1,4 +1,5 @@
 // Python names of the compiled tick: ModelCore and SkillCore (runtime/control/compiled.py wraps them).
+#include <dlfcn.h>
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -90,6 +91,68 @@ void bind_tick(py::module_& m) {
              p.dmp.resize(n_dims, n_basis);
              return s.add(std::move(p));
            })
+      .def("add_force_primitive",
+           [](SkillCore& s, const std::string& name, int slot, int priority, double weight, py::object kp, py::object kd,
+              int n_basis, int law, const Eigen::Vector3d& normal, const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>& T,
+              double target, double gain, double contact_kp, double contact_kd, double Md, double Dd, double Pd,
+              double ori_kp, double ori_kd) {
+             // force_binding.ForcePrimitive: a frame-position DMP (3 dims), 3 rows of its law + 3 of orientation
+             if (law < ForceLaw::HYBRID || law > ForceLaw::IMPEDANCE) throw std::invalid_argument("add_force_primitive: law");
+             PrimitiveCore p;
+             p.name = name;
+             p.space = PrimitiveCore::POSITION;
+             p.slot = slot;
+             p.k = 6;
+             p.priority = priority;
+             p.sqrt_w = std::sqrt(weight);
+             p.kp = to_gain(kp, 3);
+             p.kd = to_gain(kd, 3);
+             p.pos_idx = {0, 1, 2};
+             p.plain = true;
+             ForceLaw& f = p.force;
+             f.kind = static_cast<ForceLaw::Kind>(law);
+             f.n = normal;
+             f.T = T;
+             f.target = target;
+             f.force_cmd = target;
+             f.gain = gain;
+             f.contact_kp = contact_kp;
+             f.contact_kd = contact_kd;
+             f.Md = Md;
+             f.Dd = Dd;
+             f.Pd = Pd;
+             f.ori_kp = ori_kp;
+             f.ori_kd = ori_kd;
+             p.dmp.resize(3, n_basis);
+             return s.add(std::move(p));
+           })
+      .def("start_force",
+           [](SkillCore& s, int i, const Eigen::Vector3d& x_s, const Eigen::Matrix3d& R_s, double depth) {
+             ForceLaw& f = s.primitive(i).force;
+             if (f.kind == ForceLaw::NONE) throw std::invalid_argument("start_force: the primitive has no force law");
+             f.x_s = x_s;
+             f.R_s = R_s;
+             f.depth = depth;
+             f.integral = 0.0;
+           }, "A force primitive (re)started: the surface point, the orientation to hold, the impedance depth")
+      .def("wrench_view", [](py::object self, int i) {
+        auto& w = self.cast<SkillCore&>().primitive(i).force.wrench;
+        return py::array(py::dtype::of<double>(), {6}, {sizeof(double)}, w.data(), self);
+      }, "A (6,) numpy view of the sensor wrench [F; tau] the primitive's force law reads at the next tick "
+         "(take it after every primitive is added)")
+      .def("desired_view", [](py::object self, int i) {
+        auto& R = self.cast<SkillCore&>().primitive(i).dmp.R;  // (4, n) row-major: row 0 is y
+        return py::array(py::dtype::of<double>(), {R.cols()}, {sizeof(double)}, R.data(), self);
+      }, "A numpy view of the primitive's DMP position y (n_dims,) as of its last tick")
+      .def("force_state", [](SkillCore& s, int i) {
+        const ForceLaw& f = s.primitive(i).force;
+        return py::make_tuple(f.force_meas, f.force_cmd, f.integral);
+      }, "(force_meas, force_cmd, integral) [N] of a force primitive after the last tick")
+      .def("set_passive", &SkillCore::set_passive, py::arg("on"), py::arg("rank_tol"))
+      .def("goal_view", [](py::object self, int i) {
+        auto& g = self.cast<SkillCore&>().primitive(i).goal;
+        return py::array(py::dtype::of<double>(), {g.size()}, {sizeof(double)}, g.data(), self);
+      }, "A numpy view of the primitive's goal as of its last tick (take it after every primitive is added)")
       .def("set_dmp",
            [](SkillCore& s, int i, bool rhythmic, const DmpKernel::RowMatrixXd& E, const DmpKernel::RowMatrixXd& W,
               const Eigen::VectorXd& anchor, const Eigen::Matrix<double, 4, 5, Eigen::RowMajor>& Mp,
@@ -151,11 +214,34 @@ void bind_tick(py::module_& m) {
            [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& qd) { return s.tick(active, q, qd); },
            py::arg("active"), py::arg("q"), py::arg("qd"))
+      .def("tick_counting_allocations",
+           [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
+              const Eigen::Ref<const Eigen::VectorXd>& qd) {
+             // tests: the heap allocations of the core's tick alone (not of this call's argument
+             // conversion), counted by an allocation probe preloaded into the process
+             using start_t = void (*)();
+             using stop_t = long (*)();
+             auto start = reinterpret_cast<start_t>(dlsym(RTLD_DEFAULT, "motorik_alloc_probe_start"));
+             auto stop = reinterpret_cast<stop_t>(dlsym(RTLD_DEFAULT, "motorik_alloc_probe_stop"));
+             if (start == nullptr || stop == nullptr)
+               throw std::runtime_error("tick_counting_allocations: no allocation probe in the process (LD_PRELOAD it)");
+             start();
+             const int status = s.tick(active, q, qd);
+             const long n = stop();
+             return py::make_tuple(status, n);
+           },
+           py::arg("active"), py::arg("q"), py::arg("qd"),
+           "tick(), returning (status, heap allocations inside it) as counted by a preloaded probe (tests)")
       .def_property_readonly("message", &SkillCore::message)
       .def_property_readonly("u", [](py::object self) { return view(self.cast<SkillCore&>().u, self); })
       .def_property_readonly("phase", [](py::object self) { return view(self.cast<SkillCore&>().phase, self); })
       .def_property_readonly("error", [](py::object self) { return view(self.cast<SkillCore&>().error, self); })
       .def_property_readonly("done", [](py::object self) { return view(self.cast<SkillCore&>().done, self); })
+      .def_property_readonly("goal_dist", [](py::object self) { return view(self.cast<SkillCore&>().goal_dist, self); })
+      .def_property_readonly("goal_angle", [](py::object self) { return view(self.cast<SkillCore&>().goal_angle, self); })
+      .def_property_readonly("speed", [](py::object self) { return view(self.cast<SkillCore&>().speed, self); })
+      .def_property_readonly("force_meas", [](py::object self) { return view(self.cast<SkillCore&>().force_meas, self); })
+      .def_property_readonly("force_cmd", [](py::object self) { return view(self.cast<SkillCore&>().force_cmd, self); })
       .def_property_readonly("limited", [](const SkillCore& s) { return s.result.limited; })
       .def_property_readonly("relaxed", [](const SkillCore& s) { return s.result.relaxed; })
       .def_property_readonly("damping", [](const SkillCore& s) {

@@ -1,4 +1,7 @@
 // A gain K: a scalar, a diagonal (k) or a full (k, k) matrix. Reference: constraints/_gains.py.
+//
+// The tick uses `apply_to` / `add_to`, which write K e into a caller's buffer and never
+// allocate (a full K is a no-alias product); `apply` returns a fresh vector (setup only).
 #pragma once
 
 #include <Eigen/Dense>
@@ -15,14 +18,32 @@ struct Gain {
   static Gain diagonal(const Eigen::VectorXd& v) { Gain g; g.kind = DIAGONAL; g.d = v; return g; }
   static Gain full(const Eigen::MatrixXd& v) { Gain g; g.kind = FULL; g.m = v; return g; }
 
-  // K e
+  // out = K e (out must not alias e)
+  template <typename V, typename O>
+  void apply_to(const V& e, O&& out) const {
+    switch (kind) {
+      case SCALAR: out = s * e; break;
+      case DIAGONAL: out = d.cwiseProduct(e); break;
+      default: out.noalias() = m * e;
+    }
+  }
+
+  // out += K e (out must not alias e)
+  template <typename V, typename O>
+  void add_to(const V& e, O&& out) const {
+    switch (kind) {
+      case SCALAR: out += s * e; break;
+      case DIAGONAL: out += d.cwiseProduct(e); break;
+      default: out.noalias() += m * e;
+    }
+  }
+
+  // K e as a new vector (allocates: not for the tick)
   template <typename V>
   Eigen::VectorXd apply(const V& e) const {
-    switch (kind) {
-      case SCALAR: return s * e;
-      case DIAGONAL: return d.cwiseProduct(e);
-      default: return m * e;
-    }
+    Eigen::VectorXd out(e.size());
+    apply_to(e, out);
+    return out;
   }
 };
 

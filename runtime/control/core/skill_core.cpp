@@ -8,11 +8,15 @@ SkillCore::SkillCore(std::shared_ptr<ModelCore> model, std::shared_ptr<GaussCore
                      double phase_stop_gain, const Eigen::VectorXd& q_rest, const Gain& posture_kp,
                      const Gain& posture_kd, bool limits_on)
     : model_(std::move(model)), solver_(std::move(solver)), dt_(dt), stop_gain_(phase_stop_gain), q_rest_(q_rest),
-      posture_kp_(posture_kp), posture_kd_(posture_kd), limits_on_(limits_on) {
+      posture_kp_(posture_kp), posture_kd_(posture_kd), limits_on_(limits_on), llt_(model_->nv()) {
   const int nv = model_->nv();
   u.setZero(solver_->m());
   u1_.setZero(nv);
   F_.setZero(nv);
+  q_.setZero(nv);
+  qd_.setZero(nv);
+  a0_.setZero(nv);
+  va_.setZero(nv);
   bounds.qdd_lo.setZero(nv);
   bounds.qdd_hi.setZero(nv);
   bounds.u_lo.setZero(solver_->m());
@@ -22,34 +26,100 @@ SkillCore::SkillCore(std::shared_ptr<ModelCore> model, std::shared_ptr<GaussCore
 }
 
 int SkillCore::add(PrimitiveCore p) {
+  p.size_buffers(model_->nv());
   prims_.push_back(std::move(p));
   int rows = 0;
   for (const auto& q : prims_) rows += q.k;
   A_.setZero(rows, model_->nv());  // the stack can hold every primitive at once
   b_.setZero(rows);
+  level_end_.reserve(prims_.size());
   const auto n = static_cast<Eigen::Index>(prims_.size());
   phase.setZero(n);
   error.setConstant(n, std::numeric_limits<double>::infinity());
   done.setConstant(n, false);
+  const double inf = std::numeric_limits<double>::infinity();
+  goal_dist.setConstant(n, inf);
+  goal_angle.setConstant(n, inf);
+  speed.setConstant(n, inf);
+  force_meas.setZero(n);
+  force_cmd.setZero(n);
+  for (Eigen::Index i = 0; i < n; ++i) force_cmd(i) = prims_[i].force.target;
+  if (passive_) size_passive();
   return static_cast<int>(n - 1);
 }
 
-int SkillCore::tick(const std::vector<int>& active, const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
+void SkillCore::set_passive(bool on, double rank_tol) {
+  passive_ = on;
+  rank_tol_ = rank_tol;
+  if (on) size_passive();
+}
+
+void SkillCore::size_passive() {
+  const int nv = model_->nv();
+  const auto rows = A_.rows();
+  svd_.clear();
+  svd_in_.clear();
+  svd_.reserve(rows + 1);
+  svd_in_.reserve(rows + 1);
+  for (Eigen::Index r = 0; r <= rows; ++r) {
+    svd_in_.emplace_back(Eigen::MatrixXd::Zero(std::max<Eigen::Index>(r, 1), nv));
+    svd_.emplace_back(std::max<Eigen::Index>(r, 1), nv, Eigen::ComputeFullV);
+  }
+}
+
+void SkillCore::passive_pd(int rows) {
+  // nullspace.PassivePostureLaw.projector: N_E = I − V_rᵀ V_r from the SVD of the rows A (k, nv)
+  if (rows == 0) return;  // no task rows: N_E = I
+  Eigen::MatrixXd& in = svd_in_[rows];
+  in = A_.topRows(rows);
+  auto& svd = svd_[rows];
+  svd.compute(in, Eigen::ComputeFullV);
+  const auto& s = svd.singularValues();
+  int r = 0;
+  if (s.size() && s(0) > 0.0)
+    for (Eigen::Index i = 0; i < s.size(); ++i) r += s(i) > rank_tol_ * s(0) ? 1 : 0;
+  if (r == 0) return;
+  const auto V = svd.matrixV().leftCols(r);  // (nv, r): the rows' right singular vectors
+  va_.head(r).noalias() = V.transpose() * a0_;
+  a0_.noalias() -= V * va_.head(r);
+}
+
+int SkillCore::tick(const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q_in,
+                    const Eigen::Ref<const Eigen::VectorXd>& qd_in) {
   const ModelCore& model = *model_;
+  q_ = q_in;  // into the core's own buffers (sized at construction): the parts take VectorXd
+  qd_ = qd_in;
+  const Eigen::VectorXd& q = q_;
+  const Eigen::VectorXd& qd = qd_;
   int row = 0;
   level_end_.clear();
   int last_priority = 0;
   bool first = true;
+  bool factored = false;
   for (int i : active) {
     PrimitiveCore& p = prims_[i];
     // phase stopping (Ijspeert et al.): coupling = gain · error², the previous tick's error
     const double coupling = (stop_gain_ != 0.0 && std::isfinite(p.error)) ? stop_gain_ * p.error * p.error : 0.0;
     p.dmp.step(dt_, coupling);
-    p.rows(model, q, qd, A_.middleRows(row, p.k), b_.segment(row, p.k));
+    if (p.needs_minv() && !factored) {  // M⁻¹ for a force law or force channels: one factor for all
+      llt_.compute(model.M);
+      if (llt_.info() != Eigen::Success) {
+        message_ = "primitive '" + p.name + "': M is not positive definite (its force law needs M⁻¹)";
+        return SOLVE_NOT_SPD;
+      }
+      factored = true;
+    }
+    p.rows(model, q, qd, dt_, llt_, A_.middleRows(row, p.k), b_.segment(row, p.k));
     if (!(A_.middleRows(row, p.k).allFinite() && b_.segment(row, p.k).allFinite())) {
-      message_ = "primitive '" + p.name + "': non-finite constraint row (a NaN target or state)";
+      message_ = "primitive '" + p.name + "': non-finite constraint row (a NaN target, state or sensor wrench)";
       return SOLVE_NONFINITE;
     }
+    p.arrival(model, q, qd);
+    goal_dist(i) = p.goal_dist;
+    goal_angle(i) = p.goal_angle;
+    speed(i) = p.speed;
+    force_meas(i) = p.force.force_meas;
+    force_cmd(i) = p.force.force_cmd;
     error(i) = p.error;
     phase(i) = p.dmp.phase();
     done(i) = p.dmp.done();
@@ -61,8 +131,14 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::VectorXd& q, co
     row += p.k;
   }
   if (!first) level_end_.push_back(row);
-  // (Thm 16) the joint-space law u1 = M (K_P0 (q_rest − q) − K_D0 q̇) + C q̇ + G
-  u1_.noalias() = model.M * (posture_kp_.apply(q_rest_ - q) - posture_kd_.apply(qd));
+  // (Thm 16) the joint-space law u1 = M a0 + C q̇ + G, a0 = K_P0 (q_rest − q) − K_D0 q̇; the
+  // passive law projects a0 onto the null space of the task rows first (nullspace.py)
+  va_ = q_rest_ - q;
+  posture_kp_.apply_to(va_, a0_);
+  posture_kd_.apply_to(qd, u1_);  // K_D0 q̇ (u1_ as scratch)
+  a0_ -= u1_;
+  if (passive_) passive_pd(row);
+  u1_.noalias() = model.M * a0_;
   u1_ += model.h;
   F_ = -model.h;
   if (limits_on_) limits_.bounds(q, qd, dt_, bounds);
