@@ -7,12 +7,9 @@ The count comes from an allocation probe (tests/alloc_probe.c, compiled here) pr
 a subprocess: it counts every malloc/calloc/realloc/memalign there, and
 ``SkillCore.tick_counting_allocations`` switches it on around the core's tick only (the
 pybind11 call and the Python around it allocate, the core must not). Every tick of each run
-is counted; a steady-state tick is every tick but the first of the run and the first of each
-mode (there the Gauss solver sizes its per-level SVDs to the new stack's shape, once).
-
-Known: with a joint limit binding, the bounded solve (gauss.cpp) makes 1 allocation per
-tick (measured on the whirl: every tick from the one where the limits bind); that case is
-marked xfail (strict) until it is found.
+is counted; a steady-state tick is every tick but the first of the run, the first of each
+mode and the first of each change in whether a joint limit binds (there the Gauss solver
+sizes its per-level SVDs to the new stack's shape, once).
 """
 from __future__ import annotations
 
@@ -71,7 +68,7 @@ def count(skill, ticks, until=None, after=0, q0=None, **config):
     for k in range(ticks):
         r = rt.tick()
         assert not r.fault, r.fault
-        labels.append(r.label)
+        labels.append(r.label + (" (limited)" if r.limits else ""))
         if until is not None and seen is None and r.label == until:
             seen = k
         if seen is not None and k - seen >= after:
@@ -133,9 +130,7 @@ KINDS = ("pose", "position, orientation, weighted joints, resets", "orientation 
          "active limits", "passive null space", "hybrid", "push", "impedance")
 
 
-@pytest.mark.parametrize("kind", [pytest.param(k, marks=pytest.mark.xfail(
-    strict=True, reason="the bounded solve allocates once per tick while a limit binds (gauss.cpp)"))
-    if k == "active limits" else k for k in KINDS])
+@pytest.mark.parametrize("kind", KINDS)
 def test_a_steady_state_tick_does_not_allocate(counts, kind):
     run = counts[kind]
     c, labels = run["counts"], run["labels"]

@@ -575,10 +575,12 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
           lv = &l;
         } else {  // the last level: the Gauss metric itself, min ‖δ‖ in what is left
           unit = true;
-          if (has_Z)
-            w0.noalias() = -(s.Zc().leftCols(p).transpose() * delta);
-          else
+          if (has_Z) {  // −Zᵀ δ in two steps: a negated product is evaluated into a heap temporary
+            w0.noalias() = s.Zc().leftCols(p).transpose() * delta;
+            w0 = -w0;
+          } else {
             w0 = -delta;
+          }
         }
         s.trow.head(nb).noalias() = C * delta;
         dz = d - s.trow.head(nb);

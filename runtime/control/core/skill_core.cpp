@@ -23,6 +23,7 @@ SkillCore::SkillCore(std::shared_ptr<ModelCore> model, std::shared_ptr<GaussCore
   bounds.u_hi.setZero(solver_->m());
   A_.setZero(0, nv);
   b_.setZero(0);
+  result.active.reserve(2 * (solver_->m() + nv));  // every bound at once: a binding limit does not grow it
 }
 
 int SkillCore::add(PrimitiveCore p) {
