@@ -15,8 +15,6 @@ import math
 
 import numpy as np
 
-from ..control.binding import CoreKinematics
-
 __all__ = ["ActiveSkill", "SkillStep"]
 
 
@@ -78,7 +76,6 @@ class ActiveSkill:
         self.label = ""
         self.done = False
         self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
-        self._kinematics = CoreKinematics(self.compiled[0]) if self.compiled else None  # arrival, compiled path
 
     def _graph(self, t: float, q, qd, frames, external: frozenset, emit, model, core=None):
         """What a tick of either path does before the numeric work: the snapshot (the world's
@@ -187,7 +184,6 @@ class ActiveSkill:
             self.phase[n] = float(phase[i])
             self._done[n] = bool(done_flags[i])
             self.errors[n] = float(err[i])
-            bound[n].arrival(self._kinematics, q, qd)  # from the core's kinematics of this tick's state
-            bound[n].report(S)
+        core.report(active, idx, S)  # goal, goal distance/angle, speed: computed in the core
         self._retract(step, core)
         return u, active, step.events
