@@ -412,6 +412,10 @@ def plot(wall, sim, marks, path):
     fig.savefig(path, dpi=120)
 
 
+class _OutOfTime(Exception):
+    """--max-seconds passed: ends the generated run (Hypothesis re-raises it as it is)."""
+
+
 def property_mode(args) -> int:
     """``--property N``: N generated sequences against one daemon (restarted if it exits)."""
     from hypothesis import HealthCheck, Phase, given, settings
@@ -433,7 +437,7 @@ def property_mode(args) -> int:
     @given(seq=sequences)
     def one(seq):
         if args.max_seconds is not None and time.monotonic() - t_start > args.max_seconds:
-            return  # out of time: the remaining examples are counted as not run
+            raise _OutOfTime  # generating the examples left only to skip them took minutes
         state["sequences"] += 1
         for verb, body in seq:
             _, exc = send(session, verb, body, timeout=60.0)
@@ -456,11 +460,13 @@ def property_mode(args) -> int:
                 wait_ready(session)
                 break
         if state["sequences"] % 500 == 0:
-            print(f"  {state['sequences']} sequences, {state['commands']} commands, {time.monotonic() - t_start:.0f} s",
-                  flush=True)
+            print(f"  {state['sequences']} sequences, {state['commands']} commands, {time.monotonic() - t_start:.0f} s: "
+                  f"exits {state['exits']}, internal {state['internal']}, unlocated {state['unlocated']}", flush=True)
 
     try:
         one()
+    except _OutOfTime:
+        pass
     finally:
         session.close()
         d = state["daemon"]
