@@ -42,9 +42,8 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
 else:
     _IMPORT_ERROR = ""
 
-# the core's space codes and force laws (core/primitive_core.hpp)
+# the core's space codes (core/primitive_core.hpp); its force-law codes are in force_binding.FORCE_LAWS
 _JOINT, _POSITION, _ORIENTATION, _POSE = 0, 1, 2, 3
-_LAWS = {"hybrid": 1, "push": 2, "impedance": 3}
 
 
 def available() -> bool:
@@ -70,10 +69,10 @@ def supports(bp) -> bool:
     from .binding import BoundPrimitive
     from .constraints.frame_attractor import FrameAttractor
     from .constraints.joint_attractor import JointAttractor
-    from .force_binding import ForcePrimitive
+    from .force_binding import FORCE_LAWS, ForcePrimitive
 
     if type(bp) is ForcePrimitive:
-        return bp.law in _LAWS and bp.dmp.n_dims == 3
+        return bp.law in FORCE_LAWS and bp.dmp.n_dims == 3
     return type(bp) is BoundPrimitive and type(bp.constraint) in (JointAttractor, FrameAttractor)
 
 
@@ -196,7 +195,7 @@ class CompiledSkill:
         return i
 
     def _add_force(self, bp, cmodel: CompiledModel) -> int:
-        from .force_binding import ORIENTATION_KD, ORIENTATION_KP
+        from .force_binding import FORCE_LAWS, ORIENTATION_KD, ORIENTATION_KP
 
         spec = bp.spec.force
         c = bp.constraint
@@ -207,7 +206,7 @@ class CompiledSkill:
             kp, kd = _gain(c.kp), _gain(c.kd)
             Md, Dd, Pd = 1.0, 0.0, 0.0
         i = self.core.add_force_primitive(bp.name, cmodel.slots[bp.frame], bp.priority, bp.weight, kp, kd,
-                                          bp.dmp.n_basis, _LAWS[bp.law], bp.n, bp.T, bp.target, bp.gain,
+                                          bp.dmp.n_basis, FORCE_LAWS[bp.law][0], bp.n, bp.T, bp.target, bp.gain,
                                           float(spec.kp), float(spec.kd), Md, Dd, Pd, ORIENTATION_KP, ORIENTATION_KD)
         self._set_dmp(i, bp)
         return i

@@ -58,13 +58,27 @@ import math
 
 import numpy as np
 
+from motorik.tasks.force_spec import LAWS as DECLARED_LAWS
+
 from .binding import ArrivalReport
 from .constraints.frame_attractor import FrameAttractor
 from .constraints.hybrid_force import HybridForce
 from .constraints.impedance import Impedance
 from .errors import ControlError
 
-__all__ = ["ForcePrimitive", "tangent_basis", "ORIENTATION_KP", "ORIENTATION_KD"]
+__all__ = ["ForcePrimitive", "FORCE_LAWS", "tangent_basis", "ORIENTATION_KP", "ORIENTATION_KD"]
+
+# The one registry of the force laws: every law the skill format declares
+# (tasks/force_spec.LAWS) -> its code in the compiled core (core/primitive_core.hpp) and the
+# proposal's equations; the reference path (`ForcePrimitive`) and the core (compiled.py) both
+# read it, so a law cannot be added to one and forgotten by the other.
+FORCE_LAWS = {
+    "hybrid": (1, "(4.37)-(4.40) position/force split, joint-space force term"),
+    "push": (2, "position law with an integral on the normal force"),
+    "impedance": (3, "(4.32)-(4.33) task-space impedance on the measured force"),
+}
+if set(FORCE_LAWS) != set(DECLARED_LAWS):  # pragma: no cover - a law added to the format but not here
+    raise ImportError(f"force laws of the format {sorted(DECLARED_LAWS)} != the runtime's {sorted(FORCE_LAWS)}")
 
 ORIENTATION_KP = 2500.0  # [1/s²] holding the frame's orientation while pressing
 ORIENTATION_KD = 100.0  # [1/s]
@@ -103,6 +117,8 @@ class ForcePrimitive(ArrivalReport):
         self.priority, self.weight = int(spec.priority), float(spec.weight)
         self._sqrt_w = math.sqrt(self.weight)
         self.frame = spec.space.frame
+        if f.law not in FORCE_LAWS:
+            raise ControlError(f"primitive {self.name!r}: force law {f.law!r} unknown; laws: {', '.join(FORCE_LAWS)}")
         self.law = f.law
         # arrival (ArrivalReport): of the frame's position, like a frame-position BoundPrimitive
         self.goal = np.asarray(self.dmp.g, dtype=float)
