@@ -25,6 +25,9 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _floor import floor_times  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 SKILLS = os.path.join(HERE, "..", "skills")
 SHIPPED = ("reach", "fork_join", "travelling_salesman", "tball", "tumble_box", "wipe_table")
@@ -57,26 +60,9 @@ def load(name):
 
 def floor_round(rt, skill, n):
     """``n`` (computeAllTerms, world.step) pairs [us] on a copy of the runtime's world."""
-    import pinocchio as pin
-
     from motorik.runtime.control.scene_binding import build_world
 
-    m = rt.model
-    sim = build_world(rt.robot, skill, rt.config.dt)
-    q, qd = m.q_rest.copy(), np.zeros(m.nv)
-    sim.set_state(q, qd)
-    u = m.gravity(q)
-    out = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter_ns()
-        pin.computeAllTerms(m.pin_model, m.data, q, qd)
-        t1 = time.perf_counter_ns()
-        sim.skeleton.setForces(u)
-        t2 = time.perf_counter_ns()
-        sim.world.step()
-        t3 = time.perf_counter_ns()
-        out[i] = (t1 - t0 + t3 - t2) / 1e3
-    return out
+    return floor_times(rt.model, build_world(rt.robot, skill, rt.config.dt), n)
 
 
 def tick_round(rt, n):

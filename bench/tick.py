@@ -38,6 +38,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+from _floor import floor_times  # noqa: E402
 from _subscriber import CountingSubscriber  # noqa: E402
 
 SKILLS = os.path.join(HERE, "..", "skills")
@@ -62,26 +63,11 @@ def _runtime(robot, skill, **kw):
 def floor_round(robot, skill_path, n):
     """``n`` (computeAllTerms, DART step) pairs on the rest posture, with the controller's model
     and the raw ``world.step`` of the skill's own world; returns their sums [us]."""
-    import pinocchio as pin
-
     from motorik.runtime.loop.config import RuntimeConfig
     from motorik.tasks import load_skill
 
     rt = _runtime(robot, load_skill(skill_path), config=RuntimeConfig(realtime=False))
-    m, sim = rt.model, rt.sim
-    q, qd = m.q_rest.copy(), np.zeros(m.nv)
-    u = m.gravity(q)
-    out = np.empty(n)
-    for i in range(n):
-        t0 = time.perf_counter_ns()
-        pin.computeAllTerms(m.pin_model, m.data, q, qd)
-        t1 = time.perf_counter_ns()
-        sim.skeleton.setForces(u)
-        t2 = time.perf_counter_ns()
-        sim.world.step()
-        t3 = time.perf_counter_ns()
-        out[i] = (t1 - t0 + t3 - t2) / 1e3
-    return out
+    return floor_times(rt.model, rt.sim, n)
 
 
 def production_round(robot, skill_path, seconds, log_path):
