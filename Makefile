@@ -45,6 +45,8 @@ demo: $(STAMP)
 
 $(WHEEL_STAMP): $(STAMP) $(SOURCES) $(CORE) setup.py pyproject.toml MANIFEST.in
 	rm -rf $(WHEEL_DIR) && mkdir -p $(WHEEL_DIR)
+	# build/lib keeps the compiled core between builds, but no stale copy of a moved or deleted file
+	find build -path 'build/lib.*/motorik/*' -type f ! -name '*.so' -delete 2>/dev/null || true
 	$(PY) -m pip wheel --quiet --no-deps --no-build-isolation -w $(WHEEL_DIR) . 2>&1 | grep -v '^WARNING: Location' || true
 	ls $(WHEEL_DIR)/motorik-*.whl >/dev/null && touch $(WHEEL_STAMP)
 

@@ -118,11 +118,13 @@ def test_the_limit_watch_lets_a_joint_come_back_but_not_go_further_out(panda):
 
 
 def test_a_force_target_beyond_the_torques_faults_within_10ms(panda):
-    """The issue's 1e6 N wipe (which ran panda_joint7 9.65 rad/s over its limit): the tick after
+    """The issue's 1e6 N wipe (which ran panda_joint7 9.65 rad/s over its limit) is refused at load
+    now (tasks.value_limits.FORCE_MAX); the format's largest target, 1000 N, is still far beyond
+    what the torques can press with: the tick after
     which a measured joint velocity first leaves its limit is followed within 10 ms by a limit
     fault and the safe hold, and the joints come to rest in it."""
     path = os.path.join(ROOT, "skills", "wipe_table.yaml")
-    text = open(path, encoding="utf-8").read().replace("target: 10,", "target: 1000000,")
+    text = open(path, encoding="utf-8").read().replace("target: 10,", "target: 1000,")
     rt = WorldRuntime(loads_skill(text), panda)
     lim = rt.robot_limits
     first = faulted = None

@@ -45,7 +45,7 @@ automaton:
 """
 
 
-@pytest.mark.parametrize("mass", ["100.0", "1.0e+12"])
+@pytest.mark.parametrize("mass", ["100.0", "5000.0"])
 
 
 def test_a_tool_the_arm_cannot_carry_is_refused_at_its_mass(panda, mass):
@@ -60,6 +60,14 @@ def test_a_tool_the_arm_cannot_carry_is_refused_at_its_mass(panda, mass):
     assert exc.value.problems[0].loc.line == 9, text  # the mass: line
     with pytest.raises(MotorikError):
         panda.tool_model(list(_objects(skill)))
+
+
+def test_an_absurd_tool_mass_is_refused_by_the_format_at_its_mass():
+    """1e12 kg (the issue's q̇ = 1e161 in the hold) never reaches the payload check: the loader
+    refuses it at its ``mass:`` line, naming the format's bound."""
+    with pytest.raises(SkillError) as exc:
+        loads_skill(HEAVY_TOOL.format(mass="1.0e+12"))
+    assert exc.value.problems[0].loc.line == 9 and "OBJECT_MASS_MAX" in str(exc.value), str(exc.value)
 
 
 def _objects(skill):
@@ -88,7 +96,8 @@ def test_a_tool_it_can_carry_enters_the_model(panda):
 
 def test_check_warns_about_a_force_target_the_torques_cannot_produce():
     """``motorik check``'s robot pass warns, at the target's line, about a force the torque
-    limits cannot press with (1e6 N), and says nothing about the shipped 10 N."""
+    limits cannot press with (1000 N, the format's largest target), and says nothing about the
+    shipped 10 N."""
     from motorik.runtime.cli.check import _robot_problems
 
     path = os.path.join(ROOT, "skills", "wipe_table.yaml")
@@ -97,7 +106,7 @@ def test_check_warns_about_a_force_target_the_torques_cannot_produce():
     robots = {}
     shipped = _robot_problems(loads_skill(text), robots)
     assert not [p for p in shipped if "force target" in p.message], shipped
-    big = loads_skill(text.replace("target: 10,", "target: 1000000,"))
+    big = loads_skill(text.replace("target: 10,", "target: 1000,"))
     warned = [p for p in _robot_problems(big, robots) if "force target" in p.message]
     assert len(warned) == 1 and warned[0].severity == "warning", warned
     line = next(i for i, s in enumerate(text.splitlines(), 1) if "target: 10," in s)

@@ -40,16 +40,26 @@ def test_a_subscriber_that_missed_events_fills_the_gap_from_the_history(pair):
     bus, client = pair
     heard = []
     sub = client.declare_subscriber(Keys("panda").events, lambda s: heard.append(json.loads(s.payload.to_bytes())))
+    # DROP means no waiting for a route either: warm up until the subscription has reached the
+    # publisher (events sent before that are lost to this subscriber, as they should be)
+    warm, deadline = 0, time.monotonic() + 10
+    while not heard:
+        assert time.monotonic() < deadline, "the subscription never reached the publisher"
+        bus.publish_event(0.0, "warmup", "")
+        warm += 1
+        time.sleep(0.05)
     sent = [json.loads(bus.publish_event(0.001 * i, "probe", f"p{i}")) for i in range(30)]
-    assert [e["seq"] for e in sent] == list(range(1, 31))
+    assert [e["seq"] for e in sent] == list(range(warm + 1, warm + 31))
     deadline = time.monotonic() + 5
-    while len(heard) < 30 and time.monotonic() < deadline:
+    probes = []
+    while len(probes) < 30 and time.monotonic() < deadline:
         time.sleep(0.01)
+        probes = [e for e in heard if e["kind"] == "probe"]
     sub.undeclare()
-    assert heard == sent  # a subscriber that keeps up hears every event, in order, with its seq
-    got = event_history(client, "panda", since=10)  # as one that saw seq 10 and then nothing
-    assert (got["first"], got["last"]) == (1, 30) and got["events"] == sent[10:]
-    assert event_history(client, "panda", since=30)["events"] == []
+    assert probes == sent  # a subscriber that keeps up hears every event, in order, with its seq
+    got = event_history(client, "panda", since=warm + 10)  # as one that saw the 10th probe and then nothing
+    assert (got["first"], got["last"]) == (1, warm + 30) and got["events"] == sent[10:]
+    assert event_history(client, "panda", since=warm + 30)["events"] == []
 
 
 def test_the_history_is_bounded_and_says_what_is_gone(pair):

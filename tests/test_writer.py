@@ -68,13 +68,13 @@ def test_a_stalled_writer_costs_counted_records_and_a_log_gap_event(panda, tmp_p
         if k == 300:
             pid.append(io.proc.pid)
             os.kill(io.proc.pid, signal.SIGSTOP)  # the writer stops draining; the ring (64 KiB) fills
-        elif k == 1300:
+        elif k == 1800:  # 1.5 s: well past the 1 s of silence after which the tick says so
             os.kill(pid[0], signal.SIGCONT)
 
     ticks, result, stats, notices, log = _run(panda, tmp_path, 2.5, stall, capacity=64 * 1024)
     assert ticks == 2500  # the loop never waited for the writer
     dropped = stats["dropped_records"]
-    assert 500 < dropped < 1000, stats  # ~1 s stalled, minus what the ring held
+    assert 1000 < dropped < 1500, stats  # ~1.5 s stalled, minus what the ring held
     states = _states(log)
     assert len(states) == ticks - dropped and states == sorted(states)
     (gap,) = _events(log, "log_gap")
