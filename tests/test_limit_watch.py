@@ -164,3 +164,55 @@ def test_on_a_plant_without_brakes_a_hold_that_cannot_keep_the_limits_ends_the_r
     assert not rt.braked
     u = np.array([r.u for r in records])
     assert np.all(np.abs(u) <= rt.robot_limits.tau_max + 1e-9)
+
+
+class _NumpyWatch:
+    """The watch's rules written out on numpy arrays (its first implementation): the oracle for
+    `LimitWatch.check`, which runs them on Python floats for speed."""
+
+    def __init__(self, w):
+        self.w, self.allowed, self.over = w, w.allowed.copy(), np.zeros(len(w.names), dtype=int)
+
+    def check(self, q, qd):
+        w = self.w
+        out = np.maximum(np.maximum(q - w.hi, w.lo - q), 0.0)
+        speed = np.abs(qd)
+        over = speed > w.qd_limit
+        self.over = np.where(over, self.over + 1, 0)
+        fast = (speed > w.qd_max) | (self.over >= w.grace)
+        far = out > self.allowed
+        text = ""
+        if fast.any():
+            i = int(np.flatnonzero(fast)[0])
+            text = (f"{w.names[i]} velocity {qd[i]:.4g} rad/s beyond its limit ±{w.qd_limit[i]:.4g} "
+                    + (f"(+{w.qd_margin:.0%})" if speed[i] > w.qd_max[i] else f"for {self.over[i]} ticks"))
+        elif far.any():
+            i = int(np.flatnonzero(far)[0])
+            text = (f"{w.names[i]} position {q[i]:.4g} is {out[i]:.4g} outside its limits "
+                    f"[{w.lo[i]:.4g}, {w.hi[i]:.4g}] (allowed: {self.allowed[i]:.4g})")
+        self.allowed = np.minimum(self.allowed, out + w.q_margin)
+        return text
+
+
+def test_the_watch_follows_its_rules_tick_for_tick(panda):
+    """Random walks that start outside the box and come back (the ratchet), with speeds that
+    linger beyond the limit (the grace) and jump past the margin (seeded, 4 x 3000 ticks): the
+    same verdict, message and allowed distances as the rules written out on numpy."""
+    lim = Runtime(loads_skill(REACH), panda).robot_limits
+    rng = np.random.default_rng(7)
+    verdicts = {"velocity": 0, "for": 0, "position": 0}
+    for walk in range(4):
+        w = LimitWatch(lim)
+        q = np.where(rng.random(7) < 0.5, lim.q_upper + 0.05, lim.q_lower - 0.05)  # outside, both sides
+        w.rebase(q)
+        oracle = _NumpyWatch(w)
+        qd = np.zeros(7)
+        for _ in range(3000):
+            q = q + rng.normal(0.0, 0.01, 7) - 0.002 * np.sign(q - 0.5 * (lim.q_upper + lim.q_lower))  # drifts back in
+            qd = 0.9 * qd + lim.qd_max * rng.normal(0.0, 0.25, 7)  # lingers beyond the limit, sometimes past the margin
+            got, want = w.check(q, qd), oracle.check(q, qd)
+            assert got == want
+            np.testing.assert_array_equal(w.allowed, oracle.allowed)
+            for kind in verdicts:
+                verdicts[kind] += kind in got.split("(")[0] if kind != "for" else "ticks" in got
+    assert min(verdicts.values()) > 10, verdicts  # every rule fired: the margin, the grace, the position ratchet

@@ -69,9 +69,13 @@ class LimitWatch:
         self.q_margin = float(q_margin)
         self.qd_margin = float(qd_margin)
         self.grace = int(grace)
-        self.allowed = np.full(len(self.names), self.q_margin)
         self._out = np.zeros(len(self.names))
-        self._over = np.zeros(len(self.names), dtype=np.int64)  # consecutive ticks beyond the velocity limit
+        # the per-tick state on Python floats/ints (see `check`): allowed distance outside the
+        # box [rad or m] and consecutive ticks beyond the velocity limit, per joint
+        self._lo, self._hi = self.lo.tolist(), self.hi.tolist()
+        self._lim, self._vmax = self.qd_limit.tolist(), self.qd_max.tolist()
+        self._allowed = [self.q_margin] * len(self.names)
+        self._over_n = [0] * len(self.names)
 
     def outside(self, q: np.ndarray) -> np.ndarray:
         """Distance of each joint outside its position box, (nv,) [rad or m], 0 inside."""
@@ -85,28 +89,47 @@ class LimitWatch:
         """Allow each joint ``q_margin`` beyond where it is now (a start, a restart, a fault);
         ``grace``: the velocity grace starts again (not at a fault: a joint still beyond its
         limit inside the hold stays a violation)."""
-        np.add(self.outside(q), self.q_margin, out=self.allowed)
+        self._allowed = (self.outside(q) + self.q_margin).tolist()
         if grace:
-            self._over[:] = 0
+            self._over_n = [0] * len(self.names)
 
     def check(self, q: np.ndarray, qd: np.ndarray) -> str:
         """"" if ``(q, q̇)`` is inside what is allowed, else one line naming the first joint
-        that is not, its value and its limit; then lowers the allowed distances (ratchet)."""
-        out = self.outside(q)
-        speed = np.abs(qd)
-        over = speed > self.qd_limit
-        self._over += over
-        self._over[~over] = 0
-        fast = (speed > self.qd_max) | (self._over >= self.grace)
-        far = out > self.allowed
-        text = ""
-        if fast.any():
-            i = int(np.flatnonzero(fast)[0])
-            text = (f"{self.names[i]} velocity {qd[i]:.4g} rad/s beyond its limit ±{self.qd_limit[i]:.4g} "
-                    + (f"(+{self.qd_margin:.0%})" if speed[i] > self.qd_max[i] else f"for {self._over[i]} ticks"))
-        elif far.any():
-            i = int(np.flatnonzero(far)[0])
-            text = (f"{self.names[i]} position {q[i]:.4g} is {out[i]:.4g} outside its limits "
-                    f"[{self.lo[i]:.4g}, {self.hi[i]:.4g}] (allowed: {self.allowed[i]:.4g})")
-        np.minimum(self.allowed, out + self.q_margin, out=self.allowed)
-        return text
+        that is not, its value and its limit; then lowers the allowed distances (ratchet).
+
+        Every tick: on Python floats, one pass over the joints (a robot has a handful; the ten
+        small numpy calls this took cost 24 us per tick, more than the physics floor)."""
+        qs, vs = q.tolist(), qd.tolist()
+        lo, hi, lim, vmax = self._lo, self._hi, self._lim, self._vmax
+        allowed, over = self._allowed, self._over_n
+        margin, grace = self.q_margin, self.grace
+        fast_i = far_i = -1
+        far_d = far_allowed = 0.0
+        for i in range(len(qs)):
+            v = abs(vs[i])
+            if v > lim[i]:
+                over[i] += 1
+                if fast_i < 0 and (v > vmax[i] or over[i] >= grace):
+                    fast_i = i
+            else:
+                over[i] = 0
+            x = qs[i]
+            d = x - hi[i] if x > hi[i] else (lo[i] - x if x < lo[i] else 0.0)
+            if far_i < 0 and d > allowed[i]:
+                far_i, far_d, far_allowed = i, d, allowed[i]
+            if d + margin < allowed[i]:
+                allowed[i] = d + margin
+        if fast_i < 0 and far_i < 0:
+            return ""
+        if fast_i >= 0:
+            i = fast_i
+            return (f"{self.names[i]} velocity {qd[i]:.4g} rad/s beyond its limit ±{self.qd_limit[i]:.4g} "
+                    + (f"(+{self.qd_margin:.0%})" if abs(vs[i]) > vmax[i] else f"for {over[i]} ticks"))
+        i = far_i
+        return (f"{self.names[i]} position {q[i]:.4g} is {far_d:.4g} outside its limits "
+                f"[{self.lo[i]:.4g}, {self.hi[i]:.4g}] (allowed: {far_allowed:.4g})")
+
+    @property
+    def allowed(self) -> np.ndarray:
+        """How far each joint may be outside its box now, (nv,) [rad or m] (a copy)."""
+        return np.array(self._allowed)
