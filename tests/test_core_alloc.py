@@ -38,22 +38,10 @@ from motorik.runtime.learning.world_runtime import make_runtime
 from motorik.tasks import SkillBuilder, load_skill, loads_skill
 import test_core_tick as T
 from test_core_force import impedance_wipe, shipped
+from test_core_tick import channels_skill as channels
 from test_limits import WHIRL
 
 robot = load_robot("panda")
-
-def channels():
-    goal = np.array([0.4, 0.05, 0.45])
-    force = DiscreteDMP(6, 5, tau=0.4, y0=np.zeros(6), g=np.concatenate([goal, [0, 0, -5.0]]),
-                        channels={"position": 3, "force": 3})
-    stiff = DiscreteDMP(9, 5, tau=0.4, y0=np.r_[np.zeros(3), 50, 50, 50, 10, 10, 10],
-                        g=np.r_[0.1, -2.0, 0.5, 300, 200, 100, 30, 20, 10],
-                        channels={"position": 3, "stiffness": 3, "damping": 3})
-    b = SkillBuilder("channels", robot="panda")
-    b.primitive("press", frame="panda_hand", dmp=force, gains={"kp": 200})
-    b.primitive("joints", joints=[2, 3, 5], dmp=stiff, priority=1)
-    b.mode("go", active=["press", "joints"], final=True)
-    return b.build()
 
 def count(skill, ticks, until=None, after=0, q0=None, **config):
     rt = make_runtime(skill, robot, config=RuntimeConfig(core="compiled", realtime=False, **config), q0=q0)

@@ -202,22 +202,23 @@ def test_rhythmic_and_two_levels_equal_the_reference(panda):
     _assert_equal(a, b)
 
 
-def test_channels_equal_the_reference(panda):
+def channels_skill():
+    """A force-channel frame primitive over a stiffness/damping-channel joint primitive (two levels)."""
     goal = np.array([0.4, 0.05, 0.45])
+    force = DiscreteDMP(6, 5, tau=0.4, y0=np.zeros(6), g=np.concatenate([goal, [0, 0, -5.0]]),
+                        channels={"position": 3, "force": 3})
+    stiff = DiscreteDMP(9, 5, tau=0.4, y0=np.r_[np.zeros(3), 50, 50, 50, 10, 10, 10],
+                        g=np.r_[0.1, -2.0, 0.5, 300, 200, 100, 30, 20, 10],
+                        channels={"position": 3, "stiffness": 3, "damping": 3})
+    b = SkillBuilder("channels", robot="panda")
+    b.primitive("press", frame="panda_hand", dmp=force, gains={"kp": 200})
+    b.primitive("joints", joints=[2, 3, 5], dmp=stiff, priority=1)
+    b.mode("go", active=["press", "joints"], final=True)
+    return b.build()
 
-    def skill():
-        force = DiscreteDMP(6, 5, tau=0.4, y0=np.zeros(6), g=np.concatenate([goal, [0, 0, -5.0]]),
-                            channels={"position": 3, "force": 3})
-        stiff = DiscreteDMP(9, 5, tau=0.4, y0=np.r_[np.zeros(3), 50, 50, 50, 10, 10, 10],
-                            g=np.r_[0.1, -2.0, 0.5, 300, 200, 100, 30, 20, 10],
-                            channels={"position": 3, "stiffness": 3, "damping": 3})
-        b = SkillBuilder("channels", robot="panda")
-        b.primitive("press", frame="panda_hand", dmp=force, gains={"kp": 200})
-        b.primitive("joints", joints=[2, 3, 5], dmp=stiff, priority=1)
-        b.mode("go", active=["press", "joints"], final=True)
-        return b.build()
 
-    a, b, _, _ = _pair(skill, panda, 500, limits=False)
+def test_channels_equal_the_reference(panda):
+    a, b, _, _ = _pair(channels_skill, panda, 500, limits=False)
     _assert_equal(a, b)
 
 
