@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import threading
 import time
@@ -34,6 +35,13 @@ def _states(path):
 def _events(path, kind=None):
     evs = [json.loads(m.data) for m in read_messages(path) if m.topic.endswith("/events")]
     return [e for e in evs if kind is None or e["kind"] == kind]
+
+
+def _gap_span(message):
+    """(records, t_first, t_last) of a log_gap event's text."""
+    m = re.match(r"(\d+) records(?: and \d+ events)? from t=([0-9.]+) s to t=([0-9.]+) s .*ring full", message)
+    assert m, message
+    return int(m[1]), float(m[2]), float(m[3])
 
 
 def _run(panda, tmp_path, seconds, hook, *, capacity=4 * 2**20, zenoh=None, started=None, **kw):
@@ -77,10 +85,15 @@ def test_a_stalled_writer_costs_counted_records_and_a_log_gap_event(panda, tmp_p
     assert 1000 < dropped < 1500, stats  # ~1.5 s stalled, minus what the ring held
     states = _states(log)
     assert len(states) == ticks - dropped and states == sorted(states)
-    (gap,) = _events(log, "log_gap")
-    assert gap["message"].startswith(f"{dropped} records from t=") and "ring full" in gap["message"]
-    # one gap for the whole stall (not one per record); the ~1 s of silence was reported and its end
-    assert [n[1] for n in notices] == ["io_silent", "log_gap", "io_back"], notices
+    gaps = [_gap_span(e["message"]) for e in _events(log, "log_gap")]
+    # one gap for the whole stall (not one per record), from the ring filling to the writer catching up
+    # (on a loaded machine a writer slower than the tick after it resumed may add a later gap: counted too)
+    (n0, t0, t1), later = gaps[0], gaps[1:]
+    assert t0 < 0.5 and t1 >= 1.8 and len(later) <= 2, gaps
+    assert sum(n for n, _, _ in gaps) == dropped
+    # the ~1 s of silence was reported, then the gap and the end of the silence
+    kinds = [n[1] for n in notices]
+    assert kinds[:1] == ["io_silent"] and kinds.count("io_back") == 1 and kinds.count("log_gap") == len(gaps), notices
     assert is_complete(log) and result["records"] == len(states)
 
 

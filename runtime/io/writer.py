@@ -75,7 +75,7 @@ RESPAWN_LIMIT = 3  # writer deaths tolerated within RESPAWN_WINDOW
 RESPAWN_WINDOW = 60.0  # [s]
 SILENCE = 1.0  # [s] of no heartbeat from a ready I/O process before it is reported silent
 LOSS_ROOM = 4  # a gap is reported once 1/LOSS_ROOM of the ring is free again ...
-LOSS_EVERY = 1.0  # [s of simulated time] ... or once it is this long (a writer that drains slower than we push)
+LOSS_EVERY = 1.0  # [s of simulated time] ... or once the writer has drained this long without catching up
 
 
 def _describe_exit(code: int | None) -> str:
@@ -203,6 +203,8 @@ class WriterProcess:
         self._foreign: collections.deque = collections.deque()  # events from other threads (deque ops are atomic)
         self._pending = False  # backlog, foreign events or a loss to report: checked on every push
         self._loss: list | None = None  # [records, events, t_first, t_last] not yet reported
+        self._loss_release = 0  # the ring's release position when the loss began
+        self._loss_draining: float | None = None  # t at which the writer was first seen draining since
         self.dropped_records = 0
         self.dropped_events = 0
         self.records = 0
@@ -432,6 +434,7 @@ class WriterProcess:
         self.producer.count_dropped(records, events)
         if self._loss is None:
             self._loss = [0, 0, t, t]
+            self._loss_release, self._loss_draining = self.ring.release_pos, None
         self._loss[0] += records
         self._loss[1] += events
         self._loss[3] = t
@@ -449,10 +452,15 @@ class WriterProcess:
         while backlog and push(*backlog[0]):
             backlog.popleft()
         loss = self._loss
+        if loss is not None and self._loss_draining is None and self.ring.release_pos != self._loss_release:
+            self._loss_draining = loss[3]
         # one gap per stall: reported once the writer drains again (room for a quarter of the ring),
-        # or after LOSS_EVERY of them while it drains slower than we push
+        # or after LOSS_EVERY of draining slower than we push. The clock starts when the writer is
+        # seen draining, not when the loss began: after a long stall the first free bytes would
+        # otherwise carry the report, and the catch-up that follows would lose again as a second gap.
         if (not backlog and loss is not None
-                and (self.ring.capacity - self.ring.used() >= self.ring.capacity // LOSS_ROOM or loss[3] - loss[2] >= LOSS_EVERY)
+                and (self.ring.capacity - self.ring.used() >= self.ring.capacity // LOSS_ROOM
+                     or (self._loss_draining is not None and loss[3] - self._loss_draining >= LOSS_EVERY))
                 and push(H.LOSS, marshal.dumps(tuple(loss)))):
             self._notices.append((self._loss[3], "log_gap", H.gap_message(*self._loss)))
             self._loss = None
