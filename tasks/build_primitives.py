@@ -2,7 +2,9 @@
 
 A DMP comes from exactly one source: inline (``discrete:`` / ``rhythmic:``, built from the
 table `INLINE_KINDS`), a primitive file (``file:``), a library entry (``library:`` +
-``name:``), or an instance handed over by the Python builder (``dmp:``).
+``name:``), or ``dmp:``: the saved form of a primitive (the JSON object `primitives.save_primitive`
+writes, inline; what `SkillBuilder.source` renders a fitted DMP as) or, from the Python
+builder, the instance itself.
 
 Files and libraries are found through the build's `paths.SkillPaths` (confined to the
 daemon's skill directories for a skill from the wire). The forcing weights of all
@@ -18,6 +20,7 @@ import numpy as np
 
 from motorik import primitives as mp
 from motorik.errors import MotorikError
+from motorik.primitives.serialization import FORMAT as SAVED_FORMAT, primitive_from_dict
 
 from . import input_limits as limits
 from .build_context import BuildContext
@@ -262,11 +265,16 @@ class PrimitiveBuilder:
                     P.error(f"{what}: top-level '{k}' overrides a 'file'/'library' primitive; "
                             f"for an inline one put it inside '{src}:'", e.kloc.get(k, e.loc))
         try:
-            if src == "dmp":  # the builder hands over an instance
+            if src == "dmp":  # a saved primitive inline, or the builder's instance
                 dmp = v["dmp"].v
-                if not isinstance(dmp, (mp.DiscreteDMP, mp.RhythmicDMP)):
-                    P.error(f"{what}: 'dmp' must be a DiscreteDMP/RhythmicDMP instance (Python builder only), "
-                            f"got {type(dmp).__name__}", e.kloc.get("dmp", e.loc))
+                if isinstance(dmp, dict):
+                    dmp = self._saved(v["dmp"], what)
+                    if dmp is None:
+                        return None, None, False
+                elif not isinstance(dmp, (mp.DiscreteDMP, mp.RhythmicDMP)):
+                    P.error(f"{what}: 'dmp' must be a saved primitive {{format: {SAVED_FORMAT}, ...}} or, from "
+                            f"the Python builder, a DiscreteDMP/RhythmicDMP instance; got {type(dmp).__name__}",
+                            e.kloc.get("dmp", e.loc))
                     return None, None, False
                 goal_set = True
             elif src in INLINE_KINDS:
@@ -401,6 +409,24 @@ class PrimitiveBuilder:
         if amp is not None:
             dmp.amplitude = amp
         return dmp
+
+    def _saved(self, node: Y, what: str):
+        """A DMP from its saved form inline (``dmp: {format: motorik-primitive, ...}``), its forcing
+        weights counted against the budgets before anything is allocated; None after reporting."""
+        n_dims, n_basis = node.v.get("n_dims"), node.v.get("n_basis")
+        n_dims, n_basis = getattr(n_dims, "v", None), getattr(n_basis, "v", None)
+        if type(n_dims) is int and type(n_basis) is int:  # else primitive_from_dict names the field
+            if n_basis > limits.N_BASIS:
+                self.P.error(f"{what}: dmp: n_basis {n_basis} is more than {limits.N_BASIS} "
+                             f"({limits.named('N_BASIS')})", node.kloc.get("n_basis", node.loc))
+                return None
+            if not self._budget(max(n_dims, 0) * max(n_basis, 0), what, node.loc):
+                return None
+        try:
+            return primitive_from_dict(node.plain(), where=f"{what}: dmp")
+        except MotorikError as exc:
+            self.P.error(str(exc), node.loc)
+            return None
 
     def _stored(self, src: str, v: dict, what: str):
         """A DMP from a primitive file or a library entry (None after reporting a problem)."""

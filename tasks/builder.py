@@ -15,7 +15,16 @@ Python is reported at the line that built it::
     skill = b.build()
 
 The keyword arguments are the YAML keys (``in``/``out`` of a transition are ``inputs``/
-``outputs``); a primitive may also be given as a DMP instance with ``dmp=``.
+``outputs``); a primitive may also be given as a DMP instance with ``dmp=``. Every key of the
+format has its call (`scene`, `limits`, `learning` for the top-level sections;
+tests/test_builder_travel.py holds the builder against `schema.SECTIONS`).
+
+A built skill travels as YAML: `source()` writes a fitted DMP as its saved form inline
+(``dmp: {format: motorik-primitive, ...}``, floats in their shortest round-trip form), so
+the skill's ``source`` loads back into the same skill: it is what a log records, what
+``--resim`` rebuilds and what the daemon's ``load {"yaml"}`` takes. A Python file that
+defines ``skill`` (a `SkillBuilder` or a `Skill`) at module level is a skill file for
+``motorik run/check/graph`` (`tasks.python_skill`).
 """
 from __future__ import annotations
 
@@ -24,6 +33,9 @@ import sys
 from typing import Any, Sequence
 
 import yaml
+
+from motorik.primitives import DiscreteDMP, RhythmicDMP
+from motorik.primitives.serialization import primitive_to_dict
 
 from .errors import Loc, Problems, SkillError
 from .skill import Skill
@@ -63,8 +75,31 @@ class SkillBuilder:
         self._start: tuple[str, Loc] | None = None
         self._marking: tuple[Any, Loc] | None = None
         self._finals: list[tuple[Any, Loc]] = []
-        self._base_dir = base_dir or os.getcwd()
+        self.base_dir = base_dir or os.getcwd()  # where relative file:/library:/scene paths resolve
+        self.base_dir_given = base_dir is not None
         self._problems = Problems()
+
+    # -- top-level sections ---------------------------------------------------------------
+    def scene(self, scene: dict | str) -> "SkillBuilder":
+        """The world: ``{"objects": {...}, "sensors": {...}}`` or a scene file (relative to `base_dir`)."""
+        self._top["scene"] = (scene, _caller())
+        return self
+
+    def limits(self, *, position: dict | None = None, velocity: Any = None, torque: Any = None,
+               braking: Any = None) -> "SkillBuilder":
+        """Joint limits tighter than the URDF's: ``position={"lower": ..., "upper": ...}`` [rad | m],
+        ``velocity`` [rad/s], ``torque`` [N m], ``braking`` [rad/s²]: a number, one per joint or
+        ``{joint_name: number}``."""
+        self._top["limits"] = (_clean({"position": position, "velocity": velocity, "torque": torque,
+                                       "braking": braking}), _caller())
+        return self
+
+    def learning(self, reward: dict, *, weights: Sequence[str] | str | None = None, weight_span: float | None = None,
+                 start: Any = None, max_duration: float | None = None) -> "SkillBuilder":
+        """How `motorik learn` refines the skill in its world (the format's ``learning:``)."""
+        self._top["learning"] = (_clean({"reward": reward, "weights": weights, "weight_span": weight_span,
+                                         "start": start, "max_duration": max_duration}), _caller())
+        return self
 
     # -- sections -------------------------------------------------------------------------
     def _add(self, section: str, name: str, value: Any, loc: Loc) -> None:
@@ -100,15 +135,15 @@ class SkillBuilder:
                   joints: Sequence[int] | None = None, frame: str | None = None, position: bool | None = None,
                   orientation: bool | None = None, gains: dict | tuple | None = None, priority: int | None = None,
                   weight: float | None = None, done_when: Any = None, goal: Any = None, duration: float | None = None,
-                  base: Any = None, abstract: bool | None = None) -> "SkillBuilder":
+                  force: dict | None = None, base: Any = None, abstract: bool | None = None) -> "SkillBuilder":
         """A primitive; the keywords are the YAML keys (``lib_name`` is the library's ``name``)."""
         if isinstance(gains, tuple):
             gains = {"kp": gains[0], "kd": gains[1]}
         spec = _clean({"dmp": dmp, "discrete": discrete, "rhythmic": rhythmic, "file": file, "library": library,
                        "name": lib_name, "joints": list(joints) if joints is not None else None, "frame": frame,
                        "position": position, "orientation": orientation, "gains": gains, "priority": priority,
-                       "weight": weight, "done_when": done_when, "goal": goal, "duration": duration, "base": base,
-                       "abstract": abstract})
+                       "weight": weight, "done_when": done_when, "goal": goal, "duration": duration, "force": force,
+                       "base": base, "abstract": abstract})
         self._add("primitives", name, spec, _caller())
         return self
 
@@ -218,13 +253,16 @@ class SkillBuilder:
         return Y(items, self._loc, kloc)
 
     def source(self) -> str:
-        """A YAML rendering of what was built (DMP instances shown by type and size)."""
+        """The skill in the YAML format, runnable as it is: a DMP instance is written as its saved
+        form inline (exact floats), so ``loads_skill(b.source())`` builds the same skill."""
         def show(v: Any) -> Any:
             if isinstance(v, dict):
                 return {k: show(x) for k, x in v.items()}
             if isinstance(v, (list, tuple)):
                 return [show(x) for x in v]
-            if hasattr(v, "n_dims") and hasattr(v, "step"):
+            if isinstance(v, (DiscreteDMP, RhythmicDMP)):
+                return primitive_to_dict(v)
+            if hasattr(v, "n_dims") and hasattr(v, "step"):  # not a kind the format has: build() says so
                 return f"<{type(v).__name__} n_dims={v.n_dims}>"
             if hasattr(v, "tolist"):
                 return v.tolist()
@@ -237,8 +275,14 @@ class SkillBuilder:
         Raises
         ------
         SkillError
-            Located at the builder call that caused the (first) problem.
+            Located at the builder call that caused the (first) problem; ``.problems`` lists all.
         """
+        skill, P = self.build_with_problems()
+        P.raise_if_errors()
+        return skill
+
+    def build_with_problems(self) -> tuple[Skill | None, Problems]:
+        """Like `build` but returns ``(skill or None, problems)``, warnings included."""
         from .loader import build_skill
 
         P = Problems()
@@ -246,13 +290,12 @@ class SkillBuilder:
         if self._graph is None:
             P.error("nothing to run: add modes (automaton) or places and transitions (Petri net)", self._loc)
         if P.errors:
-            P.raise_if_errors()
+            return None, P
         try:
             tree = self._tree()
             source = self.source()
         except SkillError as exc:
             P.add(exc)
-            P.raise_if_errors()
-        skill = build_skill(tree, P, file=self._loc.file, base_dir=self._base_dir, source=source, path=None)
-        P.raise_if_errors()
-        return skill
+            return None, P
+        skill = build_skill(tree, P, file=self._loc.file, base_dir=self.base_dir, source=source, path=None)
+        return (None if P.errors else skill), P

@@ -24,6 +24,7 @@ from .learning_spec import parse_learning
 from .limits import parse_limits
 from .scene import build_scene
 from .paths import UNCONFINED, SkillPaths
+from .python_skill import PYTHON_SUFFIX, load_python_skill
 from .schema import check_map
 from .skill import Skill
 from .yamlsrc import Y, parse_yaml
@@ -62,8 +63,22 @@ def loads_skill(text: str, name: str = "<string>", base_dir: str | None = None, 
 
 def load_with_problems(path: str | os.PathLike, *, roots: Iterable[str | os.PathLike] | None = None
                        ) -> tuple[Skill | None, Problems]:
-    """Like `load_skill` but returns ``(skill or None, problems)`` instead of raising."""
+    """Like `load_skill` but returns ``(skill or None, problems)`` instead of raising.
+
+    A ``.py`` file is a Python skill (`python_skill`): it runs, so only an unconfined load
+    (no `roots`: the user's own command line) takes one."""
     path = os.fspath(path)
+    if path.endswith(PYTHON_SUFFIX):
+        if roots is not None:
+            P = Problems()
+            P.error("a Python skill file runs code and is not loaded here (a confined load, as the daemon's): "
+                    "send its YAML, the skill's `source` (SkillBuilder.source())", Loc(path, 1, 1))
+            return None, P
+        if not os.path.isfile(path):
+            P = Problems()
+            P.error("cannot read skill file: No such file or directory", Loc(path, 1, 1))
+            return None, P
+        return load_python_skill(path)
     try:
         with open(path, encoding="utf-8") as fh:
             text = fh.read()

@@ -157,7 +157,8 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "file": ("str", False, "a saved primitive (path relative to the skill file)"),
         "library": ("str", False, "a primitive library directory (relative to the skill file), with 'name'"),
         "name": ("str", False, "the primitive's name in 'library'"),
-        "dmp": ("any", False, "a DMP instance (the Python builder only)"),
+        "dmp": ("any", False, "a saved primitive inline {format: motorik-primitive, ...} (what SkillBuilder writes "
+                              "for a fitted DMP), or from the Python builder a DMP instance"),
         "goal": ("vec_or_name", False, "override the goal of a 'file'/'library' primitive"),
         "duration": ("duration", False, "override tau [s] of a 'file'/'library' primitive"),
         "joints": ("any", False, "joint indices the primitive drives (model q order)"),
