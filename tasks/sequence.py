@@ -78,8 +78,8 @@ def _vec(x) -> list[float]:
 
 
 def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic", out_dir: str | os.PathLike,
-                     joints: Sequence[int] | None = None, graph: str = "automaton", switch: float = 1.0,
-                     description: str = "") -> SequentialSkill:
+                     joints: Sequence[int] | None = None, frame: str | None = None, graph: str = "automaton",
+                     switch: float = 1.0, description: str = "") -> SequentialSkill:
     """Build, write and validate a sequential skill.
 
     Parameters
@@ -98,6 +98,9 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
         Directory of the skill file; the primitives go to ``<out_dir>/<name>_primitives/``.
     joints : sequence of int, optional
         Joint indices (model's q order) of the DMP dimensions; default ``0 .. n-1``.
+    frame : str, optional
+        Instead of joints: the robot frame whose position [m] (x, y, z, base frame) the DMPs
+        drive (3-dimensional primitives; a task-space demonstration).
     graph : {"automaton", "petri"}
     switch : float
         Initial value of the learnable switching phases ``switch_k`` (in [0.5, 1]).
@@ -122,9 +125,17 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
     prim_dir = os.path.join(out_dir, prim_dir_rel)
     os.makedirs(prim_dir, exist_ok=True)
     n = steps[0][2].n_dims
-    joints = list(range(n)) if joints is None else [int(j) for j in joints]
-    if len(joints) != n:
-        raise SkillError(f"sequential_skill: {len(joints)} joint indices for {n}-dimensional primitives")
+    if frame is not None:
+        if joints is not None:
+            raise SkillError("sequential_skill: give joints or a frame, not both")
+        if n != 3:
+            raise SkillError(f"sequential_skill: a frame's position is 3-dimensional; the primitives have {n} dimensions")
+        space: dict[str, Any] = {"frame": str(frame)}
+    else:
+        joints = list(range(n)) if joints is None else [int(j) for j in joints]
+        if len(joints) != n:
+            raise SkillError(f"sequential_skill: {len(joints)} joint indices for {n}-dimensional primitives")
+        space = {"joints": joints}
     primitives: dict[str, dict] = {}
     learnable: dict[str, dict] = {}
     names: list[str] = []  # modes / places in order
@@ -138,7 +149,7 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
 
     def hold(mode: str, goal, duration: float) -> None:
         """A mode that holds ``goal`` for ``duration`` [s] (a rest of the demonstration)."""
-        primitives[mode] = {"joints": joints, "discrete": {"goal": _vec(goal), "duration": round(max(duration, 1e-3), 6)}}
+        primitives[mode] = {**space, "discrete": {"goal": _vec(goal), "duration": round(max(duration, 1e-3), 6)}}
         names.append(mode)
         actives.append(mode)
         guards.append({"timeout": round(duration, 6)})
@@ -152,7 +163,7 @@ def sequential_skill(steps: Sequence[tuple], *, name: str, robot: str = "generic
         save_primitive(path, dmp)
         files.append(path)
         rhythmic = isinstance(dmp, RhythmicDMP)
-        primitives[pname] = {"file": rel, "joints": joints, "goal": _vec(dmp.g),
+        primitives[pname] = {"file": rel, **space, "goal": _vec(dmp.g),
                              "duration": float(dmp.period if rhythmic else dmp.tau)}
         names.append(pname)
         actives.append(pname)

@@ -10,6 +10,9 @@ files next to it; the skill keeps the demonstration's timing (its rests are hold
 
 ``--robot NAME`` checks the channel names against the robot's joints (they select the joint
 indices of the skill) and the values against its joint limits (units: radians / metres).
+``--robot NAME --frame FRAME`` reads a task-space demonstration instead: channels ``x, y, z``
+(any order), the frame's position [m] in the robot's base frame, e.g. a tracked hand; the
+skill's primitives drive that frame of that robot.
 ``--boundaries FILE.json`` lists the segments as ``{"start", "end", "kind", "primitive",
 "confidence"}``; ``--plot out.png`` shows the demonstration, the boundaries and the kinematic
 reproduction of the emitted skill.
@@ -20,6 +23,7 @@ the reason is printed); 2 for bad input (printed as one ``motorik: file:line: ..
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -64,6 +68,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="PNG", help="figure: demonstration, boundaries, reproduction")
     parser.add_argument("--boundaries", metavar="JSON", help="write the segments as JSON")
     parser.add_argument("--robot", metavar="NAME", help="robot to check joint names and limits against")
+    parser.add_argument("--frame", metavar="FRAME",
+                        help="task space: the demonstration is this robot frame's position (channels x, y, z [m]); "
+                             "needs --robot")
     parser.add_argument("--threshold", type=float, default=0.15,
                         help="library match distance at or below which a stored primitive is reused (default 0.15)")
     parser.add_argument("--graph", choices=("automaton", "petri"), default="automaton", help="task-graph type")
@@ -117,6 +124,34 @@ def _check_robot(demo, robot_name: str):
     return idx
 
 
+FRAME_CHANNELS = ("x", "y", "z")
+REACH_MAX = 3.0  # [m] from the base: farther is no arm's workspace (and likely millimetres)
+
+
+def _check_frame(demo, robot_name: str, frame: str):
+    """The demonstration as the position of `frame` of the robot: its channels put in x, y, z order."""
+    from motorik.primitives import PrimitiveError
+    from motorik.robots import load_robot
+    from motorik.tasks.errors import did_you_mean
+
+    model = load_robot(robot_name).model
+    frames = list(model.frame_names)
+    if frame not in frames:
+        raise PrimitiveError(f"--frame: robot '{robot_name}' has no frame {frame!r}{did_you_mean(frame, frames)}")
+    names = [n.lower() for n in demo.names]
+    if sorted(names) != sorted(FRAME_CHANNELS):
+        extra = " (orientation channels are not read yet: give the position)" if len(names) > 3 else ""
+        raise PrimitiveError(f"{demo.source}: a task-space demonstration (--frame) has the channels x, y, z "
+                             f"(the frame's position [m]); got {', '.join(demo.names)}{extra}")
+    order = [names.index(c) for c in FRAME_CHANNELS]
+    demo = dataclasses.replace(demo, y=demo.y[:, order], names=FRAME_CHANNELS)
+    far = float(np.abs(demo.y).max())
+    if far > REACH_MAX:
+        raise PrimitiveError(f"{demo.source}: a position of {far:.4g} from the base is beyond any arm's reach "
+                             f"({REACH_MAX} m); expected metres, not millimetres")
+    return demo
+
+
 def _plot(path: str, demo, parsed, sk, command: str) -> None:
     import matplotlib
 
@@ -153,12 +188,17 @@ def _plot(path: str, demo, parsed, sk, command: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from motorik.primitives import PrimitiveLibrary
+    from motorik.primitives import PrimitiveError, PrimitiveLibrary
     from motorik.primitives.parse import parse_demonstration
     from motorik.tasks.sequence import sequential_skill
 
     demo = _read(args)
-    joints = _check_robot(demo, args.robot) if args.robot else None
+    if args.frame and not args.robot:
+        raise PrimitiveError("--frame names a frame of a robot: give --robot too")
+    frame = args.frame
+    if frame:
+        demo = _check_frame(demo, args.robot, frame)
+    joints = _check_robot(demo, args.robot) if args.robot and not frame else None
     library = PrimitiveLibrary(args.library)
     parsed = parse_demonstration(demo, library, args.threshold, min_duration=args.min_duration)
     table = parsed.boundaries_table()
@@ -175,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
     name = os.path.splitext(os.path.basename(out))[0]
     robot = args.robot or "generic"
     sk = sequential_skill(parsed.sequence, name=name, robot=robot, out_dir=os.path.dirname(out), joints=joints,
-                          graph=args.graph, description=f"parsed from {demo.source} by motorik segment")
+                          frame=frame, graph=args.graph, description=f"parsed from {demo.source} by motorik segment")
     with open(out, "w", encoding="utf-8") as fh:
         fh.write(sk.text)
     for row in table:
