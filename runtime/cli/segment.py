@@ -43,6 +43,10 @@ EPILOG = """demonstration formats:
 
         Missing cells (empty or nan) are refused unless --max-gap N lets runs of at most N
         be interpolated; every error names file:line:column.
+        Task space (--robot R --frame F): the columns are t,x,y,z (any order), the frame's
+        position [m] in the robot's base frame, e.g. a tracked hand:
+
+            motorik segment hand.csv --robot panda --frame panda_hand --library lib --out draw.yaml
   NPZ   numpy.savez with arrays t (T,) [s] and y (T, n), optional names (n,).
   MCAP  a motorik log: its motorik/<robot>/state channel (joint names from its metadata);
         any other MCAP: --topic TOPIC and --field PATH (dotted names, [i] or [a:b], several
