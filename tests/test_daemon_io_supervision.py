@@ -62,3 +62,28 @@ def test_past_the_restart_budget_the_robot_holds_and_the_daemon_exits_3(tmp_path
     assert code == 3, err
     assert "killed by SIGKILL" in err and "no restarts allowed" not in err and "1 deaths within 60 s" in err, err
     assert "the robot holds and the daemon stops (exit status 3): it cannot serve" in err, err
+
+
+def test_after_one_io_death_status_names_the_continuation_log(tmp_path):
+    """Before: status went on naming the dead writer's file while the replacement wrote another."""
+    proc, session = start_daemon(tmp_path)
+    try:
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
+        first = call(session, "panda", "pause", timeout=LOAD_TIMEOUT)["log"]  # paused: the run (and its log) stay open
+        os.kill(io_pid(proc.pid), signal.SIGKILL)
+        deadline = time.monotonic() + 30
+        while True:  # the replacement answers commands again (~3 s)
+            try:
+                st = call(session, "panda", "status", timeout=2.0)
+                if st["log"] != first:
+                    break
+            except CommandError:
+                pass
+            assert time.monotonic() < deadline, "status never named a new log after the I/O process was replaced"
+            time.sleep(0.2)
+        assert st["log"] == first.replace(".mcap", ".cont1.mcap") and st["log_parts"] == [first, st["log"]], st
+        assert "killed by SIGKILL" in st["log_fault"] and first in st["log_fault"], st
+        assert os.path.exists(st["log"]) and proc.poll() is None
+    finally:
+        session.close()
+        stop(proc)

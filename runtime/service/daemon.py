@@ -22,7 +22,7 @@ verb        body                                                 result
 ``stop``    ``{}``                                               status
 ``pause``   ``{}`` / ``resume`` ``{}``                           status
 ``status``  ``{}``                                               ``{state, skill, label, t,
-                                                                 fault, overruns, log, ...}``
+                                                                 fault, overruns, log, log_parts, ...}``
 ``set``     ``{"name": "<learnable parameter>", "value": x}`` or
             ``{"primitive": "reach", "param": "g", "value": [..]}``  status
 ``event``   ``{"name": "grasped"}``                              status
@@ -187,7 +187,8 @@ class Daemon:
         self.state = State.IDLE
         self.loaded = None  # the skill loaded but maybe not running
         self.hold_reason = ""
-        self.log_path: str | None = None  # the current (or last) run's log
+        self.log_path: str | None = None  # the current (or last) run's log file
+        self.log_parts: list[str] = []  # every file of that run's log: the first, then continuations
         self.last_log: dict | None = None  # what closing the last log reported: {path, messages, complete, stopped}
         self._log_open = False
         self._run_ticks = 0  # ticks of the current run (status: run_ticks)
@@ -291,6 +292,11 @@ class Daemon:
         holds a running skill if the policy says so."""
         if kind == "log_stopped":
             self.log_fault = message
+            # a replaced I/O process logs on in a continuation file: status names the live one
+            current = self.io.log_path
+            if current and current != self.log_path:
+                self.log_path = current
+                self.log_parts.append(current)
             if self.on_log_fault == "hold" and self.state in ACTIVE:
                 self.hold(f"log stopped: {message}")
         elif kind == "io_silent":
@@ -342,7 +348,7 @@ class Daemon:
         return {"state": str(self.state), "skill": getattr(self.loaded, "name", None), "label": rt.label,
                 "t": rt.sim.t, "run_ticks": self._run_ticks, "fault": rt.fault, "hold_reason": self.hold_reason,
                 "overruns": rt.realtime.overruns,
-                "log": self.log_path, "log_fault": self.log_fault, "q": q.tolist(), "parameters": dict(getattr(self.loaded, "parameters", {}) or {})}
+                "log": self.log_path, "log_parts": list(self.log_parts), "log_fault": self.log_fault, "q": q.tolist(), "parameters": dict(getattr(self.loaded, "parameters", {}) or {})}
 
     def _reply(self, previous: State, did: str) -> dict:
         return {**self.status(), "previous": str(previous), "did": did}
@@ -485,6 +491,7 @@ class Daemon:
         try:
             self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True,
                                              profile=self.log_profile, urdf=self._urdf)
+            self.log_parts = [self.log_path]
         except WireError as exc:
             raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
                             code=exc.code or "storage") from None
