@@ -247,4 +247,7 @@ def tools(path: Path, port: int) -> dict[str, list[str]]:
     return {"info": ["log", "info", str(path)],
             "recover": ["log", "recover", str(path), str(path.with_name(path.stem + f".{port}.recovered.mcap"))],
             "replay": ["replay", str(path), "--listen", f"tcp/127.0.0.1:{port}", "-q", "--rate", "1000"],
-            "resim": ["replay", str(path), "--resim"]}
+            "resim": ["replay", str(path), "--resim"],
+            # a demonstration from a foreign topic: decoded out of the same bounded scan
+            "segment": ["segment", str(path), "--topic", "motorik/panda/state", "--field", "q",
+                        "--library", str(path.with_name(f"lib{port}")), "--out", str(path.with_name(f"seg{port}.yaml"))]}

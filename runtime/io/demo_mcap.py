@@ -29,13 +29,21 @@ from motorik.primitives.demo_io import Demonstration
 from motorik.robots import RobotError
 
 from .errors import WireError
-from .mcap_log import TORN_END_ERRORS, check_magic, is_complete, read_messages
+from .mcap_log import check_magic, read_messages, read_records
 from .metadata import METADATA_NAME, read_all_metadata
 from .schemas import STATE
 
 __all__ = ["read_mcap_demonstration", "read_topic_demonstration"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
+# samples of one demonstration (33 min at 1 kHz): the log scan bounds a file's messages by its
+# size (0.5 per byte), this bounds the Python objects a demonstration keeps whatever the size
+MAX_SAMPLES = 2_000_000
+
+
+def _too_many(src: str, topic: str) -> WireError:
+    return WireError(f"{src}: {topic}: more than {MAX_SAMPLES} samples (limit runtime.io.demo_mcap.MAX_SAMPLES = "
+                     f"{MAX_SAMPLES}); cut the log to the demonstration (`--topic`, or a shorter recording)")
 
 
 def _joint_names(meta: dict[str, str], n: int, robot: str | None) -> tuple[str, ...]:
@@ -116,6 +124,8 @@ def read_mcap_demonstration(path, *, robot: str | None = None, topic: str | None
         q = rec["q"]
         if qs and len(q) != len(qs[0]):
             raise WireError(f"{src}: message {k} on {m.topic}: q has {len(q)} entries, earlier records {len(qs[0])}")
+        if len(ts) >= MAX_SAMPLES:
+            raise _too_many(src, m.topic)
         ts.append(float(rec["t"]))
         qs.append([np.nan if v is None else float(v) for v in q])
     if not ts:
@@ -156,36 +166,41 @@ def _decoder_factories() -> list:
 
 
 def _topics(src: str) -> set[str]:
-    """Every topic of the file (from its summary; a killed file: by reading it)."""
-    from mcap.reader import make_reader
-
-    if is_complete(src):
-        with open(src, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is not None:
-            return {c.topic for c in summary.channels.values()}
-    return {m.topic for m in read_messages(src)}
+    """Every topic of the file that has messages (one bounded pass: `mcap_log.read_records`)."""
+    return {channel.topic for _, channel, _ in read_records(src)}
 
 
 def _decoded(src: str, topic: str):
-    """(schema, channel, message, decoded) of ``topic`` in log-time order (killed files: file
-    order, up to the torn end)."""
-    from mcap.exceptions import DecoderNotFoundError
-    from mcap.reader import NonSeekingReader, make_reader
+    """(schema, channel, message, decoded) of ``topic`` in log-time order.
 
-    check_magic(src)
-    complete = is_complete(src)
-    with open(src, "rb") as f:
-        reader = (make_reader(f, decoder_factories=_decoder_factories()) if complete
-                  else NonSeekingReader(f, decoder_factories=_decoder_factories()))
+    The messages come out of the bounded scan the log tools use (`mcap_log.read_records`:
+    chunk sizes checked before decompression, a killed file read up to its torn end), not
+    the stock reader, which a 147 KB chunk of 39 M messages kept busy for minutes; then they
+    are put in log-time order (a foreign writer's chunks need not be)."""
+    factories = _decoder_factories()
+    decoders: dict[int, object] = {}
+    out = []
+    for schema, channel, msg in read_records(src, topics=[topic]):  # damage: a WireError naming its byte offset
+        if len(out) >= MAX_SAMPLES:
+            raise _too_many(src, topic)
+        dec = decoders.get(channel.id)
+        if dec is None:
+            dec = next((d for f in factories if (d := f.decoder_for(channel.message_encoding, schema)) is not None),
+                       None)
+            if dec is None:
+                raise WireError(f"{src}: topic {topic}: cannot decode its messages (encoding "
+                                f"{channel.message_encoding!r}, schema {getattr(schema, 'name', None)!r}); expected "
+                                "JSON (message encoding 'json') or ROS 2 CDR (encoding 'cdr', schema encoding 'ros2msg')")
+            decoders[channel.id] = dec
         try:
-            yield from reader.iter_decoded_messages(topics=[topic], log_time_order=complete)
-        except DecoderNotFoundError as exc:
-            raise WireError(f"{src}: topic {topic}: cannot decode its messages ({exc}); expected JSON (message "
-                            "encoding 'json') or ROS 2 CDR (encoding 'cdr', schema encoding 'ros2msg')") from None
-        except TORN_END_ERRORS:
-            if complete:
-                raise WireError(f"{src}: damaged file; try `motorik log recover {src}`") from None
+            decoded = dec(msg.data)
+        except Exception as exc:  # a foreign message that does not parse as its schema says
+            raise WireError(f"{src}: message {len(out)} on {topic}: cannot decode it as "
+                            f"{getattr(schema, 'name', None) or channel.message_encoding} ({type(exc).__name__}: {exc})") from None
+        out.append((msg.log_time, len(out), schema, channel, msg, decoded))
+    out.sort(key=lambda r: (r[0], r[1]))
+    for _, _, schema, channel, msg, decoded in out:
+        yield schema, channel, msg, decoded
 
 
 _STEP = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[[^\]]*\])*)$")

@@ -488,6 +488,15 @@ def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None,
     WireError
         If `path` is missing, empty or not an MCAP file, or damaged (without `on_damage`).
     """
+    for schema, channel, msg in read_records(path, topics=topics, on_damage=on_damage):
+        yield _logged(schema, channel, msg)
+
+
+def read_records(path: str | os.PathLike, *, topics: list[str] | None = None,
+                 on_damage: Callable[[Any], None] | None = None) -> Iterator[tuple[Any, Any, Any]]:
+    """`read_messages`'s bounded pass, as the file's own records: ``(schema or None, channel,
+    message)`` per message (mcap.records types), for readers that decode them (demonstrations
+    from foreign logs: runtime/io/demo_mcap.py)."""
     from .mcap_scan import LogScan, check_mcap_file
 
     path = check_mcap_file(path)
@@ -511,7 +520,7 @@ def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None,
             ch = channels.get(rec.channel_id)
             if ch is None or (wanted is not None and ch.topic not in wanted):
                 continue
-            yield _logged(schemas.get(ch.schema_id), ch, rec)
+            yield schemas.get(ch.schema_id), ch, rec
         elif isinstance(rec, Schema):
             schemas.setdefault(rec.id, rec)
         elif isinstance(rec, Channel):
