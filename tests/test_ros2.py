@@ -94,3 +94,30 @@ def test_rmw_zenoh_keys_attachment_and_tokens():
     tok = ros2.publisher_token(0, "abc", 1, 2, "motorik_panda", "/joint_states", ros2.JOINT_STATE)
     assert tok.startswith("@ros2_lv/0/abc/1/2/MP/%/%/motorik_panda/%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_")
     assert ros2.node_token(0, "abc", 1, "motorik_panda") == "@ros2_lv/0/abc/1/1/NN/%/%/motorik_panda"
+
+
+def test_tokens_keys_and_gids_as_each_distros_rmw_zenoh_forms_them():
+    # the QoS part names what differs from rmw_zenoh's defaults (reliable, volatile, keep last 42)
+    assert ros2.qos_keyexpr() == "::,10:,:,:,,"  # ROS 2's default publisher: keep last 10
+    assert ros2.qos_keyexpr(transient_local=True, depth=1) == ":1:,1:,:,:,,"  # robot_state_publisher's
+    assert ros2.qos_keyexpr(reliable=False, depth=42) == "2::,:,:,:,,"
+    tok = ros2.publisher_token(0, "abc", 1, 2, "motorik_panda", "/joint_states", ros2.JOINT_STATE)
+    assert tok.endswith("/" + ros2.TYPE_HASHES[ros2.JOINT_STATE] + "/::,10:,:,:,,")
+    # Humble has no type hashes: its rmw_zenoh writes the literal in keys and tokens
+    humble = ros2.publisher_token(0, "abc", 1, 2, "motorik_panda", "/joint_states", ros2.JOINT_STATE, distro="humble")
+    assert humble.split("/")[11] == "TypeHashNotSupported"
+    assert ros2.data_key("/joint_states", ros2.JOINT_STATE, 0, "humble") == \
+        "0/joint_states/sensor_msgs::msg::dds_::JointState_/TypeHashNotSupported"
+    for distro in ("jazzy", "kilted", "rolling"):
+        assert ros2.data_key("/tf", ros2.TF_MESSAGE, 0, distro).endswith(ros2.TYPE_HASHES[ros2.TF_MESSAGE])
+    with pytest.raises(WireError, match=r"--ros2-distro: .iron.; expected one of humble, jazzy, kilted, rolling"):
+        ros2.check_distro("iron")
+    # GIDs: what rmw_zenoh's own simplified_xxhash3.cpp (Jazzy 0.2.10) gives for these keys, compiled
+    # and run beside this test's first version: low 64 bits then high 64 bits, little endian
+    key = lambda n: "".join(chr(97 + (i * 7) % 26) for i in range(n))
+    for text, gid in [("@ros2_lv/0/abc/1/1/NN/%/%/n", "09b49b0313abd407642dab8315663161"),
+                      ("", "7f498d4624c30160d8984701d306aa99"),
+                      (key(3), "3c27344f007aa47ee284a163dc1def6f"), (key(17), "73409438723a639f1682bbdce28514cd"),
+                      (key(129), "7c64240edcb637cf7f48b3e0a9e02ced"), (key(241), "f58f643c829d1258dd68a97ae8934212"),
+                      (key(1000), "d8dbd09bdb3993032f55b7871594a846")]:
+        assert ros2.entity_gid(text).hex() == gid, (len(text), ros2.entity_gid(text).hex())

@@ -193,7 +193,10 @@ def test_ros2_mirror_publishes_cdr_on_rmw_zenoh_keys(panda, tmp_path, io_process
     node = [t for t in tokens if "/NN/" in t]
     pubs = [t for t in tokens if "/MP/" in t]
     assert len(node) == 1 and node[0].endswith("/motorik_panda")
-    assert sorted(p.split("/")[9] for p in pubs) == ["%joint_states", "%tf"]
+    assert sorted(p.split("/")[9] for p in pubs) == ["%joint_states", "%robot_description", "%tf"]
+    # the publisher GID of every sample is the one rmw_zenoh's graph derives from its token
+    (js_token,) = [p for p in pubs if p.split("/")[9] == "%joint_states"]
+    assert {a[17:] for _, a in js} == {ros2.entity_gid(js_token)}
 
 
 def test_bad_ros2_and_profile_options_are_named(tmp_path, monkeypatch, capsys):
@@ -205,7 +208,7 @@ def test_bad_ros2_and_profile_options_are_named(tmp_path, monkeypatch, capsys):
         with pytest.raises(MotorikError, match=r"--ros2-domain: .*expected a ROS 2 domain id, an integer 0..232"):
             ros2_options(bad)
     monkeypatch.setenv("ROS_DOMAIN_ID", "12")
-    assert ros2_options() == {"domain_id": 12}
+    assert ros2_options() == {"domain_id": 12, "distro": "jazzy", "router": None}
     monkeypatch.setenv("ROS_DOMAIN_ID", "abc")
     with pytest.raises(MotorikError, match="ROS_DOMAIN_ID: 'abc'"):
         ros2_options()

@@ -16,6 +16,8 @@ import sys
 import threading
 import time
 
+from .ros2_args import add_ros2_arguments
+
 _PRINT = threading.Lock()  # commands are answered on Zenoh threads: one line at a time
 # what a client's text must not do to the operator's terminal: C0/C1 controls (ESC[2J clears
 # it), DEL, and the bidirectional overrides that reorder what is shown
@@ -106,9 +108,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--state-every", type=int, default=1)
     p.add_argument("--foxglove", action="store_true", help="live view on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765)
-    p.add_argument("--ros2", action="store_true",
-                   help="mirror for ROS 2: sensor_msgs/JointState on /joint_states, tf2_msgs/TFMessage on /tf (rmw_zenoh keys)")
-    p.add_argument("--ros2-domain", default=None, metavar="ID", help="ROS 2 domain id, 0..232 (default: $ROS_DOMAIN_ID, else 0)")
+    add_ros2_arguments(p)
     p.add_argument("--log-profile", default="motorik", metavar="PROFILE", help="MCAP log profile: motorik (JSON) or ros2 (CDR)")
     p.add_argument("--duration", type=float, default=None, help="stop after this much simulated time [s]")
     p.add_argument("--quiet", "-q", action="store_true", help="do not print a line per command")
@@ -122,10 +122,10 @@ def run(args) -> int:
     from motorik.runtime.service.daemon import Daemon
 
     from motorik.runtime.io.mcap_log import check_profile
-    from motorik.runtime.io.ros2_mirror import ros2_options
+    from .ros2_args import ros2_from_args
 
     check_profile(args.log_profile)
-    ros2 = ros2_options(args.ros2_domain) if args.ros2 else None
+    ros2 = ros2_from_args(args)
     robot = load_robot(args.robot)
     listen = args.listen or (None if args.zenoh_config else endpoint(DEFAULT_PORT))
     zenoh = {"config": args.zenoh_config, "listen": listen, "allow_remote": args.allow_remote, "insecure": args.insecure}

@@ -10,6 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from motorik.runtime.cli.ros2_args import add_ros2_arguments
 from motorik.runtime.cli.shipped import skill_path
 
 
@@ -39,11 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--state-every", type=int, default=1, help="publish/log every n-th tick's state")
     p.add_argument("--foxglove", action="store_true", help="live view: serve the channels on a Foxglove websocket on 127.0.0.1")
     p.add_argument("--foxglove-port", type=int, default=8765, help="port of the live view (default 8765)")
-    p.add_argument("--ros2", action="store_true",
-                   help="mirror for ROS 2: sensor_msgs/JointState on /joint_states and tf2_msgs/TFMessage on /tf, "
-                        "CDR on rmw_zenoh's keys (connect to the ROS side's router: --connect tcp/127.0.0.1:7447)")
-    p.add_argument("--ros2-domain", default=None, metavar="ID",
-                   help="ROS 2 domain id of the mirror, 0..232 (default: $ROS_DOMAIN_ID, else 0)")
+    add_ros2_arguments(p)
     p.add_argument("--log-profile", default="motorik", metavar="PROFILE",
                    help="MCAP log profile: motorik (JSON channels, default) or ros2 (ROS 2 CDR channels: /joint_states, "
                         "/tf, /rosout, /robot_description; what ros2 bag and Foxglove's ROS readers read)")
@@ -54,16 +51,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from motorik.runtime.io.mcap_log import check_profile
-    from motorik.runtime.io.ros2_mirror import ros2_options
+    from .ros2_args import ros2_from_args
     from motorik.runtime.io.storage import unique_log_path
     from motorik.runtime.service.run_session import run_skill_file
 
     check_profile(args.log_profile)  # before a log name is reserved
-    if args.ros2_domain is not None and not args.ros2:
-        from motorik.runtime.io.errors import WireError
-
-        raise WireError("--ros2-domain: only with --ros2", field="--ros2-domain")
-    ros2 = ros2_options(args.ros2_domain) if args.ros2 else None
+    ros2 = ros2_from_args(args)
 
     log = None
     if not args.no_log:

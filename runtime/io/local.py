@@ -40,7 +40,8 @@ class LocalIO:
     frames : sequence of str
         Frames whose poses go into every state record (needs `model`).
     ros2 : dict, optional
-        Mirror for ROS 2 (``ros2_mirror.ros2_options``: ``{"domain_id"}``) on `session`.
+        Mirror for ROS 2 (``ros2_mirror.ros2_options``: ``{"domain_id", "distro", "router"}``, and
+        ``robot_description``) on `session` (or through its router).
     """
 
     def __init__(self, model=None, *, robot: str, session=None, info: dict | None = None, verbs=None,
@@ -64,7 +65,7 @@ class LocalIO:
             from .ros2_mirror import Ros2Mirror
 
             names = joint_names if joint_names is not None else getattr(model, "joint_names", [])
-            self.mirror = Ros2Mirror(session, robot, names, domain_id=ros2.get("domain_id", 0))
+            self.mirror = Ros2Mirror.from_options(session, robot, names, ros2)
         self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,
                                parent_frame=parent_frame, frames=frames, ros2=self.mirror, joint_names=joint_names)
         self.on_notice = on_notice

@@ -8,18 +8,25 @@ Zenoh middleware (rmw_zenoh, Jazzy and later) and written into an MCAP log of pr
 Foxglove read. Nothing here imports ROS; the tests decode with ROS 2 message libraries from
 PyPI (``rosbags``, ``mcap-ros2-support``).
 
-rmw_zenoh conventions (as of Jazzy):
+rmw_zenoh conventions, checked against its released sources (Humble 0.1.9, Jazzy 0.2.10,
+Kilted 0.6.7, Rolling 0.12.0; ``DISTROS``):
 
 * data key: ``<domain_id>/<topic without its leading '/'>/<DDS type name>/<type hash>``, e.g.
   ``0/joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_a13e...``; the hash is the
   REP 2011 type-description hash (``RIHS01_`` + SHA-256), so a subscriber of another
-  version of the message does not match;
+  version of the message does not match. Humble has no type hashes: its rmw_zenoh writes
+  the literal ``TypeHashNotSupported`` there (``rmw_publisher_data.cpp``), in keys and tokens;
 * every sample carries an attachment: sequence number (int64), source timestamp (int64,
   [ns]), source GID (16 bytes), in Zenoh's serialization format (little-endian integers,
-  the byte sequence prefixed by its length as a LEB128 varint);
+  the byte sequence prefixed by its length as a LEB128 varint): the positional form of
+  Humble >= 0.1.2 and Jazzy >= 0.2.4 (earlier releases wrote key-value attachments, which
+  this module does not); an entity's GID is the XXH3-128 hash of its liveliness key, low
+  64 bits then high 64 bits, each little endian (``liveliness_utils.cpp``, `entity_gid`);
 * discovery (``ros2 topic list``) reads liveliness tokens ``@ros2_lv/<domain>/<zid>/<node
   id>/<entity id>/<kind>/<enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]`` where
-  ``/`` inside names is written ``%`` and an empty name is ``%``.
+  ``/`` inside names is written ``%`` and an empty name is ``%``; the QoS part names only
+  what differs from rmw_zenoh's defaults (reliable, volatile, keep last 42, infinite
+  deadline, lifespan and lease): ``::,10:,:,:,,`` is keep last 10 (`qos_keyexpr`).
 """
 from __future__ import annotations
 
@@ -27,12 +34,14 @@ import struct
 from typing import Sequence
 
 import numpy as np
+import xxhash
 
 from .errors import WireError
 
 __all__ = ["JOINT_STATE", "TF_MESSAGE", "STRING", "LOG", "TYPE_HASHES", "MSGDEFS", "dds_type", "data_key",
            "attachment", "JointStateEncoder", "encode_tf_message", "encode_string", "encode_log",
-           "node_token", "publisher_token", "CDR_LE", "stamp"]
+           "node_token", "publisher_token", "CDR_LE", "stamp", "DISTROS", "DEFAULT_DISTRO", "check_distro",
+           "type_hash", "qos_keyexpr", "entity_gid"]
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
@@ -46,6 +55,23 @@ TYPE_HASHES = {
     STRING: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
     LOG: "RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac",
 }
+
+DISTROS = ("humble", "jazzy", "kilted", "rolling")  # rmw_zenoh releases whose keys, tokens and attachments are these
+DEFAULT_DISTRO = "jazzy"
+HUMBLE_TYPE_HASH = "TypeHashNotSupported"
+
+
+def check_distro(distro, *, field: str = "--ros2-distro") -> str:
+    """`distro` if it is one of `DISTROS`, else a `WireError` naming `field`."""
+    if distro not in DISTROS:
+        raise WireError(f"{field}: {distro!r}; expected one of {', '.join(DISTROS)}", field=field)
+    return distro
+
+
+def type_hash(ros_type: str, distro: str = DEFAULT_DISTRO) -> str:
+    """The type-hash segment of `ros_type`'s keys for `distro` (Humble: ``TypeHashNotSupported``)."""
+    return HUMBLE_TYPE_HASH if check_distro(distro, field="ROS 2 distro") == "humble" else TYPE_HASHES[ros_type]
+
 
 _SEP = "=" * 80
 _TIME = "int32 sec\nuint32 nanosec\n"
@@ -85,11 +111,11 @@ def _topic_ok(topic: str) -> str:
     return topic
 
 
-def data_key(topic: str, ros_type: str, domain_id: int = 0) -> str:
-    """The rmw_zenoh key expression samples of `topic` are published on."""
+def data_key(topic: str, ros_type: str, domain_id: int = 0, distro: str = DEFAULT_DISTRO) -> str:
+    """The rmw_zenoh key expression samples of `topic` are published on (in `distro`'s form)."""
     if isinstance(domain_id, bool) or not isinstance(domain_id, int) or not 0 <= domain_id <= 232:
         raise WireError(f"ROS 2 domain id: {domain_id!r}; expected an integer 0..232")
-    return f"{domain_id}/{_topic_ok(topic)[1:]}/{dds_type(ros_type)}/{TYPE_HASHES[ros_type]}"
+    return f"{domain_id}/{_topic_ok(topic)[1:]}/{dds_type(ros_type)}/{type_hash(ros_type, distro)}"
 
 
 def attachment(sequence: int, timestamp_ns: int, gid: bytes) -> bytes:
@@ -223,7 +249,30 @@ def encode_log(sec: int, nanosec: int, kind: str, message: str, name: str) -> by
 
 
 # -- discovery --------------------------------------------------------------------------------
-_QOS_DEFAULT = "1:2:1,10:,:,:,,"  # reliable, volatile, keep last 10, default deadline/lifespan/liveliness
+# rmw's QoS enums as rmw_zenoh writes them (std::to_string of the enum value)
+_RELIABLE, _BEST_EFFORT = 1, 2
+_TRANSIENT_LOCAL, _VOLATILE = 1, 2
+RMW_ZENOH_DEFAULT_DEPTH = 42  # rmw_zenoh's default history depth (qos.cpp); a QoS at it is left out
+
+
+def qos_keyexpr(*, reliable: bool = True, transient_local: bool = False, depth: int = 10) -> str:
+    """The QoS part of a liveliness token, as rmw_zenoh's ``qos_to_keyexpr``: each field only
+    where it differs from rmw_zenoh's default (reliable, volatile, keep last 42, infinite
+    deadline, lifespan and liveliness lease). Keep last `depth`: ``::,10:,:,:,,``."""
+    reliability = "" if reliable else str(_BEST_EFFORT)
+    durability = str(_TRANSIENT_LOCAL) if transient_local else ""
+    depth_s = "" if depth == RMW_ZENOH_DEFAULT_DEPTH else str(int(depth))
+    return f"{reliability}:{durability}:,{depth_s}:,:,:,,"
+
+
+_QOS_DEFAULT = qos_keyexpr()  # reliable, volatile, keep last 10 (what ROS 2's default publisher asks)
+
+
+def entity_gid(token_key: str) -> bytes:
+    """The 16-byte GID rmw_zenoh gives the entity whose liveliness key is `token_key`:
+    XXH3-128 of the key's text, its low 64 bits then its high 64 bits, little endian."""
+    h = xxhash.xxh3_128_intdigest(token_key.encode("utf-8"))
+    return (h & 0xFFFF_FFFF_FFFF_FFFF).to_bytes(8, "little") + (h >> 64).to_bytes(8, "little")
 
 
 def _mangle(name: str) -> str:
@@ -236,7 +285,7 @@ def node_token(domain_id: int, zid: str, node_id: int, node: str, namespace: str
 
 
 def publisher_token(domain_id: int, zid: str, node_id: int, entity_id: int, node: str, topic: str, ros_type: str,
-                    namespace: str = "", qos: str = _QOS_DEFAULT) -> str:
+                    namespace: str = "", qos: str = _QOS_DEFAULT, distro: str = DEFAULT_DISTRO) -> str:
     """The liveliness token of a publisher (``ros2 topic list`` / ``info``)."""
     return (f"@ros2_lv/{domain_id}/{zid}/{node_id}/{entity_id}/MP/%/{_mangle(namespace)}/{node}/"
-            f"{_mangle(_topic_ok(topic))}/{dds_type(ros_type)}/{TYPE_HASHES[ros_type]}/{qos}")
+            f"{_mangle(_topic_ok(topic))}/{dds_type(ros_type)}/{type_hash(ros_type, distro)}/{qos}")

@@ -1,21 +1,34 @@
-"""The optional ROS 2 mirror of a run: joint states and link poses on the keys of ROS 2's Zenoh middleware.
+"""The optional ROS 2 mirror of a run: joint states, link poses and the robot's URDF on the keys of ROS 2's Zenoh middleware.
 
 ``motorik run --ros2`` / ``motorik daemon --ros2``: next to its own keys, the I/O process (or
 ``LocalIO`` in fast mode) publishes each state record as ``sensor_msgs/msg/JointState`` on
-``/joint_states`` and each link-pose message as ``tf2_msgs/msg/TFMessage`` on ``/tf``, in CDR,
-on the rmw_zenoh data keys (``ros2.data_key``), every sample with the rmw_zenoh attachment
-(sequence number, source time, publisher GID), and declares the liveliness tokens of a node
-``motorik_<robot>`` and its two publishers so ``ros2 topic list`` sees them. The robot's URDF is
-not mirrored live (rmw_zenoh's transient-local history is a protocol of its own); a ``ros2``
-profile log carries it on ``/robot_description``.
+``/joint_states``, each link-pose message as ``tf2_msgs/msg/TFMessage`` on ``/tf`` and, once,
+the URDF as ``std_msgs/msg/String`` on ``/robot_description`` (transient local: an advanced
+publisher with a one-sample cache, as rmw_zenoh's, so a late ``robot_state_publisher`` or
+RViz gets it), in CDR, on the rmw_zenoh data keys of the chosen distro (``ros2.data_key``;
+``--ros2-distro humble|jazzy|kilted|rolling``), every sample with the rmw_zenoh attachment
+(sequence number, source time, publisher GID = XXH3-128 of the publisher's liveliness key),
+and declares the liveliness tokens of a node ``motorik_<robot>`` and its publishers so
+``ros2 topic list`` / ``ros2 node info`` see them.
 
-The mirror rides on the run's one Zenoh session: loopback only unless the run opted into more.
-A ROS 2 graph finds it through the router the ROS side uses (``rmw_zenohd``, tcp/127.0.0.1:7447
-by default): ``motorik run --ros2 --connect tcp/127.0.0.1:7447``.
+How a ROS 2 graph receives it. ROS 2 nodes on rmw_zenoh are peers that find each other through
+the router ``rmw_zenohd`` (tcp/127.0.0.1:7447) by gossip, and that router does not forward
+between peers (``peers_failover_brokering: false`` in its default configuration, every
+distro). So the mirror does not ride on the run's own session (a peer that gossips with no
+one) but on a **client** session of its own, connected to the router: a router forwards to
+and from its clients. The two commands on the ROS side, then motorik's::
+
+    ros2 run rmw_zenoh_cpp rmw_zenohd                                   # the router (once)
+    RMW_IMPLEMENTATION=rmw_zenoh_cpp ros2 topic echo /joint_states      # any node
+    motorik run reach --ros2 --ros2-router                              # tcp/127.0.0.1:7447
+
+Without ``--ros2-router`` the mirror publishes on the run's own session (for a client that
+connects to motorik's endpoint itself, as the tests' decoders do).
 """
 from __future__ import annotations
 
 import os
+import time
 from typing import Sequence
 
 import zenoh
@@ -23,16 +36,23 @@ import zenoh
 from . import ros2
 from .errors import WireError
 
-__all__ = ["Ros2Mirror", "ros2_options", "JOINT_STATES", "TF"]
+__all__ = ["Ros2Mirror", "ros2_options", "JOINT_STATES", "TF", "ROBOT_DESCRIPTION", "DEFAULT_ROUTER"]
 
-JOINT_STATES, TF = "/joint_states", "/tf"
+JOINT_STATES, TF, ROBOT_DESCRIPTION = "/joint_states", "/tf", "/robot_description"
+DESCRIPTION_HEARTBEAT = 0.5  # [s] rmw_zenoh's SAMPLE_MISS_DETECTION_HEARTBEAT_PERIOD
 
 
-def ros2_options(domain_id=None, *, field: str = "--ros2-domain") -> dict:
-    """The mirror's options, checked: ``{"domain_id": int}``.
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"  # where rmw_zenohd listens by default
+
+
+def ros2_options(domain_id=None, *, distro: str | None = None, router: str | None = None,
+                 field: str = "--ros2-domain") -> dict:
+    """The mirror's options, checked: ``{"domain_id": int, "distro": str, "router": str | None}``.
 
     `domain_id` None takes ``ROS_DOMAIN_ID`` from the environment (0 when unset), as ROS does.
-    Raises :class:`WireError` naming `field` (or the variable) for anything but 0..232."""
+    `distro` (default ``ros2.DEFAULT_DISTRO``) picks the key forms of that distro's rmw_zenoh;
+    `router` is the endpoint of a ROS 2 router to publish through as a client (None: the run's
+    own session). Raises :class:`WireError` naming `field` (or the variable) for anything but 0..232."""
     source = field
     if domain_id is None:
         env = os.environ.get("ROS_DOMAIN_ID", "").strip()
@@ -43,7 +63,25 @@ def ros2_options(domain_id=None, *, field: str = "--ros2-domain") -> dict:
         raise WireError(f"{source}: {domain_id!r}; expected a ROS 2 domain id, an integer 0..232", field=source) from None
     if isinstance(domain_id, (bool, float)) or not 0 <= value <= 232:
         raise WireError(f"{source}: {domain_id!r}; expected a ROS 2 domain id, an integer 0..232", field=source)
-    return {"domain_id": value}
+    distro = ros2.check_distro(ros2.DEFAULT_DISTRO if distro is None else distro)
+    if router is not None and (not isinstance(router, str) or "/" not in router):
+        raise WireError(f"--ros2-router: {router!r}; expected an endpoint like {DEFAULT_ROUTER}", field="--ros2-router")
+    return {"domain_id": value, "distro": distro, "router": router}
+
+
+# [us] how long a put may wait for room in the client session's queue before it drops: zenoh's
+# default (1 ms) lost 3 % of /joint_states behind a router on a busy 2-core machine (scattered,
+# a few at a time); 20 ms rides out a descheduled transmit thread. The mirror publishes from
+# the I/O process, never from the tick, so the wait costs no tick.
+WAIT_BEFORE_DROP_US = 20_000
+
+
+def _router_client_config():
+    import zenoh as z
+
+    cfg = z.Config()
+    cfg.insert_json5("transport/link/tx/queue/congestion_control/drop/wait_before_drop", str(WAIT_BEFORE_DROP_US))
+    return cfg
 
 
 class Ros2Mirror:
@@ -52,38 +90,77 @@ class Ros2Mirror:
     Parameters
     ----------
     session : zenoh.Session
-        The run's session (not closed by :meth:`close`).
+        The run's session (not closed by :meth:`close`); unused when `router` is given.
     robot : str
         Names the node ``motorik_<robot>`` (``-`` and ``.`` become ``_``).
     joint_names : sequence of str
         In the model's ``q`` order (the JointState's ``name``).
     domain_id : int
         ROS 2 domain (the first chunk of every key).
+    distro : str
+        Whose rmw_zenoh key forms (``ros2.DISTROS``).
+    router : str, optional
+        A ROS 2 router's endpoint: publish through it on a client session of the mirror's own
+        (module docstring); a `WireError` when no router answers there.
+    robot_description : str, optional
+        The URDF text, published once on ``/robot_description`` (transient local, depth 1).
     """
 
-    def __init__(self, session: zenoh.Session, robot: str, joint_names: Sequence[str], *, domain_id: int = 0):
+    def __init__(self, session: zenoh.Session, robot: str, joint_names: Sequence[str], *, domain_id: int = 0,
+                 distro: str = ros2.DEFAULT_DISTRO, router: str | None = None, robot_description: str | None = None):
+        opts = ros2_options(domain_id, distro=distro, router=router, field="ros2.domain_id")
+        self.domain_id, self.distro, self.router = opts["domain_id"], opts["distro"], opts["router"]
+        self._own = None
+        if self.router is not None:
+            from .session import open_session
+
+            try:
+                self._own = open_session(_router_client_config(), connect=self.router, mode="client")
+            except WireError as exc:
+                raise WireError(f"--ros2-router: no ROS 2 router answers at {self.router} ({exc}); start it first "
+                                "(`ros2 run rmw_zenoh_cpp rmw_zenohd`)", field="--ros2-router") from None
+            session = self._own
         self.session = session
-        self.domain_id = ros2_options(domain_id, field="ros2.domain_id")["domain_id"]
         self.node = "motorik_" + "".join(c if c.isalnum() else "_" for c in robot)
         self.joint_states = ros2.JointStateEncoder(joint_names)
         zid = str(session.zid())
-        self._js_pub = session.declare_publisher(ros2.data_key(JOINT_STATES, ros2.JOINT_STATE, self.domain_id),
-                                                 congestion_control=zenoh.CongestionControl.DROP, express=True)
-        self._tf_pub = session.declare_publisher(ros2.data_key(TF, ros2.TF_MESSAGE, self.domain_id),
-                                                 congestion_control=zenoh.CongestionControl.DROP)
-        # a GID per publisher: the session's id and the entity id, 16 bytes (rmw_zenoh hashes its own way;
-        # subscribers only compare GIDs for equality)
-        base = bytes.fromhex(zid.rjust(32, "0"))[-16:]
-        self._gids = {1: bytes(base[:15]) + b"\x01", 2: bytes(base[:15]) + b"\x02"}
-        self._seq = {1: 0, 2: 0}
         lv = session.liveliness()
-        self._tokens = [
-            lv.declare_token(ros2.node_token(self.domain_id, zid, 0, self.node)),
-            lv.declare_token(ros2.publisher_token(self.domain_id, zid, 0, 1, self.node, JOINT_STATES, ros2.JOINT_STATE)),
-            lv.declare_token(ros2.publisher_token(self.domain_id, zid, 0, 2, self.node, TF, ros2.TF_MESSAGE)),
-        ]
+        self._tokens = [lv.declare_token(ros2.node_token(self.domain_id, zid, 0, self.node))]
+        self._gids: dict[int, bytes] = {}
+        self._seq: dict[int, int] = {}
+
+        def declare(entity: int, topic: str, ros_type: str, qos: str) -> str:
+            token = ros2.publisher_token(self.domain_id, zid, 0, entity, self.node, topic, ros_type, qos=qos,
+                                         distro=self.distro)
+            self._gids[entity], self._seq[entity] = ros2.entity_gid(token), 0  # the GID rmw_zenoh's graph computes
+            self._tokens.append(lv.declare_token(token))
+            return ros2.data_key(topic, ros_type, self.domain_id, self.distro)
+
+        volatile = ros2.qos_keyexpr(depth=10)
+        self._js_pub = session.declare_publisher(declare(1, JOINT_STATES, ros2.JOINT_STATE, volatile),
+                                                 congestion_control=zenoh.CongestionControl.DROP, express=True)
+        self._tf_pub = session.declare_publisher(declare(2, TF, ros2.TF_MESSAGE, volatile),
+                                                 congestion_control=zenoh.CongestionControl.DROP)
+        self._desc_pub = None
         self.published = 0
         self._closed = False
+        if robot_description is not None:
+            import zenoh.ext as zext
+
+            # rmw_zenoh's transient-local publisher: a cache of `depth` samples late subscribers
+            # query, detectable by them, with sporadic heartbeats for sample-miss recovery
+            key = declare(3, ROBOT_DESCRIPTION, ros2.STRING, ros2.qos_keyexpr(transient_local=True, depth=1))
+            self._desc_pub = zext.declare_advanced_publisher(
+                session, key, cache=zext.CacheConfig(max_samples=1), publisher_detection=True,
+                sample_miss_detection=zext.MissDetectionConfig(sporadic_heartbeat=DESCRIPTION_HEARTBEAT))
+            self._put(self._desc_pub, 3, ros2.encode_string(robot_description), time.time_ns())
+
+    @classmethod
+    def from_options(cls, session, robot: str, joint_names: Sequence[str], options: dict) -> "Ros2Mirror":
+        """A mirror from the options of `ros2_options` (plus ``robot_description``, the URDF text)."""
+        return cls(session, robot, joint_names, domain_id=options.get("domain_id", 0),
+                   distro=options.get("distro", ros2.DEFAULT_DISTRO), router=options.get("router"),
+                   robot_description=options.get("robot_description"))
 
     def _put(self, pub, entity: int, payload: bytes, stamp_ns: int) -> None:
         seq = self._seq[entity] = self._seq[entity] + 1
@@ -104,5 +181,8 @@ class Ros2Mirror:
         self._closed = True
         for t in self._tokens:
             t.undeclare()
-        self._js_pub.undeclare()
-        self._tf_pub.undeclare()
+        for pub in (self._js_pub, self._tf_pub, self._desc_pub):
+            if pub is not None:
+                pub.undeclare()
+        if self._own is not None:
+            self._own.close()

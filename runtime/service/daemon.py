@@ -178,6 +178,8 @@ class Daemon:
         info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS)}
         # the checker's worker imports the loader (seconds on a busy host) while the I/O starts
         self.checker = SkillChecker(self.skill_dirs)
+        if ros2 is not None:
+            ros2 = dict(ros2, robot_description=self._urdf)  # latched on /robot_description
         try:
             self._open_io(robot, session, zenoh, info, config, state_every, foxglove_port, frames, ros2)
         except BaseException:

@@ -197,7 +197,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     the skill has ended, the robot goes on holding in real time (its final primitives at
     their goals), publishing and logging as before, until SIGINT/SIGTERM, so that a viewer
     can still connect to the bus or the live view. ``ros2``: mirror joint states and link poses
-    for ROS 2 on the bus (``io.ros2_mirror.ros2_options()``: ``{"domain_id"}``); `log_profile`:
+    for ROS 2 on the bus (``io.ros2_mirror.ros2_options()``: ``{"domain_id", "distro", "router"}``; the
+    robot's URDF goes on ``/robot_description``); `log_profile`:
     ``"motorik"`` (JSON) or ``"ros2"`` (CDR channels that ROS 2 tools read; ``io.mcap_log``).
     """
     from motorik.robots import load_robot
@@ -215,6 +216,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     from .robot_view import pose_frames, robot_urdf
 
     frames = pose_frames(robot, skill)
+    if ros2 is not None:
+        ros2 = dict(ros2, robot_description=robot_urdf(robot))  # latched on /robot_description
     config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
     # whatever is published or logged leaves through the ring and the I/O process, in fast mode
     # too (waiting for room instead of dropping: `backpressure`), so that encoding and the disk
