@@ -32,12 +32,16 @@ class UrdfSource:
         with the scene's objects. The kinematic tree and inertias are those of ``xml``.
     package_dirs : dict[str, str]
         ``package://NAME`` roots DART needs to resolve mesh URIs.
+    locked_joints : tuple of str
+        The file's movable joints that ``xml`` holds fixed at their zero position (what a
+        ROS 2 ``/joint_states`` still lists: ``robot_state_publisher`` reads the file's URDF).
     """
 
     path: str
     xml: str
     package_dirs: dict[str, str] = field(default_factory=dict)
     collision_xml: str = ""
+    locked_joints: tuple[str, ...] = ()
 
 
 def read_urdf(path: str, *, lock_joints: tuple[str, ...] = (), keep_geometry: bool = False,
@@ -96,4 +100,4 @@ def read_urdf(path: str, *, lock_joints: tuple[str, ...] = (), keep_geometry: bo
             for child in link.findall("collision"):
                 link.remove(child)
     return UrdfSource(path=path, xml=ET.tostring(root, encoding="unicode"), package_dirs=dict(package_dirs or {}),
-                      collision_xml=collision_xml)
+                      collision_xml=collision_xml, locked_joints=tuple(lock_joints))

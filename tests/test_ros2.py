@@ -1,6 +1,7 @@
 """ROS 2 messages without ROS: the CDR bytes, schema texts and type hashes of motorik.runtime.io.ros2,
 decoded and recomputed with ROS 2 message libraries from PyPI (rosbags, mcap-ros2-support)."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -12,10 +13,18 @@ rosbags_typesys = pytest.importorskip("rosbags.typesys")
 STORE = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
 
 
-@pytest.mark.parametrize("ros_type", [ros2.JOINT_STATE, ros2.TF_MESSAGE, ros2.STRING, ros2.LOG])
+@pytest.mark.parametrize("ros_type", [ros2.JOINT_STATE, ros2.TF_MESSAGE, ros2.STRING, ros2.LOG, ros2.CLOCK])
 def test_type_hashes_and_definitions_are_rosbags_jazzy(ros_type):
     assert ros2.TYPE_HASHES[ros_type] == STORE.hash_rihs01(ros_type)
-    assert ros2.MSGDEFS[ros_type] == STORE.generate_msgdef(ros_type, ros_version=2)[0]
+    # rosbags' text, with each dependency's "MSG:" line naming the package resource (pkg/msg/Type)
+    # as rosbag2 writes it (docs/message_definition_encoding.md); the definitions are rosbags'
+    theirs = STORE.generate_msgdef(ros_type, ros_version=2)[0]
+    assert ros2.MSGDEFS[ros_type] == re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", theirs, flags=re.M)
+    assert "MSG: " not in ros2.MSGDEFS[ros_type] or all(
+        line.count("/") == 2 for line in ros2.MSGDEFS[ros_type].splitlines() if line.startswith("MSG: "))
+    # and the text parses back into the same types
+    from rosbags.typesys import get_types_from_msg
+    assert ros_type in get_types_from_msg(ros2.MSGDEFS[ros_type].split("=" * 80)[0], ros_type)
 
 
 def test_joint_state_decodes_with_rosbags():
@@ -47,7 +56,7 @@ def test_tf_message_decodes_with_rosbags():
     np.testing.assert_array_equal(got, P)
     np.testing.assert_array_equal(rot, Q)
     assert STORE.serialize_cdr(msg, ros2.TF_MESSAGE) == data
-    with pytest.raises(WireError, match="2 frames, 1 positions"):
+    with pytest.raises(WireError, match="2 frames, 2 parents, 1 positions"):
         ros2.encode_tf_message(0, 0, "world", ["a", "b"], P[:1], Q)
 
 

@@ -3,6 +3,7 @@ stamp in the state record, the robot's URDF in the log, the ROS 2 mirror on rmw_
 the ``ros2`` log profile, each read back with the tools such a user has (mcap, mcap-ros2-support,
 rosbags, a plain Zenoh subscriber)."""
 import json
+import xml.etree.ElementTree as ET
 import struct
 import threading
 import time
@@ -116,18 +117,42 @@ def test_ros2_profile_log_is_read_by_ros2_tools(panda, tmp_path):
             by_topic.setdefault(channel.topic, []).append(msg)
     js, states = by_topic["/joint_states"], by_topic["/motorik/panda/state"]
     assert len(js) == len(states) == s.ticks
-    for j, st in zip(js[::25], states[::25]):
-        doc = json.loads(st.data)
-        assert list(j.name) == panda.model.joint_names
-        np.testing.assert_array_equal(j.position, doc["q"])
-        np.testing.assert_array_equal(j.effort, doc["u"])
-        assert j.header.stamp.sec * 10**9 + j.header.stamp.nanosec == doc["stamp_ns"]
-    tf = by_topic["/tf"]
-    assert len(tf) == -(-s.ticks // 20)
-    hand = [t for t in tf[-1].transforms if t.child_frame_id == "panda_hand"][0]
+    log_times = {}
+    with open(log, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            log_times.setdefault(channel.topic, []).append(message.log_time)
+    stamp = lambda h: h.stamp.sec * 10**9 + h.stamp.nanosec
+    # every non-fixed URDF joint: the model's seven and the two finger joints it locks, at 0
+    urdf_joints = [j.get("name") for j in ET.fromstring(robot_urdf(panda)).findall("joint") if j.get("type") != "fixed"]
+    for k in range(0, len(js), 25):
+        j, doc = js[k], json.loads(states[k].data)
+        assert sorted(j.name) == sorted(urdf_joints) and list(j.name[:7]) == panda.model.joint_names
+        np.testing.assert_array_equal(j.position[:7], doc["q"])
+        np.testing.assert_array_equal(j.position[7:], [0.0, 0.0])
+        np.testing.assert_array_equal(j.effort[:7], doc["u"])
+        # one time axis: the header stamp is the message's log time (fast mode: not the wall clock)
+        assert stamp(j.header) == log_times["/joint_states"][k]
+    clock = by_topic["/clock"]
+    assert len(clock) == s.ticks and all(stamp_ns(c.clock) == t for c, t in zip(clock, log_times["/clock"]))
+    # tf: the URDF's tree; every parent is a URDF link; fixed links once on /tf_static
+    links = {l.get("name") for l in ET.fromstring(robot_urdf(panda)).findall("link")}
+    tf, static = by_topic["/tf"], by_topic["/tf_static"]
+    assert len(tf) == -(-s.ticks // 20) and len(static) == 1
+    for msg in tf[:3] + static:
+        assert all(t.header.frame_id in links and t.child_frame_id in links for t in msg.transforms)
+    assert {t.child_frame_id for t in static[0].transforms} >= {"panda_hand", "panda_leftfinger", "panda_link8"}
+    assert all(stamp(t.header) == lt for msg, lt in zip(tf, log_times["/tf"]) for t in msg.transforms)
+    # composing the tree from the root gives the hand where the state record says it is
     last = json.loads(states[(len(tf) - 1) * 20].data)["poses"]["panda_hand"]["position"]
-    np.testing.assert_allclose([hand.transform.translation.x, hand.transform.translation.y, hand.transform.translation.z],
-                               [last[k] for k in "xyz"], atol=1e-12)
+    edges = {t.child_frame_id: t for msg in (tf[-1], static[0]) for t in msg.transforms}
+    np.testing.assert_allclose(_compose(edges, "panda_hand")[:3, 3], [last[k] for k in "xyz"], atol=1e-9)
+    # rosbag2's per-channel QoS: transient local where ROS latches, so `ros2 bag play` latches too
+    from rosbags.rosbag2.metadata import parse_qos
+    qos = {ch.topic: parse_qos(ch.metadata["offered_qos_profiles"]) for ch in summary.channels.values()}
+    assert set(qos) == set(by_topic) and all(len(q) == 1 for q in qos.values())
+    durability = {t: q[0].durability.name for t, q in qos.items()}
+    assert durability["/robot_description"] == durability["/tf_static"] == durability["/rosout"] == "TRANSIENT_LOCAL"
+    assert durability["/joint_states"] == durability["/tf"] == "VOLATILE" and qos["/robot_description"][0].depth == 1
     assert by_topic["/robot_description"][0].data == robot_urdf(panda)
     events = [json.loads(m.data) for m in by_topic["/motorik/panda/events"]]
     assert events and [m.msg for m in by_topic["/rosout"]] == [f"[{e['kind']}] {e['message']}" for e in events]
@@ -135,6 +160,25 @@ def test_ros2_profile_log_is_read_by_ros2_tools(panda, tmp_path):
     raw = [m for m in read_messages(log) if m.topic == "/joint_states"]
     msg = STORE.deserialize_cdr(raw[0].data, ros2.JOINT_STATE)
     np.testing.assert_array_equal(msg.position, js[0].position)
+
+
+def stamp_ns(t) -> int:
+    return t.sec * 10**9 + t.nanosec
+
+
+def _compose(edges: dict, child: str) -> np.ndarray:
+    """The 4x4 pose of `child` in the tree's root, composed from each link's transform in its parent."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    while child in edges:
+        e = edges[child].transform
+        M = np.eye(4)
+        M[:3, :3] = Rotation.from_quat([e.rotation.x, e.rotation.y, e.rotation.z, e.rotation.w]).as_matrix()
+        M[:3, 3] = [e.translation.x, e.translation.y, e.translation.z]
+        T = M @ T
+        child = edges[child].header.frame_id
+    return T
 
 
 def _mirror_run(tmp_path, *, io_process: bool, domain: int):
@@ -177,23 +221,28 @@ def test_ros2_mirror_publishes_cdr_on_rmw_zenoh_keys(panda, tmp_path, io_process
     # discovery takes a moment (the first samples may go before the subscription is known) and the
     # publisher is DROP (a loaded machine loses some): a good part arrives, never more than were sent
     assert 0.2 * s.ticks <= len(js) <= s.ticks, (len(js), s.ticks)
-    states = {st["stamp_ns"]: st for st in _states(log)}
+    # header stamps on the log's time axis (started_ns + t), the same as the log times
+    t0 = int(read_metadata(log)["started_ns"])
+    states = {int(round(st["t"] * 1e9)): st for st in _states(log)}
     seqs = []
     for payload, att in js:
         msg = STORE.deserialize_cdr(payload, ros2.JOINT_STATE)
-        seq, stamp_ns, n = struct.unpack_from("<qqB", att)
+        seq, source_ns, n = struct.unpack_from("<qqB", att)
         assert n == 16 and len(att) == 17 + 16
-        assert stamp_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        np.testing.assert_array_equal(msg.position, states[stamp_ns]["q"])  # the very state record of that tick
-        assert list(msg.name) == panda.model.joint_names
+        assert source_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        np.testing.assert_array_equal(msg.position[:7], states[source_ns - t0]["q"])  # the very state record of that tick
+        assert list(msg.name) == panda.model.joint_names + ["panda_finger_joint1", "panda_finger_joint2"]
         seqs.append(seq)
     # in order, one sequence number each (DROP: a loaded machine may lose some, never reorder or repeat)
     assert np.all(np.diff(seqs) >= 1) and seqs[-1] <= s.ticks
-    assert tf and all(len(STORE.deserialize_cdr(p, ros2.TF_MESSAGE).transforms) > 7 for p, _ in tf)
+    # /tf: the seven links below the arm's joints, each in its parent link (the URDF's tree)
+    tree = [[(t.header.frame_id, t.child_frame_id) for t in STORE.deserialize_cdr(p, ros2.TF_MESSAGE).transforms]
+            for p, _ in tf]
+    assert tree and all(pairs == [(f"panda_link{i}", f"panda_link{i + 1}") for i in range(7)] for pairs in tree)
     node = [t for t in tokens if "/NN/" in t]
     pubs = [t for t in tokens if "/MP/" in t]
     assert len(node) == 1 and node[0].endswith("/motorik_panda")
-    assert sorted(p.split("/")[9] for p in pubs) == ["%joint_states", "%robot_description", "%tf"]
+    assert sorted(p.split("/")[9] for p in pubs) == ["%clock", "%joint_states", "%robot_description", "%tf", "%tf_static"]
     # the publisher GID of every sample is the one rmw_zenoh's graph derives from its token
     (js_token,) = [p for p in pubs if p.split("/")[9] == "%joint_states"]
     assert {a[17:] for _, a in js} == {ros2.entity_gid(js_token)}

@@ -67,7 +67,8 @@ class LocalIO:
             names = joint_names if joint_names is not None else getattr(model, "joint_names", [])
             self.mirror = Ros2Mirror.from_options(session, robot, names, ros2)
         self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,
-                               parent_frame=parent_frame, frames=frames, ros2=self.mirror, joint_names=joint_names)
+                               parent_frame=parent_frame, frames=frames, ros2=self.mirror, joint_names=joint_names,
+                               locked_joints=(info or {}).get("locked_joints") or ())
         self.on_notice = on_notice
         self._notices: collections.deque = collections.deque()
         self.log: GuardedLog | None = None

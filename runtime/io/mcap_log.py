@@ -12,11 +12,16 @@ Layout of a motorik log
   robot's URDF (``robot.urdf``, media type ``application/xml``), so a viewer can draw the arm.
 - Profile ``ros2`` (``motorik run --log-profile ros2``): every channel is ROS 2 CDR with a
   ``ros2msg`` schema, the layout ``ros2 bag`` and Foxglove's ROS readers expect:
-  ``/joint_states`` (``sensor_msgs/msg/JointState``), ``/tf`` (``tf2_msgs/msg/TFMessage``),
-  ``/rosout`` (``rcl_interfaces/msg/Log``, one line per event), ``/robot_description``
-  (``std_msgs/msg/String``, the URDF, once), and ``/motorik/<robot>/state`` and ``/events``
-  (``std_msgs/msg/String`` holding the ``motorik.State`` / ``motorik.Event`` JSON, so nothing of
-  the record is lost).
+  ``/joint_states`` (``sensor_msgs/msg/JointState``, every non-fixed URDF joint: the catalogue's
+  locked ones at their locked value), ``/tf`` (``tf2_msgs/msg/TFMessage``, the URDF's tree: each
+  link below a moving joint in its parent link) and ``/tf_static`` (the links below fixed
+  joints, once), ``/clock`` (``rosgraph_msgs/msg/Clock``, the simulated time), ``/rosout``
+  (``rcl_interfaces/msg/Log``, one line per event), ``/robot_description`` (``std_msgs/msg/
+  String``, the URDF, once), and ``/motorik/<robot>/state`` and ``/events`` (``std_msgs/msg/
+  String`` holding the ``motorik.State`` / ``motorik.Event`` JSON, so nothing of the record is
+  lost). Every channel carries the ``offered_qos_profiles`` rosbag2 records (transient local
+  for ``/robot_description`` and ``/tf_static``, so ``ros2 bag play`` latches them), and every
+  header stamp is the message's log time (one time axis: `ros2`'s docstring).
 - Times: ``log_time = t0_ns + t * 1e9`` with ``t`` the simulation time of the tick and ``t0_ns``
   the wall clock when the logger was created, so a replay paces the motion in simulated time
   (real time for a real-time run); ``publish_time`` is the wall clock at write.
@@ -183,12 +188,15 @@ class McapLogger:
         self.flushes = 0  # chunks handed to the OS so far: everything written before is on disk
         self.closed = False
         self.joint_states_channel = -1
+        self.clock_channel = self.tf_static_channel = -1
         if profile == "ros2":
             self.state_channel = self._ros2_channel("/" + self.keys.state, ros2.STRING)
             self.events_channel = self._ros2_channel("/" + self.keys.events, ros2.STRING)
             self.tf_channel = self._ros2_channel("/tf", ros2.TF_MESSAGE)
-            self.log_channel = self._ros2_channel("/rosout", ros2.LOG)
+            self.tf_static_channel = self._ros2_channel("/tf_static", ros2.TF_MESSAGE, ros2.QOS_LATCHED)
+            self.log_channel = self._ros2_channel("/rosout", ros2.LOG, ros2.QOS_ROSOUT)
             self.joint_states_channel = self._ros2_channel("/joint_states", ros2.JOINT_STATE)
+            self.clock_channel = self._ros2_channel("/clock", ros2.CLOCK, ros2.QOS_CLOCK)
         else:
             ids = {name: self.channel(topic, schema, published=pub)
                    for name, (topic, schema, pub) in self.keys.channels().items()}
@@ -203,7 +211,8 @@ class McapLogger:
             self._writer.add_attachment(create_time=self.t0_ns, log_time=self.t0_ns, name=URDF_ATTACHMENT,
                                         media_type="application/xml", data=urdf.encode("utf-8"))
             if profile == "ros2":
-                self.write(self._ros2_channel("/robot_description", ros2.STRING), ros2.encode_string(urdf), self.t0_ns)
+                self.write(self._ros2_channel("/robot_description", ros2.STRING, ros2.QOS_LATCHED),
+                           ros2.encode_string(urdf), self.t0_ns)
         self._writer.flush()  # header, schemas, channels, metadata and the URDF on disk at once
         _LOGGERS.add(self)
 
@@ -224,8 +233,10 @@ class McapLogger:
             self._sequence[cid] = 0
             return cid
 
-    def _ros2_channel(self, topic: str, ros_type: str) -> int:
-        """Id of the CDR channel `topic` of ROS 2 type `ros_type` (``ros2msg`` schema; registered once)."""
+    def _ros2_channel(self, topic: str, ros_type: str, qos: tuple = ros2.QOS_VOLATILE) -> int:
+        """Id of the CDR channel `topic` of ROS 2 type `ros_type` (``ros2msg`` schema; registered once),
+        with the QoS it is offered with as rosbag2 records it (``offered_qos_profiles``: ``ros2 bag
+        play`` republishes a transient-local topic latched)."""
         with self._lock:
             if topic in self._channels:
                 return self._channels[topic]
@@ -233,7 +244,8 @@ class McapLogger:
                 self._schema_ids[ros_type] = self._writer.register_schema(ros_type, "ros2msg",
                                                                           ros2.MSGDEFS[ros_type].encode())
             cid = self._writer.register_channel(topic, "cdr", self._schema_ids[ros_type],
-                                                metadata={"encoding": f"application/cdr;{ros_type}", "published": "false"})
+                                                metadata={"encoding": f"application/cdr;{ros_type}", "published": "false",
+                                                          "offered_qos_profiles": ros2.qos_profiles_yaml(qos)})
             self._channels[topic] = cid
             self._sequence[cid] = 0
             return cid
@@ -283,6 +295,14 @@ class McapLogger:
         if self.joint_states_channel < 0:
             raise WireError(f"{self.path}: joint states are a channel of the ros2 profile, not of {self.profile!r}")
         self.write(self.joint_states_channel, payload, self.log_time(t))
+
+    def log_clock(self, payload: bytes, t: float) -> None:
+        """Log one ``rosgraph_msgs/msg/Clock`` (CDR) of time `t` [s]; profile ``ros2`` only."""
+        self.write(self.clock_channel, payload, self.log_time(t))
+
+    def log_tf_static(self, payload: bytes, t: float) -> None:
+        """Log the static transforms (``TFMessage`` CDR), once; profile ``ros2`` only."""
+        self.write(self.tf_static_channel, payload, self.log_time(t))
 
     def log_event(self, payload: bytes, t: float, *, kind: str | None = None, message: str | None = None) -> None:
         """Log one ``motorik.Event`` and its ``foxglove.Log`` mirror (needs `kind`/`message`,

@@ -30,6 +30,7 @@ Kilted 0.6.7, Rolling 0.12.0; ``DISTROS``):
 """
 from __future__ import annotations
 
+import re
 import struct
 from typing import Sequence
 
@@ -38,7 +39,8 @@ import xxhash
 
 from .errors import WireError
 
-__all__ = ["JOINT_STATE", "TF_MESSAGE", "STRING", "LOG", "TYPE_HASHES", "MSGDEFS", "dds_type", "data_key",
+__all__ = ["JOINT_STATE", "TF_MESSAGE", "STRING", "LOG", "CLOCK", "encode_clock", "QOS_VOLATILE", "QOS_LATCHED",
+           "QOS_ROSOUT", "QOS_CLOCK", "qos_profiles_yaml", "TYPE_HASHES", "MSGDEFS", "dds_type", "data_key",
            "attachment", "JointStateEncoder", "encode_tf_message", "encode_string", "encode_log",
            "node_token", "publisher_token", "CDR_LE", "stamp", "DISTROS", "DEFAULT_DISTRO", "check_distro",
            "type_hash", "qos_keyexpr", "entity_gid"]
@@ -47,6 +49,7 @@ JOINT_STATE = "sensor_msgs/msg/JointState"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 STRING = "std_msgs/msg/String"
 LOG = "rcl_interfaces/msg/Log"
+CLOCK = "rosgraph_msgs/msg/Clock"
 
 # REP 2011 type-description hashes (Jazzy); tests/test_ros2.py recomputes them with rosbags
 TYPE_HASHES = {
@@ -54,6 +57,7 @@ TYPE_HASHES = {
     TF_MESSAGE: "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
     STRING: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
     LOG: "RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac",
+    CLOCK: "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
 }
 
 DISTROS = ("humble", "jazzy", "kilted", "rolling")  # rmw_zenoh releases whose keys, tokens and attachments are these
@@ -77,7 +81,8 @@ _SEP = "=" * 80
 _TIME = "int32 sec\nuint32 nanosec\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
 
-# the ros2msg schema text of each type: its fields, then every type it uses ("MSG: pkg/Type")
+# the ros2msg schema text of each type: its fields, then every type it uses, each after a line
+# "MSG: <package resource name>" (rosbag2's docs/message_definition_encoding.md: pkg/msg/Type)
 MSGDEFS = {
     JOINT_STATE: ("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
                   f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
@@ -92,7 +97,9 @@ MSGDEFS = {
     LOG: ("uint8 DEBUG=10\nuint8 INFO=20\nuint8 WARN=30\nuint8 ERROR=40\nuint8 FATAL=50\n"
           "builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\nstring function\nuint32 line\n"
           f"{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
+    CLOCK: f"builtin_interfaces/Time clock\n{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}",
 }
+MSGDEFS = {k: re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", v, flags=re.M) for k, v in MSGDEFS.items()}
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian
 
@@ -205,23 +212,33 @@ class JointStateEncoder:
         return bytes(w.buf)
 
 
-def encode_tf_message(sec: int, nanosec: int, parent: str, children: Sequence[str], positions, quaternions) -> bytes:
+def encode_tf_message(sec: int, nanosec: int, parent: str | Sequence[str], children: Sequence[str], positions,
+                      quaternions) -> bytes:
     """``tf2_msgs/msg/TFMessage`` CDR bytes: one ``TransformStamped`` per child frame.
 
-    positions (k, 3) [m] and quaternions (k, 4) ``(x, y, z, w)`` of each child in `parent`.
+    positions (k, 3) [m] and quaternions (k, 4) ``(x, y, z, w)`` of each child in its parent:
+    `parent` one frame for all, or one per child (a tree: `ros2_tf.UrdfTree`).
     """
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
     Q = np.asarray(quaternions, dtype=float).reshape(-1, 4)
-    if not len(children) == len(P) == len(Q):
-        raise WireError(f"TFMessage: {len(children)} frames, {len(P)} positions, {len(Q)} rotations")
+    parents = [parent] * len(children) if isinstance(parent, str) else list(parent)
+    if not len(children) == len(P) == len(Q) == len(parents):
+        raise WireError(f"TFMessage: {len(children)} frames, {len(parents)} parents, {len(P)} positions, {len(Q)} rotations")
     w = _Cdr()
     w.u32(len(children))
-    for name, p, q in zip(children, P, Q):
+    for parent, name, p, q in zip(parents, children, P, Q):
         w.time(sec, nanosec)
         w.string(parent)
         w.string(str(name))
         w.f64s(p)
         w.f64s(q)
+    return bytes(w.buf)
+
+
+def encode_clock(sec: int, nanosec: int) -> bytes:
+    """``rosgraph_msgs/msg/Clock`` CDR bytes (``/clock``: the time of a simulated run)."""
+    w = _Cdr()
+    w.time(sec, nanosec)
     return bytes(w.buf)
 
 
@@ -266,6 +283,34 @@ def qos_keyexpr(*, reliable: bool = True, transient_local: bool = False, depth: 
 
 
 _QOS_DEFAULT = qos_keyexpr()  # reliable, volatile, keep last 10 (what ROS 2's default publisher asks)
+
+# The QoS each channel of a ros2 log was "offered" with, as rosbag2 records them per topic
+# (``offered_qos_profiles``), so that ``ros2 bag play`` republishes /robot_description and
+# /tf_static latched: (reliability, durability, depth, lifespan [s] or None)
+QOS_VOLATILE = ("reliable", "volatile", 10, None)  # joint states, tf, state, events
+QOS_LATCHED = ("reliable", "transient_local", 1, None)  # robot_state_publisher's /robot_description, /tf_static
+QOS_ROSOUT = ("reliable", "transient_local", 1000, 10)  # rcl's rosout publisher
+QOS_CLOCK = ("best_effort", "volatile", 1, None)  # rclcpp's ClockQoS
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}  # rosbag2's spelling of an infinite duration (Jazzy)
+
+
+def qos_profiles_yaml(qos: tuple) -> str:
+    """The ``offered_qos_profiles`` text of one publisher with `qos` (rosbag2's metadata version 9:
+    enum names, durations as {sec, nsec})."""
+    reliability, durability, depth, lifespan = qos
+    span = _INFINITE if lifespan is None else {"sec": int(lifespan), "nsec": 0}
+    fields = [("history", "keep_last"), ("depth", depth), ("reliability", reliability), ("durability", durability),
+              ("deadline", _INFINITE), ("lifespan", span), ("liveliness", "automatic"),
+              ("liveliness_lease_duration", _INFINITE), ("avoid_ros_namespace_conventions", "false")]
+    lines = []
+    for k, (key, value) in enumerate(fields):
+        lead = "- " if k == 0 else "  "
+        if isinstance(value, dict):
+            lines.append(f"{lead}{key}:")
+            lines += [f"    {sub}: {v}" for sub, v in value.items()]
+        else:
+            lines.append(f"{lead}{key}: {value}")
+    return "\n".join(lines)
 
 
 def entity_gid(token_key: str) -> bytes:

@@ -2,10 +2,12 @@
 
 ``motorik run --ros2`` / ``motorik daemon --ros2``: next to its own keys, the I/O process (or
 ``LocalIO`` in fast mode) publishes each state record as ``sensor_msgs/msg/JointState`` on
-``/joint_states``, each link-pose message as ``tf2_msgs/msg/TFMessage`` on ``/tf`` and, once,
-the URDF as ``std_msgs/msg/String`` on ``/robot_description`` (transient local: an advanced
-publisher with a one-sample cache, as rmw_zenoh's, so a late ``robot_state_publisher`` or
-RViz gets it), in CDR, on the rmw_zenoh data keys of the chosen distro (``ros2.data_key``;
+``/joint_states`` (every non-fixed URDF joint), the run's time on ``/clock``, each link-pose
+message as ``tf2_msgs/msg/TFMessage`` on ``/tf`` (the URDF's tree; the fixed links once on
+``/tf_static``) and, once, the URDF as ``std_msgs/msg/String`` on ``/robot_description``
+(``/tf_static`` and ``/robot_description`` transient local: advanced publishers with a
+one-sample cache, as rmw_zenoh's, so a late ``robot_state_publisher`` or RViz gets them),
+header stamps on the run's log-time axis (``sinks``), in CDR, on the rmw_zenoh data keys of the chosen distro (``ros2.data_key``;
 ``--ros2-distro humble|jazzy|kilted|rolling``), every sample with the rmw_zenoh attachment
 (sequence number, source time, publisher GID = XXH3-128 of the publisher's liveliness key),
 and declares the liveliness tokens of a node ``motorik_<robot>`` and its publishers so
@@ -38,7 +40,7 @@ from .errors import WireError
 
 __all__ = ["Ros2Mirror", "ros2_options", "JOINT_STATES", "TF", "ROBOT_DESCRIPTION", "DEFAULT_ROUTER"]
 
-JOINT_STATES, TF, ROBOT_DESCRIPTION = "/joint_states", "/tf", "/robot_description"
+JOINT_STATES, TF, TF_STATIC, ROBOT_DESCRIPTION, CLOCK = "/joint_states", "/tf", "/tf_static", "/robot_description", "/clock"
 DESCRIPTION_HEARTBEAT = 0.5  # [s] rmw_zenoh's SAMPLE_MISS_DETECTION_HEARTBEAT_PERIOD
 
 
@@ -82,6 +84,16 @@ def _router_client_config():
     cfg = z.Config()
     cfg.insert_json5("transport/link/tx/queue/congestion_control/drop/wait_before_drop", str(WAIT_BEFORE_DROP_US))
     return cfg
+
+
+def _latched_publisher(session, key: str):
+    """rmw_zenoh's transient-local publisher (depth 1): a cache late subscribers query, detectable
+    by them, with sporadic heartbeats for their sample-miss recovery (rmw_publisher_data.cpp)."""
+    import zenoh.ext as zext
+
+    return zext.declare_advanced_publisher(
+        session, key, cache=zext.CacheConfig(max_samples=1), publisher_detection=True,
+        sample_miss_detection=zext.MissDetectionConfig(sporadic_heartbeat=DESCRIPTION_HEARTBEAT))
 
 
 class Ros2Mirror:
@@ -141,18 +153,16 @@ class Ros2Mirror:
                                                  congestion_control=zenoh.CongestionControl.DROP, express=True)
         self._tf_pub = session.declare_publisher(declare(2, TF, ros2.TF_MESSAGE, volatile),
                                                  congestion_control=zenoh.CongestionControl.DROP)
+        self._clock_pub = session.declare_publisher(
+            declare(5, CLOCK, ros2.CLOCK, ros2.qos_keyexpr(reliable=False, depth=1)),  # rclcpp's ClockQoS
+            congestion_control=zenoh.CongestionControl.DROP, reliability=zenoh.Reliability.BEST_EFFORT)
+        latched = ros2.qos_keyexpr(transient_local=True, depth=1)
+        self._static_pub = _latched_publisher(session, declare(4, TF_STATIC, ros2.TF_MESSAGE, latched))
         self._desc_pub = None
         self.published = 0
         self._closed = False
         if robot_description is not None:
-            import zenoh.ext as zext
-
-            # rmw_zenoh's transient-local publisher: a cache of `depth` samples late subscribers
-            # query, detectable by them, with sporadic heartbeats for sample-miss recovery
-            key = declare(3, ROBOT_DESCRIPTION, ros2.STRING, ros2.qos_keyexpr(transient_local=True, depth=1))
-            self._desc_pub = zext.declare_advanced_publisher(
-                session, key, cache=zext.CacheConfig(max_samples=1), publisher_detection=True,
-                sample_miss_detection=zext.MissDetectionConfig(sporadic_heartbeat=DESCRIPTION_HEARTBEAT))
+            self._desc_pub = _latched_publisher(session, declare(3, ROBOT_DESCRIPTION, ros2.STRING, latched))
             self._put(self._desc_pub, 3, ros2.encode_string(robot_description), time.time_ns())
 
     @classmethod
@@ -175,13 +185,21 @@ class Ros2Mirror:
         """Publish one ``TFMessage`` (CDR bytes of ``ros2.encode_tf_message``)."""
         self._put(self._tf_pub, 2, payload, stamp_ns)
 
+    def tf_static(self, payload: bytes, stamp_ns: int) -> None:
+        """Publish the static transforms (``TFMessage`` CDR), latched: once per run."""
+        self._put(self._static_pub, 4, payload, stamp_ns)
+
+    def clock(self, payload: bytes, stamp_ns: int) -> None:
+        """Publish one ``rosgraph_msgs/msg/Clock`` (CDR): the run's time for ``use_sim_time`` nodes."""
+        self._put(self._clock_pub, 5, payload, stamp_ns)
+
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
         for t in self._tokens:
             t.undeclare()
-        for pub in (self._js_pub, self._tf_pub, self._desc_pub):
+        for pub in (self._js_pub, self._tf_pub, self._clock_pub, self._static_pub, self._desc_pub):
             if pub is not None:
                 pub.undeclare()
         if self._own is not None:

@@ -9,8 +9,13 @@ Each state record carries the tick's wall clock (``stamp_ns``: the ring record's
 or the clock when the record arrives in-process) and the poses of ``frames`` (the skill's
 frames and the robot's end effector), computed here from ``q`` by forward kinematics, off the
 tick. With a ROS 2 mirror (``ros2_mirror.Ros2Mirror``) or a log of profile ``ros2`` the same
-record also becomes ``JointState`` CDR, and the link poses ``TFMessage`` CDR, stamped
-``stamp_ns``.
+record also becomes ``JointState`` CDR (every non-fixed URDF joint: ``locked_joints`` at their
+locked value 0, so ``robot_state_publisher`` can place the fingers), ``rosgraph_msgs/Clock``,
+and the link poses ``TFMessage`` CDR as the URDF's tree (``ros2_tf.UrdfTree``: moving links on
+``/tf``, the fixed ones once on ``/tf_static``). Their header stamps are on the log's time
+axis, ``t0_ns + t``: the log time of the same record, and with no log the same axis anchored
+at the first record's wall clock, so stamps, ``/clock`` and log times agree in fast mode too
+(where the wall clock runs faster or slower than simulated time).
 
 A `RecordSink` runs in the I/O process (``writer_main``, fed from the ring) in real-time
 mode, and in the tick's own process in fast mode (``local.LocalIO``): the bytes are the same.
@@ -51,13 +56,15 @@ class RecordSink:
         Mirror joint states and link poses for ROS 2 (published when ``publish``).
     joint_names : sequence of str, optional
         For the ROS 2 joint states (default: the model's joints; ``joint<i>`` without a model).
+    locked_joints : sequence of str
+        URDF joints the model holds fixed (at 0): appended to the ROS 2 joint states.
 
     ``publish=False`` (a replacement I/O process catching up on what its predecessor
     published but never wrote to disk) logs without publishing.
     """
 
     def __init__(self, model=None, *, bus=None, logger=None, state_every: int = 1, tf_every: int = 20,
-                 parent_frame: str = "world", live=None, frames=(), ros2=None, joint_names=None):
+                 parent_frame: str = "world", live=None, frames=(), ros2=None, joint_names=None, locked_joints=()):
         self.bus, self.logger, self.live, self.ros2 = bus, logger, live, ros2
         self.state_every = max(1, int(state_every))
         self._enc = StateEncoder()
@@ -82,7 +89,12 @@ class RecordSink:
             joint_names = (model.joint_names if hasattr(model, "joint_names") else list(self._pin.names)[1:]) \
                 if self._pin is not None else None
         self._joint_names = None if joint_names is None else [str(n) for n in joint_names]
+        self._locked = np.zeros(len(locked_joints))
+        self._locked_names = [str(n) for n in locked_joints]
         self._js: ros2.JointStateEncoder | None = None
+        self._tree = None  # ros2_tf.UrdfTree, made at the first ROS 2 tf
+        self._static_sent = False
+        self._ros2_t0: int | None = None  # [ns] the ROS 2 time axis without a log
 
     def _ros2_log(self) -> bool:
         return self.logger is not None and getattr(self.logger, "profile", "motorik") == "ros2"
@@ -121,19 +133,37 @@ class RecordSink:
                 self.live.state(payload, r.t)
             ros2_log = self._ros2_log()
             if mirror is not None or ros2_log:
-                js = self._joint_state_encoder(len(r.q)).encode(*ros2.stamp(stamp), r.q, r.qd, r.u)
+                ns = self._ros2_time(r.t, stamp)
+                sec_ns = ros2.stamp(ns)
+                q, qd, u = r.q, r.qd, r.u
+                if self._locked_names:
+                    q, qd, u = (np.concatenate([a, self._locked]) for a in (q, qd, u))
+                js = self._joint_state_encoder(len(r.q)).encode(*sec_ns, q, qd, u)
+                clock = ros2.encode_clock(*sec_ns)
                 if mirror is not None:
-                    mirror.joint_state(js, stamp)
+                    mirror.joint_state(js, ns)
+                    mirror.clock(clock, ns)
                 if ros2_log:
                     self.logger.log_joint_state(js, r.t)
+                    self.logger.log_clock(clock, r.t)
         if self.tf_every and n % self.tf_every == 0:
             self._publish_tf(r, publish, stamp)
 
     def _joint_state_encoder(self, n: int) -> ros2.JointStateEncoder:
         if self._js is None:
             names = self._joint_names if self._joint_names is not None else [f"joint{i}" for i in range(n)]
-            self._js = ros2.JointStateEncoder(names)
+            self._js = ros2.JointStateEncoder(list(names) + self._locked_names)
         return self._js
+
+    def _ros2_time(self, t: float, wall_ns: int) -> int:
+        """[ns] the ROS 2 stamp of simulated time `t`: the log time, else ``t0 + t`` with t0 from
+        the first record's wall clock (module docstring)."""
+        clock = self.logger if self.logger is not None else self.live
+        if clock is not None:
+            return clock.log_time(t)
+        if self._ros2_t0 is None:
+            self._ros2_t0 = int(wall_ns) - int(round(t * 1e9))
+        return self._ros2_t0 + int(round(t * 1e9))
 
     def _publish_tf(self, r, publish: bool = True, stamp: int | None = None) -> None:
         pin.framesForwardKinematics(self._pin, self._data, r.q)
@@ -152,12 +182,29 @@ class RecordSink:
             self.live.tf(payload, r.t)
         mirror = self.ros2 if publish else None
         if mirror is not None or ros2_log:
-            stamp = time.time_ns() if stamp is None else stamp
-            cdr = ros2.encode_tf_message(*ros2.stamp(stamp), self._parent, self._link_names, pos, quat)
+            ns = self._ros2_time(r.t, time.time_ns() if stamp is None else stamp)
+            tree = self._urdf_tree()
+            if not self._static_sent:  # the fixed links, once (latched on both sides)
+                self._static_sent = True
+                P, Q = tree.static_poses()
+                static = ros2.encode_tf_message(*ros2.stamp(ns), tree.static_parents, tree.static_children, P, Q)
+                if mirror is not None:
+                    mirror.tf_static(static, ns)
+                if ros2_log:
+                    self.logger.log_tf_static(static, r.t)
+            P, Q = tree.moving_poses(r.q)
+            cdr = ros2.encode_tf_message(*ros2.stamp(ns), tree.moving_parents, tree.moving_children, P, Q)
             if mirror is not None:
-                mirror.tf(cdr, stamp)
+                mirror.tf(cdr, ns)
             if ros2_log:
                 self.logger.log_tf(cdr, r.t)
+
+    def _urdf_tree(self):
+        if self._tree is None:
+            from .ros2_tf import UrdfTree
+
+            self._tree = UrdfTree(self._pin)
+        return self._tree
 
     def event(self, t: float, kind: str, message: str, publish: bool = True) -> None:
         if publish and self.bus is not None:

@@ -175,6 +175,12 @@ class GuardedLog:
     def log_joint_state(self, payload: bytes, t: float) -> None:
         self._guard(self.logger.log_joint_state, payload, t)
 
+    def log_clock(self, payload: bytes, t: float) -> None:
+        self._guard(self.logger.log_clock, payload, t)
+
+    def log_tf_static(self, payload: bytes, t: float) -> None:
+        self._guard(self.logger.log_tf_static, payload, t)
+
     def channel(self, topic: str, schema: str, *, published: bool = True) -> int:
         """The logger's channel id for `topic` (see ``McapLogger.channel``); -1 once the log stopped."""
         if not self.active:

@@ -146,7 +146,8 @@ class Writer:
         self.sink = RecordSink(model, bus=self.bus, live=self.live, state_every=cfg.get("state_every", 1),
                                tf_every=cfg.get("tf_every", 0), parent_frame=cfg.get("parent_frame", "world"),
                                frames=frames if model is not None else (), ros2=self.mirror,
-                               joint_names=(cfg.get("info") or {}).get("joint_names"))
+                               joint_names=(cfg.get("info") or {}).get("joint_names"),
+                               locked_joints=(cfg.get("info") or {}).get("locked_joints") or ())
         if cfg.get("scene"):
             from .scene_view import scene_sink_from_config
 

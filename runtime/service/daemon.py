@@ -175,7 +175,8 @@ class Daemon:
 
         self.log_profile, self._urdf = check_profile(log_profile), robot_urdf(robot)
         frames = pose_frames(robot)  # the end effector: the skills come and go, the state's layout stays
-        info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS)}
+        info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS),
+                "locked_joints": list(robot.source.locked_joints)}
         # the checker's worker imports the loader (seconds on a busy host) while the I/O starts
         self.checker = SkillChecker(self.skill_dirs)
         if ros2 is not None:

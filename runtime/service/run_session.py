@@ -247,7 +247,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
 
     try:
         runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
-        info = {"skill": skill.name, "dof": robot.model.nv, "joint_names": robot.model.joint_names}
+        info = {"skill": skill.name, "dof": robot.model.nv, "joint_names": robot.model.joint_names,
+                "locked_joints": list(robot.source.locked_joints)}
         if bus:
             from ..io.session import endpoint, free_port
 
