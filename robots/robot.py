@@ -26,7 +26,8 @@ class Robot:
         The catalogue's end-effector frame (the last link for an arbitrary URDF).
     """
 
-    def __init__(self, name: str, source: UrdfSource, q_rest=None, end_effector: str = "", braking=None):
+    def __init__(self, name: str, source: UrdfSource, q_rest=None, end_effector: str = "", braking=None,
+                 command_limits=None, real_plant: str = ""):
         self.name = name
         self.urdf_path = source.path
         self.source = source
@@ -40,6 +41,24 @@ class Robot:
         if braking is not None:
             self.model.qdd_brake = np.array(braking, dtype=float)
         self.end_effector = end_effector or self.model.frame_names[-1]
+        self.command_limits = command_limits  # CommandLimits of a real robot's interface, or None
+        self.real_plant = real_plant  # the catalogue's plant for the real robot ("franka"), or ""
+
+    def plant(self, dt: float = 1e-3, address: str | None = None, **options):
+        """The plant the runtime drives (``robots/plant.py``): the DART `simulation` by default, or
+        with an ``address`` the real robot there, through the catalogue's real plant (the FR3:
+        `franka_plant.FrankaPlant`, not yet configured: the runtime does that). ``options`` go to
+        the simulation (``Robot.simulation``'s keywords) or to the real plant (e.g. ``loss_cycles``).
+
+        Raises RobotError when this robot has no real plant."""
+        if address is None:
+            return self.simulation(dt, **options)
+        if self.real_plant == "franka":
+            from .franka_plant import FrankaPlant
+
+            return FrankaPlant(self.model, address, self.command_limits, dt=dt, **options)
+        raise RobotError(f"robot '{self.name}' has no real-robot plant (only the simulation); robots with one: "
+                         f"{', '.join(sorted(n for n, e in CATALOGUE.items() if e.real_plant))}", field="--robot-ip")
 
     def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=(),
                    robot_collision: bool = True, self_collision: bool = False) -> Simulation:
@@ -66,7 +85,7 @@ class Robot:
 
 
 def load_robot(name_or_urdf: str) -> Robot:
-    """Load a catalogue robot (``panda``, ``planar2``, ``planar3``) or any fixed-base URDF file.
+    """Load a catalogue robot (``panda``, ``fr3``, ``planar2``, ``planar3``) or any fixed-base URDF file.
 
     Raises
     ------
@@ -81,7 +100,8 @@ def load_robot(name_or_urdf: str) -> Robot:
     if entry is not None:
         source = read_urdf(entry.urdf(), lock_joints=entry.lock_joints,
                            package_dirs=entry.package_dirs() if entry.package_dirs else None)
-        return Robot(key, source, q_rest=entry.q_rest, end_effector=entry.end_effector, braking=entry.braking)
+        return Robot(key, source, q_rest=entry.q_rest, end_effector=entry.end_effector, braking=entry.braking,
+                     command_limits=entry.command_limits, real_plant=entry.real_plant)
     if key.lower().endswith(".urdf") or os.path.sep in key:
         source = read_urdf(key)
         return Robot(os.path.splitext(os.path.basename(key))[0], source)

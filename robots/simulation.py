@@ -26,6 +26,7 @@ import dartpy as dart
 
 from .contacts import ContactReader
 from .errors import RobotError
+from .plant import DART_CAPABILITIES
 from .robot_collision import ignore_immobile_pairs, name_robot_shapes
 from .scene import SceneBuilder, SceneObject, isometry, rpy_matrix
 from .sensors import ForceTorqueSensor, ForceTorqueSensorSpec
@@ -35,7 +36,11 @@ GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2]
 
 
 class Simulation:
-    """A DART world holding one fixed-base robot.
+    """A DART world holding one fixed-base robot: the in-process `Plant` (``robots/plant.py``).
+
+    It resets (``set_state``, ``set_time``), holds a world (objects, sensors, contacts), has
+    brakes, and leaves the clock to the loop's pacer: ``read`` returns at once and ``step``
+    advances the world by ``dt``. Its lifecycle (configure, activate, deactivate) does nothing.
 
     Parameters
     ----------
@@ -368,6 +373,22 @@ class Simulation:
             raise RobotError("set_state: q or qd contains NaN or inf")
         self.skeleton.setPositions(self._to_dart(q))
         self.skeleton.setVelocities(self._to_dart(qd))
+
+    # -- the plant protocol (robots/plant.py) --------------------------------------------
+    capabilities = DART_CAPABILITIES
+
+    def configure(self) -> None:
+        """Nothing to connect: the world exists from the constructor on."""
+
+    def activate(self) -> None:
+        """Commands are accepted from the start."""
+
+    def deactivate(self) -> None:
+        """Nothing to stop: the world simply is not stepped any more."""
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        """The plant protocol's read: the current ``(q, qd)`` (`state`); never blocks."""
+        return self.state()
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Current ``(q, qd)``, each a new array of shape (nv,) (the caller may keep them)."""

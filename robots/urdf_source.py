@@ -82,6 +82,14 @@ def read_urdf(path: str, *, lock_joints: tuple[str, ...] = (), keep_geometry: bo
         # link8 and hand_tcp; both engines read this same text, so they still agree exactly.
         if float(mass.get("value", "0")) <= 0.0:
             mass.set("value", repr(MASSLESS_LINK_MASS))
+    for link in root.findall("link"):
+        if link.find("inertial") is None:
+            # a link without <inertial> is massless in URDF (and to Pinocchio), but DART gives it a
+            # default 1 kg: the FR3's 14 accelerometer frames weighed 14 kg in DART
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "mass", {"value": repr(MASSLESS_LINK_MASS)})
+            ET.SubElement(inertial, "inertia", {k: repr(MASSLESS_LINK_MASS) if k[1] == k[2] else "0"
+                                                for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")})
     for joint in joints.values():
         if joint.get("type") in ("revolute", "prismatic", "continuous") and joint.find("axis") is None:
             ET.SubElement(joint, "axis", {"xyz": "1 0 0"})  # the URDF default, made explicit for DART

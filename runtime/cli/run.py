@@ -49,6 +49,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "/tf, /rosout, /robot_description; what ros2 bag and Foxglove's ROS readers read)")
     p.add_argument("--keep-open", action="store_true",
                    help="when the skill ends, go on holding in real time (bus, live view and log stay up) until Ctrl-C")
+    p.add_argument("--robot-ip", default=None, metavar="ADDRESS",
+                   help="drive the real robot at ADDRESS instead of the simulation (the FR3 through pylibfranka: "
+                        "pip install motorik[franka]; franky-sim serves a simulated one at 127.0.0.1); real time, "
+                        "paced by the robot, starting where it stands")
+    p.add_argument("--robot-loss-cycles", type=int, default=None, metavar="N",
+                   help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8)")
     p.add_argument("--quiet", action="store_true")
 
 
@@ -80,6 +86,7 @@ def run(args) -> int:
         insecure=args.insecure, log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault,
         reserved_log=log is not None and args.log is None,
         keep_open=args.keep_open, ros2=ros2, log_profile=args.log_profile,
+        robot_ip=args.robot_ip, loss_cycles=args.robot_loss_cycles,
     )
     if not args.quiet:
         for line in summary.lines():

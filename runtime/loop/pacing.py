@@ -9,7 +9,7 @@ import numpy as np
 
 from ..control.errors import RuntimeSetupError
 
-__all__ = ["Pacer", "RealtimeStats", "SampleRing", "enter_rt_priority", "pin_to_cpu"]
+__all__ = ["Pacer", "PlantClock", "RealtimeStats", "SampleRing", "enter_rt_priority", "pin_to_cpu"]
 
 SAMPLES = 600_000  # per statistic: the last 10 min at 1 kHz
 
@@ -108,6 +108,41 @@ class Pacer:
         if late > 0:
             stats.overruns += 1
             stats.worst_overrun = max(stats.worst_overrun, late)
+
+
+class PlantClock:
+    """The statistics of a run paced by a plant that owns the clock (a real robot: its ``read``
+    blocks until the next state arrives, so there is nothing to wait for here).
+
+    An overrun is a missed robot cycle: the plant counts the cycles that passed without a
+    command (``missed_cycles``). ``lateness`` holds each cycle's period minus the nominal one
+    (wall clock between tick starts), ``compute`` the time from the state's arrival (the plant's
+    ``read_at``, `time.perf_counter`) to the end of the tick, which must stay under one cycle;
+    same interface as `Pacer`."""
+
+    __slots__ = ("plant", "stats", "dt", "_began", "_last")
+
+    def __init__(self, plant, stats: RealtimeStats):
+        self.plant = plant
+        self.stats = stats
+        self.dt = float(plant.dt)
+        self._began = 0.0
+        self._last = None
+
+    def wait(self, k: int) -> None:
+        now = time.perf_counter()
+        if self._last is not None:
+            self.stats.lateness.append(now - self._last - self.dt)
+        self._last = self._began = now
+
+    def done(self, k: int) -> None:
+        stats = self.stats
+        stats.ticks += 1
+        stats.compute.append(time.perf_counter() - getattr(self.plant, "read_at", self._began))
+        missed = int(getattr(self.plant, "missed_cycles", 0))
+        if missed > stats.overruns:
+            stats.worst_overrun = max(stats.worst_overrun, (missed - stats.overruns) * self.dt)
+            stats.overruns = missed
 
 
 def enter_rt_priority(priority: int):

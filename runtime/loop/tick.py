@@ -48,6 +48,7 @@ from typing import Callable
 import numpy as np
 
 from motorik.robots.errors import RobotError
+from motorik.robots.plant import PlantFault, capabilities_of
 from motorik.errors import MotorikError
 
 from ..control import compiled as compiled_core
@@ -58,7 +59,7 @@ from ..control.gauss import GaussSolver
 from ..control.limits import ORIGIN_NAMES, JointLimits
 from .active_skill import ActiveSkill
 from .config import RuntimeConfig
-from .pacing import Pacer, RealtimeStats, enter_rt_priority, pin_to_cpu
+from .pacing import Pacer, PlantClock, RealtimeStats, enter_rt_priority, pin_to_cpu
 from .record import TickRecord
 from .safety import GRACE, LimitWatch, finite
 from .threads import limit_blas_threads
@@ -79,8 +80,11 @@ class Runtime:
     robot : motorik.robots.Robot
         Its ``model`` is the controller's model unless ``controller_model`` is given.
     config : RuntimeConfig, optional
-    sim : motorik.robots.Simulation, optional
-        The plant (default: ``robot.simulation(config.dt)``).
+    plant : motorik.robots.Plant, optional
+        What the torques act on (``robots/plant.py``; default: ``robot.simulation(config.dt)``,
+        DART in this process). A plant that cannot reset starts from where it is (``q0`` is
+        ignored); one that owns its clock paces `run` (the tick runs when its state arrives).
+        ``sim`` is the same argument under its old name; ``Runtime.sim`` is the plant.
     controller_model : RobotModel, optional
         A deliberately different model for the controller (model-error studies).
     q0 : (nv,) array, optional
@@ -92,15 +96,18 @@ class Runtime:
     """
 
     def __init__(self, skill, robot, *, config: RuntimeConfig | None = None, sim=None, controller_model=None,
-                 q0=None, on_record: Callable | None = None, on_event: Callable | None = None):
+                 q0=None, on_record: Callable | None = None, on_event: Callable | None = None, plant=None):
         self.config = config or RuntimeConfig()
         if self.config.blas_threads is not None:
             limit_blas_threads(self.config.blas_threads)
         self.robot = robot
         self.model = controller_model or robot.model
-        self.sim = sim or robot.simulation(self.config.dt)
+        self.sim = plant or sim or robot.simulation(self.config.dt)
         if abs(self.sim.dt - self.config.dt) > 1e-15:
-            raise RuntimeSetupError(f"simulation dt {self.sim.dt} differs from config.dt {self.config.dt}")
+            raise RuntimeSetupError(f"plant dt {self.sim.dt} differs from config.dt {self.config.dt}")
+        self.capabilities = capabilities_of(self.sim)
+        # a plant that shapes its command (a torque-rate limit): the record keeps what it applied
+        self._record_applied = self.capabilities.shapes_command
         nv = self.model.nv
         self.solver = GaussSolver(nv, self.config.metric, tau_max=self.model.tau_max)
         self.on_record = on_record
@@ -108,6 +115,8 @@ class Runtime:
         self.q_rest = np.asarray(self.model.q_rest, dtype=float).copy()
         self.posture = null_space_law(self.config.null_space, self.q_rest, self.config.posture_kp, self.config.posture_kd)
         self._rows_for_posture = self.config.null_space == "passive"  # the passive law projects with the task rows
+        if not self.capabilities.reset:  # a real arm starts where it stands
+            q0 = self.sim.state()[0]
         self._q0 = self.q_rest.copy() if q0 is None else np.asarray(q0, dtype=float).copy()
         self.realtime = RealtimeStats()
         if self.config.core == "compiled" and not compiled_core.available():
@@ -275,7 +284,8 @@ class Runtime:
     def reset(self, q0=None, qd0=None) -> None:
         """Put the robot at ``q0`` (default: the initial posture) at rest and restart the skill."""
         q0 = self._q0 if q0 is None else np.asarray(q0, dtype=float)
-        self.sim.set_state(q0, np.zeros(self.model.nv) if qd0 is None else qd0)
+        if self.capabilities.reset:  # a plant that cannot (a real arm) restarts from where it is
+            self.sim.set_state(q0, np.zeros(self.model.nv) if qd0 is None else qd0)
         self.restart()
         self.t0 = self.sim.t
 
@@ -433,7 +443,10 @@ class Runtime:
                 self._active.begin()
             except Exception as exc:  # noqa: BLE001 - a graph that cannot start faults; the loop lives
                 self._enter_fault(f"skill {self._active.skill.name!r} could not start: {type(exc).__name__}: {exc}")
-        q, qd = sim.state()
+        try:
+            q, qd = sim.read()  # an own-clock plant blocks here until the robot's next state
+        except PlantFault as exc:
+            return self._plant_lost(exc)
         events: tuple = ()
         damping = 0.0
         limits: tuple = ()
@@ -457,6 +470,8 @@ class Runtime:
                 label, active = SAFE_HOLD, ()
         try:
             clamped = sim.step(u)  # the plant's finite check is the tick's one check of its command
+        except PlantFault as exc:
+            return self._plant_lost(exc, q, qd, u)
         except RobotError:
             if finite(u):  # not a NaN command: a fault of the plant itself, not the skill's
                 raise
@@ -464,6 +479,8 @@ class Runtime:
             u = self._hold_torque(q, qd)
             label, active = SAFE_HOLD, ()
             clamped = sim.step(u)
+        if self._record_applied:
+            u = sim.applied.copy()  # what the robot got (shaped), not what the solver asked for
         n_clamped = int(np.count_nonzero(clamped))
         self._clamp_run = self._clamp_run + 1 if n_clamped else 0
         if self._clamp_run >= cfg.clamp_storm and not self.fault:
@@ -474,6 +491,24 @@ class Runtime:
         blend = self._blend_k / self._blend_n if self._fading is not None else 1.0
         record = self._make_record(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
                                    self.fault, events, skill_done, limits, blend)
+        if self.on_record is not None:
+            self.on_record(record)
+        return record
+
+    def _plant_lost(self, exc: PlantFault, q=None, qd=None, u=None) -> TickRecord:
+        """The plant failed (the robot reported an error, its connection was lost): a ``fault``
+        event, and the run ends (``ended``); the robot side stops on its own. The record of this
+        tick carries the last state and, if one was computed, the command that was not sent."""
+        reason = f"plant fault: {exc}"
+        self.fault = reason
+        self.held = False
+        self.ended = reason
+        self.emit("fault", reason)
+        if q is None:
+            q, qd = self.sim.state()
+        u = np.zeros(self.model.nv) if u is None else u
+        record = self._make_record(self.sim.t, SAFE_HOLD, (), q, qd, u, {}, 0.0, 0, self.realtime.overruns,
+                                   self.fault, (), False, (), 1.0)
         if self.on_record is not None:
             self.on_record(record)
         return record
@@ -612,7 +647,10 @@ class Runtime:
 
             # until_done: the duration is only a cap, so the bar counts ticks without a total
             bar = tqdm(total=None if until_done else n_max, unit="tick", mininterval=0.5, leave=False)
-        pacer = Pacer(cfg.dt, self.realtime, cfg.spin_margin) if cfg.realtime else None
+        if self.capabilities.owns_clock:  # the robot paces: the tick runs when its state arrives
+            pacer = PlantClock(self.sim, self.realtime)
+        else:
+            pacer = Pacer(cfg.dt, self.realtime, cfg.spin_margin) if cfg.realtime else None
         restore = enter_rt_priority(cfg.rt_priority) if pacer is not None and cfg.rt_priority else None
         unpin = pin_to_cpu(cfg.cpu) if pacer is not None and cfg.cpu is not None else None
         k = 0

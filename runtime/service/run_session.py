@@ -51,6 +51,7 @@ class RunSummary:
     notices: list = field(default_factory=list)  # (t, kind, message) the I/O layer reported: log_stopped, log_gap
     log_result: dict | None = None  # {path, messages, records, complete, stopped}
     io: dict = field(default_factory=dict)  # pushed/dropped records, writer restarts
+    plant: str = ""  # "" for DART in this process; else the real robot's address ("fr3 at 127.0.0.1")
 
     @property
     def log_incomplete(self) -> str:
@@ -75,9 +76,12 @@ class RunSummary:
                f"final state: {self.label}{' (done)' if self.done else ''}{'; FAULT: ' + self.fault if self.fault else ''}"]
         if self.final_errors:
             out.append("final tracking errors: " + ", ".join(f"{k} {v:.2e}" for k, v in self.final_errors.items()))
+        if self.plant:
+            out.insert(1, f"real robot: {self.plant}")
         if self.realtime.get("ticks"):
             rt = self.realtime
-            out.append(f"real time: {rt['overruns']} overruns in {rt['ticks']} ticks, worst {rt['worst_overrun_s'] * 1e3:.3f} ms, "
+            what = "missed robot cycles" if self.plant else "overruns"
+            out.append(f"real time: {rt['overruns']} {what} in {rt['ticks']} ticks, worst {rt['worst_overrun_s'] * 1e3:.3f} ms, "
                        f"p99 jitter {rt['p99_jitter_s'] * 1e6:.1f} us")
         if self.endpoint:
             out.append(f"published on {self.endpoint} (motorik/{self.robot}/state, events, tf)")
@@ -173,6 +177,15 @@ def plot_run(trace: _Trace, path: str, title: str, joint_names) -> None:
     plt.close(fig)
 
 
+def plant_metadata(plant, address: str) -> dict:
+    """What a log records about the plant of a real-robot run (``plant`` in its metadata)."""
+    caps = plant.capabilities
+    limits = getattr(plant, "limits", None)
+    return {"kind": type(plant).__name__, "address": str(address), "real": bool(caps.real),
+            "owns_clock": bool(caps.owns_clock), "loss_cycles": getattr(plant, "loss_cycles", None),
+            "command_limits": dataclasses.asdict(limits) if limits is not None else None}
+
+
 def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None = None, log_path: str | None = None,
                    plot_path: str | None = None, metric="M^-2", dt: float = 1e-3, listen: str | None = None,
                    connect: str | None = None, zenoh_config: str | None = None, bus: bool = True,
@@ -181,7 +194,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    rt_priority: int | None = None, insecure: bool = False, log_min_free: int = MIN_FREE,
                    on_log_fault: str = "continue", io_process: bool | None = None,
                    ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False,
-                   keep_open: bool = False, ros2: dict | None = None, log_profile: str = "motorik") -> RunSummary:
+                   keep_open: bool = False, ros2: dict | None = None, log_profile: str = "motorik",
+                   robot_ip: str | None = None, loss_cycles: int | None = None) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
@@ -199,6 +213,11 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     can still connect to the bus or the live view. ``ros2``: mirror joint states and link poses
     for ROS 2 on the bus (``io.ros2_mirror.ros2_options()``: ``{"domain_id"}``); `log_profile`:
     ``"motorik"`` (JSON) or ``"ros2"`` (CDR channels that ROS 2 tools read; ``io.mcap_log``).
+    ``robot_ip``: drive the real robot at this address instead of DART (the catalogue's real
+    plant, ``robots/plant.py``; the FR3 through pylibfranka): always real time, paced by the
+    robot; it starts where it stands; a fault of the robot or a lost connection ends the run
+    with a ``fault`` event (``loss_cycles``: robot cycles without a state that mean lost). The
+    log's metadata says it was a real-robot run (``plant``).
     """
     from motorik.robots import load_robot
     from motorik.tasks import load_skill
@@ -212,6 +231,17 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         raise RuntimeSetupError("--ros2: the ROS 2 mirror publishes on the Zenoh bus; it cannot go with --no-bus")
     skill = skill if skill is not None else load_skill(skill_path)
     robot = load_robot(skill.robot)
+    plant = None
+    if robot_ip is not None:
+        if fast:
+            raise RuntimeSetupError("--robot-ip: a real robot runs in real time, paced by the robot; drop --fast",
+                                    field="--fast")
+        if getattr(skill, "scene", None) is not None or any(getattr(p, "force", None) is not None
+                                                            for p in skill.primitives.values()):
+            raise RuntimeSetupError(f"{skill.path or skill.name}: a skill with a scene or force primitives runs in the simulated world only; "
+                                    "the real robot's world is not modelled (--robot-ip)", field="--robot-ip")
+        options = {} if loss_cycles is None else {"loss_cycles": loss_cycles}
+        plant = robot.plant(dt, address=robot_ip, **options)
     from .robot_view import pose_frames, robot_urdf
 
     frames = pose_frames(robot, skill)
@@ -243,6 +273,10 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             rt.hold(f"log stopped: {message}")
 
     try:
+        if plant is not None:
+            plant.configure()  # connect and read where the robot stands (a PlantFault names the address)
+            stack.callback(plant.deactivate)  # last in, first out: the robot is let go before the I/O closes
+            q0 = plant.state()[0]
         runtime_q0 = np.asarray(q0 if q0 is not None else robot.model.q_rest, dtype=float)
         info = {"skill": skill.name, "dof": robot.model.nv, "joint_names": robot.model.joint_names}
         if bus:
@@ -289,7 +323,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         if io.info.get("live_url"):
             print(f"live view: {io.info['live_url']}", flush=True)
         if log_path:
-            io.open_log(log_path, run_metadata(skill, config, runtime_q0), t0_ns=t0_ns, min_free=log_min_free,
+            extra = {"plant": plant_metadata(plant, robot_ip)} if plant is not None else {}
+            io.open_log(log_path, run_metadata(skill, config, runtime_q0, **extra), t0_ns=t0_ns, min_free=log_min_free,
                         reserved=True, profile=log_profile, urdf=robot_urdf(robot))
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
@@ -314,7 +349,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             io.event(t, kind, message)
 
         # a skill with a scene gets its world (objects, contact, sensors, pressing primitives)
-        rt = make_runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event)
+        rt = make_runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event,
+                          **({"plant": plant} if plant is not None else {}))
         holder["rt"] = rt
         stop = {"flag": False}
 
@@ -324,10 +360,12 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         old = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
         old[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past a file-size limit: EFBIG, not death
         stack.callback(lambda: [signal.signal(s, h) for s, h in old.items()])
+        if plant is not None:
+            plant.activate()  # from here on the robot expects a command every cycle
         w0 = time.perf_counter()
         ticks = rt.run(duration if duration is not None else max_duration, until_done=duration is None,
                        progress=progress, should_stop=lambda: stop["flag"], between_ticks=io.supervise)
-        if keep_open and not stop["flag"]:
+        if keep_open and not stop["flag"] and not rt.ended:
             where = [f"live view {io.info['live_url']}"] if io.info.get("live_url") else []
             where += [f"bus {endpoint_used}"] if endpoint_used else []
             print(f"skill {'done' if rt.skill_done else 'ended'} at t={rt.sim.t:.3f} s; holding in real time"
@@ -336,6 +374,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             ticks += rt.run(_HOLD_FOREVER, until_done=False, should_stop=lambda: stop["flag"],
                             between_ticks=io.supervise)
         wall = time.perf_counter() - w0
+        if plant is not None:
+            plant.deactivate()  # at once: the robot must not wait for commands while the log closes
         log_result = io.close_log()
         io.check()  # notices of the last ticks
         last = trace.last
@@ -344,6 +384,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                              trace.max_errors, dict(last.errors) if last else {}, sorted(events + notices, key=lambda e: e[0]))
         summary.log_result = log_result
         summary.notices = notices
+        if plant is not None:
+            summary.plant = f"{robot.name} at {robot_ip} ({type(plant).__name__})"
         if plot_path and trace.t:
             try:
                 plot_run(trace, plot_path, f"motorik run {skill_path}" + (" --fast" if fast else ""), robot.model.joint_names)
