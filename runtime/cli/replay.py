@@ -55,7 +55,7 @@ def _resim(args: argparse.Namespace) -> int:
 
     report = resimulate(args.log)
     print(report.line(), flush=True)
-    return 0 if report.max_diff == 0.0 and not report.label_mismatches else 1
+    return 1 if report.failed else 0
 
 
 def _stdin_control(replayer) -> None:

@@ -6,6 +6,11 @@ initial posture, in fast mode, must reproduce every logged state record exactly:
 largest difference is 0.0 for a deterministic run. Anything else means the log came from
 a different code version or a real robot: the commands a daemon applied to the run are in
 its log (`command_record`) and are applied again at their ticks.
+
+A log of a real-robot run (``motorik run --robot-ip``: its metadata's ``plant`` says
+``real``) is re-run on DART from the state the robot started in: the difference is then the
+sim-to-real gap (the robot's friction, its other physics, missed cycles), reported as such and
+not as a failure (``ResimReport.real``).
 """
 from __future__ import annotations
 
@@ -36,12 +41,22 @@ class ResimReport:
     max_dqd: float
     max_du: float
     label_mismatches: int
+    real: bool = False  # the log is of a real robot: the differences are the sim-to-real gap
 
     @property
     def max_diff(self) -> float:
         return max(self.max_dq, self.max_dqd, self.max_du)
 
+    @property
+    def failed(self) -> bool:
+        """A simulated run that did not reproduce (a real robot's log never fails: it has a gap)."""
+        return not self.real and (self.max_diff != 0.0 or bool(self.label_mismatches))
+
     def line(self) -> str:
+        if self.real:
+            return (f"resim of a real-robot run on DART: {self.records} records compared; sim-to-real gap: max |dq| "
+                    f"{self.max_dq:.3g} rad, max |dqd| {self.max_dqd:.3g} rad/s, max |du| {self.max_du:.3g} N m, "
+                    f"{self.label_mismatches} mode mismatches")
         return (f"resim: {self.records} records compared; max |dq| {self.max_dq:.3g} rad, max |dqd| {self.max_dqd:.3g} rad/s, "
                 f"max |du| {self.max_du:.3g} N m, {self.label_mismatches} mode mismatches -> "
                 + ("identical" if self.max_diff == 0.0 and not self.label_mismatches else "DIFFERENT"))
@@ -120,7 +135,8 @@ def resimulate(path) -> ResimReport:
         dqd = max(dqd, float(np.abs(np.asarray(ref["qd"]) - r.qd).max()))
         du = max(du, float(np.abs(np.asarray(ref["u"]) - r.u).max()))
         mismatches += ref.get("mode") != r.label
-    return ResimReport(compared, dq, dqd, du, mismatches)
+    real = bool((meta.get("plant") or {}).get("real"))
+    return ResimReport(compared, dq, dqd, du, mismatches, real=real)
 
 
 def _state_record(path, i: int, m) -> dict:

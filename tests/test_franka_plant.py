@@ -1,0 +1,186 @@
+"""The Franka plant end to end: pylibfranka (the client a real FR3 uses) against a franky-sim server
+on loopback, started by the fixtures (tests/franky_server.py) and always torn down.
+
+What could fail: the shipped FR3 reach ends more than 2 mm from its goal; a log of the run does not
+say it was a real robot, or its commands break the FCI's torque or torque-rate limits; resim calls
+the sim-to-real gap a failure; the same skill arrives somewhere else in DART; a step of 50 N m
+reaches the robot in one cycle instead of at 1000 N m/s; a killed server hangs the run, prints a
+traceback, exits 0, or is reported later than 10 robot cycles after its last state.
+"""
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from franky_server import FrankySim
+
+from motorik.robots import FR3_LIMITS, PlantFault, RobotError, check_stream, load_robot
+from motorik.runtime.io.mcap_log import read_messages
+from motorik.runtime.io.metadata import read_metadata
+
+ROOT = Path(__file__).resolve().parents[1]
+SKILL = ROOT / "skills" / "reach_fr3.yaml"
+GOAL = np.array([0.45, 0.15, 0.35])  # skills/reach_fr3.yaml
+# the franky-sim of a loaded 2-core test machine stalls for >8 ms now and then (its loop is Python):
+# the arrival tests allow longer silences; the loss test keeps the plant's default (8 cycles)
+PATIENT = 200
+
+
+@pytest.fixture(scope="module")
+def franky_run(tmp_path_factory):
+    """One run of the shipped reach_fr3 through franky-sim, logged: (summary, log path, robot)."""
+    from motorik.runtime.service.run_session import run_skill_file
+
+    log = tmp_path_factory.mktemp("franka") / "reach_fr3.mcap"
+    with FrankySim() as sim:
+        summary = run_skill_file(str(SKILL), fast=False, log_path=str(log), bus=False, robot_ip=sim.host,
+                                 loss_cycles=PATIENT, max_duration=20.0)
+    return summary, log, load_robot("fr3")
+
+
+def logged_states(log, robot_name="fr3"):
+    import json
+
+    out = []
+    for m in read_messages(str(log), topics=[f"motorik/{robot_name}/state"]):
+        out.append(json.loads(m.data))
+    return out
+
+
+def test_the_fr3_reach_through_franky_sim_ends_within_2_mm_of_its_goal(franky_run):
+    summary, log, robot = franky_run
+    assert summary.done and not summary.fault, summary.lines()
+    assert summary.plant.startswith("fr3 at 127.")
+    records = logged_states(log)
+    q_end = np.asarray(records[-1]["q"])
+    error = np.linalg.norm(robot.model.frame_position(q_end, "hand_tcp") - GOAL)
+    assert error < 2e-3, f"ended {error * 1e3:.2f} mm from the goal"
+
+
+def test_its_log_says_real_robot_and_its_commands_keep_the_fci_limits(franky_run):
+    summary, log, robot = franky_run
+    meta = read_metadata(str(log))
+    assert meta["plant"]["real"] is True and meta["plant"]["kind"] == "FrankaPlant"
+    records = logged_states(log)
+    t = np.array([r["t"] for r in records])
+    q = np.array([r["q"] for r in records])
+    qd = np.array([r["qd"] for r in records])
+    u = np.array([r["u"] for r in records])
+    # the log keeps motorik's torque (gravity included); the robot was sent u - g(q)
+    sent = u - np.array([robot.model.gravity(x) for x in q])
+    check = check_stream(t, q, qd, sent, FR3_LIMITS, robot.model.joint_names)
+    assert check.torque <= 1.0 and check.torque_rate <= 1.0, check.line()
+    assert check.velocity <= 1.0 and check.position <= 1.0, check.line()
+
+
+def test_resim_of_the_real_run_reports_the_sim_to_real_gap_not_a_failure(franky_run):
+    _, log, _ = franky_run
+    out = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "replay", str(log), "--resim"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "sim-to-real gap" in out.stdout and "max |dq|" in out.stdout, out.stdout
+
+
+def test_dart_and_franky_sim_arrive_at_the_same_goal(franky_run):
+    """Two physics engines (DART; MuJoCo with joint friction and armature): compare arrival, not samples."""
+    from motorik.runtime.loop.tick import Runtime
+    from motorik.tasks import load_skill
+
+    summary, log, robot = franky_run
+    records = logged_states(log)
+    q0 = np.asarray(read_metadata(str(log))["q0"])  # where the robot stood
+    rt = Runtime(load_skill(SKILL), robot, q0=q0)
+    rt.run(20.0)
+    assert rt.skill_done and not rt.fault
+    assert summary.label == rt.label == "hold"
+    hand_real = robot.model.frame_position(np.asarray(records[-1]["q"]), "hand_tcp")
+    hand_dart = robot.model.frame_position(rt.sim.state()[0], "hand_tcp")
+    assert np.linalg.norm(hand_real - hand_dart) < 2e-3, (hand_real, hand_dart)
+
+
+def test_a_torque_step_is_shaped_to_the_torque_rate_limit_not_sent():
+    robot = load_robot("fr3")
+    with FrankySim() as sim:
+        plant = robot.plant(1e-3, address=sim.host, loss_cycles=PATIENT)
+        plant.configure()
+        plant.activate()
+        try:
+            received = []
+            for k in range(80):
+                q, _ = plant.read()
+                received.append(np.array(plant.robot_state.tau_J_d))  # what the robot got last cycle
+                step = np.zeros(7)
+                if k >= 10:
+                    step[1] = 50.0  # a 50 N m jump on joint 2: 50 cycles at the 1000 N m/s limit
+                mask = plant.step(robot.model.gravity(q) + step)
+                if k == 10:
+                    assert mask[1] and not mask[0]
+        finally:
+            plant.deactivate()
+    received = np.array(received[1:])
+    rate = np.abs(np.diff(received, axis=0)).max(axis=0) / 1e-3
+    assert rate[1] <= FR3_LIMITS.dtau_max[1] + 1e-6, rate
+    assert rate[1] > 0.9 * FR3_LIMITS.dtau_max[1], rate  # it did ramp, at the limit
+    assert received[-1, 1] > 40.0  # and got there after 50 cycles
+    assert plant.shaper.shaped >= 45
+
+
+def test_a_killed_server_is_a_fault_within_10_cycles_a_clean_nonzero_exit_and_a_readable_log(tmp_path):
+    log = tmp_path / "killed.mcap"
+    with FrankySim() as sim:
+        proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "run", str(SKILL), "--robot-ip", sim.host,
+                                 "--log", str(log), "--no-plot", "--no-bus", "--quiet"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # kill once the run is moving: its first state records are in the log
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            if log.exists() and log.stat().st_size > 20_000:
+                break
+        time.sleep(0.5)
+        assert proc.poll() is None, proc.communicate()
+        sim.kill()
+        try:
+            out, err = proc.communicate(timeout=30.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            pytest.fail("the run hung after the robot was lost")
+    assert proc.returncode == 1, (out, err)
+    assert "Traceback" not in err and "Traceback" not in out, err
+    import json
+
+    events = [json.loads(m.data) for m in read_messages(str(log), topics=["motorik/fr3/events"])]
+    faults = [e for e in events if e.get("kind") == "fault"]
+    assert len(faults) == 1, faults
+    found = re.search(r"no state for (\d+) cycles|closed its connection \((\d+) cycles", faults[0]["message"])
+    assert found, faults[0]
+    cycles = int(found.group(1) or found.group(2))
+    assert cycles <= 10, faults[0]
+    assert logged_states(log), "the log has no state records"
+
+
+def test_an_unreachable_robot_is_one_located_line(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "run", str(SKILL), "--robot-ip", "127.77.77.77",
+                          "--no-log", "--no-bus", "--quiet"], capture_output=True, text=True, timeout=120)
+    assert out.returncode != 0
+    assert "Traceback" not in out.stderr
+    assert "127.77.77.77" in out.stderr and "cannot connect" in out.stderr, out.stderr
+
+
+def test_without_pylibfranka_the_message_says_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pylibfranka", None)  # as if it were not installed
+    plant = load_robot("fr3").plant(1e-3, address="127.0.0.1")
+    with pytest.raises(RobotError, match=r"pip install motorik\[franka\]"):
+        plant.configure()
+
+
+def test_a_robot_without_a_real_plant_refuses_an_address():
+    with pytest.raises(RobotError, match="no real-robot plant"):
+        load_robot("panda").plant(1e-3, address="127.0.0.1")
+    assert issubclass(PlantFault, RobotError)
