@@ -63,10 +63,19 @@ class RealtimeStats:
             return tuple(0.0 for _ in ps)
         return tuple(float(x) for x in np.percentile(np.asarray(self.compute), ps))
 
+    def lateness_percentiles(self, *ps) -> tuple:
+        """Percentiles [s] of the start lateness (with a plant's clock: period minus dt)."""
+        if not len(self.lateness):
+            return tuple(0.0 for _ in ps)
+        return tuple(float(x) for x in np.percentile(np.asarray(self.lateness), ps))
+
     def as_dict(self) -> dict:
-        p50, p99 = self.compute_percentiles(50, 99)
+        p10, p50, p90, p99 = self.compute_percentiles(10, 50, 90, 99)
+        l10, l50, l90 = self.lateness_percentiles(10, 50, 90)
         return {"ticks": self.ticks, "overruns": self.overruns, "worst_overrun_s": self.worst_overrun,
-                "p99_jitter_s": self.p99_jitter(), "compute_p50_s": p50, "compute_p99_s": p99}
+                "p99_jitter_s": self.p99_jitter(), "compute_p50_s": p50, "compute_p99_s": p99,
+                "compute_p10_s": p10, "compute_p90_s": p90,
+                "lateness_p10_s": l10, "lateness_p50_s": l50, "lateness_p90_s": l90}
 
 
 class Pacer:
