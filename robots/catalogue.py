@@ -5,7 +5,7 @@
   ``panda_hand_tcp``.
 * ``fr3`` — the Franka Research 3 (``robots/urdf/fr3.urdf``: franka_description's model with the
   FCI's joint limits and the Franka Hand as a rigid load), 7 joints. End-effector frames:
-  ``hand``, ``hand_tcp``. Its real plant is ``franka`` (`robots.franka_plant`, over pylibfranka):
+  ``hand``, ``hand_tcp``. Its real plant is `robots.franka_plant.FrankaPlant` (over pylibfranka):
   ``motorik run SKILL --robot-ip ADDRESS``; ``command_limits`` are the FCI's.
 * ``planar2``, ``planar3`` — small planar arms in the x-z plane shipped in ``robots/urdf``;
   end-effector frame ``tool``.
@@ -46,7 +46,8 @@ class CatalogueEntry:
     braking: tuple[float, ...] | None = None
     # what the robot's interface accepts on its command stream (a real arm's vendor limits)
     command_limits: CommandLimits | None = None
-    # the plant that drives the real robot at an address (`Robot.plant`): "franka" = robots.franka_plant
+    # the plant that drives the real robot at an address (`Robot.plant`): "module:Class" relative to
+    # motorik.robots, built as Class(model, address, command_limits, dt=..., **options)
     real_plant: str = ""
 
 
@@ -73,7 +74,7 @@ CATALOGUE: dict[str, CatalogueEntry] = {
         description="Franka Research 3, 7 joints, Franka Hand as a rigid load",
         braking=FR3_LIMITS.ddq_max,
         command_limits=FR3_LIMITS,
-        real_plant="franka",
+        real_plant=".franka_plant:FrankaPlant",
     ),
     "planar2": CatalogueEntry(urdf=lambda: os.path.join(_HERE, "urdf", "planar2.urdf"), q_rest=(0.3, 0.6),
                               end_effector="tool", description="2-link planar arm (x-z plane)"),

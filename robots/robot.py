@@ -1,6 +1,7 @@
 """``load_robot``: a catalogue name or URDF path -> model + simulation from one URDF."""
 from __future__ import annotations
 
+import importlib
 import os
 
 import numpy as np
@@ -42,7 +43,7 @@ class Robot:
             self.model.qdd_brake = np.array(braking, dtype=float)
         self.end_effector = end_effector or self.model.frame_names[-1]
         self.command_limits = command_limits  # CommandLimits of a real robot's interface, or None
-        self.real_plant = real_plant  # the catalogue's plant for the real robot ("franka"), or ""
+        self.real_plant = real_plant  # the catalogue's real plant, "module:Class" in motorik.robots, or ""
 
     def plant(self, dt: float = 1e-3, address: str | None = None, **options):
         """The plant the runtime drives (``robots/plant.py``): the DART `simulation` by default, or
@@ -53,12 +54,14 @@ class Robot:
         Raises RobotError when this robot has no real plant."""
         if address is None:
             return self.simulation(dt, **options)
-        if self.real_plant == "franka":
-            from .franka_plant import FrankaPlant
-
-            return FrankaPlant(self.model, address, self.command_limits, dt=dt, **options)
-        raise RobotError(f"robot '{self.name}' has no real-robot plant (only the simulation); robots with one: "
-                         f"{', '.join(sorted(n for n, e in CATALOGUE.items() if e.real_plant))}", field="--robot-ip")
+        if not self.real_plant:
+            raise RobotError(f"robot '{self.name}' has no real-robot plant (only the simulation); robots with one: "
+                             f"{', '.join(sorted(n for n, e in CATALOGUE.items() if e.real_plant))}", field="--robot-ip")
+        # "module:Class", relative to motorik.robots: a new plant is its module and a catalogue
+        # entry, nothing here; it is imported only when a real robot is asked for
+        module, _, cls = self.real_plant.partition(":")
+        plant_class = getattr(importlib.import_module(module, __package__), cls)
+        return plant_class(self.model, address, self.command_limits, dt=dt, **options)
 
     def simulation(self, dt: float = 1e-3, *, joint_damping: bool = False, scene=(), sensors=(),
                    robot_collision: bool = True, self_collision: bool = False) -> Simulation:

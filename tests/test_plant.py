@@ -1,0 +1,88 @@
+"""The plant seam (robots/plant.py) as the loop sees it, on DART behind a plant that owns its
+clock and cannot reset (what a real arm is): the runtime starts where the plant stands, lets the
+plant pace it, counts the plant's missed cycles as overruns, and ends with one fault event when
+the plant fails. The same protocol is what tests/test_franka_plant.py drives through pylibfranka."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from motorik.robots import Plant, PlantCapabilities, PlantFault, load_robot
+from motorik.runtime.loop.config import RuntimeConfig
+from motorik.runtime.loop.tick import Runtime
+from motorik.tasks import load_skill
+
+SKILL = "skills/reach_fr3.yaml"
+
+
+class ArmLikePlant:
+    """DART behind a robot's interface: no reset, its own clock (each read is one cycle; every
+    ``miss_every``-th read reports a cycle it missed), failing at read ``fail_at``."""
+
+    capabilities = PlantCapabilities(reset=False, world=False, owns_clock=True, brakes=False, real=True)
+
+    def __init__(self, sim, miss_every=0, fail_at=None):
+        self.sim, self.dt, self.nv = sim, sim.dt, sim.nv
+        self.miss_every, self.fail_at = miss_every, fail_at
+        self.reads = 0
+        self.missed_cycles = 0
+
+    t = property(lambda self: self.sim.t)
+
+    def configure(self):
+        pass
+
+    def activate(self):
+        pass
+
+    def deactivate(self):
+        pass
+
+    def state(self):
+        return self.sim.state()
+
+    def read(self):
+        self.reads += 1
+        if self.fail_at is not None and self.reads >= self.fail_at:
+            raise PlantFault("robot gone: no state for 9 cycles", cycles=9)
+        if self.miss_every and self.reads % self.miss_every == 0:
+            self.missed_cycles += 1
+        return self.sim.state()
+
+    def step(self, u):
+        return self.sim.step(u)
+
+    def set_state(self, q, qd=None):
+        raise AssertionError("a plant that cannot reset was reset")
+
+
+def test_dart_and_an_arm_like_plant_are_plants():
+    robot = load_robot("fr3")
+    assert isinstance(robot.simulation(), Plant)
+    assert isinstance(ArmLikePlant(robot.simulation()), Plant)
+    assert robot.simulation().capabilities.reset and robot.simulation().capabilities.world
+
+
+def test_the_runtime_starts_where_the_plant_stands_and_counts_its_missed_cycles():
+    robot = load_robot("fr3")
+    sim = robot.simulation()
+    stand = robot.model.q_rest + 0.05
+    sim.set_state(stand)  # the arm stands somewhere else than the rest posture
+    plant = ArmLikePlant(sim, miss_every=100)
+    rt = Runtime(load_skill(SKILL), robot, config=RuntimeConfig(realtime=False), plant=plant, q0=robot.model.q_rest)
+    assert np.allclose(rt._q0, stand)
+    ticks = rt.run(0.5, until_done=False)
+    assert ticks == 500 and plant.reads == 500
+    assert rt.realtime.ticks == 500  # paced by the plant's clock although config.realtime is off
+    assert rt.realtime.overruns == 5  # its missed cycles are the loop's overruns
+
+
+def test_a_failing_plant_is_one_fault_event_and_the_end_of_the_run():
+    robot = load_robot("fr3")
+    events = []
+    plant = ArmLikePlant(robot.simulation(), fail_at=50)
+    rt = Runtime(load_skill(SKILL), robot, plant=plant, on_event=lambda t, k, m: events.append((k, m)))
+    ticks = rt.run(5.0)
+    assert ticks == 50
+    assert rt.ended.startswith("plant fault: robot gone")
+    assert [m for k, m in events if k == "fault"] == ["plant fault: robot gone: no state for 9 cycles"]
