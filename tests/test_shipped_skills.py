@@ -37,6 +37,7 @@ ANGLE_TOL = 5e-3  # [rad]
 # skill -> (frame, constant naming the point the skill is meant to end at)
 AIMS = {
     "reach": ("panda_hand", "goal"),
+    "reach_fr3": ("hand_tcp", "goal"),  # the FR3's reach (also run through franky-sim: test_franka_plant.py)
     "fork_join": ("panda_hand", "target"),
     "travelling_salesman": ("panda_hand", "d"),
     "tball": None,  # joint space: the follow-through posture
@@ -48,6 +49,17 @@ AIMS = {
 @pytest.fixture(scope="module")
 def panda():
     return load_robot("panda")
+
+
+_ROBOTS: dict = {}
+
+
+def robot_of(path):
+    """The robot the skill file names (loaded once per module)."""
+    name = load_skill(path).robot
+    if name not in _ROBOTS:
+        _ROBOTS[name] = load_robot(name)
+    return _ROBOTS[name]
 
 
 def test_every_shipped_skill_is_in_the_table():
@@ -73,10 +85,11 @@ def run_to_completion(path, robot):
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: os.path.basename(p))
-def test_shipped_skill_ends_at_its_goals(path, panda):
-    skill, rt, last, q, events = run_to_completion(path, panda)
+def test_shipped_skill_ends_at_its_goals(path):
+    robot = robot_of(path)
+    skill, rt, last, q, events = run_to_completion(path, robot)
     assert not rt.fault and last is not None and last.done, (rt.fault, last and last.label)
-    model = panda.model
+    model = robot.model
     model.compute(q, np.zeros_like(q))
     checked = 0
     top = min((skill.primitives[n].priority for n, _ in last.active), default=0)
