@@ -234,6 +234,8 @@ class FrankaPlant:
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Block until the robot's next state; ``(q, qd)`` (7,), (7,). Raises PlantFault."""
+        if self.fault:  # lost for good: every later read says so at once (never a loop spinning on old state)
+            raise PlantFault(self.fault)
         control = self._control
         if control is None:
             return self.state()

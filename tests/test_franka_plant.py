@@ -63,6 +63,22 @@ def test_the_fr3_reach_through_franky_sim_ends_within_2_mm_of_its_goal(franky_ru
     assert error < 2e-3, f"ended {error * 1e3:.2f} mm from the goal"
 
 
+def test_a_held_out_reach_through_franky_sim_ends_within_2_mm_of_its_goal():
+    """A goal the shipped skill does not name (to the robot's right, higher), same file otherwise."""
+    from motorik.runtime.service.run_session import run_skill_file
+    from motorik.tasks import loads_skill
+
+    goal = np.array([0.38, -0.22, 0.52])
+    source = SKILL.read_text().replace("goal: [0.45, 0.15, 0.35]", f"goal: {goal.tolist()}")
+    assert str(goal.tolist()) in source
+    skill = loads_skill(source, name="held_out_reach_fr3.yaml")
+    with FrankySim() as sim:
+        summary = run_skill_file(str(SKILL), skill=skill, fast=False, bus=False, robot_ip=sim.host,
+                                 loss_cycles=PATIENT, max_duration=20.0)
+    assert summary.done and not summary.fault, summary.lines()
+    assert summary.final_errors and max(summary.final_errors.values()) < 2e-3, summary.final_errors
+
+
 def test_its_log_says_real_robot_and_its_commands_keep_the_fci_limits(franky_run):
     summary, log, robot = franky_run
     meta = read_metadata(str(log))
@@ -184,3 +200,55 @@ def test_a_robot_without_a_real_plant_refuses_an_address():
     with pytest.raises(RobotError, match="no real-robot plant"):
         load_robot("panda").plant(1e-3, address="127.0.0.1")
     assert issubclass(PlantFault, RobotError)
+
+
+def test_the_daemon_serves_the_fr3_through_franky_sim_and_exits_4_when_it_is_lost(tmp_path):
+    import json
+
+    from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session
+
+    with FrankySim() as sim:
+        port = free_port()
+        proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "daemon", "--robot", "fr3", "--robot-ip",
+                                 sim.host, "--robot-loss-cycles", str(PATIENT), "--listen", endpoint(port), "--skills",
+                                 str(ROOT / "skills"), "--log-dir", str(tmp_path), "--quiet"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+        session = None
+        try:
+            first = proc.stdout.readline().strip()
+            assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
+            session = open_session(connect=endpoint(port))
+            deadline = time.monotonic() + 60
+            while True:
+                try:
+                    call(session, "fr3", "status", timeout=1.0)
+                    break
+                except CommandError:
+                    assert time.monotonic() < deadline and proc.poll() is None
+            call(session, "fr3", "load", {"path": "reach_fr3.yaml"}, timeout=60.0)
+            status = call(session, "fr3", "start")
+            log = status["log"]
+            deadline = time.monotonic() + 60
+            while status["state"] != "done" and time.monotonic() < deadline:
+                time.sleep(0.2)
+                status = call(session, "fr3", "status")
+            assert status["state"] == "done", status
+            meta = read_metadata(log)
+            assert meta["plant"]["real"] is True
+            q_end = np.asarray(logged_states(log)[-1]["q"])
+            error = np.linalg.norm(load_robot("fr3").model.frame_position(q_end, "hand_tcp") - GOAL)
+            assert error < 2e-3, f"ended {error * 1e3:.2f} mm from the goal"
+            sim.kill()
+            try:
+                _, err = proc.communicate(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                pytest.fail("the daemon hung after its robot was lost")
+            assert proc.returncode == 4, err
+            assert "Traceback" not in err and "its robot is lost: plant fault" in err, err
+            del json
+        finally:
+            if session is not None:
+                session.close()
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()

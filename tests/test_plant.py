@@ -86,3 +86,35 @@ def test_a_failing_plant_is_one_fault_event_and_the_end_of_the_run():
     assert ticks == 50
     assert rt.ended.startswith("plant fault: robot gone")
     assert [m for k, m in events if k == "fault"] == ["plant fault: robot gone: no state for 9 cycles"]
+
+
+def test_the_shaper_keeps_any_command_inside_the_torque_and_rate_limits():
+    from motorik.robots import FR3_LIMITS, TorqueShaper
+
+    shaper = TorqueShaper(FR3_LIMITS, 1e-3)
+    rng = np.random.default_rng(3)
+    tau_max, step_max = np.array(FR3_LIMITS.tau_max), np.array(FR3_LIMITS.dtau_max) * 1e-3
+    last = np.zeros(7)
+    for _ in range(2000):
+        wanted = rng.normal(0.0, 60.0, 7) * rng.integers(0, 2)  # jumps and rests, often beyond the limits
+        out = shaper.shape(wanted).copy()
+        assert np.all(np.abs(out) <= tau_max + 1e-12)
+        assert np.all(np.abs(out - last) <= step_max + 1e-12)
+        assert np.array_equal(shaper.mask, out != wanted)
+        last = out
+    small = last + 0.1 * step_max  # a command inside both limits passes unchanged
+    assert np.array_equal(shaper.shape(small), small) and not shaper.mask.any()
+
+
+def test_the_stream_check_names_a_torque_rate_beyond_the_limit():
+    from motorik.robots import FR3_LIMITS, check_stream
+
+    t = np.arange(100) * 1e-3
+    q = np.tile(load_robot("fr3").model.q_rest, (100, 1))
+    qd = np.zeros((100, 7))
+    tau = np.zeros((100, 7))
+    assert check_stream(t, q, qd, tau, FR3_LIMITS).ok
+    tau[50:, 4] = 2.0  # 2 N m in one millisecond: 2000 N m/s on joint 5
+    check = check_stream(t, q, qd, tau, FR3_LIMITS, [f"joint{i + 1}" for i in range(7)])
+    assert not check.ok and check.torque_rate == pytest.approx(2.0)
+    assert check.violations == ["joint5 torque rate 2000 N m/s > 1000"]

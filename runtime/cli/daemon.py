@@ -111,6 +111,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ros2-domain", default=None, metavar="ID", help="ROS 2 domain id, 0..232 (default: $ROS_DOMAIN_ID, else 0)")
     p.add_argument("--log-profile", default="motorik", metavar="PROFILE", help="MCAP log profile: motorik (JSON) or ros2 (CDR)")
     p.add_argument("--duration", type=float, default=None, help="stop after this much simulated time [s]")
+    p.add_argument("--robot-ip", default=None, metavar="ADDRESS",
+                   help="serve the real robot at ADDRESS instead of the simulation (--robot fr3: pylibfranka, "
+                        "pip install motorik[franka]); exits with status 4 when the robot is lost")
+    p.add_argument("--robot-loss-cycles", type=int, default=None, metavar="N",
+                   help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8)")
     p.add_argument("--quiet", "-q", action="store_true", help="do not print a line per command")
 
 
@@ -127,6 +132,10 @@ def run(args) -> int:
     check_profile(args.log_profile)
     ros2 = ros2_options(args.ros2_domain) if args.ros2 else None
     robot = load_robot(args.robot)
+    plant = None
+    if args.robot_ip is not None:
+        options = {} if args.robot_loss_cycles is None else {"loss_cycles": args.robot_loss_cycles}
+        plant = robot.plant(args.dt, address=args.robot_ip, **options)
     listen = args.listen or (None if args.zenoh_config else endpoint(DEFAULT_PORT))
     zenoh = {"config": args.zenoh_config, "listen": listen, "allow_remote": args.allow_remote, "insecure": args.insecure}
     daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
@@ -134,7 +143,7 @@ def run(args) -> int:
                     state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
                     log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
                     log_profile=args.log_profile, io_restarts=args.io_restarts,
-                    io_silence=args.io_silence or None, on_io_lost=args.on_io_lost)
+                    io_silence=args.io_silence or None, on_io_lost=args.on_io_lost, plant=plant)
     info = daemon.io.info
     eps = info.get("locators") or []
     if not listen and not eps and args.zenoh_config:  # the endpoints the config names (issue 24: none were printed)
@@ -148,6 +157,6 @@ def run(args) -> int:
     if info.get("live_url"):
         print(f"live view: {info['live_url']}", flush=True)
     daemon.serve_forever(args.duration)
-    print("daemon stopped" + (f" (exit status {daemon.exit_code}: its I/O is lost)" if daemon.exit_code else ""),
-          file=sys.stderr, flush=True)
+    why = {3: "its I/O is lost", 4: f"its robot is lost: {daemon.runtime.ended}"}.get(daemon.exit_code, "")
+    print("daemon stopped" + (f" (exit status {daemon.exit_code}: {why})" if why else ""), file=sys.stderr, flush=True)
     return daemon.exit_code

@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import WireError
 
-__all__ = ["METADATA_NAME", "run_metadata", "read_metadata", "read_all_metadata"]
+__all__ = ["METADATA_NAME", "plant_metadata", "run_metadata", "read_metadata", "read_all_metadata"]
 
 METADATA_NAME = "motorik"
 
@@ -44,6 +44,18 @@ def run_metadata(skill, config, q0, qd0=None, **extra) -> dict:
     qd0 = np.zeros_like(q0) if qd0 is None else np.asarray(qd0, dtype=float)
     return {"skill_source": skill.source, "skill_path": str(skill.path or ""), "config": cfg,
             "q0": q0.tolist(), "qd0": qd0.tolist(), **{k: _plain(v) for k, v in extra.items()}}
+
+
+def plant_metadata(plant, address: str) -> dict:
+    """What a log of a real-robot run records about its plant (``plant`` in the metadata; a
+    run on DART in this process has none): its class, address, whether it is a real robot
+    (``real``: `replay --resim` then reports the sim-to-real gap), its loss threshold and the
+    command limits it kept."""
+    caps = plant.capabilities
+    limits = getattr(plant, "limits", None)
+    return {"kind": type(plant).__name__, "address": str(address), "real": bool(caps.real),
+            "owns_clock": bool(caps.owns_clock), "loss_cycles": getattr(plant, "loss_cycles", None),
+            "command_limits": _plain(dataclasses.asdict(limits)) if limits is not None else None}
 
 
 def read_all_metadata(path) -> dict[str, dict[str, str]]:

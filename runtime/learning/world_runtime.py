@@ -75,6 +75,11 @@ class WorldRuntime(Runtime):
         self._scene_key = scene_key(getattr(skill, "scene", None))
         if sim is None:
             sim = build_world(robot, skill, config.dt)
+        from motorik.robots.plant import capabilities_of
+
+        if not capabilities_of(sim).world:
+            raise RuntimeSetupError(f"{skill.path or skill.name}: its scene or force primitives need a plant with a world "
+                                    f"(objects, sensors); {type(sim).__name__} has none")
         if controller_model is None:
             controller_model = robot.tool_model(list(self._scene_key[0]) if self._scene_key else [])
         super().__init__(skill, robot, config=config, sim=sim, controller_model=controller_model, q0=q0,

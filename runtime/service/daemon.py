@@ -135,20 +135,26 @@ class Daemon:
         [s] without a heartbeat from the I/O process before a running skill holds (None: never).
     on_io_lost : {"exit", "hold"}
         After the restart budget: hold and stop serving (`exit_code` 3), or hold and stay up.
+    plant : motorik.robots.Plant, optional
+        What the runtime drives (default: the robot's DART simulation): a real robot's plant
+        (``robot.plant(dt, address=...)``), configured here and activated while serving. It
+        paces the loop; the robot starts where it stands; a robot error or a lost connection is
+        a ``fault`` event and the end of serving (`exit_code` 4). Logs say it in their metadata.
 
     Attributes
     ----------
     state : State
         The daemon's state (`daemon_states`); changed only at the loop's safe point.
     exit_code : int
-        0, or 3 once the daemon stopped because its I/O is lost (`on_io_lost` ``exit``).
+        0, 3 once the daemon stopped because its I/O is lost (`on_io_lost` ``exit``), 4 once
+        it stopped because its real robot is lost (the reason is in `runtime.ended`).
     """
 
     def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
                  state_every: int = 1, log: bool = True, foxglove_port: int | None = None, zenoh: dict | None = None,
                  log_min_free: int = MIN_FREE, on_log_fault: str = "continue", ros2: dict | None = None,
                  log_profile: str = "motorik", io_restarts: int = 3, io_silence: float | None = 1.0,
-                 on_io_lost: str = "exit"):
+                 on_io_lost: str = "exit", plant=None):
         if on_log_fault not in ("continue", "hold"):
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
         if on_io_lost not in ("exit", "hold"):
@@ -161,6 +167,15 @@ class Daemon:
         self._io_supervision = {"max_restarts": int(io_restarts), "silence": io_silence}
         config = config or RuntimeConfig(realtime=True)
         self.robot = robot
+        self.plant = plant
+        self._plant_meta = None
+        if plant is not None:
+            from ..io.metadata import plant_metadata
+
+            if not config.realtime:
+                raise WireError("a real robot runs in real time, paced by the robot: drop --fast", field="--fast")
+            plant.configure()  # connect and read where the robot stands (PlantFault names the address)
+            self._plant_meta = plant_metadata(plant, getattr(plant, "address", ""))
         self._gc = session is None  # the daemon's own process: keep the collector off the tick (gc_guard)
         self.skill_dirs = [Path(d).resolve() for d in skill_dirs]
         # as configured (a directory behind a symlink is then accepted by its link's path too: SkillPaths)
@@ -183,7 +198,8 @@ class Daemon:
         except BaseException:
             self.checker.close()
             raise
-        self.runtime = Runtime(None, robot, config=config, on_record=self.io.record, on_event=self.io.event)
+        self.runtime = Runtime(None, robot, config=config, on_record=self.io.record, on_event=self.io.event,
+                               plant=plant)
         self.state = State.IDLE
         self.loaded = None  # the skill loaded but maybe not running
         self.hold_reason = ""
@@ -479,8 +495,9 @@ class Daemon:
         # what a re-simulation needs besides the source: where in simulated time the run begins
         # (t_start) and its graph's time origin (t0), the skill's values changed since its load
         # (set, the last run's resets) and events posted but not yet seen
+        extra = {"plant": self._plant_meta} if self._plant_meta is not None else {}
         meta = run_metadata(self.loaded, rt.config, q0, qd0, t_start=t_start, t0=rt.t0,
-                            skill_state=skill_state(self.loaded), pending_events=list(rt.pending_events))
+                            skill_state=skill_state(self.loaded), pending_events=list(rt.pending_events), **extra)
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
         try:
             self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True,
@@ -650,12 +667,20 @@ class Daemon:
         the log complete and undeclare everything."""
         old = {s: signal.signal(s, self.request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
         try:
+            if self.plant is not None:
+                self.plant.activate()  # from here on the robot expects a command every cycle
             while not self._stop:
                 chunk = 3600.0 if duration is None else duration
                 self.runtime.run(chunk, until_done=False, should_stop=lambda: self._stop, between_ticks=self._between)
+                if self.runtime.ended and self.plant is not None:  # the robot is lost: nothing left to drive
+                    self._between()  # the fault reaches the state machine and the log
+                    self.exit_code = 4
+                    break
                 if duration is not None:
                     break
         finally:
+            if self.plant is not None:
+                self.plant.deactivate()  # before the logs close: the robot must not wait for commands
             for s, h in old.items():
                 signal.signal(s, h)
             self.close()

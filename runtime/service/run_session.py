@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.errors import RuntimeSetupError
-from ..io.metadata import run_metadata
+from ..io.metadata import plant_metadata, run_metadata
 from ..io.ring import DEFAULT_CAPACITY
 from ..io.storage import MIN_FREE
 from ..loop.config import RuntimeConfig
@@ -175,15 +175,6 @@ def plot_run(trace: _Trace, path: str, title: str, joint_names) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def plant_metadata(plant, address: str) -> dict:
-    """What a log records about the plant of a real-robot run (``plant`` in its metadata)."""
-    caps = plant.capabilities
-    limits = getattr(plant, "limits", None)
-    return {"kind": type(plant).__name__, "address": str(address), "real": bool(caps.real),
-            "owns_clock": bool(caps.owns_clock), "loss_cycles": getattr(plant, "loss_cycles", None),
-            "command_limits": dataclasses.asdict(limits) if limits is not None else None}
 
 
 def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None = None, log_path: str | None = None,
