@@ -230,6 +230,11 @@ class FrankaPlant:
         return self._t
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The last state read ``(q, qd)`` (7,), (7,); never blocks (raises before `configure`:
+        there is no state of the robot yet, and zeros would be a posture it is not in)."""
+        if self._time0 is None and self._robot is None:
+            raise PlantFault(f"robot {self.address}: the plant is not configured (configure() reads where the "
+                             "robot stands)")
         return self._q.copy(), self._qd.copy()
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:

@@ -196,6 +196,19 @@ def test_without_pylibfranka_the_message_says_how_to_install_it(monkeypatch):
         plant.configure()
 
 
+def test_a_real_robot_run_refuses_fast_mode_and_an_unconfigured_plant():
+    from motorik.runtime.control.errors import RuntimeSetupError
+    from motorik.runtime.loop.tick import Runtime
+    from motorik.runtime.service.run_session import run_skill_file
+    from motorik.tasks import load_skill
+
+    with pytest.raises(RuntimeSetupError, match="real time, paced by the robot"):
+        run_skill_file(str(SKILL), fast=True, bus=False, robot_ip="127.0.0.1")
+    robot = load_robot("fr3")
+    with pytest.raises(PlantFault, match="not configured"):
+        Runtime(load_skill(SKILL), robot, plant=robot.plant(1e-3, address="127.0.0.1"))
+
+
 def test_a_robot_without_a_real_plant_refuses_an_address():
     with pytest.raises(RobotError, match="no real-robot plant"):
         load_robot("panda").plant(1e-3, address="127.0.0.1")
