@@ -13,7 +13,9 @@ Prints, with the machine's load average:
   end of its tick, p10 / p50 / p90, and the tick's p50 as a share of the 1 ms budget;
 - the hand's distance from its goal at the end;
 - the logged command stream against the FCI's limits (torque sent = logged u - g(q); torque
-  rate; measured velocity, acceleration, jerk; positions): worst use of each as a share of its limit.
+  rate; measured velocity, acceleration, jerk; positions): worst use of each as a share of its limit;
+- ``replay --resim`` of the log: the same skill on DART from where the robot stood, the sim-to-real
+  gap (MuJoCo's joint friction, armature and damping that the URDF model does not have).
 
 Usage: python bench/franka.py [--seconds 20] [--loss-cycles 8]
 """
@@ -52,7 +54,12 @@ def main() -> int:
         summary = run_skill_file(SKILL, fast=False, duration=args.seconds, log_path=log, bus=True,
                                  robot_ip=sim.host, loss_cycles=args.loss_cycles)
         states = [json.loads(m.data) for m in read_messages(log, topics=["motorik/fr3/state"])]
+        from motorik.runtime.service.resim import resimulate
+
+        gap = resimulate(log)  # the same skill on DART from where the robot stood: the sim-to-real gap
     load_after = os.getloadavg()
+    if summary.fault.startswith("plant fault"):
+        states = states[:-1]  # the tick that found the robot lost sent nothing: its record is not a command
     rt = summary.realtime
     ticks, missed = rt["ticks"], rt["overruns"]
     t = np.array([s["t"] for s in states])
@@ -79,6 +86,7 @@ def main() -> int:
           f"{rt['compute_p50_s'] / dt:.2f}x the 1 ms cycle")
     print(f"  goal error at the end: {error * 1e3:.3f} mm (target < 2 mm: {'met' if error < 2e-3 else 'NOT met'})")
     print(f"  logged commands vs the FCI limits: {check.line()}")
+    print(f"  {gap.line()}")
     print(f"  I/O: {summary.io.get('records')} records pushed, {summary.io.get('dropped_records')} dropped")
     return 0 if (share <= 0.005 and error < 2e-3 and check.torque <= 1 and check.torque_rate <= 1) else 1
 
