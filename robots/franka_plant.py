@@ -196,7 +196,9 @@ class FrankaPlant:
     def _wait_for_state(self) -> None:
         """Until a state is waiting on libfranka's UDP socket (raises PlantFault when the robot
         closed its TCP connection or sent nothing for ``loss_cycles`` cycles since the last)."""
-        deadline = self._last_read + self.loss_cycles * CYCLE
+        # the silence counts from the last state, but only while we listen: after a tick of our own
+        # that overran (a loaded machine), the robot gets two more cycles from now to be heard
+        deadline = max(self._last_read + self.loss_cycles * CYCLE, time.perf_counter() + 2 * CYCLE)
         watch = [self._udp] if self._tcp is None else [self._udp, self._tcp]
         while True:
             remaining = deadline - time.perf_counter()
