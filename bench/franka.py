@@ -80,7 +80,7 @@ def main() -> int:
     print(f"  missed robot cycles: {missed} of {ticks + missed} = {share:.3%} (target <= 0.5 %: "
           f"{'met' if share <= 0.005 else 'NOT met'}; ratio {share / 0.005:.2f}x the target)")
     print(f"  cycle period (wall, between states): p10 {(dt + rt['lateness_p10_s']) * 1e3:.3f} / p50 "
-          f"{(dt + rt['lateness_p50_s']) * 1e3:.3f} / p90 {(dt + rt['lateness_p90_s']) * 1e3:.3f} ms")
+          f"{(dt + rt['lateness_p50_s']) * 1e3:.3f} / p90 {(dt + rt['lateness_p90_s']) * 1e3:.3f} ms; longest {(dt + rt['lateness_max_s']) * 1e3:.1f} ms")
     print(f"  state -> end of tick: p10 {rt['compute_p10_s'] * 1e6:.0f} / p50 {rt['compute_p50_s'] * 1e6:.0f} / p90 "
           f"{rt['compute_p90_s'] * 1e6:.0f} / p99 {rt['compute_p99_s'] * 1e6:.0f} us; p50 = "
           f"{rt['compute_p50_s'] / dt:.2f}x the 1 ms cycle")

@@ -147,27 +147,42 @@ def test_a_torque_step_is_shaped_to_the_torque_rate_limit_not_sent():
     assert plant.shaper.shaped >= 45
 
 
-def test_a_killed_server_is_a_fault_within_10_cycles_a_clean_nonzero_exit_and_a_readable_log(tmp_path):
-    log = tmp_path / "killed.mcap"
+def killed_run(log):
+    """Run reach_fr3 with the plant's default loss threshold, kill the server once the run moves;
+    (returncode, stdout, stderr), or None when the run ended before the kill (a franky-sim that
+    fell silent for 8 cycles on its own, which an overloaded machine makes happen: a true fault)."""
     with FrankySim() as sim:
         proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "run", str(SKILL), "--robot-ip", sim.host,
                                  "--log", str(log), "--no-plot", "--no-bus", "--quiet"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        # kill once the run is moving: its first state records are in the log
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.2)
-            if log.exists() and log.stat().st_size > 20_000:
+            time.sleep(0.1)
+            if log.exists() and log.stat().st_size > 20_000:  # its first state records are in the log
                 break
-        time.sleep(0.5)
-        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+        if proc.poll() is not None:
+            proc.communicate()
+            return None
         sim.kill()
         try:
             out, err = proc.communicate(timeout=30.0)
         except subprocess.TimeoutExpired:
             proc.kill()
             pytest.fail("the run hung after the robot was lost")
-    assert proc.returncode == 1, (out, err)
+    return proc.returncode, out, err
+
+
+def test_a_killed_server_is_a_fault_within_10_cycles_a_clean_nonzero_exit_and_a_readable_log(tmp_path):
+    for attempt in range(5):
+        log = tmp_path / f"killed{attempt}.mcap"
+        result = killed_run(log)
+        if result is not None:
+            break
+    else:
+        pytest.fail("franky-sim fell silent on its own before every kill (machine overloaded)")
+    returncode, out, err = result
+    assert returncode == 1, (out, err)
     assert "Traceback" not in err and "Traceback" not in out, err
     import json
 

@@ -71,11 +71,11 @@ class RealtimeStats:
 
     def as_dict(self) -> dict:
         p10, p50, p90, p99 = self.compute_percentiles(10, 50, 90, 99)
-        l10, l50, l90 = self.lateness_percentiles(10, 50, 90)
+        l10, l50, l90, l100 = self.lateness_percentiles(10, 50, 90, 100)
         return {"ticks": self.ticks, "overruns": self.overruns, "worst_overrun_s": self.worst_overrun,
                 "p99_jitter_s": self.p99_jitter(), "compute_p50_s": p50, "compute_p99_s": p99,
                 "compute_p10_s": p10, "compute_p90_s": p90,
-                "lateness_p10_s": l10, "lateness_p50_s": l50, "lateness_p90_s": l90}
+                "lateness_p10_s": l10, "lateness_p50_s": l50, "lateness_p90_s": l90, "lateness_max_s": l100}
 
 
 class Pacer:
