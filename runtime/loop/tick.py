@@ -1,8 +1,11 @@
-"""The tick loop: skill -> primitives -> constraints -> limit-aware Gauss stack -> DART, once per period.
+"""The tick loop: skill -> primitives -> constraints -> limit-aware Gauss stack -> plant, once per period.
 
-One tick (``Runtime.tick``), in this order and nothing else:
+The plant is what the torques act on (``robots/plant.py``): DART in this process by default, or
+a real robot (``robots/franka_plant.py``), through the same protocol: ``read`` the state, ``step``
+the command. One tick (``Runtime.tick``), in this order and nothing else:
 
-1. read the simulated state ``(q, q̇)`` and check it is finite;
+1. read the plant's state ``(q, q̇)`` (a real robot's read waits for its next state) and check
+   it is finite;
 2. ``model.compute(q, q̇)``: M, C q̇ + G, and the kinematics of every frame, once;
 3. the joint limits' bounds for this tick (position/velocity viability and torque,
    runtime/control/limits.py);
@@ -16,7 +19,8 @@ One tick (``Runtime.tick``), in this order and nothing else:
    ``config.null_space="passive"`` projects the PD onto the tasks' null space first,
    runtime/control/nullspace.py), all inside the joint limits (the highest priority); during a hot-swap blend the old skill's
    stack is solved too and the commands are blended;
-6. the torques go to DART; one `TickRecord` is produced.
+6. the torques go to the plant; one `TickRecord` is produced (with the torque the plant
+   applied when it shapes its commands, as a real robot's torque-rate limit does).
 
 Concurrency: primitives that share a tick are advanced one after another inside that
 tick with the same state; "concurrent" means they are solved together in one stack, never
@@ -38,7 +42,10 @@ on a reflex) and the fault says so; a plant without brakes ends the run (`run` r
 
 Real-time mode paces ticks to the wall clock (``time.perf_counter``) and counts every
 overrun; fast mode runs back to back. Both compute exactly the same records: the wall
-clock never enters the computation.
+clock never enters the computation. A plant that owns its clock (a real robot) paces the loop
+itself, in either mode: an overrun is then a robot cycle that passed without a command
+(`pacing.PlantClock`). A plant that fails (`PlantFault`: the robot's error, a lost connection)
+is one ``fault`` event and the end of the run (``ended``); the robot side stops on its own.
 """
 from __future__ import annotations
 
