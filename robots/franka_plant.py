@@ -28,6 +28,8 @@ import math
 import os
 import select
 import socket
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -47,6 +49,10 @@ CYCLE = 1e-3  # [s] the robot's control period
 # killed franky-sim takes ~20 ms to close its TCP connection, so the silence is what tells first
 LOSS_CYCLES = 8
 CONNECT_TIMEOUT = 5.0  # [s] for the TCP connection to the robot's command port
+# [s] for libfranka's handshake, tried in a child process first: pylibfranka's Robot() holds the GIL
+# and waits without a timeout for a robot that accepts the connection but does not answer (one
+# that another client is controlling: franky-sim then blocks the second client for good)
+HANDSHAKE_TIMEOUT = 15.0
 # collision thresholds [N m] and [N, N m]: high, so that a skill's intended contact is not a reflex
 COLLISION_TORQUE = (100.0, 100.0, 100.0, 100.0, 80.0, 80.0, 80.0)
 COLLISION_FORCE = (100.0, 100.0, 100.0, 100.0, 100.0, 100.0)
@@ -117,6 +123,7 @@ class FrankaPlant:
         """Connect, set the collision behaviour, read the first state (raises PlantFault)."""
         lib = self._lib = import_pylibfranka()
         self._reachable()
+        self._handshake()
         before = _socket_fds()
         try:
             self._robot = lib.Robot(self.address, lib.RealtimeConfig.kIgnore)
@@ -158,6 +165,25 @@ class FrankaPlant:
         except OSError as exc:
             raise PlantFault(f"robot {self.address}: cannot connect to port {COMMAND_PORT} ({exc.strerror or exc}); "
                              "is the robot (or franky-sim) running at this address?", field="--robot-ip") from None
+
+    def _handshake(self) -> None:
+        """libfranka's connect, once, in a child process bounded by HANDSHAKE_TIMEOUT: a robot
+        that never answers is a PlantFault in seconds instead of a process frozen in Robot()."""
+        probe = ("import sys, pylibfranka\n"
+                 "try:\n"
+                 "    pylibfranka.Robot(sys.argv[1], pylibfranka.RealtimeConfig.kIgnore)\n"
+                 "except Exception as exc:\n"
+                 "    print(type(exc).__name__ + ': ' + ' '.join(str(exc).split()), file=sys.stderr)\n"
+                 "    sys.exit(1)\n")
+        try:
+            done = subprocess.run([sys.executable, "-c", probe, self.address], capture_output=True, text=True,
+                                  timeout=HANDSHAKE_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            raise PlantFault(f"robot {self.address}: accepts connections but did not answer libfranka's handshake in "
+                             f"{HANDSHAKE_TIMEOUT:.0f} s; is another client controlling it?", field="--robot-ip") from None
+        if done.returncode != 0:
+            why = (done.stderr.strip().splitlines() or [f"exit status {done.returncode}"])[-1]
+            raise PlantFault(f"robot {self.address}: libfranka cannot connect: {why}", field="--robot-ip")
 
     def activate(self) -> None:
         """Start torque control; the first command holds what the robot holds (zero torque

@@ -12,6 +12,15 @@ import sys
 import time
 
 START_TIMEOUT = 60.0  # [s] importing MuJoCo and building the scene on a loaded machine
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the child: SIGKILL when the test process dies, however it dies (a timeout's SIGKILL
+    would otherwise leave the server holding 127.0.0.1:1337 for the next run)."""
+    import ctypes
+
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 class FrankySim:
@@ -24,7 +33,8 @@ class FrankySim:
     def start(self) -> "FrankySim":
         # -s mujoco: franky-sim 1.0.4's "auto" raises when the optional Genesis backend is missing
         self.proc = subprocess.Popen([sys.executable, "-u", "-m", "franky_sim.run_server", "-s", "mujoco"],
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                     preexec_fn=_die_with_parent)
         deadline = time.monotonic() + self.timeout
         buf = ""
         fd = self.proc.stdout.fileno()

@@ -280,3 +280,51 @@ def test_the_daemon_serves_the_fr3_through_franky_sim_and_exits_4_when_it_is_los
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
+
+
+def test_an_interrupted_run_lets_the_robot_go_and_the_next_run_drives_it(tmp_path):
+    """SIGINT mid-run: exit 0, the log complete, and the next run connects and drives the robot.
+    (The process's exit releases the robot too; that a plant kept alive must be deactivated is
+    the next test's: the robot does not answer a second client while the first controls it.)"""
+    import signal as signals
+
+    from motorik.runtime.io.mcap_log import is_complete
+    from motorik.runtime.service.run_session import run_skill_file
+
+    log = tmp_path / "interrupted.mcap"
+    with FrankySim() as sim:
+        proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "run", str(SKILL), "--robot-ip", sim.host,
+                                 "--log", str(log), "--no-plot", "--no-bus", "--quiet", "--robot-loss-cycles",
+                                 str(PATIENT)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+            if log.exists() and log.stat().st_size > 20_000:
+                break
+        proc.send_signal(signals.SIGINT)
+        out, err = proc.communicate(timeout=30.0)
+        assert proc.returncode == 0, (out, err)
+        assert is_complete(str(log))
+        again = run_skill_file(str(SKILL), fast=False, bus=False, robot_ip=sim.host, loss_cycles=PATIENT,
+                               duration=0.5)
+    assert again.ticks >= 490 and not again.fault, again.lines()
+
+
+def test_a_robot_held_by_another_controller_is_a_fault_in_seconds_not_a_hang():
+    """franky-sim never answers a second client while a first one controls it; pylibfranka's Robot()
+    would wait for good, holding the GIL. The plant tries the handshake in a child process first."""
+    from motorik.robots import franka_plant
+
+    robot = load_robot("fr3")
+    with FrankySim() as sim:
+        first = robot.plant(1e-3, address=sim.host, loss_cycles=PATIENT)
+        first.configure()
+        first.activate()
+        for _ in range(20):
+            q, _ = first.read()
+            first.step(robot.model.gravity(q))
+        t0 = time.monotonic()
+        with pytest.raises(PlantFault, match="did not answer libfranka's handshake"):
+            robot.plant(1e-3, address=sim.host).configure()
+        assert time.monotonic() - t0 < franka_plant.HANDSHAKE_TIMEOUT + 10.0
+        first.deactivate()
