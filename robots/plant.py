@@ -17,7 +17,11 @@ its own). What a plant can do is in its `PlantCapabilities`:
 
 * ``reset``: ``set_state(q, qd)`` and ``set_time(t)`` put it anywhere (a simulation; a real arm
   starts where it stands);
-* ``world``: it holds objects and sensors (``objects``, ``sensors``, ``contacts``, ...);
+* ``world``: it holds objects and sensors, and offers `Simulation`'s world members (``objects``,
+  ``sensors``, ``contacts``, ``object_position``, ``object_velocity``, ``object_pose``,
+  ``object_states``, ``set_object_pose``, ``reset_scene``, ``quarantine``, ``non_finite_objects``):
+  what a skill with a ``scene:`` and the world episodes read (`WorldRuntime` refuses a plant
+  without one);
 * ``owns_clock``: ``read`` blocks until the robot's next state arrives, so the plant paces the
   loop; a tick that ends after the robot's next cycle is a *missed cycle*
   (``missed_cycles``), counted as the loop's overrun;
