@@ -1,8 +1,8 @@
 """The Franka plant: an FR3 (or anything that speaks the libfranka protocol, such as franky-sim)
 driven by pylibfranka's active torque control.
 
-Per cycle of the robot (1 kHz): ``read`` blocks in ``readOnce`` until the robot's next state
-arrives (the robot owns the clock), the tick computes motorik's torque ``u`` (gravity
+Per cycle of the robot (1 kHz): ``read`` waits until the robot's next state arrives (the robot
+owns the clock) and takes it with ``readOnce``, the tick computes motorik's torque ``u`` (gravity
 included), and ``step(u)`` sends ``u − g(q)`` through ``writeOnce``, because the robot adds its
 own gravity compensation. Before it leaves, the command is shaped to what the FCI accepts
 (`command_limits.TorqueShaper`: the torque limits and the 1000 N m/s torque rate); ``applied``
@@ -45,8 +45,9 @@ FRANKA_CAPABILITIES = PlantCapabilities(reset=False, world=False, owns_clock=Tru
                                         command_interfaces=("effort",), shapes_command=True, real=True)
 CYCLE = 1e-3  # [s] the robot's control period
 # no state for this many robot cycles while commanding = the robot is lost (libfranka itself waits
-# about a second). A real FR3 that misses this many commands has already stopped on its own; a
-# killed franky-sim takes ~20 ms to close its TCP connection, so the silence is what tells first
+# about a second). A real FR3 expects a command every millisecond and stops on its own
+# (communication_constraints_violation) when too many are missing; a killed franky-sim takes
+# ~20 ms to close its TCP connection, so the silence is what tells first
 LOSS_CYCLES = 8
 CONNECT_TIMEOUT = 5.0  # [s] for the TCP connection to the robot's command port
 # [s] for libfranka's handshake, tried in a child process first: pylibfranka's Robot() holds the GIL
