@@ -115,7 +115,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="serve the real robot at ADDRESS instead of the simulation (--robot fr3: pylibfranka, "
                         "pip install motorik[franka]); exits with status 4 when the robot is lost")
     p.add_argument("--robot-loss-cycles", type=int, default=None, metavar="N",
-                   help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8)")
+                   help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8; a franky-sim "
+                        "on a loaded machine can fall silent for longer)")
     p.add_argument("--quiet", "-q", action="store_true", help="do not print a line per command")
 
 

@@ -54,7 +54,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "pip install motorik[franka]; franky-sim serves a simulated one at 127.0.0.1); real time, "
                         "paced by the robot, starting where it stands")
     p.add_argument("--robot-loss-cycles", type=int, default=None, metavar="N",
-                   help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8)")
+                   help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8; a franky-sim "
+                        "on a loaded machine can fall silent for longer)")
     p.add_argument("--quiet", action="store_true")
 
 
