@@ -46,7 +46,42 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--loss-cycles", type=int, default=None, help="the plant's loss threshold (default its 8)")
+    ap.add_argument("--kills", type=int, default=5,
+                    help="then kill franky-sim this many times mid-run: robot cycles until the fault (target <= 10)")
     args = ap.parse_args()
+    code = _steady(args)
+    if args.kills:
+        _kills(args.kills)
+    return code
+
+
+def _kills(n: int) -> None:
+    """How many robot cycles after its last state the plant reports a killed server, over `n` runs."""
+    import re
+    import threading
+
+    seen, early = [], 0
+    for _ in range(n):
+        with tempfile.TemporaryDirectory() as tmp, FrankySim() as sim:
+            timer = threading.Timer(1.5, sim.kill)
+            timer.start()
+            summary = run_skill_file(SKILL, fast=False, duration=5.0, log_path=os.path.join(tmp, "k.mcap"), bus=False,
+                                     robot_ip=sim.host)
+            timer.cancel()
+        m = re.search(r"no state for (\d+) cycles|closed its connection \((\d+) cycles", summary.fault or "")
+        if m and summary.t_end >= 1.4:
+            seen.append(int(m.group(1) or m.group(2)))
+        else:
+            early += 1  # franky-sim fell silent on its own before the kill (a true fault, not this measure)
+    if seen:
+        c = np.array(seen)
+        print(f"  killed server -> fault: {len(seen)} runs, cycles after the last state p50 {np.median(c):.0f}, "
+              f"max {c.max()} (target <= 10: {'met' if c.max() <= 10 else 'NOT met'}); {early} runs ended before the kill")
+    else:
+        print(f"  killed server -> fault: no run lasted until the kill ({early} ended early)")
+
+
+def _steady(args) -> int:
     robot = load_robot("fr3")
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp, FrankySim() as sim:

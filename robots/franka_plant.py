@@ -309,6 +309,11 @@ class FrankaPlant:
         if not math.isfinite(float(u @ u)):
             raise RobotError(f"step: torque command contains NaN or inf: {u}")
         g = pin.computeGeneralizedGravity(self._pin, self._data, self._q)
+        if self._state is not None:
+            # the rate is limited against what the robot last received (its tau_J_d), as libfranka's
+            # own limitRate does: after a lost or late command of ours the robot still holds the one
+            # before it, and a step from our last *sent* command would reach it as two steps at once
+            self.shaper.last[:] = self._state.tau_J_d
         sent = self.shaper.shape(u - g)
         self.sent[:] = sent
         np.add(sent, g, out=self.applied)

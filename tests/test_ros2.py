@@ -17,7 +17,7 @@ STORE = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
 def test_type_hashes_and_definitions_are_rosbags_jazzy(ros_type):
     assert ros2.TYPE_HASHES[ros_type] == STORE.hash_rihs01(ros_type)
     # rosbags' text, with each dependency's "MSG:" line naming the package resource (pkg/msg/Type)
-    # as rosbag2 writes it (docs/message_definition_encoding.md); the definitions are rosbags'
+    # as rosbag2 writes it (its docs' message definition encoding); the definitions are rosbags'
     theirs = STORE.generate_msgdef(ros_type, ros_version=2)[0]
     assert ros2.MSGDEFS[ros_type] == re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", theirs, flags=re.M)
     assert "MSG: " not in ros2.MSGDEFS[ros_type] or all(

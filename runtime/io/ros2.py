@@ -82,7 +82,7 @@ _TIME = "int32 sec\nuint32 nanosec\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
 
 # the ros2msg schema text of each type: its fields, then every type it uses, each after a line
-# "MSG: <package resource name>" (rosbag2's docs/message_definition_encoding.md: pkg/msg/Type)
+# "MSG: <package resource name>" (the rosbag2 docs' message definition encoding: pkg/msg/Type)
 MSGDEFS = {
     JOINT_STATE: ("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
                   f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
