@@ -17,6 +17,8 @@ key                in ``done_when`` of primitive p               in an edge/tran
 ``done: q``        ``done('q')`` (another primitive, or a list)  same
 ``reached: true``  p is at its current goal and slow (below)     ``reached: prim`` / ``[a, b]``
                                                                  / ``{prim: true | {tol, ...}}``
+``stalled: true``  p stopped short of its goal (below)           ``stalled: prim`` / ``[a, b]``
+                                                                 / ``{prim: true | {time, ...}}``
 =================  ===========================================  ==========================
 
 ``reached`` means arrival: ``goal_dist('p') < tol and speed('p') < speed`` (and
@@ -25,6 +27,16 @@ primitive's space (a frame position: 1 mm and 1 cm/s; a pose: also 5 mrad; joint
 orientations: 5 mrad and 0.05 rad/s); ``{reached: {tol: 0.002}}`` overrides some.
 Unlike ``error`` (the distance to the moving set-point), it follows the goal itself, also
 after a reset or a ``set`` moved it.
+
+``stalled`` is its companion, the motion that is over without arriving (a push that friction
+holds short of its goal, a reach into a limit): ``since_progress('p') >= time and speed('p') <
+speed`` and not within ``tol`` (and ``angle``) of the goal, with `STALLED_DEFAULTS` (no progress
+for 1 s, and the speed and tolerances of ``reached``). ``since_progress('p')`` is the time since
+p's goal distance (or angle) last shrank by `PROGRESS_STEPS` of its space (0.1 mm, 0.5 mrad)
+below where it was then (moving away is no progress; coming back from an overshoot is),
+restarted when p starts or its goal moves; the runtime keeps it for the primitives whose goal
+distance a criterion reads (`motorik.runtime.loop.active_skill.ProgressWatch`), and reports each
+stall as a ``stalled`` event.
 
 Thresholds (x, e, s, T) are numbers or expressions, e.g. ``phase: "learn(switch_1, 0.9)"``.
 Each becomes one expression text; the leaves are returned too so that an error inside a
@@ -66,6 +78,18 @@ REACHED_DEFAULTS: dict[str, dict[str, float]] = {
 }
 
 
+# primitive space -> defaults of ``stalled``: the time without progress ``time`` [s], below the
+# speed ``speed`` [m/s | rad/s], farther than ``tol`` [m | rad] (and ``angle`` [rad], a pose) from
+# the goal (the speed and tolerances are those of ``reached``)
+STALL_TIME = 1.0  # [s]
+STALLED_DEFAULTS: dict[str, dict[str, float]] = {space: {"time": STALL_TIME, **d} for space, d in REACHED_DEFAULTS.items()}
+
+# primitive space -> (goal distance [m | rad], goal angle [rad]) by which the distance to the goal must
+# shrink to count as progress (``since_progress``): a tenth of ``reached``'s tolerances
+PROGRESS_STEPS: dict[str, tuple[float, float]] = {
+    space: (d["tol"] / 10, d.get("angle", d["tol"]) / 10) for space, d in REACHED_DEFAULTS.items()}
+
+
 def criteria_text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]] | None = None,
                   spaces: dict[str, str] | None = None) -> str:
     """The expression text of a criterion (see the module table).
@@ -86,35 +110,44 @@ def criteria_text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, b
     return _text(node, self_prim, leaves, spaces or {})
 
 
-def _reached(prim: str, opts: Y | None, space: str, leaves: list[tuple[str, Loc, bool]]) -> str:
-    """``goal_dist(p) < tol [and goal_angle(p) < angle] and speed(p) < speed``."""
-    limits = {k: repr(v) for k, v in REACHED_DEFAULTS[space].items()}
+def _reached(prim: str, opts: Y | None, space: str, leaves: list[tuple[str, Loc, bool]],
+             key: str = "reached") -> str:
+    """``reached``: ``goal_dist(p) < tol [and goal_angle(p) < angle] and speed(p) < speed``;
+    ``stalled``: ``since_progress(p) >= time and speed(p) < speed and not (goal_dist(p) < tol [and ...])``."""
+    table = REACHED_DEFAULTS if key == "reached" else STALLED_DEFAULTS
+    limits = {k: repr(v) for k, v in table[space].items()}
     if opts is not None:
-        for key, val in opts.v.items():
-            kl = opts.kloc.get(key, opts.loc)
-            if key not in REACHED_DEFAULTS["pose"]:
-                raise SkillError(f"reached: unknown tolerance '{key}'{did_you_mean(key, REACHED_DEFAULTS['pose'])}; "
-                                 "allowed: tol (goal distance), angle (goal angle, a pose), speed", kl)
-            if key not in limits:
-                raise SkillError(f"reached: 'angle' applies to a primitive driving a pose; '{prim}' drives "
+        allowed = table["pose"]
+        for name, val in opts.v.items():
+            kl = opts.kloc.get(name, opts.loc)
+            if name not in allowed:
+                extra = "time (without progress), " if key == "stalled" else ""
+                raise SkillError(f"{key}: unknown tolerance '{name}'{did_you_mean(name, allowed)}; "
+                                 f"allowed: {extra}tol (goal distance), angle (goal angle, a pose), speed", kl)
+            if name not in limits:
+                raise SkillError(f"{key}: 'angle' applies to a primitive driving a pose; '{prim}' drives "
                                  f"{'joints' if space == 'joints' else 'a frame ' + space} (use tol)", kl)
             if KINDS["num"][0](val) and not val.v > 0:
-                raise SkillError(f"reached: '{key}' must be > 0, got {val.v}", val.loc)
-            limits[key] = _thr(val, f"reached {key}", leaves)
-    parts = [f"goal_dist({prim!r}) < {limits['tol']}"]
+                raise SkillError(f"{key}: '{name}' must be > 0, got {val.v}", val.loc)
+            limits[name] = _thr(val, f"{key} {name}", leaves)
+    there = [f"goal_dist({prim!r}) < {limits['tol']}"]
     if "angle" in limits:
-        parts.append(f"goal_angle({prim!r}) < {limits['angle']}")
-    parts.append(f"speed({prim!r}) < {limits['speed']}")
-    return " and ".join(parts)
+        there.append(f"goal_angle({prim!r}) < {limits['angle']}")
+    slow = f"speed({prim!r}) < {limits['speed']}"
+    if key == "reached":
+        return " and ".join([*there, slow])
+    arrived = there[0] if len(there) == 1 else f"({' and '.join(there)})"
+    return f"since_progress({prim!r}) >= {limits['time']} and {slow} and not {arrived}"
 
 
-def _reached_opts(node: Y, prim: str) -> Y | None:
+def _reached_opts(node: Y, prim: str, key: str = "reached") -> Y | None:
     """``true`` -> defaults (None); a mapping -> its tolerances; anything else is an error."""
     if node.v is True:
         return None
     if isinstance(node.v, dict):
         return node
-    raise SkillError(f"reached: for '{prim}' expected true or {{tol, angle, speed}}, got {node.kind}", node.loc)
+    keys = "{tol, angle, speed}" if key == "reached" else "{time, tol, angle, speed}"
+    raise SkillError(f"{key}: for '{prim}' expected true or {keys}, got {node.kind}", node.loc)
 
 
 def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]], spaces: dict[str, str]) -> str:
@@ -155,20 +188,21 @@ def _text(node: Y, self_prim: str | None, leaves: list[tuple[str, Loc, bool]], s
         return " and ".join(f"{key}({n.v!r})" for n in names)
     if key == "speed":
         return f"speed() < {_thr(arg, key, leaves)}"
-    if key == "reached":
+    if key in ("reached", "stalled"):
         space = lambda p: spaces.get(p, "position")  # noqa: E731
         if isinstance(arg.v, str) or (isinstance(arg.v, list) and arg.v):  # named primitives
             names = [arg] if isinstance(arg.v, str) else arg.v
             if not all(isinstance(n.v, str) and n.v for n in names):
-                raise SkillError("'reached' needs a primitive name or a list of them", arg.loc)
-            parts = [_reached(n.v, None, space(n.v), leaves) for n in names]
+                raise SkillError(f"'{key}' needs a primitive name or a list of them", arg.loc)
+            parts = [_reached(n.v, None, space(n.v), leaves, key) for n in names]
             return parts[0] if len(parts) == 1 else " and ".join(f"({p})" for p in parts)
         if self_prim is not None:  # done_when: true or this primitive's tolerances
-            return _reached(self_prim, _reached_opts(arg, self_prim), space(self_prim), leaves)
+            return _reached(self_prim, _reached_opts(arg, self_prim, key), space(self_prim), leaves, key)
         if not isinstance(arg.v, dict) or not arg.v:
-            raise SkillError("in a guard, 'reached' names its primitive: {reached: reach}, {reached: [a, b]} "
-                             "or {reached: {reach: {tol: 0.002}}}", arg.loc)
-        parts = [_reached(p, _reached_opts(o, p), space(p), leaves) for p, o in arg.v.items()]
+            example = "{tol: 0.002}" if key == "reached" else "{time: 1.0}"
+            raise SkillError(f"in a guard, '{key}' names its primitive: {{{key}: reach}}, {{{key}: [a, b]}} "
+                             f"or {{{key}: {{reach: {example}}}}}", arg.loc)
+        parts = [_reached(p, _reached_opts(o, p, key), space(p), leaves, key) for p, o in arg.v.items()]
         return parts[0] if len(parts) == 1 else " and ".join(f"({p})" for p in parts)
     if key == "timeout":
         lhs = f"time_active({self_prim!r})" if self_prim is not None else "time_in_mode"

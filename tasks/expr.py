@@ -23,6 +23,10 @@ Names and functions over the tick's `Snapshot`:
                             frame orientation, alone or in a pose)
 ``speed('p')``              speed of p's space: [m/s] frame position (a pose: linear),
                             [rad/s] joints (norm) or orientation
+``since_progress('p')``     time [s] since p's goal distance (or angle) last shrank by
+                            a progress step (criteria.PROGRESS_STEPS: 0.1 mm, 0.5 mrad);
+                            0 while p is inactive, restarted when it starts or its goal
+                            moves (what ``stalled`` reads)
 ``time_active('p')``        time since p was (re)started [s]
 ``pos('frame')``            frame position (3,) [m] in the base frame; a scene
                             object's name gives the object's position
@@ -132,6 +136,9 @@ class Env:
     events_used: dict[str, Loc] = field(default_factory=dict)
     params_used: set[str] = field(default_factory=set)
     spaces: dict[str, str] = field(default_factory=dict)  # primitive -> "joints" | "position" | "orientation" | "pose"
+    # primitives whose arrival a criterion reads (goal_dist, goal_angle, since_progress): the
+    # runtime tracks their progress towards the goal (since_progress) and reports their stalls
+    arrival_used: dict[str, Loc] = field(default_factory=dict)
     failed: dict[str, Loc] = field(default_factory=dict)  # names whose declaration has its own error
     scene: dict[str, str] | None = None  # scene name -> "object" | "sensor"; None: the skill has no scene
     objects_used: dict[str, Loc] = field(default_factory=dict)
@@ -201,7 +208,7 @@ _S = ast.Name("S", ast.Load())
 _M = ast.Name("M", ast.Load())
 _E = ast.Name("E", ast.Load())
 
-_CALLS = ("phase", "done", "error", "goal", "goal_dist", "goal_angle", "time_active", "pos", "dist", "event", "speed",
+_CALLS = ("phase", "done", "error", "goal", "goal_dist", "goal_angle", "since_progress", "time_active", "pos", "dist", "event", "speed",
           "learn", "abs", "min", "max", "norm", "contact", "force", "torque")
 _NAMES = ("t", "time_in_mode", "dt_mode", "q", "qd", "inf", "pi")
 
@@ -468,7 +475,14 @@ class _Compiler:
     def f_goal_dist(self, node: ast.Call) -> tuple[ast.expr, Any]:
         p = self.prim_arg(node)
         self.depends = True
+        self.env.arrival_used.setdefault(p, self.where(node.args[0]))
         return _get(_S, "goal_dist", p, _g("_inf")), NUM
+
+    def f_since_progress(self, node: ast.Call) -> tuple[ast.expr, Any]:
+        p = self.prim_arg(node)
+        self.depends = True
+        self.env.arrival_used.setdefault(p, self.where(node.args[0]))
+        return _get(_S, "since_progress", p, ast.Constant(0.0)), NUM
 
     def f_goal_angle(self, node: ast.Call) -> tuple[ast.expr, Any]:
         p = self.prim_arg(node)
@@ -477,6 +491,7 @@ class _Compiler:
             raise self.fail(node.args[0], f"goal_angle('{p}'): '{p}' drives {'joints' if space == 'joints' else 'a frame position'}, "
                                           "not an orientation; use goal_dist()")
         self.depends = True
+        self.env.arrival_used.setdefault(p, self.where(node.args[0]))
         return _get(_S, "goal_angle", p, _g("_inf")), NUM
 
     def f_time_active(self, node: ast.Call) -> tuple[ast.expr, Any]:

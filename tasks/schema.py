@@ -255,7 +255,7 @@ RESET_PARAMS = {
     "rhythmic": {"g": "vec", "tau": "num", "period": "num", "amplitude": "num"},
 }
 
-CRITERIA_KEYS = ("all", "any", "not", "expr", "phase", "error", "speed", "timeout", "event", "done", "reached")
+CRITERIA_KEYS = ("all", "any", "not", "expr", "phase", "error", "speed", "timeout", "event", "done", "reached", "stalled")
 
 
 def check_map(node: Y, section: str, what: str, P: Problems) -> bool:

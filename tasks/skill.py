@@ -121,6 +121,13 @@ class Skill:
         return frozenset(self._env.contacts_used)
 
     @property
+    def arrival_used(self) -> frozenset[str]:
+        """Primitives whose arrival a criterion reads (``goal_dist``, ``goal_angle``,
+        ``since_progress``; ``reached`` and ``stalled`` are made of them): the runtime keeps
+        ``Snapshot.since_progress`` for these and reports a ``stalled`` event when one stops short."""
+        return frozenset(self._env.arrival_used)
+
+    @property
     def events_used(self) -> frozenset[str]:
         """Event names guards listen to (external ones come from the daemon)."""
         return frozenset(self._env.events_used)

@@ -53,6 +53,10 @@ class Snapshot:
     speeds : dict str -> float
         Speed of each active primitive's space: [m/s] for a frame position (a pose: the
         linear part), [rad/s] for joints (norm) and orientations. Missing entries read as +inf.
+    since_progress : dict str -> float
+        Time [s] since each tracked primitive's goal distance (or angle) last shrank by a
+        progress step (`motorik.tasks.criteria.PROGRESS_STEPS`); what ``stalled`` reads.
+        Missing entries read as 0 (not stalled).
     objects : dict str -> (3,) array
         World positions [m] of at least ``Skill.objects_used`` (scene objects).
     contacts : frozenset
@@ -75,6 +79,7 @@ class Snapshot:
     goal_dist: dict[str, float] = field(default_factory=dict)
     goal_angle: dict[str, float] = field(default_factory=dict)
     speeds: dict[str, float] = field(default_factory=dict)
+    since_progress: dict[str, float] = field(default_factory=dict)
     objects: dict[str, np.ndarray] = field(default_factory=dict)
     contacts: frozenset = frozenset()
     forces: dict[str, np.ndarray] = field(default_factory=dict)

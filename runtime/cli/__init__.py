@@ -7,7 +7,7 @@ registry below names them; a module is imported only when its subcommand runs, s
 
 Errors that carry a location (``SkillError``, ``RobotError``, ``PrimitiveError``, ...)
 are printed as one line, ``motorik: <message>``, and exit with status 2: never a
-Python traceback for bad input.
+Python traceback for bad input. The exit statuses are `EXIT_CODES` (in every ``--help``).
 """
 from __future__ import annotations
 
@@ -17,6 +17,19 @@ import os
 import sys
 
 from motorik.errors import MotorikError
+
+# the exit statuses of every command (printed at the end of every --help)
+OK, FAILED, BAD_INPUT, DAEMON_GAVE_UP, NOT_DONE, INTERRUPTED = 0, 1, 2, 3, 4, 130
+EXIT_CODES = f"""exit status:
+  {OK}    success: the skill completed (run), no errors (check), the resim matched (replay --resim)
+  {FAILED}    failed: check found errors, a run faulted (safe hold) or its log is incomplete,
+       a resim differs, a log is damaged
+  {BAD_INPUT}    bad input: a skill, file, option or command the command cannot use (one located line)
+  {DAEMON_GAVE_UP}    daemon: its I/O process died more often than --io-restarts allows (the robot held)
+  {NOT_DONE}    run: not done: the skill reached no final state within its cap (--max-duration,
+       default 60 s; a stall is reported as a 'stalled' event). --duration runs that long, and exits 0
+  {INTERRUPTED}  interrupted (Ctrl-C) before the command could finish
+"""
 
 # subcommand -> (module under motorik.runtime.cli, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -35,10 +48,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="motorik", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="motorik", description=__doc__.splitlines()[0], epilog=EXIT_CODES,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        p = sub.add_parser(name, help=help_text, description=help_text, epilog=EXIT_CODES,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
         p.set_defaults(_module=module)
         # argument definitions are cheap to import lazily only when this command is chosen
         if len(sys.argv) > 1 and sys.argv[1] == name:
@@ -62,15 +77,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
-        return 2
+        return BAD_INPUT
     module = importlib.import_module(f"motorik.runtime.cli.{args._module}")
     try:
         return int(module.run(args) or 0)
     except KeyboardInterrupt:
-        return 130
+        return INTERRUPTED
     except Exception as exc:  # noqa: BLE001 - only our located errors are turned into one line
         if isinstance(exc, MotorikError):
             print(f"motorik: {exc}", file=sys.stderr)
-            return 2
+            return BAD_INPUT
         raise
 

@@ -3,6 +3,11 @@
 The progress bar shows only when stderr is a terminal. ``--keep-open`` keeps the run up after
 the skill ends (the robot holding in real time, the bus, the ``--foxglove`` live view and the
 log going on) until Ctrl-C, so that a viewer can connect after a fast run.
+
+Without ``--duration`` the run waits for the skill to complete, at most ``--max-duration``
+seconds of simulated time (60): a skill that reaches no final state by then is *not done*
+(said in the summary, with the last ``stalled`` event if a primitive stopped short of its
+goal) and the exit status is 4 (`motorik.runtime.cli.NOT_DONE`; the table is in ``--help``).
 """
 from __future__ import annotations
 
@@ -17,7 +22,11 @@ from motorik.runtime.cli.shipped import skill_path
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("skill", type=skill_path, help="skill file (YAML) or a shipped skill's name (reach, tball, ...)")
     p.add_argument("--fast", action="store_true", help="run as fast as possible (default: real time)")
-    p.add_argument("--duration", type=float, default=None, help="seconds of simulated time (default: until the skill is done, at most 60 s)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="run exactly this many seconds of simulated time, done or not (exit 0 either way)")
+    p.add_argument("--max-duration", type=float, default=60.0, metavar="S",
+                   help="without --duration: wait at most S seconds of simulated time for the skill to complete; "
+                        "past it the run ends 'not done', exit 4 (default 60)")
     p.add_argument("--log", default=None, help="MCAP log path, never overwritten (default: runs/<skill>-<stamp>-<run id>.mcap)")
     p.add_argument("--no-log", action="store_true", help="do not write an MCAP log")
     p.add_argument("--log-min-free", type=float, default=32.0, metavar="MIB",
@@ -71,8 +80,12 @@ def run(args) -> int:
     plot = None if args.no_plot else (args.plot if args.plot else (str(Path(log).with_suffix(".png")) if log else None))
     if args.insecure:
         print("motorik run: --insecure: a non-loopback listener accepts unauthenticated peers", file=sys.stderr, flush=True)
+    if not args.max_duration > 0:
+        from motorik.runtime.control.errors import RuntimeSetupError
+
+        raise RuntimeSetupError(f"--max-duration: expected a positive number of seconds, got {args.max_duration}")
     summary = run_skill_file(
-        args.skill, fast=args.fast, duration=args.duration, log_path=log, plot_path=plot,
+        args.skill, fast=args.fast, duration=args.duration, max_duration=args.max_duration, log_path=log, plot_path=plot,
         metric=args.metric, dt=args.dt, listen=args.listen, connect=args.connect, zenoh_config=args.zenoh_config,
         # a progress bar only on a terminal: in a pipe or a file its carriage returns run into the summary
         bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet and sys.stderr.isatty(),
@@ -87,4 +100,12 @@ def run(args) -> int:
             print(line)
     if summary.log_incomplete:
         print(f"motorik run: the log {log} is incomplete: {summary.log_incomplete}", file=sys.stderr)
-    return 0 if not summary.fault and not summary.log_incomplete else 1
+    from motorik.runtime.cli import FAILED, NOT_DONE, OK
+
+    if summary.fault or summary.log_incomplete:
+        return FAILED
+    if summary.not_done:
+        if args.quiet:  # else the summary said it
+            print(f"motorik run: not done: {summary.not_done}", file=sys.stderr)
+        return NOT_DONE
+    return OK

@@ -15,7 +15,51 @@ import math
 
 import numpy as np
 
-__all__ = ["ActiveSkill", "SkillStep"]
+__all__ = ["ActiveSkill", "SkillStep", "ProgressWatch"]
+
+
+class ProgressWatch:
+    """How far one primitive has come towards its goal, for ``since_progress('p')`` and its
+    ``stalled`` event (the criterion is `motorik.tasks.criteria`'s; this is its memory).
+
+    Progress is a goal distance (or angle) ``step`` [m | rad] (``step_angle`` [rad]) below the
+    mark ``mark`` (``mark_angle``) set at the last progress; ``t_mark`` [s] is when that was.
+    A primitive that moves away from its goal (an overshoot, a push back) raises the mark
+    with it (by more than a step, so that noise does not count), and coming back counts as
+    progress again; moving away is not progress. Everything restarts when the primitive
+    starts or its goal moves (its DMP's ``param_version``). ``stalled``: the stall was
+    reported (until the next progress)."""
+
+    __slots__ = ("name", "step", "step_angle", "tol", "angle", "speed", "time", "unit",
+                 "mark", "mark_angle", "t_mark", "version", "stalled")
+
+    def __init__(self, name: str, space: str):
+        from motorik.tasks.criteria import PROGRESS_STEPS, STALLED_DEFAULTS
+
+        self.name = name
+        self.step, self.step_angle = PROGRESS_STEPS[space]
+        d = STALLED_DEFAULTS[space]
+        self.tol, self.angle, self.speed, self.time = d["tol"], d.get("angle", math.inf), d["speed"], d["time"]
+        self.unit = "m" if space in ("position", "pose") else "rad"
+        self.mark = self.mark_angle = math.inf
+        self.t_mark = 0.0
+        self.version = -1
+        self.stalled = False
+
+    def restart(self, t: float, version: int) -> None:
+        self.mark = self.mark_angle = math.inf
+        self.t_mark = t
+        self.version = version
+        self.stalled = False
+
+    def message(self, dist: float, angle: float, speed: float, t: float) -> str:
+        """``"push stalled 33.5 mm short of its goal at t=6.523 s: ..."`` (the ``stalled`` event)."""
+        short = f"{dist * 1e3:.1f} mm" if self.unit == "m" else f"{dist:.4g} rad"
+        if math.isfinite(angle) and self.unit == "m":
+            short += f" and {angle:.4g} rad"
+        v = f"{speed * 1e3:.2g} mm/s" if self.unit == "m" else f"{speed:.2g} rad/s"
+        return (f"{self.name} stalled {short} short of its goal at t={t:.3f} s: no progress for "
+                f"{t - self.t_mark:.2f} s at {v}")
 
 
 class SkillStep:
@@ -62,6 +106,11 @@ class ActiveSkill:
         self.readout = readout
         self.core_reason = ""  # why it runs on the reference path although the core is built ("" if it does not)
         self._index_cache: dict = {}
+        # the primitives whose arrival the skill's criteria read: their progress towards the goal
+        from motorik.tasks.spec import space_kind
+
+        self.progress = {n: ProgressWatch(n, space_kind(bound[n].spec.space))
+                         for n in sorted(getattr(skill, "arrival_used", ()) or ()) if n in bound}
 
     def begin(self) -> None:
         """Start the graph from its initial mode/marking (the primitives start at the next step)."""
@@ -76,6 +125,8 @@ class ActiveSkill:
         self.label = ""
         self.done = False
         self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
+        for w in self.progress.values():
+            w.version = -1  # restarted at its primitive's first tick
 
     def _graph(self, t: float, q, qd, frames, external: frozenset, emit, model, core=None):
         """What a tick of either path does before the numeric work: the snapshot (the world's
@@ -129,8 +180,42 @@ class ActiveSkill:
         for name in step.stopped:
             self.errors.pop(name, None)
             self.bound[name].retract(S)
+            S.since_progress.pop(name, None)
             if core is not None:
                 core.stop(name)
+
+    def _track_progress(self, t: float, active, emit) -> None:
+        """After this tick's arrival report: the progress of the watched active primitives
+        (``Snapshot.since_progress``) and a ``stalled`` event when one stops short by the
+        defaults of ``stalled`` (once, until it makes progress again). Floats only."""
+        progress = self.progress
+        if not progress:
+            return
+        S = self._snapshot
+        dist, angles, speeds, since = S.goal_dist, S.goal_angle, S.speeds, S.since_progress
+        bound = self.bound
+        for n in active:
+            w = progress.get(n)
+            if w is None:
+                continue
+            version = bound[n].dmp.param_version
+            if version != w.version:  # started, or its goal (or duration) set: progress counts anew
+                w.restart(t, version)
+            d, a = dist[n], angles[n]
+            if d < w.mark - w.step or a < w.mark_angle - w.step_angle:
+                w.mark, w.mark_angle, w.t_mark = d, a, t
+                w.stalled = False
+            else:  # moving away (beyond a step) raises the mark: coming back is progress again
+                if d > w.mark + w.step:
+                    w.mark = d
+                if a > w.mark_angle + w.step_angle:
+                    w.mark_angle = a
+            waited = t - w.t_mark
+            since[n] = waited
+            if (waited >= w.time and not w.stalled and speeds[n] < w.speed
+                    and not (d < w.tol and a <= w.angle)):  # angle: inf without one
+                w.stalled = True
+                emit("stalled", w.message(d, a, speeds[n], t))
 
     def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
                 emit) -> SkillStep:
@@ -159,6 +244,7 @@ class ActiveSkill:
                 levels.append([])
                 last_priority = bp.priority
             levels[-1].append(Ab)
+        self._track_progress(t, active, emit)
         self._retract(step)
         return SkillStep(levels, active, step.events)
 
@@ -185,5 +271,6 @@ class ActiveSkill:
             self._done[n] = bool(done_flags[i])
             self.errors[n] = float(err[i])
         core.report(active, idx, S)  # goal, goal distance/angle, speed: computed in the core
+        self._track_progress(t, active, emit)
         self._retract(step, core)
         return u, active, step.events

@@ -52,6 +52,21 @@ class RunSummary:
     log_result: dict | None = None  # {path, messages, records, complete, stopped}
     io: dict = field(default_factory=dict)  # pushed/dropped records, writer restarts
     plant: str = ""  # "" for DART in this process; else the real robot's address ("fr3 at 127.0.0.1")
+    # how the run ended: "done" (the skill completed), "cap" (at max_duration without completing:
+    # not done), "duration" (the asked --duration ran out), "stopped" (SIGINT/SIGTERM), "ended"
+    # (the plant ended it: a hold that could not keep the limits)
+    ended: str = "done"
+    cap: float | None = None  # [s] of simulated time the run was allowed when it waited for the skill
+
+    @property
+    def not_done(self) -> str:
+        """Why the skill did not complete although the run waited for it ("" if it did, or the
+        run was asked for a --duration, or stopped): ``motorik run`` exits with NOT_DONE then."""
+        if self.ended != "cap":
+            return ""
+        stalls = [m for _, kind, m in self.events if kind == "stalled"]
+        why = f"no final state within the {self.cap:g} s cap (--max-duration)"
+        return why + (f"; last stall: {stalls[-1]}" if stalls else "")
 
     @property
     def log_incomplete(self) -> str:
@@ -73,7 +88,9 @@ class RunSummary:
     def lines(self) -> list[str]:
         out = [f"skill {self.skill!r} on {self.robot}: {self.ticks} ticks, {self.t_end:.3f} s simulated in {self.wall_s:.2f} s wall "
                f"({self.t_end / max(self.wall_s, 1e-9):.1f}x real time)",
-               f"final state: {self.label}{' (done)' if self.done else ''}{'; FAULT: ' + self.fault if self.fault else ''}"]
+               f"final state: {self.label}{' (done)' if self.done else ''}"
+               f"{'; not done: ' + self.not_done if self.not_done else ''}{'; FAULT: ' + self.fault if self.fault else ''}"]
+        out += [f"stalled: {m}" for _, kind, m in self.events if kind == "stalled"][:5]
         if self.final_errors:
             out.append("final tracking errors: " + ", ".join(f"{k} {v:.2e}" for k, v in self.final_errors.items()))
         if self.plant:
@@ -371,6 +388,14 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         wall = time.perf_counter() - w0
         if plant is not None:
             plant.deactivate()  # at once: the robot must not wait for commands while the log closes
+        if rt.skill_done:
+            ended = "done"
+        elif stop["flag"]:
+            ended = "stopped"
+        elif rt.ended:
+            ended = "ended"
+        else:
+            ended = "duration" if duration is not None else "cap"
         log_result = io.close_log()
         io.check()  # notices of the last ticks
         last = trace.last
@@ -381,6 +406,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         summary.notices = notices
         if plant is not None:
             summary.plant = f"{robot.name} at {robot_ip} ({type(plant).__name__})"
+        summary.ended, summary.cap = ended, (None if duration is not None else max_duration)
         if plot_path and trace.t:
             try:
                 plot_run(trace, plot_path, f"motorik run {skill_path}" + (" --fast" if fast else ""), robot.model.joint_names)
