@@ -209,7 +209,8 @@ class PrimitiveBuilder:
         if len(P.errors) > n_err or dmp is None:
             return None
         self.kinds[name] = kind
-        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set, force=force)
+        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set, force=force,
+                             goal_loc=_goal_loc(e))
 
     def _vector(self, node: Y, n: int, what: str) -> np.ndarray | None:
         if isinstance(node.v, str):
@@ -461,3 +462,14 @@ class PrimitiveBuilder:
             return mp.load_primitive(path)
         except MotorikError as exc:  # confined: the file's contents are never echoed
             raise self.paths.content_error(what, raw, str(exc), loc) from None
+
+
+def _goal_loc(e: Y) -> Loc | None:
+    """Where a primitive's entry writes its goal (a discrete ``goal``, a rhythmic ``anchor``, a
+    file's or library's top-level ``goal``), None when it does not (a reset sets it)."""
+    v = e.v
+    for src, key in (("discrete", "goal"), ("rhythmic", "anchor")):
+        block = v.get(src)
+        if block is not None and isinstance(block.v, dict) and key in block.v:
+            return block.v[key].loc
+    return v["goal"].loc if "goal" in v else None

@@ -110,6 +110,9 @@ class Problems:
 
     def __init__(self) -> None:
         self.items: list[Problem] = []
+        # what the loader declared before it stopped (`loader.Declared`: the names, the scene, the
+        # robot), so that a skill with errors still gets its robot checks in the same pass
+        self.declared = None
 
     def error(self, message: str, loc: Loc | None) -> None:
         self.items.append(Problem("error", message, loc))

@@ -132,6 +132,7 @@ class Env:
     done_src: dict[str, tuple[Any, Loc]] = field(default_factory=dict)
     start_times: dict[str, float] = field(default_factory=dict)
     frames_used: dict[str, Loc] = field(default_factory=dict)
+    places_used: set[str] = field(default_factory=set)  # frames named where a scene object would do too (pos, dist)
     joints_used: list[tuple[int, Loc]] = field(default_factory=list)
     events_used: dict[str, Loc] = field(default_factory=dict)
     params_used: set[str] = field(default_factory=set)
@@ -529,6 +530,7 @@ class _Compiler:
             self.env.objects_used.setdefault(name, where)
             return _getitem(_S, "objects", name)
         self.env.frames_used.setdefault(name, where)
+        self.env.places_used.add(name)
         return _getitem(_S, "frames", name)
 
     def scene_arg(self, node: ast.Call, i: int, kinds: tuple[str, ...]) -> str:

@@ -29,7 +29,23 @@ from .schema import check_map
 from .skill import Skill
 from .yamlsrc import Y, parse_yaml
 
-__all__ = ["load_skill", "loads_skill", "load_with_problems", "loads_with_problems", "build_skill"]
+__all__ = ["load_skill", "loads_skill", "load_with_problems", "loads_with_problems", "build_skill", "Declared"]
+
+
+class Declared:
+    """What the loader declared of a skill, kept in ``Problems.declared`` also when it failed:
+    ``env`` (the frames, joints and names its expressions and spaces use), ``scene`` (None if
+    absent or broken), ``robot`` (the name, or None) and ``robot_loc``, the ``primitives`` that
+    built (name -> PrimitiveSpec) and the ``limits:`` block. `check` validates these against
+    the robot whatever else failed (`Skill.validate_against`'s rules, the reachable goals)."""
+
+    __slots__ = ("env", "scene", "robot", "robot_loc", "primitives", "limits", "name", "path", "graph")
+
+    def __init__(self, env, scene, robot, robot_loc, limits=None, name="", path=None):
+        self.env, self.scene, self.robot, self.robot_loc = env, scene, robot, robot_loc
+        self.primitives: dict = {}
+        self.limits, self.name, self.path = limits, name, path
+        self.graph = None  # resets are not judged without a graph
 
 
 def load_skill(path: str | os.PathLike, *, roots: Iterable[str | os.PathLike] | None = None) -> Skill:
@@ -132,9 +148,13 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
     if "scene" in top:
         env.scene = scene.names if scene is not None else {}  # a broken scene: its names are unknown, not absent
     learning = parse_learning(top.get("learning"), env, P)
+    robot_node = top.get("robot")
+    P.declared = Declared(env, scene, robot_node.v if robot_node is not None and isinstance(robot_node.v, str) else None,
+                          robot_node.loc if robot_node is not None else root.loc, joint_limits, file, path)
     ctx = BuildContext(env, P, file, base_dir, paths)
     pb = PrimitiveBuilder(ctx)
     prims = pb.primitives(top.get("primitives"))
+    P.declared.primitives = dict(prims or {})
     if learning is not None and prims is not None:  # the primitives whose weights are learned exist
         wnode = top["learning"].v.get("weights")
         for w in learning.weights:

@@ -147,24 +147,45 @@ class Skill:
         SkillError
             At the first offending use (all are listed in ``problems``).
         """
-        frames = set(frame_names)
         P = Problems()
-        for i, loc in self._env.joints_used:
-            if not 0 <= i < joint_count:
-                P.error(f"joint index {i} out of range: robot '{self.robot}' has {joint_count} joints "
-                        f"(0..{joint_count - 1})", loc)
-        for f, loc in self._env.frames_used.items():
-            if f not in frames:
-                P.error(f"robot '{self.robot}' has no frame '{f}'{did_you_mean(f, frames)}", loc)
-        if self.scene is not None:  # tools and sensors sit on robot links
-            for item, key in [*((o, "attach") for o in self.scene.objects if o.attach),
-                              *((s, "link") for s in self.scene.sensors)]:
-                link = getattr(item, key)
-                if link not in frames:
-                    P.error(f"scene '{item.name}': robot '{self.robot}' has no link '{link}'{did_you_mean(link, frames)}",
-                            item.locs.get(key, item.loc))
+        P.items.extend(robot_name_problems(self._env, self.scene, self.robot, joint_count, frame_names))
         P.raise_if_errors()
 
     def __repr__(self) -> str:
         return (f"Skill({self.name!r}, robot={self.robot!r}, {self.graph.kind}, "
                 f"primitives={list(self.primitives)})")
+
+
+def robot_name_problems(env: Env, scene: Any, robot: str, joint_count: int, frame_names: Iterable[str]) -> list[Problem]:
+    """Errors for the joint indices and frame names a skill's declarations use (``env``, its
+    scene) that robot ``robot`` (``joint_count`` joints, ``frame_names``) does not have.
+
+    Works on what the loader declared even when a later stage failed, so that `check` lists
+    these with the others in one pass. A frame named where a scene object would do too
+    (``pos('boxx')``) is suggested from both and the message names both lists."""
+    frame_list = [str(f) for f in frame_names]
+    frames = set(frame_list)
+    objects = [n for n, kind in (env.scene or {}).items() if kind == "object"]
+    out: list[Problem] = []
+    for i, loc in env.joints_used:
+        if not 0 <= i < joint_count:
+            out.append(Problem("error", f"joint index {i} out of range: robot '{robot}' has {joint_count} joints "
+                                        f"(0..{joint_count - 1})", loc))
+    for f, loc in env.frames_used.items():
+        if f in frames:
+            continue
+        if f in env.places_used and env.scene is not None:
+            known = f"; the scene's objects: {', '.join(objects) or 'none'}; the robot's frames: {', '.join(frame_list)}"
+            out.append(Problem("error", f"robot '{robot}' has no frame and the scene no object '{f}'"
+                                        f"{did_you_mean(f, [*objects, *frame_list])}{known}", loc))
+        else:
+            out.append(Problem("error", f"robot '{robot}' has no frame '{f}'{did_you_mean(f, frame_list)}; "
+                                        f"its frames: {', '.join(frame_list)}", loc))
+    if scene is not None:  # tools and sensors sit on robot links
+        for item, key in [*((o, "attach") for o in scene.objects if o.attach),
+                          *((s, "link") for s in scene.sensors)]:
+            link = getattr(item, key)
+            if link not in frames:
+                out.append(Problem("error", f"scene '{item.name}': robot '{robot}' has no link '{link}'"
+                                            f"{did_you_mean(link, frame_list)}", item.locs.get(key, item.loc)))
+    return out

@@ -75,6 +75,9 @@ class PrimitiveSpec:
         or a reset of ``g``); `check` warns about a discrete primitive whose goal nothing sets.
     force : ForceSpec or None
         The primitive presses on the world through a force law (``force:``, tasks/force_spec.py).
+    goal_loc : Loc or None
+        Where the skill writes its goal (``goal:``, a rhythmic ``anchor:``), for `check`'s
+        warnings about goals the robot cannot reach; None when a reset or a file sets it.
     """
 
     name: str
@@ -88,6 +91,7 @@ class PrimitiveSpec:
     done_when: str = ""
     goal_set: bool = True
     force: Any = None
+    goal_loc: Loc | None = None
 
     @property
     def dims(self) -> int:

@@ -137,7 +137,8 @@ automaton:
     assert msgs == [
         "v.yaml:5:19: error: joint index 7 out of range: robot 'panda' has 7 joints (0..6)",
         "v.yaml:8:56: error: joint index 9 out of range: robot 'panda' has 7 joints (0..6)",
-        "v.yaml:6:14: error: robot 'panda' has no frame 'panda_hnd' (did you mean 'panda_hand'?)",
+        "v.yaml:6:14: error: robot 'panda' has no frame 'panda_hnd' (did you mean 'panda_hand'?); "
+        "its frames: panda_link0, panda_link7, panda_hand",
     ]
     sk.validate_against(10, frames + ["panda_hnd"])
 

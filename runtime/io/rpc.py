@@ -1,5 +1,6 @@
 """Commands over Zenoh: a query with a JSON body, one reply ``{ok, request_id, result}`` or an
-error reply ``{code, message, request_id}``.
+error reply ``{code, message, request_id}`` (plus ``problems``, every located problem as one
+``file:line:col: error|warning: message`` line, when the error has several: a skill ``load``).
 
 `answer` is the server side (never raises: nothing a client sends can kill the daemon),
 `call` and `query_info` the client side.
@@ -22,7 +23,7 @@ from .keys import Keys
 from .schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
 
 __all__ = ["Handler", "Submit", "BODY_BYTES", "answer", "call", "query_info", "parse_command", "client_of",
-           "SubmitQueries", "error_of", "reply_ok", "reply_error"]
+           "SubmitQueries", "error_of", "problems_of", "reply_ok", "reply_error"]
 
 Handler = Callable[[str, dict], Any]
 # submit(client, verb, body, reply): queue one command and return at once; reply(result, None)
@@ -103,7 +104,16 @@ def _reply(query: zenoh.Query, key: str, rid: Any, result: Any, exc: BaseExcepti
     if exc is None:
         reply_ok(query, rid, result)
     else:
-        reply_error(query, rid, *error_of(exc, key))
+        reply_error(query, rid, *error_of(exc, key), problems=problems_of(exc))
+
+
+def problems_of(exc: BaseException) -> list[str] | None:
+    """Every problem of an error that carries several (a `SkillError`'s ``problems``: each
+    located, with its known names and nearest match), as lines; None for any other error."""
+    problems = getattr(exc, "problems", None) if isinstance(exc, MotorikError) else None
+    if not problems:
+        return None
+    return [str(p) for p in problems]
 
 
 def error_of(exc: BaseException, key: str) -> tuple[str, str]:
@@ -125,10 +135,14 @@ def reply_ok(query: zenoh.Query, request_id: Any, result: Any) -> None:
     _finish(query, lambda: query.reply(query.key_expr, payload, encoding=_ENC_REPLY))
 
 
-def reply_error(query: zenoh.Query, request_id: Any, code: str, message: str) -> None:
-    """Send ``{code, message, request_id}`` as an error reply and finish the query at once."""
-    _finish(query, lambda: query.reply_err(encode_json({"code": code, "message": message, "request_id": request_id}),
-                                           encoding=_ENC_ERROR))
+def reply_error(query: zenoh.Query, request_id: Any, code: str, message: str,
+                problems: list[str] | None = None) -> None:
+    """Send ``{code, message, request_id}`` (and ``problems``, when given) as an error reply and
+    finish the query at once."""
+    doc = {"code": code, "message": message, "request_id": request_id}
+    if problems:
+        doc["problems"] = problems
+    _finish(query, lambda: query.reply_err(encode_json(doc), encoding=_ENC_ERROR))
 
 
 def _finish(query: zenoh.Query, send: Callable[[], None]) -> None:
@@ -162,9 +176,10 @@ def answer(query: zenoh.Query, handler: Handler, verbs: Iterable[str] | None = N
         reply = encode_json({"ok": True, "request_id": request_id, "result": result})
     except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
         code, message = error_of(exc, key)
+        problems = problems_of(exc)
         request_id = getattr(exc, "request_id", request_id)
         del exc  # no traceback (and so no frame holding the query) outlives this function
-        reply_error(query, request_id, code, message)
+        reply_error(query, request_id, code, message, problems)
         return
     _finish(query, lambda: query.reply(key, reply, encoding=_ENC_REPLY))
 
@@ -203,8 +218,9 @@ def call(
     Raises
     ------
     CommandError
-        With the error reply's ``code`` and ``message``, or code ``timeout`` when nobody
-        answered (no daemon, or the access-control list refused us).
+        With the error reply's ``code`` and ``message`` (and its ``problems`` lines, [] when
+        it has none), or code ``timeout`` when nobody answered (no daemon, or the
+        access-control list refused us).
     """
     k = Keys(keys) if isinstance(keys, str) else keys  # anything with .cmd(verb) -> key
     key = k.cmd(verb)
@@ -215,24 +231,29 @@ def call(
         raise CommandError(f"{key}: no reply within {timeout} s (no daemon listening, or not allowed)", code="timeout")
     if reply.ok is not None:
         return decode_json(reply.ok.payload.to_bytes(), what=f"{key}: reply").get("result")
-    code, message = _error_reply(reply.err, key, timeout)
-    raise CommandError(message, code=code)
+    code, message, problems = _error_reply(reply.err, key, timeout)
+    exc = CommandError(message, code=code)
+    exc.problems = problems
+    raise exc
 
 
-def _error_reply(err: zenoh.ReplyError, key: str, timeout: float) -> tuple[str, str]:
-    """``(code, message)`` of an error reply. A motorik error is a JSON ``{code, message}``;
-    Zenoh itself answers ``Timeout`` (plain text) for a queryable that never replied."""
+def _error_reply(err: zenoh.ReplyError, key: str, timeout: float) -> tuple[str, str, list[str]]:
+    """``(code, message, problems)`` of an error reply. A motorik error is a JSON ``{code,
+    message[, problems]}``; Zenoh itself answers ``Timeout`` (plain text) for a queryable that
+    never replied."""
     raw = err.payload.to_bytes()
     try:
         doc = decode_json(raw, what=f"{key}: error reply")
     except WireError:
         doc = None
     if isinstance(doc, dict) and isinstance(doc.get("message"), str):
-        return str(doc.get("code", "error")), doc["message"]
+        problems = doc.get("problems")
+        problems = [str(p) for p in problems] if isinstance(problems, list) else []
+        return str(doc.get("code", "error")), doc["message"], problems
     text = raw.decode("utf-8", errors="replace").strip()
     if text.lower() == "timeout":
-        return "timeout", f"{key}: no reply within {timeout} s (the queryable is there but did not answer)"
-    return "error", f"{key}: error reply that is not a motorik error: {text[:200]!r}"
+        return "timeout", f"{key}: no reply within {timeout} s (the queryable is there but did not answer)", []
+    return "error", f"{key}: error reply that is not a motorik error: {text[:200]!r}", []
 
 
 def _query_once(session: zenoh.Session, key: str, payload: bytes | None, timeout: float) -> zenoh.Reply | None:

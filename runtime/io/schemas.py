@@ -204,6 +204,9 @@ _ERROR_SCHEMA: dict[str, Any] = {
         "code": {"type": "string", "description": "bad_request, unknown_verb, internal, ..."},
         "message": {"type": "string", "description": "names the field and what was expected"},
         "request_id": {"type": ["string", "null"]},
+        "problems": {"type": "array", "items": {"type": "string"},
+                     "description": "every problem when there are several (a skill load): "
+                                    "'file:line:col: error|warning: message', each with the known names and the nearest one"},
     },
     "required": ["code", "message"],
 }

@@ -64,7 +64,7 @@ from .errors import WireError
 from .record_codec import RecordPacker
 from .ring import DEFAULT_CAPACITY, Ring, RingProducer
 from .mcap_log import check_profile
-from .rpc import Submit, error_of
+from .rpc import Submit, error_of, problems_of
 from .storage import MIN_FREE, check_free_space, reserve_log_path
 
 __all__ = ["WriterProcess", "io_priority"]
@@ -328,7 +328,7 @@ class WriterProcess:
             if exc is None:
                 self._send_reply(conn, ("reply", cid, True, result, self.ring.head))
             else:
-                self._send_reply(conn, ("reply", cid, False, error_of(exc, f"{self.robot}/cmd/{verb}"), self.ring.head))
+                self._send_reply(conn, ("reply", cid, False, _error(exc, f"{self.robot}/cmd/{verb}"), self.ring.head))
         return reply
 
     def _run_command(self, conn: Connection, cid: int, verb: str, body: dict) -> None:
@@ -338,7 +338,7 @@ class WriterProcess:
                 raise WireError(f"cmd/{verb}: the robot is not accepting commands yet", code="unavailable")
             reply = ("reply", cid, True, handler(verb, body), self.ring.head)
         except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
-            reply = ("reply", cid, False, error_of(exc, f"{self.robot}/cmd/{verb}"), self.ring.head)
+            reply = ("reply", cid, False, _error(exc, f"{self.robot}/cmd/{verb}"), self.ring.head)
             del exc
         self._send_reply(conn, reply)
 
@@ -656,3 +656,8 @@ class WriterProcess:
             self.conn.close()
         except OSError:
             pass  # already closed by a dead peer
+
+
+def _error(exc: BaseException, key: str) -> tuple:
+    """``(code, message, problems or None)`` of an error, as it crosses to the I/O process."""
+    return (*error_of(exc, key), problems_of(exc))

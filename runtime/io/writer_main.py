@@ -225,7 +225,7 @@ class Writer:
             if ok:
                 reply_ok(query, rid, payload)
             else:
-                reply_error(query, rid, payload[0], payload[1])
+                reply_error(query, rid, payload[0], payload[1], payload[2] if len(payload) > 2 else None)
 
     def control_loop(self) -> None:
         """The control socket's reader thread: replies, and the end of the tick's process."""

@@ -193,7 +193,7 @@ class Daemon:
         info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS),
                 "locked_joints": list(robot.source.locked_joints)}
         # the checker's worker imports the loader (seconds on a busy host) while the I/O starts
-        self.checker = SkillChecker(self.skill_dirs)
+        self.checker = SkillChecker(self.skill_dirs, robot=(robot.name, robot.model.nv, robot.model.frame_names))
         if ros2 is not None:
             ros2 = dict(ros2, robot_description=self._urdf)  # latched on /robot_description
         try:

@@ -66,10 +66,16 @@ class SkillChecker:
         The skill directories: every file a skill names must resolve inside them.
     seconds, memory_bytes : float, int
         The worker's limits (defaults `CHECK_SECONDS`, `MEMORY_BYTES`).
+    robot : (name, joint count, frame names), optional
+        The daemon's robot: the worker checks the frames and joints a skill for it names in
+        the same pass as everything else (also when other stages failed), with the nearest
+        name and the robot's frames (and a scene's objects) in each message.
     """
 
     def __init__(self, roots: Iterable[str | os.PathLike], *, seconds: float = CHECK_SECONDS,
-                 memory_bytes: int = MEMORY_BYTES):
+                 memory_bytes: int = MEMORY_BYTES, robot: tuple[str, int, list[str]] | None = None):
+        self.robot = None if robot is None else {"name": str(robot[0]), "nv": int(robot[1]),
+                                                 "frames": [str(f) for f in robot[2]]}
         self.roots = [os.fspath(r) for r in roots]
         self.seconds = float(seconds)
         self.memory_bytes = int(memory_bytes)
@@ -127,7 +133,8 @@ class SkillChecker:
         WireError
             Code ``limit`` when the check ran out of time or memory (the worker is replaced).
         """
-        request = orjson.dumps({"text": text, "name": name, "base_dir": base_dir, "roots": self.roots})
+        request = orjson.dumps({"text": text, "name": name, "base_dir": base_dir, "roots": self.roots,
+                                "robot": self.robot})
         with self._lock:
             if self._proc is None or self._proc.poll() is not None:
                 if self._proc is not None:
@@ -214,6 +221,11 @@ def _check_one(req: dict) -> dict:
 
     try:
         _, P = loads_with_problems(req["text"], req["name"], req["base_dir"], roots=req["roots"])
+        robot, declared = req.get("robot"), P.declared
+        if robot is not None and declared is not None and declared.robot == robot["name"]:
+            from motorik.tasks.skill import robot_name_problems
+
+            P.items.extend(robot_name_problems(declared.env, declared.scene, robot["name"], robot["nv"], robot["frames"]))
     except MemoryError:
         return {"memory": True}
     except RecursionError:  # the loader bounds depth itself; this is the last resort, located at the top
