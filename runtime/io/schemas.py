@@ -69,8 +69,22 @@ _STATE_SCHEMA: dict[str, Any] = {
     "properties": {
         "t": {"type": "number", "description": "simulation time [s]"},
         "mode": {
-            "type": ["string", "object", "null"],
-            "description": "active mode of a hybrid automaton, or the marking {place: tokens} of a Petri net",
+            "type": ["string", "null"],
+            "description": "active mode of a hybrid automaton; for a Petri net its marking as a label "
+                           "('reaching+posing', 'p*2' for two tokens, '(empty)'); outside a skill idle, paused, "
+                           "holding or safe_hold",
+        },
+        "marking": {
+            "type": ["object", "null"],
+            "additionalProperties": {"type": "integer", "minimum": 1},
+            "description": "a Petri net's marking {place: tokens} (marked places only; Plot: .marking.<place>); "
+                           "null for an automaton and in a hold",
+        },
+        "limits": {
+            "type": "array",
+            "items": {"type": "string"},
+            "description": "the joint limits that bound the command this tick, e.g. 'panda_joint6 velocity upper' "
+                           "(joint, position|velocity|torque, lower|upper); empty when none did",
         },
         "active": {
             "type": "array",
@@ -113,10 +127,10 @@ _STATE_SCHEMA: dict[str, Any] = {
             },
         },
     },
-    # stamp_ns and poses are newer than the first logs: readers take them as optional
+    # stamp_ns, poses, limits and marking are newer than the first logs: readers take them as optional
     "required": ["t", "mode", "active", "q", "qd", "u", "errors", "damping", "clamped", "overruns"],
 }
-_STATE_KEYS = (*_STATE_SCHEMA["required"], "stamp_ns", "poses")
+_STATE_KEYS = (*_STATE_SCHEMA["required"], "stamp_ns", "poses", "limits", "marking")
 
 _EVENT_SCHEMA: dict[str, Any] = {
     "title": EVENT,
@@ -369,6 +383,8 @@ class StateEncoder:
         overruns: int,
         stamp_ns: int | None = None,
         poses: Mapping[str, Any] | None = None,
+        limits: Sequence[str] = (),
+        marking: Mapping[str, int] | None = None,
     ) -> bytes:
         """Encode one record.
 
@@ -376,8 +392,8 @@ class StateEncoder:
         ----------
         t : float
             Simulation time [s].
-        mode : str or dict or None
-            Active automaton mode, or the Petri-net marking ``{place: tokens}``.
+        mode : str or None
+            Active automaton mode, or the Petri net's marking label (``"reaching+posing"``).
         active : sequence of {"name", "phase"} dicts (or (name, phase) pairs)
             Active primitives, highest priority first.
         q, qd, u : ndarray, shape (n,)
@@ -392,6 +408,10 @@ class StateEncoder:
             Wall clock of the tick [ns since the epoch].
         poses : dict frame -> {"position": {x, y, z}, "orientation": {x, y, z, w}}, optional
             Frame poses in the base frame [m, unit quaternion] (see :func:`frame_poses`).
+        limits : sequence of str
+            The joint limits that bound the command (``"panda_joint6 velocity upper"``).
+        marking : dict place -> tokens, optional
+            A Petri net's marking (None for an automaton).
 
         Returns
         -------
@@ -411,6 +431,8 @@ class StateEncoder:
         r["overruns"] = int(overruns)
         r["stamp_ns"] = None if stamp_ns is None else int(stamp_ns)
         r["poses"] = {} if poses is None else poses
+        r["limits"] = limits  # a tuple of str: a JSON array
+        r["marking"] = marking
         return encode_json(r)
 
 

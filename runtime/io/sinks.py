@@ -124,7 +124,7 @@ class RecordSink:
         if n % self.state_every == 0:
             poses = self._poses(r.q) if self._frame_ids and np.isfinite(r.q).all() else None
             payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns,
-                                       stamp, poses)
+                                       stamp, poses, getattr(r, "limits", ()), getattr(r, "marking", None))
             if publish and self.bus is not None:
                 self.bus.publish_state(payload)
             if self.logger is not None:

@@ -99,6 +99,7 @@ class ActiveSkill:
         self.limits = limits
         self.frames = sorted(getattr(skill, "frames_used", ()) or ())
         self.label = ""
+        self.marking: dict | None = None  # a Petri net's {place: tokens}, made when the label changes
         self.done = False
         self.errors: dict[str, float] = {}
         self.phase: dict[str, float] = {}
@@ -123,6 +124,7 @@ class ActiveSkill:
         self.errors = {}
         self._positions: dict[str, np.ndarray] = {}
         self.label = ""
+        self.marking = None
         self.done = False
         self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
         for w in self.progress.values():
@@ -145,8 +147,11 @@ class ActiveSkill:
         S.phase, S.done, S.errors = self.phase, self._done, self.errors
         S.frames = frames
         S.events = external
-        step = self.skill.graph.step(S)
-        self.label = step.label
+        graph = self.skill.graph
+        step = graph.step(S)
+        if step.label is not self.label:  # the steady steps of a mode/marking share one label object
+            self.label = step.label
+            self.marking = graph.marking if graph.kind == "petri" else None
         bound = self.bound
         # a final mode/marking ends the skill once its own primitives have finished (a final
         # "hold" mode still holds for its duration)

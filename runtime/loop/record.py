@@ -19,7 +19,9 @@ class TickRecord:
     events: events of this tick; done: the skill reached a final mode/marking;
     limits: the joint limits that bound the command this tick, e.g.
     ``("panda_joint6 velocity upper",)`` (empty when none did); blend: fraction of the new
-    skill's command during a hot-swap blend (1.0 outside one).
+    skill's command during a hot-swap blend (1.0 outside one); marking: a Petri net's marking
+    ``{place: tokens}`` (the same dict while it holds; None for an automaton, or in a hold),
+    the structured form of ``label`` (``"reaching+posing"``).
     """
 
     t: float
@@ -37,3 +39,4 @@ class TickRecord:
     done: bool = False
     limits: tuple = ()
     blend: float = 1.0
+    marking: dict | None = None

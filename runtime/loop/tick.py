@@ -459,6 +459,7 @@ class Runtime:
         limits: tuple = ()
         t = sim.t
         active: tuple = ()
+        marking = None
         state_ok = finite(q, qd)
         if state_ok and self.watch is not None:
             self._watch(q, qd, t)
@@ -470,11 +471,11 @@ class Runtime:
         else:
             try:
                 u, active, events, damping, limits = self._control(t, q, qd)
-                label = self._active.label
+                label, marking = self._active.label, self._active.marking
             except Exception as exc:  # noqa: BLE001 - any fault in the skill -> safe hold, loop lives
                 self._enter_fault(f"{type(exc).__name__}: {exc}")
                 u = self._hold_torque(q, qd)
-                label, active = SAFE_HOLD, ()
+                label, active, marking = SAFE_HOLD, (), None
         try:
             clamped = sim.step(u)  # the plant's finite check is the tick's one check of its command
         except PlantFault as exc:
@@ -484,7 +485,7 @@ class Runtime:
                 raise
             self._enter_fault(f"non-finite torque at t={t:.4f} s")
             u = self._hold_torque(q, qd)
-            label, active = SAFE_HOLD, ()
+            label, active, marking = SAFE_HOLD, (), None
             clamped = sim.step(u)
         if self._record_applied:
             u = sim.applied.copy()  # what the robot got (shaped), not what the solver asked for
@@ -497,7 +498,7 @@ class Runtime:
         errors = dict(self._active.errors) if (active and self._active is not None) else {}
         blend = self._blend_k / self._blend_n if self._fading is not None else 1.0
         record = self._make_record(t, label, active, q, qd, u, errors, damping, n_clamped, self.realtime.overruns,
-                                   self.fault, events, skill_done, limits, blend)
+                                   self.fault, events, skill_done, limits, blend, marking)
         if self.on_record is not None:
             self.on_record(record)
         return record

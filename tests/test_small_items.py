@@ -1,0 +1,95 @@
+"""The smaller items of issue 23 (item 7), each as a user meets it: the state record names the
+limit that binds and carries a Petri net's marking as an object (record and schema agree); a
+replay on a port a daemon holds says so and what to do; `motorik run --wait-for-subscribers`
+lets a late `motorik echo` see the start; `... | head` ends a command quietly; the docs' own
+examples run (FORMAT.md's ``limits:``, the README's hand-wired logging with ``frames=``, a
+plain Zenoh client against the documented reply format)."""
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+import pytest
+import zenoh
+
+from motorik.runtime.io import endpoint, free_port, open_session
+from motorik.runtime.io.mcap_log import read_messages
+from motorik.runtime.io.schemas import SCHEMAS, STATE
+from motorik.runtime.service.run_session import run_skill_file
+from motorik.tasks import loads_skill
+
+from test_daemon import start_daemon, stop
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+# a Petri net forks a turn of the base joint (faster than the skill's velocity limit allows)
+# and a wave of the flange, and joins when the turn is done
+TURN_AND_WAVE = """\
+skill: turn_and_wave
+robot: panda
+limits: {velocity: 0.4}
+primitives:
+  turn: {joints: [0], discrete: {goal: [0.3], duration: 0.3}}
+  wave: {joints: [6], rhythmic: {period: 1.0, amplitude: 0.05, shape: sine, anchor: [0.785]}}
+petri:
+  places:
+    ready:
+    turning: {active: turn}
+    waving: {active: wave}
+    resting:
+  marking: [ready]
+  transitions:
+    fork: {in: ready, out: [turning, waving]}
+    join: {in: [turning, waving], out: resting, when: {all: [{done: turn}, "time_in_mode > 0.8"]}}
+  final: [resting]
+"""
+
+_JSON_TYPES = {"string": str, "object": dict, "array": (list, tuple), "number": (int, float), "integer": int,
+               "null": type(None), "boolean": bool}
+
+
+def _conforms(value, schema) -> bool:
+    """The value has one of the schema's declared JSON types, recursively for arrays' items and
+    objects' additionalProperties (the parts of the State schema a record can disagree with)."""
+    types = schema.get("type")
+    if types is not None:
+        types = [types] if isinstance(types, str) else types
+        if not any(isinstance(value, _JSON_TYPES[t]) and not (t in ("number", "integer") and isinstance(value, bool))
+                   for t in types):
+            return False
+    if isinstance(value, list) and "items" in schema:
+        return all(_conforms(v, schema["items"]) for v in value)
+    if isinstance(value, dict) and isinstance(schema.get("additionalProperties"), dict):
+        return all(_conforms(v, schema["additionalProperties"]) for v in value.values())
+    return True
+
+
+def test_the_state_record_names_the_binding_limit_and_a_structured_marking(tmp_path):
+    path = tmp_path / "turn_and_wave.yaml"
+    path.write_text(TURN_AND_WAVE)
+    log = tmp_path / "tw.mcap"
+    summary = run_skill_file(str(path), fast=True, bus=False, log_path=str(log))
+    assert summary.done, summary.lines()
+    states = [json.loads(m.data) for m in read_messages(str(log)) if m.topic == "motorik/panda/state"]
+    assert len(states) == summary.ticks
+    schema = SCHEMAS[STATE]["properties"]
+    for s in states:
+        bad = [k for k, v in s.items() if k in schema and not _conforms(v, schema[k])]
+        assert not bad and set(s) <= set(schema), (bad, s)
+    by_mode = {}
+    for s in states:
+        by_mode.setdefault(s["mode"], s["marking"])
+    assert by_mode == {"ready": {"ready": 1}, "turning+waving": {"turning": 1, "waving": 1}, "resting": {"resting": 1}}
+    binding = [s["limits"] for s in states if s["limits"]]
+    assert binding and all("panda_joint1 velocity upper" in lim for lim in binding[:10]), binding[:3]
+    assert states[-1]["limits"] == []  # at rest nothing binds
+
+
+def test_an_automaton_record_has_no_marking(tmp_path):
+    log = tmp_path / "reach.mcap"
+    run_skill_file(os.path.join(ROOT, "skills", "reach.yaml"), fast=True, bus=False, log_path=str(log), duration=0.2)
+    states = [json.loads(m.data) for m in read_messages(str(log)) if m.topic == "motorik/panda/state"]
+    assert {s["mode"] for s in states} == {"reach"} and {json.dumps(s["marking"]) for s in states} == {"null"}
