@@ -93,3 +93,18 @@ def test_an_automaton_record_has_no_marking(tmp_path):
     run_skill_file(os.path.join(ROOT, "skills", "reach.yaml"), fast=True, bus=False, log_path=str(log), duration=0.2)
     states = [json.loads(m.data) for m in read_messages(str(log)) if m.topic == "motorik/panda/state"]
     assert {s["mode"] for s in states} == {"reach"} and {json.dumps(s["marking"]) for s in states} == {"null"}
+
+
+def test_a_replay_on_a_port_in_use_says_so_and_names_a_free_one(tmp_path):
+    log = tmp_path / "reach.mcap"
+    run_skill_file(os.path.join(ROOT, "skills", "reach.yaml"), fast=True, bus=False, log_path=str(log), duration=0.1)
+    port = free_port()
+    with open_session(listen=endpoint(port)):  # a daemon, or another replay, holds the port
+        proc = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "replay", str(log), "-q",
+                               "--listen", endpoint(port)], capture_output=True, text=True, timeout=60, env=ENV)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    (line,) = proc.stderr.splitlines()
+    m = re.fullmatch(rf"motorik: replay: {re.escape(endpoint(port))} is in use; replay on a free port with --listen "
+                     r"(tcp/127\.0\.0\.1:(\d+)) and point the viewer there \(motorik echo replay/motorik/<robot>/state "
+                     r"--connect \1\)", line)
+    assert m and int(m.group(2)) != port, line

@@ -4,7 +4,10 @@ By default under the ``replay/`` prefix (``replay/motorik/<robot>/state``) so re
 never taken for live; ``--no-prefix`` (or ``--prefix ''``) republishes on the original keys and
 is refused while a live robot of that name answers. The session listens on
 ``tcp/127.0.0.1:7447`` unless ``--listen``/``--connect``/``--config`` say otherwise; the first
-line of output names the endpoint.
+line of output names the endpoint. 7447 is also `motorik daemon`'s default: with a daemon (or
+another replay) there, the replay says so and names a free port to ``--listen`` on (a session
+that only ``--connect``s to the daemon is not heard by the daemon's other peers: peers do not
+forward each other's samples).
 
 Nothing is published before someone can hear it if you ask: ``--wait-for-subscribers N`` waits
 until N other sessions subscribe to a replayed key, ``--delay S`` then waits S seconds more.
@@ -100,7 +103,21 @@ def run(args: argparse.Namespace) -> int:
     listen = args.listen
     if listen is None and args.config is None and args.connect is None:
         listen = [endpoint(DEFAULT_PORT)]
-    with _open(args, listen) as session:
+    try:
+        session = _open(args, listen)
+    except WireError as exc:
+        if getattr(exc, "address_in_use", False):
+            from motorik.runtime.io import free_port
+
+            port = free_port()
+            taken = ", ".join(listen or [])
+            default = " (the default, also `motorik daemon`'s: a daemon or another replay runs there)" \
+                if listen == [endpoint(DEFAULT_PORT)] else ""
+            raise WireError(f"replay: {taken} is in use{default}; replay on a free port with --listen {endpoint(port)} "
+                            f"and point the viewer there (motorik echo replay/motorik/<robot>/state --connect "
+                            f"{endpoint(port)})", field="--listen", code="unavailable") from None
+        raise
+    with session:
         bar = None
         replayer = Replayer(
             args.log, session, prefix=prefix, rate=args.rate, loop=args.loop,

@@ -276,7 +276,10 @@ def open_session(
         return zenoh.open(cfg)
     except zenoh.ZError as exc:
         first = str(exc).split(" at /", 1)[0].strip()
-        raise WireError(f"listen: cannot open the Zenoh session ({first}); endpoints {cfg.get_json('listen/endpoints')}", code="unavailable") from None
+        err = WireError(f"listen: cannot open the Zenoh session ({first}); endpoints {cfg.get_json('listen/endpoints')}",
+                        code="unavailable")
+        err.address_in_use = "Address already in use" in first  # a caller with a default port says what to do
+        raise err from None
 
 
 def zenoh_encoding(schema: str) -> zenoh.Encoding:
