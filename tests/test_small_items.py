@@ -108,3 +108,29 @@ def test_a_replay_on_a_port_in_use_says_so_and_names_a_free_one(tmp_path):
                      r"(tcp/127\.0\.0\.1:(\d+)) and point the viewer there \(motorik echo replay/motorik/<robot>/state "
                      r"--connect \1\)", line)
     assert m and int(m.group(2)) != port, line
+
+
+def test_run_waits_for_a_late_subscriber_which_then_sees_the_start(tmp_path):
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "run", os.path.join(ROOT, "skills", "reach.yaml"),
+                             "--fast", "--no-log", "--no-plot", "--listen", endpoint(port), "--wait-for-subscribers", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        first = proc.stdout.readline()
+        assert first.startswith(f"waiting for 1 subscriber(s) on {endpoint(port)}"), (first, proc.stderr.read())
+        time.sleep(1.0)  # the user starts the viewer late
+        assert proc.poll() is None
+        events = []
+        with open_session(connect=endpoint(port)) as s:
+            s.declare_subscriber("motorik/panda/events", lambda sample: events.append(json.loads(sample.payload.to_bytes())))
+            out, err = proc.communicate(timeout=120)
+            time.sleep(0.2)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "1 subscriber(s): starting" in out
+    messages = [e["message"] for e in events if e["kind"] == "transition"]
+    assert messages[:2] == ["start: (none) -> reach when start (t=0.000 s)",
+                            "reach->hold: reach -> hold when done('reach') (t=2.833 s)"], messages

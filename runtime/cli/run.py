@@ -62,6 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot-loss-cycles", type=int, default=None, metavar="N",
                    help="with --robot-ip: robot cycles without a state that mean the robot is lost (default 8; a franky-sim "
                         "on a loaded machine can fall silent for longer)")
+    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="before the first tick, wait until N other Zenoh sessions subscribe to motorik/<robot>/... on "
+                        "this run's listener (printed), so that a late `motorik echo` sees the start and every transition")
     p.add_argument("--quiet", action="store_true")
 
 
@@ -94,6 +97,7 @@ def run(args) -> int:
         reserved_log=log is not None and args.log is None,
         keep_open=args.keep_open, ros2=ros2, log_profile=args.log_profile,
         robot_ip=args.robot_ip, loss_cycles=args.robot_loss_cycles,
+        wait_for_subscribers=args.wait_for_subscribers,
     )
     if not args.quiet:
         for line in summary.lines():

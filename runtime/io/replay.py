@@ -50,7 +50,7 @@ from .rpc import answer
 from .schemas import EVENT, LOG, encode_event, encoding_of
 
 __all__ = ["ControlKeys", "Replayer", "ReplayStats", "LogContents", "load_log", "read_log", "replay_key",
-           "control_key", "enable_admin_space"]
+           "control_key", "enable_admin_space", "admin_subscribers"]
 
 _LOG_LINE = re.compile(r"^\[([^\]]*)\] (.*)$", re.S)
 
@@ -63,6 +63,37 @@ def replay_key(topic: str, prefix: str) -> str:
 def control_key(prefix: str) -> str:
     """Key expression prefix of the replay's control queryable."""
     return f"{prefix or REPLAY_PREFIX}/control"
+
+
+def admin_subscribers(session: zenoh.Session, keys, zid: str = "*", timeout: float = 1.0) -> set[str] | None:
+    """Ids of the sessions that subscribe to at least one of `keys` (key expressions), as the
+    admin space of session `zid` lists them (``@/<zid>/<whatami>/subscriber/<key expr>``: the
+    subscriptions its peers declared to it). `zid` ``"*"`` asks every session `session` reaches
+    whose admin space is readable (`enable_admin_space`), e.g. the one it connected to. The
+    answering sessions themselves are left out. None when no admin space answered."""
+    wanted = [zenoh.KeyExpr(k) for k in keys]
+    found: set[str] = set()
+    answering: set[str] = set()
+    answered = False
+    for reply in session.get(f"@/{zid}/**", timeout=timeout):
+        ok = reply.ok
+        if ok is None:
+            continue
+        answered = True
+        parts = str(ok.key_expr).split("/", 4)  # @ / zid / whatami / subscriber / <key expr>
+        if len(parts) < 5 or parts[3] != "subscriber":
+            continue
+        answering.add(parts[1])
+        sub = zenoh.KeyExpr(parts[4])
+        if not any(sub.intersects(k) for k in wanted):
+            continue
+        try:
+            who = json.loads(ok.payload.to_bytes())
+        except ValueError:
+            continue
+        for group in ("peers", "clients", "routers"):
+            found.update(str(z) for z in who.get(group, ()))
+    return (found - answering - {str(session.zid())}) if answered else None
 
 
 def enable_admin_space(config: zenoh.Config) -> zenoh.Config:
@@ -412,27 +443,9 @@ class Replayer:
             `enable_admin_space`).
         """
         me = str(self.session.zid())
-        keys = [zenoh.KeyExpr(replay_key(t, self.prefix)) for t in self._publishers]
-        found: set[str] = set()
-        answered = False
-        for reply in self.session.get(f"@/{me}/**", timeout=timeout):
-            ok = reply.ok
-            if ok is None:
-                continue
-            answered = True
-            parts = str(ok.key_expr).split("/", 4)  # @ / zid / whatami / subscriber / <key expr>
-            if len(parts) < 5 or parts[3] != "subscriber":
-                continue
-            sub = zenoh.KeyExpr(parts[4])
-            if not any(sub.intersects(k) for k in keys):
-                continue
-            try:
-                who = json.loads(ok.payload.to_bytes())
-            except ValueError:
-                continue
-            for group in ("peers", "clients", "routers"):
-                found.update(str(z) for z in who.get(group, ()) if str(z) != me)
-        if not answered:
+        keys = [replay_key(t, self.prefix) for t in self._publishers]
+        found = admin_subscribers(self.session, keys, me, timeout)
+        if found is None:
             raise WireError("--wait-for-subscribers needs the session's admin space "
                             "(open it with motorik.runtime.io.replay.enable_admin_space(config))")
         return found

@@ -107,7 +107,12 @@ class Writer:
             resolved = session_config(z.get("config"), **kw)
             listeners, connectors = insecure_listeners(resolved), insecure_connectors(resolved)
             exposed = listeners + connectors
-            self.session = open_session(z.get("config"), **kw)
+            config = z.get("config")
+            if z.get("admin_space"):  # read only: a run that waits for its subscribers counts them there
+                from .replay import enable_admin_space
+
+                config = enable_admin_space(session_config(config, **kw))
+            self.session = open_session(config, **kw)
             extra = dict(cfg.get("info") or {})
             if exposed:
                 extra["insecure"] = {"listeners": listeners, "connectors": connectors,

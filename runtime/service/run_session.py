@@ -203,7 +203,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    on_log_fault: str = "continue", io_process: bool | None = None,
                    ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False,
                    keep_open: bool = False, ros2: dict | None = None, log_profile: str = "motorik",
-                   robot_ip: str | None = None, loss_cycles: int | None = None) -> RunSummary:
+                   robot_ip: str | None = None, loss_cycles: int | None = None,
+                   wait_for_subscribers: int = 0) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
@@ -227,6 +228,9 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     robot; it starts where it stands; a fault of the robot or a lost connection ends the run
     with a ``fault`` event (``loss_cycles``: robot cycles without a state that mean lost). The
     log's metadata says it was a real-robot run (``plant``).
+    ``wait_for_subscribers``: before the first tick, wait until that many other Zenoh sessions
+    subscribe to a key under ``motorik/<robot>/`` on this run's listener (so that a late
+    ``motorik echo`` sees the start and the first transitions); SIGINT/SIGTERM end the wait.
     """
     from motorik.robots import load_robot
     from motorik.tasks import load_skill
@@ -238,6 +242,13 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     check_profile(log_profile)
     if ros2 is not None and not bus:
         raise RuntimeSetupError("--ros2: the ROS 2 mirror publishes on the Zenoh bus; it cannot go with --no-bus")
+    if isinstance(wait_for_subscribers, bool) or not isinstance(wait_for_subscribers, int) or wait_for_subscribers < 0:
+        raise RuntimeSetupError(f"--wait-for-subscribers: {wait_for_subscribers!r}; expected a count >= 0")
+    if wait_for_subscribers and not bus:
+        raise RuntimeSetupError("--wait-for-subscribers: the subscribers come over the Zenoh bus; it cannot go with --no-bus")
+    if wait_for_subscribers and (connect or zenoh_config) and not listen:
+        raise RuntimeSetupError("--wait-for-subscribers counts the subscribers of the run's own listener: give --listen "
+                                "(with --connect or --zenoh-config it has none it knows of)")
     skill = skill if skill is not None else load_skill(skill_path)
     robot = load_robot(skill.robot)
     plant = None
@@ -307,7 +318,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             from ..io.writer import WriterProcess, io_priority
 
             zenoh_opts = ({"config": zenoh_config, "listen": endpoint_used, "connect": connect,
-                           "allow_remote": allow_remote, "insecure": insecure} if bus else None)
+                           "allow_remote": allow_remote, "insecure": insecure,
+                           "admin_space": bool(wait_for_subscribers)} if bus else None)
             io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh=zenoh_opts, info=info, state_every=state_every,
                                foxglove_port=foxglove_port, live_t0_ns=t0_ns, on_notice=on_notice, capacity=ring_bytes,
                                rt_priority=io_priority(rt_priority), frames=frames, ros2=ros2,
@@ -320,7 +332,14 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
             if bus:
                 from ..io.session import open_session
 
-                session = open_session(zenoh_config, listen=endpoint_used, connect=connect, allow_remote=allow_remote,
+                config_z = zenoh_config
+                if wait_for_subscribers:  # read only: the wait below counts the subscribers there
+                    from ..io.replay import enable_admin_space
+                    from ..io.session import session_config
+
+                    config_z = enable_admin_space(session_config(zenoh_config, listen=endpoint_used, connect=connect,
+                                                                 allow_remote=allow_remote, insecure=insecure))
+                session = open_session(config_z, listen=endpoint_used, connect=connect, allow_remote=allow_remote,
                                        insecure=insecure)
                 stack.callback(session.close)
             live = None
@@ -372,6 +391,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         old = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
         old[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past a file-size limit: EFBIG, not death
         stack.callback(lambda: [signal.signal(s, h) for s, h in old.items()])
+        if wait_for_subscribers:
+            _wait_for_subscribers(wait_for_subscribers, robot.name, endpoint_used, lambda: stop["flag"])
         if plant is not None:
             plant.activate()  # from here on the robot expects a command every cycle
         w0 = time.perf_counter()
@@ -417,3 +438,21 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         stack.close()
     summary.io = io_stats
     return summary
+
+
+def _wait_for_subscribers(n: int, robot: str, listen: str, stopped, poll: float = 0.1) -> None:
+    """Block until `n` other sessions subscribe to a key under ``motorik/<robot>/`` on the
+    run's listener `listen` (whose admin space is readable), or `stopped()` says so. A probe
+    session connects there and reads the subscriptions that listener's session was told of."""
+    from ..io.replay import admin_subscribers
+    from ..io.session import open_session
+
+    print(f"waiting for {n} subscriber(s) on {listen} (motorik/{robot}/state, events, tf); "
+          f"e.g. motorik echo motorik/{robot}/events --connect {listen}", flush=True)
+    with open_session(connect=listen) as probe:
+        while not stopped():
+            found = admin_subscribers(probe, [f"motorik/{robot}/**"], "*", timeout=1.0)
+            if found is not None and len(found) >= n:
+                print(f"{len(found)} subscriber(s): starting", flush=True)
+                return
+            time.sleep(poll)
