@@ -134,3 +134,15 @@ def test_run_waits_for_a_late_subscriber_which_then_sees_the_start(tmp_path):
     messages = [e["message"] for e in events if e["kind"] == "transition"]
     assert messages[:2] == ["start: (none) -> reach when start (t=0.000 s)",
                             "reach->hold: reach -> hold when done('reach') (t=2.833 s)"], messages
+
+
+def test_a_reader_that_goes_away_ends_a_command_quietly(tmp_path):
+    log = tmp_path / "reach.mcap"
+    run_skill_file(os.path.join(ROOT, "skills", "reach.yaml"), fast=True, bus=False, log_path=str(log), duration=0.1)
+    for args in (["log", "info", str(log)], ["log", "info", "--json", str(log)], ["check", os.path.join(ROOT, "skills", "reach.yaml")]):
+        proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", *args], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, env=ENV)
+        proc.stdout.close()  # `| head` that has read enough
+        err = proc.stderr.read().decode()
+        proc.wait(timeout=60)
+        assert err == "" and proc.returncode == 141, (args, proc.returncode, err)

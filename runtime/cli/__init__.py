@@ -19,7 +19,7 @@ import sys
 from motorik.errors import MotorikError
 
 # the exit statuses of every command (printed at the end of every --help)
-OK, FAILED, BAD_INPUT, DAEMON_GAVE_UP, NOT_DONE, INTERRUPTED = 0, 1, 2, 3, 4, 130
+OK, FAILED, BAD_INPUT, DAEMON_GAVE_UP, NOT_DONE, INTERRUPTED, CLOSED_PIPE = 0, 1, 2, 3, 4, 130, 141
 EXIT_CODES = f"""exit status:
   {OK}    success: the skill completed (run), no errors (check), the resim matched (replay --resim)
   {FAILED}    failed: check found errors, a run faulted (safe hold) or its log is incomplete,
@@ -29,6 +29,7 @@ EXIT_CODES = f"""exit status:
   {NOT_DONE}    run: not done: the skill reached no final state within its cap (--max-duration,
        default 60 s; a stall is reported as a 'stalled' event). --duration runs that long, and exits 0
   {INTERRUPTED}  interrupted (Ctrl-C) before the command could finish
+  {CLOSED_PIPE}  the reader of the output went away (... | head): the command stopped quietly
 """
 
 # subcommand -> (module under motorik.runtime.cli, one-line help)
@@ -62,7 +63,26 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `motorik` console script; returns the exit code."""
+    """Entry point of the `motorik` console script; returns the exit code.
+
+    A reader that closes the output early (``motorik log info x.mcap | head -1``) ends the
+    command quietly with `CLOSED_PIPE`, like a process killed by SIGPIPE, and never with a
+    traceback (SIGPIPE itself stays ignored: a daemon whose output goes away keeps the robot)."""
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # a closed pipe shows here, not as an "Exception ignored" at exit
+        return code
+    except BrokenPipeError:
+        # nobody reads any more: what is still buffered for stdout would raise again at exit
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return CLOSED_PIPE
+
+
+def _main(argv: list[str] | None) -> int:
     # single-threaded BLAS unless the user says otherwise: a 1 kHz loop of 7x7 products gains
     # nothing from threads, loses real time to their wake-ups, and a threaded reduction order
     # would make fast-mode runs (and --resim) non-reproducible. Before numpy is imported.
