@@ -146,3 +146,66 @@ def test_a_reader_that_goes_away_ends_a_command_quietly(tmp_path):
         err = proc.stderr.read().decode()
         proc.wait(timeout=60)
         assert err == "" and proc.returncode == 141, (args, proc.returncode, err)
+
+
+def test_format_md_limits_example_is_a_valid_limits_block():
+    text = open(os.path.join(ROOT, "tasks", "FORMAT.md"), encoding="utf-8").read()
+    block = text.split("## Joint limits", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
+    assert block.startswith("limits:\n")
+    skill = loads_skill("skill: l\nrobot: panda\n" + block + """
+primitives:
+  hold: {joints: [0], discrete: {goal: [0.0]}}
+automaton:
+  modes: {m: {active: [hold], final: true}}
+""", name="limits.yaml")
+    from motorik.robots import load_robot
+    from motorik.runtime.control.limits import JointLimits
+
+    limits, _ = JointLimits.for_robot(load_robot("panda").model, skill.limits)
+    assert limits.q_upper[3] == -0.1 and limits.qd_max.max() == 1.5 and limits.tau_max[0] == 60
+    assert "on `tf`" in text and "`world` -> the object's name" in text  # where a scene's object poses are
+
+
+def test_the_readme_hand_wired_logging_logs_the_driven_frames_poses(tmp_path):
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    (code,) = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "RecordSink(" in b]
+    assert "frames=" in code
+    code = code.replace('"skills/reach.yaml"', repr(os.path.join(ROOT, "skills", "reach.yaml")))
+    code = code.replace('"runs/reach-by-hand.mcap"', repr(str(tmp_path / "by-hand.mcap")))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=180, cwd=tmp_path, env=ENV)
+    assert proc.returncode == 0, proc.stderr
+    states = [json.loads(m.data) for m in read_messages(str(tmp_path / "by-hand.mcap")) if m.topic.endswith("/state")]
+    assert states and set(states[-1]["poses"]) == {"panda_hand"}
+    assert abs(states[-1]["poses"]["panda_hand"]["position"]["x"] - 0.5) < 1e-3  # the reach's goal
+    info = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "replay", str(tmp_path / "by-hand.mcap"), "--resim"],
+                          capture_output=True, text=True, timeout=180, env=ENV)
+    assert info.returncode == 0, info.stdout + info.stderr
+
+
+@pytest.fixture
+def daemon(tmp_path):
+    proc, session = start_daemon(tmp_path)
+    yield proc, session
+    session.close()
+    stop(proc)
+
+
+def test_the_readme_plain_zenoh_client_gets_the_documented_replies(daemon):
+    proc, session = daemon
+    listen = proc.args[proc.args.index("--listen") + 1]
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    (code,) = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "import json, zenoh" in b]
+    assert "tcp/127.0.0.1:7447" in code
+    code = code.replace("tcp/127.0.0.1:7447", listen)
+    bad = code.replace('"motorik/panda/cmd/status", payload=json.dumps({"request_id": "me-1"})',
+                       '"motorik/panda/cmd/load", payload=json.dumps({"request_id": "me-2", "yaml": "skill: [", "pth": 1})')
+    assert bad != code
+    out = []
+    for program in (code, bad):
+        p = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, timeout=60, env=ENV)
+        assert p.returncode == 0, p.stderr
+        out.append(p.stdout.strip())
+    ok, err = out
+    assert ok.startswith("ok {'ok': True, 'request_id': 'me-1', 'result': {") and "'state': " in ok, ok
+    assert err.startswith("error {'code': 'bad_request', 'message': \"cmd/load: unknown field(s) ['pth']"), err
+    assert err.endswith("'request_id': 'me-2'}"), err
