@@ -30,13 +30,14 @@ class ProgressWatch:
     starts or its goal moves (its DMP's ``param_version``). ``stalled``: the stall was
     reported (until the next progress)."""
 
-    __slots__ = ("name", "step", "step_angle", "tol", "angle", "speed", "time", "unit",
+    __slots__ = ("name", "dmp", "step", "step_angle", "tol", "angle", "speed", "time", "unit",
                  "mark", "mark_angle", "t_mark", "version", "stalled")
 
-    def __init__(self, name: str, space: str):
+    def __init__(self, name: str, space: str, dmp=None):
         from motorik.tasks.criteria import PROGRESS_STEPS, STALLED_DEFAULTS
 
         self.name = name
+        self.dmp = dmp  # whose param_version says the primitive restarted or its goal moved
         self.step, self.step_angle = PROGRESS_STEPS[space]
         d = STALLED_DEFAULTS[space]
         self.tol, self.angle, self.speed, self.time = d["tol"], d.get("angle", math.inf), d["speed"], d["time"]
@@ -110,7 +111,7 @@ class ActiveSkill:
         # the primitives whose arrival the skill's criteria read: their progress towards the goal
         from motorik.tasks.spec import space_kind
 
-        self.progress = {n: ProgressWatch(n, space_kind(bound[n].spec.space))
+        self.progress = {n: ProgressWatch(n, space_kind(bound[n].spec.space), bound[n].dmp)
                          for n in sorted(getattr(skill, "arrival_used", ()) or ()) if n in bound}
 
     def begin(self) -> None:
@@ -198,12 +199,11 @@ class ActiveSkill:
             return
         S = self._snapshot
         dist, angles, speeds, since = S.goal_dist, S.goal_angle, S.speeds, S.since_progress
-        bound = self.bound
         for n in active:
             w = progress.get(n)
             if w is None:
                 continue
-            version = bound[n].dmp.param_version
+            version = w.dmp.param_version
             if version != w.version:  # started, or its goal (or duration) set: progress counts anew
                 w.restart(t, version)
             d, a = dist[n], angles[n]
