@@ -171,9 +171,12 @@ def robot_name_problems(env: Env, scene: Any, robot: str, joint_count: int, fram
         if not 0 <= i < joint_count:
             out.append(Problem("error", f"joint index {i} out of range: robot '{robot}' has {joint_count} joints "
                                         f"(0..{joint_count - 1})", loc))
+    scene_broken = env.scene is not None and scene is None  # its names are unknown, not absent
     for f, loc in env.frames_used.items():
         if f in frames:
             continue
+        if f in env.places_used and scene_broken:
+            continue  # maybe one of its objects: the scene's own error is the one to fix
         if f in env.places_used and env.scene is not None:
             known = f"; the scene's objects: {', '.join(objects) or 'none'}; the robot's frames: {', '.join(frame_list)}"
             out.append(Problem("error", f"robot '{robot}' has no frame and the scene no object '{f}'"

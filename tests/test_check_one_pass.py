@@ -126,6 +126,13 @@ def test_an_unknown_place_names_the_scene_objects_and_robot_frames_and_the_neare
     assert err.endswith("panda_hand_tcp")
 
 
+def test_a_broken_scene_does_not_make_its_objects_unknown_frames(tmp_path):
+    code, lines = _check(tmp_path, "broken.yaml", BOXX.replace("pos('boxx')", "pos('box')").replace("mass: 0.4", "mass: -1"))
+    assert code == 1
+    errors = [ln for ln in lines if ": error: " in ln]
+    assert len(errors) == 1 and errors[0].startswith("broken.yaml:6:") and "mass" in errors[0], lines
+
+
 def test_goals_the_robot_cannot_reach_are_warnings(tmp_path):
     code, lines = _check(tmp_path, "reach.yaml", OUT_OF_REACH)
     assert code == 0, lines
