@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from .automaton import Edge, HybridAutomaton, Mode
 from .build_context import BuildContext, always_true, names_of
-from .errors import did_you_mean
+from .errors import did_you_mean, known_names
 from .graph_base import Reset
 from .merge import resolve_bases
 from .petri import Place, PetriNet, Transition
@@ -33,7 +33,8 @@ class GraphBuilder:
             if pname in self.failed:
                 continue
             if pname not in prims:
-                self.P.error(f"{where}: reset of unknown primitive '{pname}'{did_you_mean(pname, prims, self.failed)}", ploc)
+                self.P.error(f"{where}: reset of unknown primitive '{pname}'{did_you_mean(pname, prims, self.failed)}"
+                             f"{known_names(prims, 'the primitives')}", ploc)
                 continue
             if not isinstance(params.v, dict) or not params.v:
                 self.P.error(f"{where}: reset of '{pname}' must be a mapping {{param: expression}}, e.g. {{g: goal_b}}", params.loc)
@@ -66,7 +67,8 @@ class GraphBuilder:
             if n in self.failed:
                 continue
             if n not in prims:
-                self.P.error(f"{where}: unknown primitive '{n}'{did_you_mean(n, prims, self.failed)}", loc)
+                self.P.error(f"{where}: unknown primitive '{n}'{did_you_mean(n, prims, self.failed)}"
+                             f"{known_names(prims, 'the primitives')}", loc)
             elif n in out:
                 self.P.error(f"{where}: primitive '{n}' listed twice", loc)
             else:
@@ -107,7 +109,7 @@ class GraphBuilder:
         for m in modes:
             if m.on_violation is not None and m.on_violation not in entries:
                 P.error(f"mode '{m.name}': on_violation mode '{m.on_violation}' does not exist"
-                        f"{did_you_mean(m.on_violation, entries)}", entries[m.name].v["on_violation"].loc)
+                        f"{did_you_mean(m.on_violation, entries)}{known_names(entries, 'the modes')}", entries[m.name].v["on_violation"].loc)
         for m, ex in raw_exits:
             for i, en in enumerate(ex.v):
                 what = f"mode '{m.name}' exit {i + 1}"
@@ -116,7 +118,8 @@ class GraphBuilder:
                 ev = en.v
                 tgt = ev["to"].v
                 if tgt not in entries:
-                    P.error(f"{what}: unknown target mode '{tgt}'{did_you_mean(tgt, entries)}", ev["to"].loc)
+                    P.error(f"{what}: unknown target mode '{tgt}'{did_you_mean(tgt, entries)}"
+                            f"{known_names(entries, 'the modes')}", ev["to"].loc)
                     continue
                 guard = self.crit(ev["when"], None, "guard") if "when" in ev else always_true(self.env, en.loc)
                 restart = self._active(ev.get("restart"), prims, f"{what} restart")
@@ -126,7 +129,8 @@ class GraphBuilder:
                                     ev["name"].v if "name" in ev else f"{m.name}->{tgt}"))
         start = node.v["start"].v if "start" in node.v else next(iter(entries))
         if start not in entries:
-            P.error(f"automaton: start mode '{start}' does not exist{did_you_mean(start, entries)}", node.v["start"].loc)
+            P.error(f"automaton: start mode '{start}' does not exist{did_you_mean(start, entries)}"
+                    f"{known_names(entries, 'the modes')}", node.v["start"].loc)
         elif start not in names:
             return None
         if not any(m.final for m in modes):
@@ -144,7 +148,8 @@ class GraphBuilder:
             else [(n, 1, loc) for n, loc in names_of(node)]
         for n, w, loc in items:
             if n not in places:
-                self.P.error(f"{what}: unknown place '{n}'{did_you_mean(n, places)}", loc)
+                self.P.error(f"{what}: unknown place '{n}'{did_you_mean(n, places)}"
+                             f"{known_names(places, 'the places')}", loc)
                 continue
             out[n] = out.get(n, 0) + int(w)
         return out
@@ -183,7 +188,7 @@ class GraphBuilder:
                 pl.on_violation = v["on_violation"].v
                 if pl.on_violation not in pentries:
                     P.error(f"{what}: on_violation place '{pl.on_violation}' does not exist"
-                            f"{did_you_mean(pl.on_violation, pentries)}", v["on_violation"].loc)
+                            f"{did_you_mean(pl.on_violation, pentries)}{known_names(pentries, 'the places')}", v["on_violation"].loc)
             pl.resets = self.resets(v.get("reset"), prims, what)
             places.append(pl)
         transitions: list[Transition] = []

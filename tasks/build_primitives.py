@@ -25,7 +25,7 @@ from motorik.primitives.serialization import FORMAT as SAVED_FORMAT, primitive_f
 from . import input_limits as limits
 from .build_context import BuildContext
 from .criteria import criteria_text
-from .errors import Loc, SkillError, did_you_mean
+from .errors import Loc, SkillError, did_you_mean, known_names
 from .expr import compile_ast, compile_expr, expr_loc
 from .force_spec import parse_force
 from .graph_base import Criterion
@@ -218,7 +218,8 @@ class PrimitiveBuilder:
             if c is None:
                 if node.v not in self.env.failed:  # else reported at the constant already
                     self.P.error(f"{what}: unknown constant '{node.v}'"
-                                 f"{did_you_mean(node.v, self.env.constants, self.env.failed)}", node.loc)
+                                 f"{did_you_mean(node.v, self.env.constants, self.env.failed)}"
+                                 f"{known_names(self.env.constants, 'the constants')}", node.loc)
                 return None
             if not isinstance(c, np.ndarray):
                 self.P.error(f"{what}: constant '{node.v}' is a number, expected a vector of length {n}", node.loc)
@@ -448,7 +449,8 @@ class PrimitiveBuilder:
             nm = v["name"].v
             names = list(lib.names())
             if nm not in names:
-                P.error(f"{what}: library '{raw}' has no primitive '{nm}'{did_you_mean(nm, names)}", v["name"].loc)
+                P.error(f"{what}: library '{raw}' has no primitive '{nm}'{did_you_mean(nm, names)}"
+                        f"{known_names(names, 'it has')}", v["name"].loc)
                 return None
             # the entry itself may be a symlink out of the library: it goes through the resolver too
             entry = paths.resolve(f"{nm}.json", d, what=f"{what}: library entry", loc=v["name"].loc)

@@ -99,6 +99,15 @@ def did_you_mean(word: str, candidates: Iterable[str], failed: "Mapping[str, Loc
     return f" (did you mean '{close[0]}'?)"
 
 
+def known_names(candidates: Iterable[str], what: str, limit: int = 40) -> str:
+    """``"; <what>: a, b, c"``: the names an unknown one could have been, in declaration order
+    (the first `limit`, then how many more), or ``"; <what>: none"``; for the end of a message
+    after `did_you_mean`."""
+    names = [str(c) for c in candidates]
+    shown = ", ".join(names[:limit]) + (f", ... ({len(names) - limit} more)" if len(names) > limit else "")
+    return f"; {what}: {shown or 'none'}"
+
+
 def cascade(name: str, loc: "Loc | None") -> SkillError:
     """An error that reports nothing: a use of `name`, whose declaration already failed with
     its own error; raising it stops the use from compiling without a second message."""

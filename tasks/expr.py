@@ -71,7 +71,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import input_limits as limits
-from .errors import Loc, SkillError, cascade, did_you_mean
+from .errors import Loc, SkillError, cascade, did_you_mean, known_names
 
 MAX_LEN = 4000  # characters; longer expressions belong in Python, not in a guard
 
@@ -277,7 +277,8 @@ class _Compiler:
         self.nargs(node, 1, 1)
         name = self.str_arg(node, 0, "a primitive name")
         if name not in self.env.primitives:
-            raise self.fail(node.args[0], f"unknown primitive '{name}'{did_you_mean(name, self.env.primitives)}")
+            exc = self.fail(node.args[0], f"unknown primitive '{name}'{did_you_mean(name, self.env.primitives)}")
+            raise SkillError(exc.reason + known_names(self.env.primitives, "the primitives"), exc.loc)
         return name
 
     def nargs(self, node: ast.Call, lo: int, hi: int) -> None:

@@ -18,7 +18,7 @@ from .build_context import BuildContext
 from .build_graph import GraphBuilder
 from .build_primitives import PrimitiveBuilder
 from .declarations import declare_constants, declare_learnables
-from .errors import Loc, Problems, SkillError, did_you_mean
+from .errors import Loc, Problems, SkillError, did_you_mean, known_names
 from .expr import Env
 from .learning_spec import parse_learning
 from .limits import parse_limits
@@ -159,7 +159,8 @@ def build_skill(root: Y, P: Problems, *, file: str, base_dir: str, source: str, 
         wnode = top["learning"].v.get("weights")
         for w in learning.weights:
             if w not in prims:
-                P.error(f"learning: 'weights' names no primitive '{w}'{did_you_mean(w, prims)}", wnode.loc)
+                P.error(f"learning: 'weights' names no primitive '{w}'{did_you_mean(w, prims)}"
+                        f"{known_names(prims, 'the primitives')}", wnode.loc)
     criteria = pb.criteria(prims)
     graph = None
     if len(graphs) == 1 and prims is not None:

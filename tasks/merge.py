@@ -17,7 +17,7 @@ inherited field points at the template. Unknown bases and cycles are errors.
 """
 from __future__ import annotations
 
-from .errors import Problems, did_you_mean
+from .errors import Problems, did_you_mean, known_names
 from .yamlsrc import Y
 
 
@@ -67,7 +67,8 @@ def resolve_bases(section: Y, what: str, P: Problems) -> dict[str, Y]:
         acc: Y | None = None
         for b in bases:
             if not isinstance(b, str) or b not in raw:
-                P.error(f"{what} '{name}': unknown base '{b}'{did_you_mean(str(b), raw)}", bnode.loc)
+                P.error(f"{what} '{name}': unknown base '{b}'{did_you_mean(str(b), raw)}"
+                        f"{known_names(raw, 'the entries')}", bnode.loc)
                 continue
             if b in chain or b == name:
                 P.error(f"{what} '{name}': 'base' cycle {' -> '.join([*chain, name, b])}", bnode.loc)

@@ -190,5 +190,6 @@ def robot_name_problems(env: Env, scene: Any, robot: str, joint_count: int, fram
             link = getattr(item, key)
             if link not in frames:
                 out.append(Problem("error", f"scene '{item.name}': robot '{robot}' has no link '{link}'"
-                                            f"{did_you_mean(link, frame_list)}", item.locs.get(key, item.loc)))
+                                            f"{did_you_mean(link, frame_list)}; its frames: {', '.join(frame_list)}",
+                                            item.locs.get(key, item.loc)))
     return out

@@ -110,7 +110,8 @@ def test_three_typos_in_three_stages_are_three_errors_in_one_run(tmp_path):
     assert frame.startswith("typos.yaml:7:12: error: robot 'panda' has no frame 'panda_hnd' (did you mean 'panda_hand'?)")
     assert "its frames: panda_link0, " in frame and "panda_hand_tcp" in frame
     assert key.startswith("typos.yaml:9:5: error: primitive 'reach': unknown key 'gians' (did you mean 'gains'?)")
-    assert guard.startswith("typos.yaml:20:23: error: unknown primitive 'reahc' (did you mean 'reach'?)")
+    assert guard == ("typos.yaml:20:23: error: unknown primitive 'reahc' (did you mean 'reach'?) in expression "
+                     "\"done('reahc')\"; the primitives: reach, wrist")
     # a stage that can still run does: the wrist's goal is judged against the URDF
     assert any(ln.startswith("typos.yaml:13:22: warning: primitive 'wrist': its goal 3.3 rad for panda_joint1")
                for ln in lines), lines
@@ -124,6 +125,15 @@ def test_an_unknown_place_names_the_scene_objects_and_robot_frames_and_the_neare
     assert err.startswith("boxx.yaml:16:31: error: robot 'panda' has no frame and the scene no object 'boxx' "
                           "(did you mean 'box'?); the scene's objects: table, box; the robot's frames: panda_link0, ")
     assert err.endswith("panda_hand_tcp")
+
+
+def test_other_unknown_names_come_with_the_known_ones(tmp_path):
+    text = THREE_TYPOS.replace("gians", "gains").replace("panda_hnd", "panda_hand").replace("reahc", "reach")
+    text = text.replace("to: hold", "to: hodl").replace("goal: goal,", "goal: gaol,")
+    code, lines = _check(tmp_path, "names.yaml", text, "--no-robot")
+    assert code == 1
+    assert any(ln.endswith("unknown constant 'gaol' (did you mean 'goal'?); the constants: goal") for ln in lines), lines
+    assert any(ln.endswith("unknown target mode 'hodl' (did you mean 'hold'?); the modes: reach, hold") for ln in lines), lines
 
 
 def test_a_broken_scene_does_not_make_its_objects_unknown_frames(tmp_path):

@@ -113,7 +113,7 @@ automaton:
     assert isinstance(r, RhythmicDMP) and r.period == 0.8 and sk.primitives["r"].kind == "rhythmic"
     np.testing.assert_array_equal(r.theta, [0, 1, 0, 0, 0, 0, 1, 0])
     with pytest.raises(SkillError, match=r"s2.yaml:6:46: primitive 'l': library 'lib' has no primitive 'stroke4' "
-                                         r"\(did you mean 'stroke3'\?\)$"):
+                                         r"\(did you mean 'stroke3'\?\); it has: stroke3$"):
         (tmp_path / "s2.yaml").write_text((tmp_path / "s.yaml").read_text().replace("stroke3", "stroke4"))
         load_skill(tmp_path / "s2.yaml")
 
