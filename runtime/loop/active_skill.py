@@ -54,7 +54,7 @@ class ProgressWatch:
         self.stalled = False
 
     def message(self, dist: float, angle: float, speed: float, t: float) -> str:
-        """``"push stalled 33.5 mm short of its goal at t=6.523 s: ..."`` (the ``stalled`` event)."""
+        """``"push stalled 33.5 mm short of its goal at t=7.104 s: ..."`` (the ``stalled`` event)."""
         short = f"{dist * 1e3:.1f} mm" if self.unit == "m" else f"{dist:.4g} rad"
         if math.isfinite(angle) and self.unit == "m":
             short += f" and {angle:.4g} rad"
