@@ -110,6 +110,17 @@ def test_a_replay_on_a_port_in_use_says_so_and_names_a_free_one(tmp_path):
     assert m and int(m.group(2)) != port, line
 
 
+def test_a_daemon_on_a_port_in_use_says_so_and_names_a_free_one(tmp_path):
+    port = free_port()
+    with open_session(listen=endpoint(port)):  # a replay, or another daemon, holds the port
+        proc = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "daemon", "--listen", endpoint(port), "--fast",
+                               "--no-log", "--duration", "1"], capture_output=True, text=True, timeout=120, env=ENV)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    (line,) = proc.stderr.splitlines()
+    assert re.fullmatch(rf"motorik: daemon: {re.escape(endpoint(port))} is in use: another daemon or a replay runs there; "
+                        r"give --listen tcp/127\.0\.0\.1:\d+ \(and --connect it from the clients\)", line), line
+
+
 def test_run_waits_for_a_late_subscriber_which_then_sees_the_start(tmp_path):
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.cli", "run", os.path.join(ROOT, "skills", "reach.yaml"),

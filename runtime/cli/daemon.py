@@ -139,12 +139,25 @@ def run(args) -> int:
         plant = robot.plant(args.dt, address=args.robot_ip, **options)
     listen = args.listen or (None if args.zenoh_config else endpoint(DEFAULT_PORT))
     zenoh = {"config": args.zenoh_config, "listen": listen, "allow_remote": args.allow_remote, "insecure": args.insecure}
-    daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
-                    config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
-                    state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
-                    log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
-                    log_profile=args.log_profile, io_restarts=args.io_restarts,
-                    io_silence=args.io_silence or None, on_io_lost=args.on_io_lost, plant=plant)
+    from motorik.runtime.io.errors import WireError
+
+    try:
+        daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
+                        config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
+                        state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
+                        log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
+                        log_profile=args.log_profile, io_restarts=args.io_restarts,
+                        io_silence=args.io_silence or None, on_io_lost=args.on_io_lost, plant=plant)
+    except WireError as exc:
+        # the session opens in the I/O process: its error arrives as text
+        if listen and "Address already in use" in str(exc):
+            from motorik.runtime.io import free_port
+
+            default = " (the default; a `motorik replay` listens there by default too)" if listen == endpoint(DEFAULT_PORT) else ""
+            raise WireError(f"daemon: {listen} is in use{default}: another daemon or a replay runs there; give "
+                            f"--listen {endpoint(free_port())} (and --connect it from the clients)",
+                            field="--listen", code="unavailable") from None
+        raise
     info = daemon.io.info
     eps = info.get("locators") or []
     if not listen and not eps and args.zenoh_config:  # the endpoints the config names (issue 24: none were printed)
