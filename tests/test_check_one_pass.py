@@ -193,3 +193,18 @@ def test_the_daemon_replies_every_problem_with_the_known_names(daemon):
         call(session, "panda", "load", {"yaml": BOXX.replace("scene:", "scene_:")}, timeout=LOAD_TIMEOUT)
     assert info.value.problems  # a second bad load: the daemon goes on answering
     assert call(session, "panda", "status")["state"] in ("idle", "loaded")
+
+
+def test_an_error_reply_lists_at_most_max_problems_and_counts_the_rest():
+    from motorik.runtime.io.rpc import MAX_PROBLEMS, problems_of
+    from motorik.tasks import loads_skill, SkillError
+
+    many = THREE_TYPOS.replace("      exits:\n", "      exits:\n" + "".join(
+        f"        - {{to: hold, when: \"done('x{i}')\"}}\n" for i in range(MAX_PROBLEMS + 20)))
+    with pytest.raises(SkillError) as info:
+        loads_skill(many, name="many.yaml")
+    lines = problems_of(info.value)
+    assert len(info.value.problems) > MAX_PROBLEMS + 20
+    assert len(lines) == MAX_PROBLEMS + 1 and lines[-1].startswith("... and ") and lines[-1].endswith(
+        " more (`motorik check` lists all)")
+    assert lines[0].startswith("many.yaml:")

@@ -31,6 +31,7 @@ Handler = Callable[[str, dict], Any]
 Submit = Callable[[str, str, dict, Callable[[Any, "BaseException | None"], None]], None]
 
 BODY_BYTES = 4 << 20  # a command body over this is refused before it is decoded (code too_large)
+MAX_PROBLEMS = 200  # lines of an error reply's problems; the rest is counted
 
 _ENC_REPLY = zenoh.Encoding(encoding_of(REPLY))
 _ENC_ERROR = zenoh.Encoding(encoding_of(ERROR))
@@ -113,7 +114,10 @@ def problems_of(exc: BaseException) -> list[str] | None:
     problems = getattr(exc, "problems", None) if isinstance(exc, MotorikError) else None
     if not problems:
         return None
-    return [str(p) for p in problems]
+    lines = [str(p) for p in problems[:MAX_PROBLEMS]]
+    if len(problems) > MAX_PROBLEMS:  # a reply stays small whatever a client sends
+        lines.append(f"... and {len(problems) - MAX_PROBLEMS} more (`motorik check` lists all)")
+    return lines
 
 
 def error_of(exc: BaseException, key: str) -> tuple[str, str]:
