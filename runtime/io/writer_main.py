@@ -107,7 +107,12 @@ class Writer:
             resolved = session_config(z.get("config"), **kw)
             listeners, connectors = insecure_listeners(resolved), insecure_connectors(resolved)
             exposed = listeners + connectors
-            self.session = open_session(z.get("config"), **kw)
+            config = z.get("config")
+            if z.get("admin_space"):  # read only: a run that waits for its subscribers counts them there
+                from .replay import enable_admin_space
+
+                config = enable_admin_space(session_config(config, **kw))
+            self.session = open_session(config, **kw)
             extra = dict(cfg.get("info") or {})
             if exposed:
                 extra["insecure"] = {"listeners": listeners, "connectors": connectors,
@@ -225,7 +230,7 @@ class Writer:
             if ok:
                 reply_ok(query, rid, payload)
             else:
-                reply_error(query, rid, payload[0], payload[1])
+                reply_error(query, rid, payload[0], payload[1], payload[2] if len(payload) > 2 else None)
 
     def control_loop(self) -> None:
         """The control socket's reader thread: replies, and the end of the tick's process."""
