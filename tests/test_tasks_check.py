@@ -158,7 +158,7 @@ automaton:
     assert "ok (0 errors" in capsys.readouterr().out
     f.write_text(f.read_text().replace("robot: panda", "robot: pandaa").replace("panda_hnd", "panda_hand").replace("9", "6"))
     assert main(["check", str(f)]) == 1
-    assert f"{f}:2:8: error: robot 'pandaa': unknown robot 'pandaa'; the catalogue has: panda" in capsys.readouterr().out
+    assert f"{f}:2:8: error: robot 'pandaa': unknown robot 'pandaa'; the catalogue has: fr3, panda, planar2" in capsys.readouterr().out
 
 
 def test_cli_check_strict_fails_on_warnings(tmp_path, capsys):

@@ -15,13 +15,17 @@ SKILLS = sorted(os.path.join(ROOT, "skills", f) for f in os.listdir(os.path.join
 
 @pytest.mark.parametrize("path", SKILLS, ids=os.path.basename)
 def test_shipped_skills_load_and_check_clean(path):
+    from motorik.robots import load_robot
+
     sk = load_skill(path)
-    assert sk.robot == "panda" and sk.path == path
+    assert sk.robot in ("panda", "fr3") and sk.path == path  # the catalogue's arms
     assert [p for p in check(path) if p.severity == "error"] == []
     assert sk.warnings == []
-    assert sk.frames_used <= {"panda_hand"}  # the T-ball swing is joint space only
-    assert sk.joints_used <= set(range(7))
-    sk.validate_against(7, ["panda_link0", "panda_hand"])
+    robot = load_robot(sk.robot)
+    model = robot.model
+    assert sk.frames_used <= {robot.end_effector}  # the hand (the T-ball swing is joint space only)
+    assert sk.joints_used <= set(range(model.nv))
+    sk.validate_against(model.nv, model.frame_names)
 
 
 def test_shipped_skill_shapes():
