@@ -136,7 +136,9 @@ def test_the_passive_null_space_law_equals_the_reference(panda, metric, case):
 
 @pytest.mark.parametrize("name", sorted(f[:-5] for f in os.listdir(SKILLS) if f.endswith(".yaml")))
 def test_no_shipped_skill_runs_on_the_reference_path(panda, name):
-    rt = make_runtime(load_skill(shipped(name)), panda, config=RuntimeConfig(realtime=False))
+    skill = load_skill(shipped(name))
+    robot = panda if skill.robot == "panda" else load_robot(skill.robot)
+    rt = make_runtime(skill, robot, config=RuntimeConfig(realtime=False))
     rt.tick()
     assert rt.config.core == "compiled" and rt._active.compiled is not None, rt.reference_reason
     assert rt.reference_reason == ""

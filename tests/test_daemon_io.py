@@ -156,4 +156,6 @@ def test_a_busy_port_is_a_located_error_from_the_io_process(tmp_path):
     with open_session(listen=endpoint(port)):
         out = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "daemon", "--listen", endpoint(port),
                               "--log-dir", str(tmp_path)], capture_output=True, text=True, timeout=60, cwd=ROOT)
-    assert out.returncode == 2 and "cannot open the Zenoh session" in out.stderr and "Traceback" not in out.stderr
+    # the daemon says the port is taken and names a free one (its I/O process opened the session)
+    assert out.returncode == 2 and f"{endpoint(port)} is in use" in out.stderr and "give --listen tcp/127.0.0.1:" in out.stderr
+    assert "Traceback" not in out.stderr

@@ -94,20 +94,28 @@ def test_a_tool_it_can_carry_enters_the_model(panda):
     check_payload(panda.model, _objects(skill))
 
 
+def _robot_problems(text: str, robots: dict) -> list:
+    """``motorik check``'s robot pass over a skill text (the loader's declarations included)."""
+    from motorik.runtime.cli.check import _robot_problems as robot_pass
+    from motorik.tasks.loader import loads_with_problems
+
+    skill, P = loads_with_problems(text)
+    return robot_pass(skill, P.declared, robots)
+
+
 def test_check_warns_about_a_force_target_the_torques_cannot_produce():
     """``motorik check``'s robot pass warns, at the target's line, about a force the torque
     limits cannot press with (1000 N, the format's largest target), and says nothing about the
     shipped 10 N."""
-    from motorik.runtime.cli.check import _robot_problems
-
     path = os.path.join(ROOT, "skills", "wipe_table.yaml")
     text = open(path, encoding="utf-8").read()
     assert "target: 10," in text
     robots = {}
-    shipped = _robot_problems(loads_skill(text), robots)
+    shipped = _robot_problems(text, robots)
     assert not [p for p in shipped if "force target" in p.message], shipped
-    big = loads_skill(text.replace("target: 10,", "target: 1000,"))
-    warned = [p for p in _robot_problems(big, robots) if "force target" in p.message]
+    big_text = text.replace("target: 10,", "target: 1000,")
+    big = loads_skill(big_text)
+    warned = [p for p in _robot_problems(big_text, robots) if "force target" in p.message]
     assert len(warned) == 1 and warned[0].severity == "warning", warned
     line = next(i for i, s in enumerate(text.splitlines(), 1) if "target: 10," in s)
     assert warned[0].loc.line == line and "'wipe'" in warned[0].message and "panda_joint" in warned[0].message
@@ -118,15 +126,11 @@ def test_check_warns_about_a_tool_the_arm_cannot_hold_everywhere(panda):
     """A 6 kg tool can be held at the rest posture (no error) but not in part of the joint box:
     a warning at the tool's line with the fraction and the worst sampled joint; the T-ball's
     0.3 kg bat gets none."""
-    from motorik.runtime.cli.check import _robot_problems
-
-    skill = loads_skill(HEAVY_TOOL.format(mass="6.0"))
-    problems = _robot_problems(skill, {})
+    problems = _robot_problems(HEAVY_TOOL.format(mass="6.0"), {})
     assert [p.severity for p in problems] == ["warning"], problems
     text = problems[0].message
     assert "'anvil' (6 kg)" in text and "% of its joint box" in text and "panda_joint" in text, text
     assert problems[0].loc.line == 6  # the object's line
     fraction = float(text.split("% of its joint box")[0].rsplit(" ", 1)[1])
     assert 0 < fraction < 100
-    tball = loads_skill(open(os.path.join(ROOT, "skills", "tball.yaml"), encoding="utf-8").read())
-    assert not _robot_problems(tball, {})
+    assert not _robot_problems(open(os.path.join(ROOT, "skills", "tball.yaml"), encoding="utf-8").read(), {})
