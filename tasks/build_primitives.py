@@ -32,7 +32,7 @@ from .graph_base import Criterion
 from .merge import resolve_bases
 from .rhythmic_shapes import SHAPES, demo_dmp, figure_eight_axes, shaped_dmp
 from .schema import KINDS, check_map
-from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec, as_gain, space_kind
+from .spec import ON_LIMITS, FrameSpace, Gains, JointSpace, PrimitiveSpec, as_gain, space_kind
 from .yamlsrc import Y
 
 __all__ = ["PrimitiveBuilder", "INLINE_KINDS", "InlineKind"]
@@ -202,6 +202,10 @@ class PrimitiveBuilder:
         priority = v["priority"].v if "priority" in v else 0
         weight = float(v["weight"].v) if "weight" in v else 1.0
         force = parse_force(v["force"], space, self.env, P, what) if "force" in v else None
+        on_limits = v["on_limits"].v if "on_limits" in v else "stretch"
+        if on_limits not in ON_LIMITS:
+            P.error(f"{what}: on_limits '{on_limits}' unknown{did_you_mean(str(on_limits), ON_LIMITS)}; expected one of "
+                    f"{', '.join(ON_LIMITS)}", v["on_limits"].loc)
         # the DMP
         dmp, kind, goal_set = None, None, False
         if space is not None:
@@ -209,7 +213,8 @@ class PrimitiveBuilder:
         if len(P.errors) > n_err or dmp is None:
             return None
         self.kinds[name] = kind
-        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set, force=force)
+        return PrimitiveSpec(name, dmp, space, gains, priority, weight, kind, loc, goal_set=goal_set, force=force,
+                             on_limits=on_limits)
 
     def _vector(self, node: Y, n: int, what: str) -> np.ndarray | None:
         if isinstance(node.v, str):

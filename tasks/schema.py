@@ -170,6 +170,8 @@ SECTIONS: dict[str, dict[str, tuple[str, bool, str]]] = {
         "weight": ("weight", False, "weight within its priority level (default 1)"),
         "done_when": ("criteria", False, "completion criterion (default {phase: 1.0})"),
         "force": ("map", False, "press on the world: {law, sensor, normal, target, ...} (tasks/force_spec.py)"),
+        "on_limits": ("str", False, "what gives way when the joint limits bind: stretch (its time, default), "
+                                    "keep_orientation, trade (its path)"),
     },
     "force": {
         "law": ("str", False, "hybrid (4.37-4.40, default), impedance (4.32-4.33) or push (a stroke with a force on it)"),

@@ -49,6 +49,16 @@ class Gains:
     kd: Any = 20.0
 
 
+# a primitive's ``on_limits``: what gives way when the joint limits (or a torque bound) keep it
+# from following its DMP (runtime/loop/active_skill.py)
+ON_LIMITS = {
+    "stretch": "its time: the phase slows until the robot can follow, the path is kept (a pose keeps its "
+               "position first and its orientation on the path by the stretch)",
+    "keep_orientation": "its time, as stretch, but a pose keeps its orientation first and its position yields",
+    "trade": "its path: the phase keeps its time and the level's rows are traded in the metric",
+}
+
+
 @dataclass(eq=False)
 class PrimitiveSpec:
     """One primitive of a skill, as the runtime needs it.
@@ -75,6 +85,8 @@ class PrimitiveSpec:
         or a reset of ``g``); `check` warns about a discrete primitive whose goal nothing sets.
     force : ForceSpec or None
         The primitive presses on the world through a force law (``force:``, tasks/force_spec.py).
+    on_limits : {"stretch", "keep_orientation", "trade"}
+        What gives way when the joint limits keep it from following its DMP (`ON_LIMITS`).
     """
 
     name: str
@@ -88,6 +100,7 @@ class PrimitiveSpec:
     done_when: str = ""
     goal_set: bool = True
     force: Any = None
+    on_limits: str = "stretch"
 
     @property
     def dims(self) -> int:

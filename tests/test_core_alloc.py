@@ -1,7 +1,8 @@
 """The compiled core's tick does not allocate: 0 heap allocations per steady-state tick for
 every primitive kind (joint, frame position / orientation / pose, weighted levels, resets,
-rhythmic, stiffness/damping/force channels, active joint limits, the passive null-space law,
-and the force laws hybrid, push and impedance in contact).
+rhythmic, stiffness/damping/force channels, active joint limits, a pose whose phase the limits
+stretch while its orientation rows yield (issue 23), the passive null-space law, and the force
+laws hybrid, push and impedance in contact).
 
 The count comes from an allocation probe (tests/alloc_probe.c, compiled here) preloaded into
 a subprocess: it counts every malloc/calloc/realloc/memalign there, and
@@ -40,6 +41,7 @@ import test_core_tick as T
 from test_core_force import impedance_wipe, shipped
 from test_core_tick import channels_skill as channels
 from test_limits import WHIRL
+from test_time_scaling import turn_skill
 
 robot = load_robot("panda")
 
@@ -72,6 +74,7 @@ out = {
     "rhythmic": count(loads_skill(T.RHYTHMIC), 300, q0=q0(3), limits=False),
     "channels": count(channels(), 300, limits=False),
     "active limits": count(loads_skill(WHIRL), 800, q0=q0(4)),
+    "stretched pose": count(loads_skill(turn_skill(robot, move=(0.0, 0.1, 0.0))), 700),
     "passive null space": count(loads_skill(T.THREE_LEVELS), 400, q0=q0(2), null_space="passive", metric="I"),
     "hybrid": count(load_skill(shipped("wipe_table")), 6000, until="wipe", after=300),
     "push": count(load_skill(shipped("tumble_box")), 6000, until="push", after=300),
@@ -115,7 +118,7 @@ def test_the_probe_counts_what_allocates(probe):
 
 
 KINDS = ("pose", "position, orientation, weighted joints, resets", "orientation reset", "rhythmic", "channels",
-         "active limits", "passive null space", "hybrid", "push", "impedance")
+         "active limits", "stretched pose", "passive null space", "hybrid", "push", "impedance")
 
 
 @pytest.mark.parametrize("kind", KINDS)

@@ -10,16 +10,18 @@ from motorik.runtime.loop.tick import HOLDING, IDLE, SAFE_HOLD, Runtime, Runtime
 from motorik.tasks import loads_skill
 
 # the final mode starts a primitive of its own: on a second run its DMP still says "done" from the first
+# (strokes the joint's velocity limit does not slow: a stroke it binds takes longer, issue 23, and the
+# second run starts where the first ended, so its first stroke is longer)
 TWO_STEP = """
 skill: two_step
 robot: panda
 primitives:
   first:
     joints: [0]
-    discrete: {goal: [0.2], duration: 0.2, n_basis: 5}
+    discrete: {goal: [0.1], duration: 0.2, n_basis: 5}
   second:
     joints: [0]
-    discrete: {goal: [-0.1], duration: 0.2, n_basis: 5}
+    discrete: {goal: [-0.05], duration: 0.2, n_basis: 5}
 automaton:
   start: first
   modes:

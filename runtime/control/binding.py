@@ -81,7 +81,8 @@ class BoundPrimitive(ArrivalReport):
 
     __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
-                 "_plain", "goal", "goal_dist", "goal_angle", "speed", "_ori", "_ori_dims", "_goal_key", "_G")
+                 "_plain", "goal", "goal_dist", "goal_angle", "speed", "_ori", "_ori_dims", "_goal_key", "_G",
+                 "stop_error")
 
     def __init__(self, spec, model):
         self.name = spec.name
@@ -91,6 +92,7 @@ class BoundPrimitive(ArrivalReport):
         self.weight = float(spec.weight)
         self._sqrt_w = float(np.sqrt(self.weight))
         self.error = float("inf")
+        self.stop_error = float("inf")  # all its rows' tracking error (a pose: [m] and [rad]): its phase stopping
         # arrival, after each advance: goal (dims,), goal distance [m | rad], goal angle [rad]
         # (inf without an orientation), speed of the space [m/s | rad/s]
         self.goal = np.asarray(self.dmp.g, dtype=float)
@@ -230,8 +232,10 @@ class BoundPrimitive(ArrivalReport):
         else:
             c.set_target(y, None, yd, ydd, check=False)
         A, b = c.compute(model, q, qd)
-        e = c.error[:3] if (self.position and self.orientation) else c.error  # [m] for a pose: its position part
+        pose = self.position and self.orientation
+        e = c.error[:3] if pose else c.error  # [m] for a pose: its position part
         self.error = math.sqrt(e @ e)
+        self.stop_error = math.sqrt(c.error @ c.error) if pose else self.error
         self.arrival(model, q, qd)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b

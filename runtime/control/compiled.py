@@ -44,6 +44,8 @@ else:
 
 # the core's space codes (core/primitive_core.hpp); its force-law codes are in force_binding.FORCE_LAWS
 _JOINT, _POSITION, _ORIENTATION, _POSE = 0, 1, 2, 3
+# PrimitiveSpec.on_limits -> PrimitiveCore::OnLimits
+_ON_LIMITS = {"stretch": 0, "keep_orientation": 1, "trade": 2}
 
 
 def available() -> bool:
@@ -134,9 +136,12 @@ class CompiledSkill:
     dt, phase_stop_gain : float
     limits : JointLimits or None
         None: no bounds (config limits=False).
+    time_scale_gain : float
+        The phase stopping by the limits (`RuntimeConfig.time_scale_gain`; runtime/loop/active_skill.py).
     """
 
-    def __init__(self, bound, cmodel: CompiledModel, solver, posture, dt: float, phase_stop_gain: float, limits):
+    def __init__(self, bound, cmodel: CompiledModel, solver, posture, dt: float, phase_stop_gain: float, limits,
+                 time_scale_gain: float = 0.0):
         self.bound = bound
         self.dt = float(dt)
         nv = solver.nv
@@ -146,7 +151,7 @@ class CompiledSkill:
         max_rows = sum(bp.constraint_rows for bp in bound.values())
         self.core = _core.SkillCore(cmodel.core, kind, W, D, solver.rank_tol, solver.damping_eps, solver.fast,
                                     max_rows, self.dt, float(phase_stop_gain), posture.q_rest, _gain(posture.kp),
-                                    _gain(posture.kd), limits is not None)
+                                    _gain(posture.kd), limits is not None, float(time_scale_gain))
         self.limits = limits
         if limits is not None:
             self.core.set_limits(limits.q_lower, limits.q_upper, limits.qd_max, limits.tau_max, limits.braking)
@@ -169,6 +174,7 @@ class CompiledSkill:
         self.speed = self.core.speed
         self.force_meas = self.core.force_meas
         self.force_cmd = self.core.force_cmd
+        self.time_lost = self.core.time_lost
         self.goals = [self.core.goal_view(i) for i in range(len(bound))]
         self.u = self.core.u
         # force primitives: (index, the core's wrench view, the sensor's wrench view, the primitive)
@@ -192,6 +198,7 @@ class CompiledSkill:
                                     bp.dmp.n_dims, bp.dmp.n_basis, [int(x) for x in bp._pos], [int(x) for x in bp._force],
                                     [int(x) for x in bp._stiff], [int(x) for x in bp._damp])
         self._set_dmp(i, bp)
+        self.core.set_on_limits(i, _ON_LIMITS[getattr(bp.spec, "on_limits", "stretch")])
         return i
 
     def _add_force(self, bp, cmodel: CompiledModel) -> int:
@@ -209,6 +216,7 @@ class CompiledSkill:
                                           bp.dmp.n_basis, FORCE_LAWS[bp.law][0], bp.n, bp.T, bp.target, bp.gain,
                                           float(spec.kp), float(spec.kd), Md, Dd, Pd, ORIENTATION_KP, ORIENTATION_KD)
         self._set_dmp(i, bp)
+        self.core.set_on_limits(i, _ON_LIMITS[getattr(bp.spec, "on_limits", "stretch")])
         return i
 
     def _set_dmp(self, i: int, bp) -> None:

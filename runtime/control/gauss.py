@@ -61,11 +61,16 @@ class GaussSolution:
     relaxed : bool
         The acceleration bounds could not all be met within the torque bounds; they were
         relaxed by the least amount (least squares) and the torque bounds kept.
+    free_residual : ndarray (rows,) or None
+        When ``limited``: ``A q̈_free − b`` per stacked row of the solve without the bounds
+        (what the bounds took from a primitive is its rows' residual beyond this); else None.
     """
 
-    __slots__ = ("u", "qdd", "damping", "rank", "_res", "_bounds", "_residual", "limited", "active", "relaxed")
+    __slots__ = ("u", "qdd", "damping", "rank", "_res", "_bounds", "_residual", "limited", "active", "relaxed",
+                 "free_residual")
 
-    def __init__(self, u, qdd, damping, rank, res, bounds, limited=False, active=(), relaxed=False):
+    def __init__(self, u, qdd, damping, rank, res, bounds, limited=False, active=(), relaxed=False,
+                 free_residual=None):
         self.u = u
         self.qdd = qdd
         self.damping = damping
@@ -76,6 +81,7 @@ class GaussSolution:
         self.limited = limited
         self.active = active
         self.relaxed = relaxed
+        self.free_residual = free_residual
 
     @property
     def residual(self) -> tuple:
@@ -201,7 +207,7 @@ class GaussSolver:
             self._DW = self._W if actuation is None else actuation @ self._W
 
     # -------------------------------------------------------------------------------------
-    def solve(self, M, F, levels, u1=None, bounds=None) -> GaussSolution:
+    def solve(self, M, F, levels, u1=None, bounds=None, yields=None) -> GaussSolution:
         """Solve for the motor command of one tick.
 
         Parameters
@@ -221,6 +227,12 @@ class GaussSolver:
             [rad/s²] and motor commands [N m]; ``±inf`` = unbounded. When the equality
             solution meets them it is returned unchanged (``limited`` False); otherwise the
             levels are solved again, each as well as the bounds allow (`_solve_bounded`).
+        yields : sequence of int, optional
+            Per level, how many of its last rows give way first when the bounds bind: the
+            bounded solve meets the level's other rows as well as the bounds allow and these
+            only in what that leaves (a pose keeps its position and lets its orientation lag,
+            rather than trading the two in the metric). The equality path, and a level whose
+            rows the bounds leave achievable, are not changed by it. None: no level splits.
 
         Returns
         -------
@@ -359,7 +371,10 @@ class GaussSolver:
             raise ControlError("solver produced a non-finite command from finite inputs (ill-conditioned M?)")
         if limits is not None and not (np.all(u >= limits.u_lo) and np.all(u <= limits.u_hi)
                                        and np.all(qdd >= limits.qdd_lo) and np.all(qdd <= limits.qdd_hi)):
-            return self._solve_bounded(limits, M, F, L, Linv, Minv, u1, qdd0, D_all, r_all, A_all, b_all, bounds)
+            sol = self._solve_bounded(limits, M, F, L, Linv, Minv, u1, qdd0, D_all, r_all, A_all, b_all, bounds,
+                                      yields)
+            sol.free_residual = res
+            return sol
         return GaussSolution(u, qdd, tuple(damping), tuple(ranks), res, bounds)
 
     # -- bounds above every level -------------------------------------------------------
@@ -375,7 +390,8 @@ class GaussSolver:
         W = self._W
         return W, Minv @ (W if self.actuation is None else self.actuation @ W)
 
-    def _solve_bounded(self, limits, M, F, L, Linv, Minv, u1, qdd0, D_all, r_all, A_all, b_all, bounds) -> GaussSolution:
+    def _solve_bounded(self, limits, M, F, L, Linv, Minv, u1, qdd0, D_all, r_all, A_all, b_all, bounds,
+                       yields=None) -> GaussSolution:
         """The strict-priority solve under the bounds (a hierarchical QP).
 
         In ``δ = z − z1`` (``u = u1 + W δ``, ``q̈ = q̈0 + P δ``) the bounds are rows ``C δ ≤ d``.
@@ -394,17 +410,30 @@ class GaussSolver:
         If the acceleration bounds cannot all be met with the torque bounds (a joint
         approaching its limit faster than the motors can brake), they are first relaxed by
         the least squares amount (torque bounds kept) and ``relaxed`` is set.
+
+        ``yields``: a level's last ``yields[k]`` rows are solved as a level of their own right
+        after the level's other rows (`solve`); rank and damping are reported per level (the
+        ranks of its two parts summed, the larger damping).
         """
         m = self.m
         W, P = self._maps(M, L, Linv, Minv)
+        levels = bounds  # the row ranges the residuals are reported for
+        owner = list(range(len(bounds)))  # the level each range of the QPs belongs to
+        if yields is not None and any(yields):
+            bounds, owner = [], []
+            for k, ((lo, hi), y) in enumerate(zip(levels, yields)):
+                cut = hi - y if 0 < y < hi - lo else hi
+                bounds += [(lo, cut)] + ([(cut, hi)] if cut < hi else [])
+                owner += [k] * (1 + (cut < hi))
         u1v = np.zeros(m) if u1 is None else u1
         C, d, rows = _bound_rows(W, P, u1v, qdd0, limits)
         c_norms2 = np.einsum("ij,ij->i", C, C)
         relaxed = False
         n_levels = len(bounds)
-        damping = [0.0] * n_levels
-        ranks = [0] * n_levels
+        damping = [0.0] * len(levels)
+        ranks = [0] * len(levels)
         for attempt in (0, 1):
+            ranks[:] = [0] * len(levels)  # the second attempt counts again
             delta = np.zeros(m)
             Z = None
             free = m
@@ -426,7 +455,7 @@ class GaussSolver:
                     scale = math.sqrt(float(np.vdot(Dk, Dk)))
                     thr = self.rank_tol * scale
                     rank = int(np.count_nonzero(s > thr))
-                    ranks[k] = rank
+                    ranks[owner[k]] += rank
                     if rank == 0:
                         continue
                     sr = s[:rank]
@@ -435,7 +464,7 @@ class GaussSolver:
                     lam2 = 0.0
                     if smin < eps:
                         lam2 = eps * eps * (1.0 - (smin / eps) ** 2)
-                        damping[k] = math.sqrt(lam2)
+                        damping[owner[k]] = max(damping[owner[k]], math.sqrt(lam2))
                     V = Vt.T
                     # the QP in unit-metric coordinates w = T⁻¹ y, H⁻¹ = T Tᵀ = V diag(h) Vᵀ:
                     # the level's own directions weighted by σ² + λ², its free ones by NULL_WEIGHT
@@ -486,7 +515,7 @@ class GaussSolver:
         slack = C @ delta - d
         tol = 1e-7 * (1.0 + np.abs(d))
         active = tuple(rows[i] for i in np.flatnonzero(np.abs(slack) <= tol))
-        return GaussSolution(u, qdd, tuple(damping), tuple(ranks), res, bounds, limited=True, active=active, relaxed=relaxed)
+        return GaussSolution(u, qdd, tuple(damping), tuple(ranks), res, levels, limited=True, active=active, relaxed=relaxed)
 
     def _leading_block(self, D_all, r_all, bounds, ranks):
         """Fast path: solve the leading levels that fit in R^m with one QR, if none needs damping.

@@ -8,6 +8,24 @@ primitives the graph started (from the robot's current position and velocity: a 
 start), advance every active primitive one period and return its constraint rows grouped
 by priority. It must be fast (a few microseconds of Python plus the primitives' work) and
 never blocks.
+
+Time, not the path, gives way (issue 23). When the joint limits (or a torque bound) keep a
+primitive from following its DMP, its phase slows (phase stopping, Ijspeert et al. 2013):
+``τ ṡ = −α_s s / (1 + c)`` (the canonical system of primitives/FORMULATION.md) with
+
+    c = phase_stop_gain · ê² + time_scale_gain · ρ
+
+ê the tracking error of all the primitive's own rows (a pose: position [m] and orientation
+[rad] together), ρ = max(0, ‖A q̈ − b‖ − ‖A q̈_free − b‖) [m/s² | rad/s²] the acceleration the
+binding bounds took from its rows in the last solve (q̈_free: the solve without the bounds; 0
+when no bound binds), both of the previous tick. So the path is kept and the movement takes
+longer; a ``time_scaled`` event says by how much when the primitive's phase completes (or it
+stops first). Within one pose primitive the bounded solve meets the position rows first and
+the orientation rows in what they leave (`GaussSolver.solve`'s ``yields``), so a turn that
+the limits slow never moves the hand away: the stretch keeps the orientation on its path
+(the primitive's ``on_limits``: ``stretch`` (default), ``keep_orientation`` (the orientation
+first, the position yields), ``trade`` (the behaviour before: one level traded in the metric,
+the phase on time)).
 """
 from __future__ import annotations
 
@@ -18,17 +36,27 @@ import numpy as np
 __all__ = ["ActiveSkill", "SkillStep"]
 
 
+TIME_SCALED_MIN = 1.01  # the stretch (time taken over the phase's own) from which a time_scaled event is said
+# a primitive's ``on_limits`` (tasks PrimitiveSpec.on_limits) -> (whose rows yield in a pose, phase stretched)
+ON_LIMITS = {"stretch": ("orientation", True), "keep_orientation": ("position", True), "trade": (None, False)}
+
+
 class SkillStep:
     """What `ActiveSkill.control` answers for one tick.
 
-    ``levels``: list of lists of ``(A, b)`` by priority (0 first); ``active``: the active
-    primitives' names, highest priority first; ``events``: graph events of this tick.
+    ``levels``: list of lists of ``(A, b)`` by priority (0 first); ``yields``: per level, how
+    many of its last rows give way first when the bounds bind (`GaussSolver.solve`);
+    ``active``: the active primitives' names, highest priority first; ``events``: graph events
+    of this tick; ``rows``: ``[(name, ((lo, hi), ...))]`` where each active primitive's rows
+    sit in the stacked levels (for `ActiveSkill.limited_by`).
     """
 
-    __slots__ = ("levels", "active", "events")
+    __slots__ = ("levels", "yields", "active", "events", "rows")
 
-    def __init__(self, levels, active, events):
+    def __init__(self, levels, active, events, yields=None, rows=()):
         self.levels, self.active, self.events = levels, active, events
+        self.yields = yields
+        self.rows = rows
 
 
 class ActiveSkill:
@@ -62,6 +90,12 @@ class ActiveSkill:
         self.readout = readout
         self.core_reason = ""  # why it runs on the reference path although the core is built ("" if it does not)
         self._index_cache: dict = {}
+        # the reference path's phase stopping state per primitive (the core keeps its own): ρ of
+        # the last solve [m/s² | rad/s²], the time its phase lost since its start [s]
+        self._residual: dict[str, float] = {}
+        self.time_lost: dict[str, float] = {}
+        self._started_at: dict[str, float] = {}
+        self._on_limits = {n: ON_LIMITS[getattr(bp.spec, "on_limits", "stretch")] for n, bp in bound.items()}
 
     def begin(self) -> None:
         """Start the graph from its initial mode/marking (the primitives start at the next step)."""
@@ -76,6 +110,9 @@ class ActiveSkill:
         self.label = ""
         self.done = False
         self._snapshot.goals.update((n, bp.goal) for n, bp in self.bound.items())  # goal('p') before p ran
+        self._residual = {n: 0.0 for n in self.bound}
+        self.time_lost = {n: 0.0 for n in self.bound}
+        self._started_at = {}
 
     def _graph(self, t: float, q, qd, frames, external: frozenset, emit, model, core=None):
         """What a tick of either path does before the numeric work: the snapshot (the world's
@@ -110,6 +147,9 @@ class ActiveSkill:
                 model.compute(q, qd)
             for name in step.started:
                 bound[name].start(model, q, qd, resets.get(name))
+                self._residual[name] = 0.0  # a start is on time: the phase stopping begins afresh
+                self.time_lost[name] = 0.0
+                self._started_at[name] = t
                 if core is not None:
                     core.start(name)
         for name, r in resets.items():
@@ -123,20 +163,40 @@ class ActiveSkill:
             emit("transition", tr.message)
         return step
 
-    def _retract(self, step, core=None) -> None:
+    def _time_scaled(self, t: float, dt: float, name: str, emit, stopped: bool = False) -> None:
+        """The ``time_scaled`` event of a primitive whose phase the limits slowed (its phase
+        completed this tick, or it stopped first): its time active against its phase's."""
+        lost = self.time_lost.get(name, 0.0)
+        t0 = self._started_at.get(name)
+        if t0 is None or not lost > 0.5 * dt:
+            return
+        took = t - t0 + dt  # the tick that started it stepped it once already
+        nominal = took - lost
+        if took < TIME_SCALED_MIN * nominal:  # a tick or two while a limit grazed it: not worth an event
+            return
+        what = (f"stopped at phase {self.phase[name]:.3f} after {took:.3f} s, {lost:.3f} s of it waiting for the limits"
+                if stopped else f"took {took:.3f} s for its {nominal:.3f} s (x{took / nominal:.2f})")
+        emit("time_scaled", f"{name}: {what}: its phase slowed while the limits held it back (t={t:.3f} s)")
+
+    def _retract(self, step, core=None, t: float = 0.0, dt: float = 0.0, emit=None) -> None:
         """The primitives the graph stopped this tick leave the guards' snapshot (and the core)."""
         S = self._snapshot
         for name in step.stopped:
+            if emit is not None and not self._done.get(name, True):
+                self._time_scaled(t, dt, name, emit, stopped=True)
             self.errors.pop(name, None)
             self.bound[name].retract(S)
             if core is not None:
                 core.stop(name)
 
     def control(self, t: float, q, qd, model, dt: float, phase_stop_gain: float, external: frozenset,
-                emit) -> SkillStep:
+                emit, time_scale_gain: float = 0.0) -> SkillStep:
         """One tick of the skill at skill time ``t`` [s] on the reference path (see the module
         docstring): the graph (`_graph`), then every active primitive advances its DMP one
-        period in Python and yields its constraint rows, grouped by priority."""
+        period in Python (its phase slowed by the coupling of the module docstring) and yields
+        its constraint rows, grouped by priority; a pose's rows that yield when the bounds bind
+        go to the end of its level (`SkillStep.yields`). The caller solves and hands the
+        solution to `limited_by`."""
         pos = self._positions
         for f in self.frames:
             pos[f] = model.position(f).copy()
@@ -144,23 +204,81 @@ class ActiveSkill:
         S = self._snapshot
         bound = self.bound
         levels: list[list] = []
+        yields: list[int] = []
+        rows: list = []
+        tail: list = []  # the current level's rows that yield, and whose they are
+        row = 0
         last_priority = None
         gain = phase_stop_gain
+        residual, lost, modes = self._residual, self.time_lost, self._on_limits
         active = step.active
+
+        def close_level(row):
+            at = row
+            for i, A, b in tail:
+                levels[-1].append((A, b))
+                n, spans = rows[i]
+                rows[i] = (n, spans + ((at, at + len(b)),))
+                at += len(b)
+            yields.append(at - row)
+            tail.clear()
+            return at
+
         for name in active:
             bp = bound[name]
-            coupling = gain * bp.error * bp.error if (gain and math.isfinite(bp.error)) else None
-            Ab = bp.advance(dt, model, q, qd, coupling)
+            yielding, stretched = modes[name]
+            e = getattr(bp, "stop_error", bp.error)
+            coupling = gain * e * e if (gain and math.isfinite(e)) else 0.0
+            if stretched and time_scale_gain:
+                coupling += time_scale_gain * residual[name]
+            if coupling:
+                lost[name] += dt * coupling / (1.0 + coupling)  # the time the phase did not advance
+            A, b = bp.advance(dt, model, q, qd, coupling or None)
             self.errors[name] = bp.error
             bp.report(S)  # goal, goal distance/angle, speed for the guards
             self.phase[name] = bp.dmp.phase
+            was_done = self._done[name]
             self._done[name] = bp.dmp.done
+            if bp.dmp.done and not was_done:
+                self._time_scaled(t, dt, name, emit)
             if bp.priority != last_priority:
+                if levels:
+                    row = close_level(row)
                 levels.append([])
                 last_priority = bp.priority
-            levels[-1].append(Ab)
-        self._retract(step)
-        return SkillStep(levels, active, step.events)
+            if yielding is not None and getattr(bp, "orientation", False) and getattr(bp, "position", False) \
+                    and not hasattr(bp, "law"):
+                keep, give = (slice(0, 3), slice(3, 6)) if yielding == "orientation" else (slice(3, 6), slice(0, 3))
+                levels[-1].append((A[keep], b[keep]))
+                rows.append((name, ((row, row + 3),)))
+                tail.append((len(rows) - 1, A[give], b[give]))
+                row += 3
+            else:
+                levels[-1].append((A, b))
+                rows.append((name, ((row, row + len(b)),)))
+                row += len(b)
+        if levels:
+            close_level(row)
+        self._retract(step, None, t, dt, emit)
+        return SkillStep(levels, active, step.events, yields, rows)
+
+    def limited_by(self, step: SkillStep, sol) -> None:
+        """After the reference path's solve of this tick's ``step``: each active primitive's ρ
+        (the module docstring) for the next tick's phase, from ``sol`` (a `GaussSolution`)."""
+        residual = self._residual
+        free = sol.free_residual
+        res = sol._res
+        for name, spans in step.rows:
+            if free is None:
+                residual[name] = 0.0
+                continue
+            r2 = f2 = 0.0
+            for lo, hi in spans:
+                r, f = res[lo:hi], free[lo:hi]
+                r2 += float(r @ r)
+                f2 += float(f @ f)
+            rho = math.sqrt(r2) - math.sqrt(f2)
+            residual[name] = rho if rho > 0.0 else 0.0
 
     def control_compiled(self, t: float, q, qd, model, external: frozenset, emit):
         """`control` through the compiled core: the same graph step (`_graph`), then the
@@ -180,10 +298,17 @@ class ActiveSkill:
             idx = self._index_cache[active] = [index[n] for n in active]
         u = core.tick(idx, q, qd)
         phase, err, done_flags = core.phase, core.error, core.done
+        was = self._done
         for n, i in zip(active, idx):
             self.phase[n] = float(phase[i])
-            self._done[n] = bool(done_flags[i])
+            done = bool(done_flags[i])
+            if done and not was[n]:  # its phase completed this tick: slowed by the limits on the way?
+                self.time_lost[n] = float(core.time_lost[i])
+                self._time_scaled(t, core.dt, n, emit)
+            was[n] = done
             self.errors[n] = float(err[i])
         core.report(active, idx, S)  # goal, goal distance/angle, speed: computed in the core
-        self._retract(step, core)
+        for n in step.stopped:
+            self.time_lost[n] = float(core.time_lost[core.index[n]])
+        self._retract(step, core, t, core.dt, emit)
         return u, active, step.events

@@ -49,8 +49,15 @@ class RuntimeConfig:
         bring it back: a payload beyond what the motors carry) closes the plant's brakes
         (`Simulation.engage_brakes`); a plant without brakes ends the run.
     phase_stop_gain : float
-        Phase stopping, ``coupling = gain · error²`` (Ijspeert et al.): a primitive whose
-        tracking error grows waits for the robot. 0 disables it.
+        Phase stopping by the tracking error, ``coupling = gain · ê²`` [1/m² | 1/rad²]
+        (Ijspeert et al.): a primitive whose tracking error ê (of all its rows: a pose's
+        position and orientation) grows waits for the robot. 0 disables it.
+    time_scale_gain : float
+        Phase stopping by the limits [s²/m | s²/rad], ``coupling += gain · ρ``: ρ is the
+        acceleration the binding joint limits (or torque bounds) took from the primitive's rows
+        in the last solve, so the limits stretch its time rather than bend its path
+        (runtime/loop/active_skill.py, issue 23); a primitive with ``on_limits: trade`` keeps its
+        time. 0 disables it.
     realtime : bool
         Pace ticks to the wall clock.
     rt_priority : int or None
@@ -87,6 +94,7 @@ class RuntimeConfig:
     watch_limits: bool | None = None
     brake_after: float = 0.01
     phase_stop_gain: float = 0.0
+    time_scale_gain: float = 1.0
     realtime: bool = False
     rt_priority: int | None = None
     limits: bool = True
@@ -109,7 +117,8 @@ class RuntimeConfig:
             raise RuntimeSetupError(f"config.dt: {self.dt!r} s is shorter than a real-time tick can be paced "
                                     f"(limit runtime.loop.config.DT_MIN_REALTIME = {DT_MIN_REALTIME:g} s)", field="dt",
                                     value=self.dt, expected=f">= {DT_MIN_REALTIME:g} s in real time")
-        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain", "blend_time", "spin_margin", "brake_after"):
+        for name in ("posture_kp", "posture_kd", "hold_kd", "phase_stop_gain", "time_scale_gain", "blend_time", "spin_margin",
+                     "brake_after"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise RuntimeSetupError(f"config.{name}: expected a non-negative number, got {v!r}", field=name)

@@ -248,7 +248,8 @@ class Runtime:
                 try:
                     cmodel = compiled_core.CompiledModel(self.model, frames)
                     compiled = (cmodel, compiled_core.CompiledSkill(bound, cmodel, self.solver, self.posture, cfg.dt,
-                                                                    cfg.phase_stop_gain, limits if cfg.limits else None))
+                                                                    cfg.phase_stop_gain, limits if cfg.limits else None,
+                                                                    cfg.time_scale_gain))
                 except MotorikError:
                     raise
                 except (ArithmeticError, ValueError, TypeError) as exc:
@@ -544,19 +545,23 @@ class Runtime:
         bounds = act.limits.bounds(q, qd, cfg.dt) if cfg.limits else None
         if cfg.limits and bounds.outside.any():
             self._report_outside(q, act.limits)
-        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, self._take_external(), self.emit)
+        step = act.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, self._take_external(), self.emit,
+                           cfg.time_scale_gain)
         # (Thm 16) joint-space law in the remaining null space
         u1 = self.posture.u1(model, q, qd, stacked_rows(step.levels) if self._rows_for_posture else None)
         F = -model.h
-        sol = self.solver.solve(model.M, F, step.levels, u1=u1, bounds=bounds)
+        sol = self.solver.solve(model.M, F, step.levels, u1=u1, bounds=bounds, yields=step.yields)
+        act.limited_by(step, sol)  # what the bounds took from each primitive: its phase next tick
         u = sol.u
         fading = self._fading
         if fading is not None:
             # the old skill keeps running (silently) until the blend is over; its command is
             # solved inside the new skill's limits, so every blended command stays inside too
-            old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet)
+            old = fading.control(t - self.t0, q, qd, model, cfg.dt, cfg.phase_stop_gain, frozenset(), _quiet,
+                                 cfg.time_scale_gain)
             u1_old = self.posture.u1(model, q, qd, stacked_rows(old.levels)) if self._rows_for_posture else u1
-            sol_old = self.solver.solve(model.M, F, old.levels, u1=u1_old, bounds=bounds)
+            sol_old = self.solver.solve(model.M, F, old.levels, u1=u1_old, bounds=bounds, yields=old.yields)
+            fading.limited_by(old, sol_old)
             u = self._blend(sol_old.u, u)
         damping = max(sol.damping) if sol.damping else 0.0
         limits = self._limit_report(sol, act.limits) if sol.limited else ()

@@ -184,7 +184,8 @@ class Solver {
                                     solver.attr("damping_eps").cast<double>(), solver.attr("fast").cast<bool>(), max_rows);
   }
 
-  Solution solve(py::handle M_in, py::handle F_in, py::handle levels, py::handle u1_in, py::handle bounds_in) {
+  Solution solve(py::handle M_in, py::handle F_in, py::handle levels, py::handle u1_in, py::handle bounds_in,
+                 py::handle yields_in) {
     const int nv = core_->nv(), m = core_->m();
     FloatArray M = as_array(M_in), F = as_array(F_in);
     if (M.ndim() != 2 || M.shape(0) != nv || M.shape(1) != nv || F.ndim() != 1 || F.shape(0) != nv)
@@ -209,13 +210,26 @@ class Solver {
     const MatrixMap Mm = map_matrix(M);
     const VectorMap Fm = map_vector(F);
     const int rows = static_cast<int>(level_end_.empty() ? 0 : level_end_.back());
+    // GaussSolver.solve's `yields` (per level, its last rows that give way first) as the core's yield_start
+    const std::vector<int>* yield_start = nullptr;
+    if (!yields_in.is_none()) {
+      const py::sequence y = py::reinterpret_borrow<py::sequence>(yields_in);
+      if (y.size() != level_end_.size())
+        raise_control_error("yields: expected one count per level (" + std::to_string(level_end_.size()) + "), got " +
+                            std::to_string(y.size()));
+      yield_start_.resize(y.size());
+      for (size_t k = 0; k < y.size(); ++k) yield_start_[k] = level_end_[k] - y[k].cast<int>();
+      yield_start = &yield_start_;
+    }
     int status;
     if (has_u1) {
       const VectorMap u1m = map_vector(u1);
       const StridedVector u1r(u1m);
-      status = core_->solve(Mm, Fm, Astack_.topRows(rows), bstack_.head(rows), level_end_, &u1r, bounds, result_);
+      status = core_->solve(Mm, Fm, Astack_.topRows(rows), bstack_.head(rows), level_end_, &u1r, bounds, result_,
+                            yield_start);
     } else {
-      status = core_->solve(Mm, Fm, Astack_.topRows(rows), bstack_.head(rows), level_end_, nullptr, bounds, result_);
+      status = core_->solve(Mm, Fm, Astack_.topRows(rows), bstack_.head(rows), level_end_, nullptr, bounds, result_,
+                            yield_start);
     }
     if (status != SOLVE_OK) {
       if (status == SOLVE_BAD_INPUT) name_bad_input(M, F, has_u1 ? &u1 : nullptr);
@@ -330,7 +344,7 @@ class Solver {
   std::unique_ptr<GaussCore> core_;
   RowMatrixXd Astack_;
   VectorXd bstack_;
-  std::vector<int> level_end_;
+  std::vector<int> level_end_, yield_start_;
   std::vector<Item> items_;
   Bounds bounds_;
   SolveResult result_;
@@ -387,7 +401,7 @@ void bind_gauss(py::module_& m) {
            py::arg("damping_eps") = 1e-3, py::arg("fast") = true, py::arg("max_rows") = 64)
       .def(py::init(&Solver::from_python), py::arg("solver"), py::kw_only(), py::arg("max_rows") = 64)
       .def("solve", &Solver::solve, py::arg("M"), py::arg("F"), py::arg("levels"), py::arg("u1") = py::none(),
-           py::arg("bounds") = py::none(),
+           py::arg("bounds") = py::none(), py::arg("yields") = py::none(),
            "One solve, as motorik.runtime.control.gauss.GaussSolver.solve (same arguments, result attributes and "
            "ControlError messages).")
       .def_property_readonly("nv", &Solver::nv)

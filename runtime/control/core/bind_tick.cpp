@@ -59,15 +59,22 @@ void bind_tick(py::module_& m) {
       .def(py::init([](std::shared_ptr<ModelCore> model, const std::string& metric, const Eigen::MatrixXd& W,
                        const Eigen::MatrixXd& actuation, double rank_tol, double damping_eps, bool fast, int max_rows,
                        double dt, double stop_gain, const Eigen::VectorXd& q_rest, py::object pkp, py::object pkd,
-                       bool limits_on) {
+                       bool limits_on, double time_scale_gain) {
              const int nv = model->nv();
              auto solver = std::make_shared<GaussCore>(nv, to_metric(metric), W, actuation, rank_tol, damping_eps, fast,
                                                        max_rows);
-             return new SkillCore(model, solver, dt, stop_gain, q_rest, to_gain(pkp, nv), to_gain(pkd, nv), limits_on);
+             return new SkillCore(model, solver, dt, stop_gain, q_rest, to_gain(pkp, nv), to_gain(pkd, nv), limits_on,
+                                  time_scale_gain);
            }),
            py::arg("model"), py::arg("metric"), py::arg("W"), py::arg("actuation"), py::arg("rank_tol"),
            py::arg("damping_eps"), py::arg("fast"), py::arg("max_rows"), py::arg("dt"), py::arg("phase_stop_gain"),
-           py::arg("q_rest"), py::arg("posture_kp"), py::arg("posture_kd"), py::arg("limits"))
+           py::arg("q_rest"), py::arg("posture_kp"), py::arg("posture_kd"), py::arg("limits"),
+           py::arg("time_scale_gain") = 0.0)
+      .def("set_on_limits",
+           [](SkillCore& s, int i, int mode) {
+             if (mode < 0 || mode > 2) throw std::invalid_argument("set_on_limits: mode 0 (stretch), 1 (keep_orientation) or 2 (trade)");
+             s.primitive(i).on_limits = static_cast<PrimitiveCore::OnLimits>(mode);
+           }, "How the primitive gives way when the limits bind (PrimitiveSpec.on_limits)")
       .def("set_limits", &SkillCore::set_limits)
       .def("add_primitive",
            [](SkillCore& s, const std::string& name, int space, const std::vector<int>& joints, int slot, int priority,
@@ -178,8 +185,11 @@ void bind_tick(py::module_& m) {
              p.dmp.X.row(1) = yd0.transpose();
              p.dmp.p = 0.0;
              p.dmp.dirty = true;
+             p.residual = 0.0;  // a start is on time: the phase stopping begins afresh
+             p.time_lost = 0.0;
              s.phase(i) = 0.0;
              s.done(i) = false;
+             s.time_lost(i) = 0.0;
            })
       .def("state", [](SkillCore& s, int i) {
         const DmpKernel& k = s.primitive(i).dmp;
@@ -236,6 +246,7 @@ void bind_tick(py::module_& m) {
       .def_property_readonly("u", [](py::object self) { return view(self.cast<SkillCore&>().u, self); })
       .def_property_readonly("phase", [](py::object self) { return view(self.cast<SkillCore&>().phase, self); })
       .def_property_readonly("error", [](py::object self) { return view(self.cast<SkillCore&>().error, self); })
+      .def_property_readonly("time_lost", [](py::object self) { return view(self.cast<SkillCore&>().time_lost, self); })
       .def_property_readonly("done", [](py::object self) { return view(self.cast<SkillCore&>().done, self); })
       .def_property_readonly("goal_dist", [](py::object self) { return view(self.cast<SkillCore&>().goal_dist, self); })
       .def_property_readonly("goal_angle", [](py::object self) { return view(self.cast<SkillCore&>().goal_angle, self); })

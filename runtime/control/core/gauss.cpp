@@ -56,7 +56,7 @@ struct GaussCore::Impl {
   MatrixXd L, Linv, Minv;  // (nv, nv); L's strict upper triangle stays zero
   VectorXd rhs, qdd0, Du;  // (nv)
   MatrixXd Dall, AMinv;    // (max_rows, m), (max_rows, nv)
-  VectorXd rall, rk, res, trow;  // (max_rows)
+  VectorXd rall, rk, res, res_free, trow;  // (max_rows)
   VectorXd delta, step, stepz, coef, Wd, tm;  // (m); tm, tnv, trow: a product before it is added, as numpy orders it
   VectorXd tnv;                              // (nv)
   MatrixXd Z[2];           // (m, m): the null-space basis, ping-pong so that Z Vnull needs no temporary
@@ -72,6 +72,7 @@ struct GaussCore::Impl {
   MatrixXd T;                // (m, m): the level's unit-metric factor, H⁻¹ = T Tᵀ
   VectorXd d, dz, slack, y0, y, u1v, root_h, c_norms2, dzf;
   std::vector<ActiveBound> rows;
+  std::vector<int> fine_end, fine_owner;  // the bounded path's QP ranges (a level split by yield_start) and their level
   ActiveSetQP qp;
 
   Impl(int nv_, int m_, int max_rows_)
@@ -114,15 +115,20 @@ struct GaussCore::Impl {
     u1v.resize(m);
     root_h.resize(p);
     rows.reserve(nb);
+    fine_end.reserve(2 * max_rows + 2);  // a level per row at most, each split in two
+    fine_owner.reserve(2 * max_rows + 2);
   }
 
   void grow_rows(int n) {
     max_rows = n;
+    fine_end.reserve(2 * n + 2);
+    fine_owner.reserve(2 * n + 2);
     Dall.resize(n, m);
     AMinv.resize(n, nv);
     rall.resize(n);
     rk.resize(n);
     res.resize(n);
+    res_free.setZero(n);
     trow.resize(std::max(n, 2 * (m + nv)));
   }
 
@@ -170,6 +176,7 @@ GaussCore::GaussCore(int nv, Metric metric, const MatrixXd& W, const MatrixXd& a
 }
 
 int GaussCore::max_rows() const { return impl_->max_rows; }
+const VectorXd& GaussCore::free_residual() const { return impl_->res_free; }
 
 namespace {
 
@@ -209,7 +216,8 @@ bool name_bad_input(std::string& message, const StridedMatrix& M, const StridedV
 
 int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<const RowMatrixXd>& A,
                      const Ref<const VectorXd>& b, const std::vector<int>& level_end, const StridedVector* u1,
-                     const Bounds* bounds, SolveResult& out) {
+                     const Bounds* bounds, SolveResult& out,
+                     const std::vector<int>* yield_start) {
   Impl& s = *impl_;
   const int nv = nv_, m = m_;
   // -- shapes (the binding checks them first, with the reference's messages) ----------
@@ -467,9 +475,26 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
   if (bounds && !((u.array() >= bounds->u_lo.array()).all() && (u.array() <= bounds->u_hi.array()).all() &&
                   (qdd.array() >= bounds->qdd_lo.array()).all() && (qdd.array() <= bounds->qdd_hi.array()).all())) {
     // -- _solve_bounded: the strict-priority solve under the bounds (a hierarchical QP) --
+    s.res_free.head(n_rows) = res;  // GaussSolution.free_residual: the rows' residual without the bounds
     out.limited = true;
     out.damping.assign(n_levels, 0.0);
     out.rank.assign(n_levels, 0);
+    // _solve_bounded's `yields`: a level's rows from yield_start[k] on are a level of their own
+    // right after the level's other rows (the QPs' ranges, `fine_end`, and the level each belongs to)
+    s.fine_end.clear();
+    s.fine_owner.clear();
+    for (int k = 0; k < n_levels; ++k) {
+      const int lo = lo_of(k), hi = level_end[k];
+      const int cut = (yield_start && (*yield_start)[k] > lo && (*yield_start)[k] < hi) ? (*yield_start)[k] : hi;
+      s.fine_end.push_back(cut);
+      s.fine_owner.push_back(k);
+      if (cut < hi) {
+        s.fine_end.push_back(hi);
+        s.fine_owner.push_back(k);
+      }
+    }
+    const int n_fine = static_cast<int>(s.fine_end.size());
+    auto fine_lo = [&](int k) { return k == 0 ? 0 : s.fine_end[k - 1]; };
     // _maps: u = u1 + W δ, q̈ = q̈0 + P δ
     switch (s.metric) {
       case Metric::Minv2:
@@ -518,11 +543,12 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
     auto dz = s.dz.head(nb);
     for (int i = 0; i < nb; ++i) s.c_norms2[i] = C.row(i).squaredNorm();
     for (int attempt = 0; attempt < 2; ++attempt) {
+      std::fill(out.rank.begin(), out.rank.end(), 0);  // the second attempt counts again
       delta.setZero();
       has_Z = false;
       free = m;
       bool feasible = true, solved = false;
-      for (int k = 0; k <= n_levels; ++k) {
+      for (int k = 0; k <= n_fine; ++k) {
         if (free == 0) break;
         const int p = free;
         auto T = s.T.topLeftCorner(p, p);
@@ -530,8 +556,8 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
         auto w0 = s.y0.head(p);
         const LevelSVD* lv = nullptr;
         int rank = 0;
-        if (k < n_levels) {
-          const int lo = lo_of(k), h = level_end[k] - lo;
+        if (k < n_fine) {
+          const int lo = fine_lo(k), h = s.fine_end[k] - lo, owner = s.fine_owner[k];
           if (h == 0) continue;
           const auto Dk = Dall.middleRows(lo, h);
           auto r = s.rk.head(h);
@@ -552,7 +578,7 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
           const double thr = s.rank_tol * scale;
           const auto& sv = l.svd.singularValues();
           for (Index i = 0; i < sv.size(); ++i) rank += sv[i] > thr;
-          out.rank[k] = rank;
+          out.rank[owner] += rank;
           if (rank == 0) continue;
           const double eps = s.damping_eps * scale;
           const double smin = sv[rank - 1];
@@ -560,7 +586,7 @@ int GaussCore::solve(const StridedMatrix& M, const StridedVector& F, const Ref<c
           if (smin < eps) {
             const double q = smin / eps;
             lam2 = eps * eps * (1.0 - q * q);
-            out.damping[k] = std::sqrt(lam2);
+            out.damping[owner] = std::max(out.damping[owner], std::sqrt(lam2));
           }
           const auto& V = l.svd.matrixV();
           // the QP in unit-metric coordinates w = T⁻¹ y, H⁻¹ = T Tᵀ = V diag(h) Vᵀ

@@ -85,11 +85,20 @@ class GaussCore {
   // `message()` names what was wrong. On SOLVE_BAD_INPUT for a non-finite level the message
   // names the level ("levels[1].b contains NaN or inf ..."): the core does not know how a
   // level was assembled; the Python binding names the constraint (levels[1][0].b).
+  //
+  // yield_start (optional, one entry per level): the bounded path solves level k's rows
+  // [yield_start[k], level_end[k]) as a level of their own right after the level's other
+  // rows (GaussSolver.solve's `yields`: a pose keeps its position and lets its orientation
+  // lag when the bounds bind); an entry at the level's start or end splits nothing. The
+  // equality path does not read it.
   int solve(const StridedMatrix& M, const StridedVector& F, const Eigen::Ref<const RowMatrixXd>& A,
             const Eigen::Ref<const VectorXd>& b, const std::vector<int>& level_end, const StridedVector* u1,
-            const Bounds* bounds, SolveResult& out);
+            const Bounds* bounds, SolveResult& out, const std::vector<int>* yield_start = nullptr);
 
   const std::string& message() const { return message_; }
+  // after a solve that the bounds limited: A q̈_free − b per row (max_rows; its first rows are
+  // the last solve's) of the solution without the bounds (GaussSolution.free_residual)
+  const VectorXd& free_residual() const;
   int nv() const { return nv_; }
   int m() const { return m_; }
   int max_rows() const;

@@ -142,6 +142,7 @@ void PrimitiveCore::rows(const ModelCore& model, const Eigen::VectorXd& q, const
       }
     }
   }
+  stop_error = (space == POSE && force.kind == ForceLaw::NONE) ? std::sqrt(e_.dot(e_)) : error;
   if (sqrt_w != 1.0) {
     A *= sqrt_w;
     b *= sqrt_w;

@@ -59,6 +59,18 @@ struct PrimitiveCore {
   bool plain = true;
   ForceLaw force;
   double error = std::numeric_limits<double>::infinity();
+  // when the limits bind (issue 23; active_skill.py): how it gives way (PrimitiveSpec.on_limits),
+  // all its rows' tracking error (a pose: [m] and [rad]; its phase stopping), ρ of the last
+  // solve [m/s² | rad/s²], the time its phase lost since its start [s], and where its rows sat
+  // in the last stack (its kept rows, then the rows that yield at its level's end)
+  enum OnLimits { STRETCH = 0, KEEP_ORIENTATION = 1, TRADE = 2 };
+  OnLimits on_limits = STRETCH;
+  double stop_error = std::numeric_limits<double>::infinity();
+  double residual = 0.0;
+  double time_lost = 0.0;
+  int row_a = 0, n_a = 0, row_b = 0, n_b = 0;
+  // a pose whose position or orientation rows yield when the bounds bind (not a force law's rows)
+  bool splits() const { return space == POSE && force.kind == ForceLaw::NONE && on_limits != TRADE; }
   // arrival (binding.BoundPrimitive.arrival) after each tick: the goal of the space (dims), the
   // distance to it [m | rad], the rotation angle to the goal orientation [rad] (inf without
   // one) and the speed of the space [m/s | rad/s]

@@ -6,8 +6,9 @@ namespace motorik {
 
 SkillCore::SkillCore(std::shared_ptr<ModelCore> model, std::shared_ptr<GaussCore> solver, double dt,
                      double phase_stop_gain, const Eigen::VectorXd& q_rest, const Gain& posture_kp,
-                     const Gain& posture_kd, bool limits_on)
-    : model_(std::move(model)), solver_(std::move(solver)), dt_(dt), stop_gain_(phase_stop_gain), q_rest_(q_rest),
+                     const Gain& posture_kd, bool limits_on, double time_scale_gain)
+    : model_(std::move(model)), solver_(std::move(solver)), dt_(dt), stop_gain_(phase_stop_gain),
+      time_gain_(time_scale_gain), q_rest_(q_rest),
       posture_kp_(posture_kp), posture_kd_(posture_kd), limits_on_(limits_on), llt_(model_->nv()) {
   const int nv = model_->nv();
   u.setZero(solver_->m());
@@ -23,6 +24,8 @@ SkillCore::SkillCore(std::shared_ptr<ModelCore> model, std::shared_ptr<GaussCore
   bounds.u_hi.setZero(solver_->m());
   A_.setZero(0, nv);
   b_.setZero(0);
+  pose_A_.setZero(6, nv);
+  pose_b_.setZero(6);
   result.active.reserve(2 * (solver_->m() + nv));  // every bound at once: a binding limit does not grow it
 }
 
@@ -33,7 +36,11 @@ int SkillCore::add(PrimitiveCore p) {
   for (const auto& q : prims_) rows += q.k;
   A_.setZero(rows, model_->nv());  // the stack can hold every primitive at once
   b_.setZero(rows);
+  tail_A_.setZero(rows, model_->nv());
+  tail_b_.setZero(rows);
+  res_.setZero(rows);
   level_end_.reserve(prims_.size());
+  yield_start_.reserve(prims_.size());
   const auto n = static_cast<Eigen::Index>(prims_.size());
   phase.setZero(n);
   error.setConstant(n, std::numeric_limits<double>::infinity());
@@ -44,6 +51,7 @@ int SkillCore::add(PrimitiveCore p) {
   speed.setConstant(n, inf);
   force_meas.setZero(n);
   force_cmd.setZero(n);
+  time_lost.setZero(n);
   for (Eigen::Index i = 0; i < n; ++i) force_cmd(i) = prims_[i].force.target;
   if (passive_) size_passive();
   return static_cast<int>(n - 1);
@@ -92,15 +100,42 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::Ref<const Eigen
   qd_ = qd_in;
   const Eigen::VectorXd& q = q_;
   const Eigen::VectorXd& qd = qd_;
-  int row = 0;
+  int row = 0, tail = 0;  // rows stacked, and rows of the current level that yield (in tail_A_)
   level_end_.clear();
+  yield_start_.clear();
   int last_priority = 0;
   bool first = true;
   bool factored = false;
-  for (int i : active) {
+  size_t level_first = 0;  // index into `active` of the current level's first primitive
+  // a level ends: its rows that yield go after its other rows (GaussCore::solve's yield_start)
+  auto close_level = [&](size_t upto) {
+    if (tail) {
+      A_.middleRows(row, tail) = tail_A_.topRows(tail);
+      b_.segment(row, tail) = tail_b_.head(tail);
+      for (size_t j = level_first; j < upto; ++j) {
+        PrimitiveCore& p = prims_[active[j]];
+        if (p.n_b) p.row_b += row;  // its offset in the tail -> its row in the stack
+      }
+    }
+    yield_start_.push_back(row);
+    row += tail;
+    tail = 0;
+    level_end_.push_back(row);
+  };
+  for (size_t j = 0; j < active.size(); ++j) {
+    const int i = active[j];
     PrimitiveCore& p = prims_[i];
-    // phase stopping (Ijspeert et al.): coupling = gain · error², the previous tick's error
-    const double coupling = (stop_gain_ != 0.0 && std::isfinite(p.error)) ? stop_gain_ * p.error * p.error : 0.0;
+    if (first || p.priority != last_priority) {
+      if (!first) close_level(j);
+      level_first = j;
+      last_priority = p.priority;
+      first = false;
+    }
+    // phase stopping (Ijspeert et al.; active_skill.py): c = gain · ê² + time_gain · ρ, both of
+    // the previous tick; the time the phase did not advance is counted for the time_scaled event
+    double coupling = (stop_gain_ != 0.0 && std::isfinite(p.stop_error)) ? stop_gain_ * p.stop_error * p.stop_error : 0.0;
+    if (p.on_limits != PrimitiveCore::TRADE && time_gain_ != 0.0) coupling += time_gain_ * p.residual;
+    if (coupling != 0.0) p.time_lost += dt_ * coupling / (1.0 + coupling);
     p.dmp.step(dt_, coupling);
     if (p.needs_minv() && !factored) {  // M⁻¹ for a force law or force channels: one factor for all
       llt_.compute(model.M);
@@ -110,10 +145,31 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::Ref<const Eigen
       }
       factored = true;
     }
-    p.rows(model, q, qd, dt_, llt_, A_.middleRows(row, p.k), b_.segment(row, p.k));
-    if (!(A_.middleRows(row, p.k).allFinite() && b_.segment(row, p.k).allFinite())) {
+    const bool split = p.splits();
+    auto A_p = split ? pose_A_.topRows(6) : A_.middleRows(row, p.k);
+    auto b_p = split ? pose_b_.head(6) : b_.segment(row, p.k);
+    p.rows(model, q, qd, dt_, llt_, A_p, b_p);
+    if (!(A_p.allFinite() && b_p.allFinite())) {
       message_ = "primitive '" + p.name + "': non-finite constraint row (a NaN target, state or sensor wrench)";
       return SOLVE_NONFINITE;
+    }
+    if (split) {  // the rows kept first at the primitive's place, the ones that yield to the level's end
+      const int keep = p.on_limits == PrimitiveCore::KEEP_ORIENTATION ? 3 : 0, give = 3 - keep;
+      A_.middleRows(row, 3) = pose_A_.middleRows(keep, 3);
+      b_.segment(row, 3) = pose_b_.segment(keep, 3);
+      tail_A_.middleRows(tail, 3) = pose_A_.middleRows(give, 3);
+      tail_b_.segment(tail, 3) = pose_b_.segment(give, 3);
+      p.row_a = row;
+      p.n_a = 3;
+      p.row_b = tail;
+      p.n_b = 3;
+      row += 3;
+      tail += 3;
+    } else {
+      p.row_a = row;
+      p.n_a = p.k;
+      p.n_b = 0;
+      row += p.k;
     }
     p.arrival(model, q, qd);
     goal_dist(i) = p.goal_dist;
@@ -124,14 +180,9 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::Ref<const Eigen
     error(i) = p.error;
     phase(i) = p.dmp.phase();
     done(i) = p.dmp.done();
-    if (first || p.priority != last_priority) {
-      if (!first) level_end_.push_back(row);
-      last_priority = p.priority;
-      first = false;
-    }
-    row += p.k;
+    time_lost(i) = p.time_lost;
   }
-  if (!first) level_end_.push_back(row);
+  if (!first) close_level(active.size());
   // (Thm 16) the joint-space law u1 = M a0 + C q̇ + G, a0 = K_P0 (q_rest − q) − K_D0 q̇; the
   // passive law projects a0 onto the null space of the task rows first (nullspace.py)
   va_ = q_rest_ - q;
@@ -145,12 +196,33 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::Ref<const Eigen
   if (limits_on_) limits_.bounds(q, qd, dt_, bounds);
   const StridedVector u1(u1_);
   const int status = solver_->solve(model.M, F_, A_.topRows(row), b_.head(row), level_end_, &u1,
-                                    limits_on_ ? &bounds : nullptr, result);
+                                    limits_on_ ? &bounds : nullptr, result, &yield_start_);
   if (status != SOLVE_OK) {
     message_ = solver_->message();
     return status;
   }
   u = result.u;
+  // ρ of every active primitive for its next phase step (ActiveSkill.limited_by): the residual
+  // of its rows beyond what they had without the bounds, 0 when no bound binds
+  const Eigen::VectorXd& free = solver_->free_residual();
+  for (int i : active) {
+    PrimitiveCore& p = prims_[i];
+    if (!result.limited) {
+      p.residual = 0.0;
+      continue;
+    }
+    double r2 = 0.0, f2 = 0.0;
+    for (int part = 0; part < 2; ++part) {
+      const int lo = part ? p.row_b : p.row_a, n = part ? p.n_b : p.n_a;
+      if (n == 0) continue;
+      res_.head(n).noalias() = A_.middleRows(lo, n) * result.qdd;
+      res_.head(n) -= b_.segment(lo, n);
+      r2 += res_.head(n).squaredNorm();
+      f2 += free.segment(lo, n).squaredNorm();
+    }
+    const double rho = std::sqrt(r2) - std::sqrt(f2);
+    p.residual = rho > 0.0 ? rho : 0.0;
+  }
   return SOLVE_OK;
 }
 

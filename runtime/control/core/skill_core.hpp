@@ -25,8 +25,11 @@ class SkillCore {
  public:
   using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+  // phase_stop_gain [1/m² | 1/rad²] and time_scale_gain [s²/m | s²/rad]: the phase stopping
+  // c = phase_stop_gain ê² + time_scale_gain ρ of runtime/loop/active_skill.py
   SkillCore(std::shared_ptr<ModelCore> model, std::shared_ptr<GaussCore> solver, double dt, double phase_stop_gain,
-            const Eigen::VectorXd& q_rest, const Gain& posture_kp, const Gain& posture_kd, bool limits_on);
+            const Eigen::VectorXd& q_rest, const Gain& posture_kp, const Gain& posture_kd, bool limits_on,
+            double time_scale_gain = 0.0);
 
   void set_limits(const Eigen::VectorXd& q_lower, const Eigen::VectorXd& q_upper, const Eigen::VectorXd& qd_max,
                   const Eigen::VectorXd& tau_max, const Eigen::VectorXd& braking) {
@@ -51,6 +54,7 @@ class SkillCore {
   Eigen::Matrix<bool, Eigen::Dynamic, 1> done;
   Eigen::VectorXd goal_dist, goal_angle, speed;  // arrival, per primitive (PrimitiveCore::arrival)
   Eigen::VectorXd force_meas, force_cmd;         // per primitive with a force law [N] (0 for others)
+  Eigen::VectorXd time_lost;                     // per primitive: the time its phase lost to the limits since its start [s]
   SolveResult result;
   Bounds bounds;
   const LimitsCore& limits() const { return limits_; }
@@ -59,7 +63,7 @@ class SkillCore {
  private:
   std::shared_ptr<ModelCore> model_;
   std::shared_ptr<GaussCore> solver_;
-  double dt_, stop_gain_;
+  double dt_, stop_gain_, time_gain_;
   Eigen::VectorXd q_rest_;
   Gain posture_kp_, posture_kd_;
   bool limits_on_;
@@ -67,7 +71,9 @@ class SkillCore {
   std::vector<PrimitiveCore> prims_;
   RowMatrixXd A_;
   Eigen::VectorXd b_, u1_, F_, q_, qd_;
-  std::vector<int> level_end_;
+  std::vector<int> level_end_, yield_start_;
+  RowMatrixXd tail_A_, pose_A_;  // a level's rows that yield (appended at its end), a pose's six rows
+  Eigen::VectorXd tail_b_, pose_b_, res_;
   std::string message_;
   Eigen::LLT<Eigen::MatrixXd> llt_;  // M's factor, when an active primitive needs M⁻¹
   bool passive_ = false;
