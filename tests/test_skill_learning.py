@@ -78,7 +78,7 @@ def test_layout_bounds_and_initial_episode(episodes):
     # three 0.4 s strokes run back to back: done at ~1.2 s (the DMP phase reaches 1 at tau)
     assert 1.15 < r.t_done < 1.25
     # the return is exactly the documented sum of its terms
-    expect = -(REWARD.w_time * r.t_done + REWARD.w_via * r.via_sq + REWARD.w_error * r.error_sq
+    expect = -(REWARD.w_time * r.t_done + REWARD.w_via * r.via_sq + REWARD.w_end * r.end_sq + REWARD.w_error * r.error_sq
                + REWARD.w_acc * r.acc_sq + REWARD.w_torque * r.torque_sq)
     assert r.ret == pytest.approx(expect, rel=1e-12)
     # switching earlier finishes earlier but passes the first goal further away

@@ -16,6 +16,12 @@ learnable ``init:`` values replaced by the learned ones, validated by loading it
 ``<skill>.learned_weights.npz`` when weights were learned, and ``result.json`` (names,
 initial and learned parameters, their returns and reward terms).
 
+The default reward (`SkillReward`) covers the whole goal of every top-priority primitive:
+joints, frame positions, orientations (the goal chart's angle) and poses (both), at their
+closest approach and where the episode ends. ``--explain`` prints its terms for the skill
+(their weights, what they measure, which primitives they cover) and the terms of the initial
+episode, then exits without learning (no ``--out`` needed).
+
 The learned parameters are the best *evaluated* ones -- the start, the noise-free mean after
 an update, or a single rollout (episodes are deterministic) -- not the learner's final mean,
 which can be worse than the start; the output says which it wrote (``learned_source`` in
@@ -62,7 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iterations", type=int, default=10, metavar="N", help="updates (default 10)")
     p.add_argument("--rollouts", type=int, default=8, metavar="K", help="episodes per update (default 8)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the learner's exploration (default 0)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory (resumes a session found there)")
+    p.add_argument("--out", metavar="DIR", help="output directory (resumes a session found there); required unless --explain")
+    p.add_argument("--explain", action="store_true",
+                   help="print the reward's terms for this skill and the initial episode's, then exit without learning")
     p.add_argument("--workers", type=int, default=1, help="worker processes for the episodes (default 1)")
     p.add_argument("--sigma", type=float, default=0.1,
                    help="exploration std dev as a fraction of each parameter's range (default 0.1)")
@@ -75,6 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ray", default=None, metavar="ADDRESS",
                    help="run the episodes on Ray: 'local' (a private instance on 127.0.0.1) or a cluster address "
                         "(pip install 'motorik[distributed]'); the same per-rollout seeds give the same results")
+    p.add_argument("--w-end", type=float, default=None,
+                   help="reward weight of the goals missed at the end [1/m² or 1/rad²] (default: as --w-via)")
     for name, default, unit in (("w-time", 1.0, "1/s"), ("w-via", 1000.0, "1/m² or 1/rad²"),
                                 ("w-error", 100.0, "1/(m² s)"), ("w-acc", 1e-3, "s³/rad²"), ("w-torque", 0.0, "1/(N² m² s)"),
                                 ("fault-penalty", 100.0, ""), ("unfinished-penalty", 50.0, "")):
@@ -103,14 +113,55 @@ def _fmt(names, values) -> str:
 def run(args) -> int:
     from .learn_world import has_learning, run_world
 
-    if has_learning(args.skill):  # the skill says what to learn and how to score it, in its world
+    world = has_learning(args.skill)
+    if args.explain:
+        return _explain_world(args) if world else _explain(args)
+    if args.out is None:
+        raise _error("--out: the output directory is required (or --explain to see the reward without learning)",
+                     field="--out", expected="a directory")
+    if world:  # the skill says what to learn and how to score it, in its world
         return run_world(args, _algorithm)
     return _run_skill(args)
 
 
+def _reward(args):
+    from motorik.runtime.learning.skill_episodes import SkillReward
+
+    return SkillReward(w_time=args.w_time, w_via=args.w_via, w_end=args.w_end, w_error=args.w_error, w_acc=args.w_acc,
+                       w_torque=args.w_torque, fault_penalty=args.fault_penalty,
+                       unfinished_penalty=args.unfinished_penalty)
+
+
+def _explain(args) -> int:
+    """``--explain``: the reward's terms for this skill and the initial episode's, no learning."""
+    from motorik.runtime.learning.skill_episodes import SkillRollout
+
+    reward = _reward(args)
+    ro = SkillRollout(args.skill, primitives=args.weights, reward=reward, max_duration=args.max_duration, dt=args.dt)
+    print(reward.explain(ro, ro.run(ro.theta0)))
+    return 0
+
+
+def _explain_world(args) -> int:
+    """``--explain`` of a skill learned in its world: its ``learning:`` block's reward, and the
+    initial episode's terms (runtime/learning/world_episodes.py)."""
+    from motorik.runtime.learning.world_episodes import WorldRollout
+
+    rollout = WorldRollout(args.skill, dt=args.dt)
+    first = rollout.run(rollout.theta0)
+    spec = getattr(rollout, "spec", None)
+    reward = getattr(spec, "reward", None)
+    print(f"reward of skill '{rollout.skill_name}' in its world (its learning: block; tasks/FORMAT.md, "
+          f"'Learning in the world'): {reward if reward is not None else ''}".rstrip())
+    print(f"initial episode: return {first.ret:.6g}")
+    for k, v in first.terms.items():
+        print(f"  {k:<16} {v}")
+    return 0
+
+
 def _run_skill(args) -> int:
     from motorik.learners import BoundedSearch, LearningSession
-    from motorik.runtime.learning.skill_episodes import SkillEpisodes, SkillReward
+    from motorik.runtime.learning.skill_episodes import SkillEpisodes
     from motorik.tasks import learned_skill_source, loads_skill
 
     for field, v, lo in (("--iterations", args.iterations, 1), ("--rollouts", args.rollouts, 1), ("--workers", args.workers, 1)):
@@ -124,9 +175,7 @@ def _run_skill(args) -> int:
                      field="--rollouts", value=args.rollouts, expected=f">= {need} for --algo {args.algo}")
     if not (math.isfinite(args.sigma) and args.sigma > 0):
         raise _error(f"--sigma: expected a positive fraction of the parameter range, got {args.sigma}")
-    reward = SkillReward(w_time=args.w_time, w_via=args.w_via, w_error=args.w_error, w_acc=args.w_acc,
-                         w_torque=args.w_torque, fault_penalty=args.fault_penalty,
-                         unfinished_penalty=args.unfinished_penalty)
+    reward = _reward(args)
     out = Path(args.out)
     stem = Path(args.skill).stem
     w0 = time.perf_counter()
@@ -193,7 +242,8 @@ def _run_skill(args) -> int:
 
     def terms(r):
         return {"return": r.ret, "t_done": r.t_done, "done": r.done, "fault": r.fault, "via_sq": r.via_sq,
-                "error_sq": r.error_sq, "acc_sq": r.acc_sq, "torque_sq": r.torque_sq}
+                "end_sq": r.end_sq, "error_sq": r.error_sq, "acc_sq": r.acc_sq, "torque_sq": r.torque_sq,
+                "goals": r.goals, "end": r.end}
 
     result = {"skill": str(args.skill), "algo": args.algo, "iterations": session.n_updates_done, "rollouts": args.rollouts,
               "seed": args.seed, "workers": args.workers, "names": names, "low": low.tolist(), "high": high.tolist(),

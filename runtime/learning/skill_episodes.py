@@ -22,7 +22,8 @@ noise may leave the box, the skill never sees a value outside it.
 The return (higher is better), `SkillReward`, per episode::
 
     R = − w_time · T
-        − w_via    · Σ_{i ∈ top level} min_t |x_i(t) − g_i|²  (missed goals, the salesman's cities [m² | rad²])
+        − w_via    · Σ_{i ∈ top level} min_t d_i(t)²        (missed goals, the salesman's cities [m² | rad²])
+        − w_end    · Σ_{i active at the end} d_i(T_end)²   (the goals missed where the episode ends)
         − w_error  · ∫ Σ_{i ∈ top level} e_i(t)² dt        (top-priority tracking error [m² s | rad² s])
         − w_acc    · ∫ |q̈(t)|² dt                           (joint acceleration [rad²/s³])
         − w_torque · ∫ |u(t)|² dt                           (commanded torque [N² m² s])
@@ -31,13 +32,22 @@ The return (higher is better), `SkillReward`, per episode::
 
 T [s] is the simulated time at which the skill reports done (a final mode/marking reached
 and its primitives finished). The "top level" at a tick is the set of active primitives
-with the smallest priority number. The goal term is over the skill's primitives of the
-highest priority (smallest number) with a joint or position space: x_i is the value of the
-primitive's space (joint angles, or its frame's position), g_i its DMP goal as of its last
-tick active, and the minimum runs from its first activation to the end of the episode. It
-is what makes switching early a trade-off: a stroke cut short blends into the next one and
-passes its goal at a distance (co-articulation; Fig. 2.3). q̈ is the finite difference of the simulated joint
-velocity over one tick (what the plant actually did, not the solver's wish).
+with the smallest priority number. The goal terms cover the whole goal of every discrete
+primitive of the highest priority (smallest number), whatever its space (issue 23):
+``d_i`` is its distance to its DMP goal ``g_i`` as of its last tick active,
+
+    joints       d² = |q_J − g|²                           [rad²]
+    position     d² = |x − g|²                             [m²]
+    orientation  d² = θ²,  θ = ∠(R, exp(g))                [rad²]  (the goal chart's angle)
+    pose         d² = |x − g_x|² + θ²                      [m² + rad²: 1 mm weighs as 1 mrad]
+
+with ``x``, ``R`` the frame's position and orientation (the robot's forward kinematics at the
+record's ``q``). The closest approach runs from the primitive's first activation to the end of
+the episode: it is what makes switching early a trade-off (a stroke or a turn cut short blends
+into the next one and passes its goal at a distance: co-articulation, Fig. 2.3); the end term
+is the distance of the primitives active at the last tick. `SkillReward.explain` says all of
+this for one skill (``motorik learn --explain``). q̈ is the finite difference of the simulated
+joint velocity over one tick (what the plant actually did, not the solver's wish).
 
 Determinism: fast mode computes the same records as real time and never reads the wall
 clock; every evaluation builds a new plant from the same initial state and re-loads the
@@ -77,7 +87,10 @@ class SkillReward:
         Cost per second until the skill is done [1/s].
     w_via : float
         Cost per unit of squared closest approach to each top-priority primitive's goal
-        [1/m² for a frame position, 1/rad² for joints].
+        [1/m² for a frame position, 1/rad² for joints and orientations; a pose sums both].
+    w_end : float or None
+        Cost per unit of squared distance to their goals of the top-priority primitives active
+        when the episode ends [same units as ``w_via``]; None (default): ``w_via``.
     w_error : float
         Cost per unit of ∫ (top-priority tracking error)² dt [1/(m² s)].
     w_acc : float
@@ -94,6 +107,7 @@ class SkillReward:
 
     w_time: float = 1.0
     w_via: float = 1000.0
+    w_end: float | None = None
     w_error: float = 100.0
     w_acc: float = 1e-3
     w_torque: float = 0.0
@@ -102,9 +116,52 @@ class SkillReward:
     weight_bound: float = 0.5
 
     def __post_init__(self):
+        if self.w_end is None:  # a goal missed at the end weighs as one passed at a distance
+            self.w_end = self.w_via
         for k, v in asdict(self).items():
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
                 raise SkillEpisodesError(f"SkillReward.{k}: expected a finite number >= 0, got {v!r}")
+
+    def explain(self, rollout: "SkillRollout", first: "EpisodeResult | None" = None) -> str:
+        """The return of ``rollout``'s skill term by term: each term's weight, what it measures
+        and which primitives it covers (the goal terms name each primitive's space and units);
+        with ``first``, the terms of that episode too. Lines of text (``motorik learn --explain``)."""
+        goals = rollout.goal_spaces()
+        out = [f"reward of skill '{rollout.skill_name}' on {rollout.robot_name} (higher is better; episodes up to "
+               f"{rollout.max_duration:g} s):",
+               "  R = - w_time T - w_via goal_sq - w_end end_sq - w_error error_sq - w_acc acc_sq - w_torque torque_sq"
+               " [- fault_penalty | - unfinished_penalty]"]
+
+        def w(v):
+            return f"{v:g}" if v else "0 (off)"
+        out.append(f"  w_time     = {w(self.w_time):>9} /s     T: the time until the skill is done [s] "
+                   f"(max_duration on a fault or when not done)")
+        out.append(f"  w_via      = {w(self.w_via):>9}        goal_sq: closest approach² to the goal of each "
+                   f"top-priority discrete primitive, summed:")
+        for name, kind, where in goals:
+            out.append(f"      {name}: {_GOAL_UNITS[kind].format(where=where)}")
+        if not goals:
+            out.append("      (none: the skill's top priority has no discrete primitive)")
+        out.append(f"  w_end      = {w(self.w_end):>9}        end_sq: the same distance² at the end of the "
+                   f"episode, of those active then")
+        out.append(f"  w_error    = {w(self.w_error):>9}        error_sq: ∫ top-level tracking error² dt "
+                   f"[m² s | rad² s]")
+        out.append(f"  w_acc      = {w(self.w_acc):>9}        acc_sq: ∫ |q̈|² dt [rad²/s³]")
+        out.append(f"  w_torque   = {w(self.w_torque):>9}        torque_sq: ∫ |u|² dt [N² m² s]")
+        out.append(f"  fault_penalty = {self.fault_penalty:g}, unfinished_penalty = {self.unfinished_penalty:g}")
+        if first is not None:
+            out.append(f"initial episode ({', '.join(f'{k}={v:.4g}' for k, v in first.params.items()) or 'as written'}): "
+                       f"return {first.ret:.6g}" + (f", FAULT {first.fault}" if first.fault else "")
+                       + ("" if first.done or first.fault else ", not done"))
+            for label, weight, value in (("time", self.w_time, first.t_done), ("goal", self.w_via, first.via_sq),
+                                         ("end", self.w_end, first.end_sq), ("error", self.w_error, first.error_sq),
+                                         ("acc", self.w_acc, first.acc_sq), ("torque", self.w_torque, first.torque_sq)):
+                out.append(f"  {label:<7} {value:12.6g}  x {weight:<8g} = {-weight * value:12.6g}")
+            for name, g in first.goals.items():
+                end = first.end.get(name)
+                out.append(f"  goal of {name}: closest " + _goal_text(g)
+                           + ("" if end is None else "; at the end " + _goal_text(end)))
+        return "\n".join(out)
 
 
 @dataclass
@@ -113,9 +170,12 @@ class EpisodeResult:
 
     ret : return [-]; t_done : simulated time when done, or ``max_duration`` [s];
     done, fault : outcome (fault = the runtime's reason or ""); via_sq : Σ closest approach²
-    to the top-priority goals [m² | rad²], ``via`` per primitive; error_sq : ∫ top-level e² dt
-    [m² s]; acc_sq : ∫ |q̈|² dt [rad²/s³]; torque_sq : ∫ |u|² dt [N² m² s]; ticks : int;
-    params : {name: value applied (after clipping)}.
+    to the top-priority goals [m² | rad²], ``via`` per primitive; end_sq : Σ distance² to their
+    goals at the end of the primitives active then, ``end_via`` per primitive; error_sq : ∫
+    top-level e² dt [m² s]; acc_sq : ∫ |q̈|² dt [rad²/s³]; torque_sq : ∫ |u|² dt [N² m² s];
+    ticks : int; params : {name: value applied (after clipping)}; goals / end : per primitive,
+    its distance at the closest approach / at the end, by part: ``{"dist": m or rad (joints),
+    "angle": rad}`` (the parts its space has).
     """
 
     ret: float
@@ -129,23 +189,96 @@ class EpisodeResult:
     torque_sq: float
     ticks: int
     params: dict = field(default_factory=dict)
+    end_sq: float = 0.0
+    end_via: dict = field(default_factory=dict)
+    goals: dict = field(default_factory=dict)
+    end: dict = field(default_factory=dict)
+
+
+# what a goal term measures, by the primitive's space (SkillReward.explain)
+_GOAL_UNITS = {
+    "joints": "joints {where}: |q - g|² [rad²]",
+    "position": "{where} position: |x - g|² [m²]",
+    "orientation": "{where} orientation: θ² [rad²], θ the angle from the frame's orientation to exp(g) (the goal chart's)",
+    "pose": "{where} pose: |x - g_x|² [m²] + θ² [rad²] (1 mm weighs as 1 mrad)",
+}
+
+
+_PART_TEXT = {"distance": "distance {:.4g} m", "joints": "distance {:.4g} rad", "angle": "angle {:.4g} rad"}
+
+
+def _goal_text(parts: dict) -> str:
+    """``{"distance": m, "joints": rad, "angle": rad}`` (the parts a space has) as words."""
+    return ", ".join(_PART_TEXT[k].format(v) for k, v in parts.items())
+
+
+class _Goal:
+    """One top-priority discrete primitive's goal term: its space and its DMP (goal read live).
+
+    ``kind``: "joints", "position", "orientation" or "pose"; ``where``: the joint indices
+    (k,) or the frame's name; ``pos``: the DMP dimensions of its space (channels aside)."""
+
+    __slots__ = ("name", "kind", "where", "dmp", "pos", "_key", "_R")
+
+    def __init__(self, name, kind, where, dmp):
+        self.name, self.kind, self.where, self.dmp = name, kind, where, dmp
+        kinds = getattr(dmp, "channel_kinds", None)
+        self.pos = None if not kinds else np.flatnonzero(np.asarray(kinds) == "position")
+        self._key = None
+        self._R = None
+
+    def goal(self) -> np.ndarray:
+        g = np.asarray(self.dmp.g, float)
+        return g.copy() if self.pos is None else g[self.pos]
+
+    def rotation(self, g_ori) -> np.ndarray:
+        """exp(g) (3, 3) of the goal orientation, kept until the goal changes."""
+        key = tuple(g_ori.tolist())
+        if key != self._key:
+            from motorik.primitives.rotations import matrix_from_rotvec
+
+            self._R, self._key = matrix_from_rotvec(np.asarray(g_ori, float)), key
+        return self._R
+
+    def parts(self, model, q, g) -> dict:
+        """Its distance to the goal ``g`` at the joint positions ``q``, by part (EpisodeResult.goals)."""
+        if self.kind == "joints":
+            d = q[self.where] - g
+            return {"joints": math.sqrt(float(d @ d))}
+        out = {}
+        if self.kind in ("position", "pose"):
+            d = model.frame_position(q, self.where) - g[:3]
+            out["distance"] = math.sqrt(float(d @ d))
+        if self.kind in ("orientation", "pose"):
+            R = model.frame_rotation(q, self.where)
+            G = self.rotation(g[3:6] if self.kind == "pose" else g[:3])
+            c = (float(np.einsum("ij,ij->", G, R)) - 1.0) * 0.5  # cos θ = (tr(Gᵀ R) − 1) / 2
+            out["angle"] = math.acos(1.0 if c > 1.0 else (-1.0 if c < -1.0 else c))
+        return out
+
+
+def _sq(parts: dict) -> float:
+    return sum(v * v for v in parts.values())
 
 
 class _Accumulator:
     """Per-tick integrals and closest approaches for the return (the Runtime's ``on_record``).
 
-    ``via``: [(name, space, dmp)] of the top-priority primitives with a goal term; space is
-    a (k,) joint index array or a frame name (position). Reads ``model``'s kinematics, which
-    the tick computed for exactly the record's ``q``.
+    ``via``: [_Goal] of the top-priority discrete primitives. Distances come from the model's
+    forward kinematics at the record's ``q`` (`RobotModel.frame_position/frame_rotation`), not
+    from its cached terms: the compiled path does not compute the Python model every tick.
     """
 
-    __slots__ = ("dt", "prio", "model", "via", "goal", "via_min", "error_sq", "acc_sq", "torque_sq", "qd_prev",
-                 "fault", "done", "t_done", "ticks")
+    __slots__ = ("dt", "prio", "model", "via", "goal", "via_min", "via_parts", "last", "last_active", "error_sq",
+                 "acc_sq", "torque_sq", "qd_prev", "fault", "done", "t_done", "ticks")
 
     def __init__(self, dt: float, prio: dict[str, int], model, via):
         self.dt, self.prio, self.model, self.via = dt, prio, model, via
         self.goal: dict[str, np.ndarray] = {}
         self.via_min: dict[str, float] = {}
+        self.via_parts: dict[str, dict] = {}
+        self.last: dict[str, dict] = {}  # this tick's distance by part, per primitive with a goal
+        self.last_active: set = set()
         self.error_sq = self.acc_sq = self.torque_sq = 0.0
         self.qd_prev = None
         self.fault = ""
@@ -159,6 +292,8 @@ class _Accumulator:
         if r.fault:
             self.fault = r.fault
             return
+        active = {n for n, _ in r.active}
+        self.last_active = active
         if r.active:
             top = self.prio[r.active[0][0]]
             e2 = 0.0
@@ -169,20 +304,18 @@ class _Accumulator:
                 if math.isfinite(e):
                     e2 += e * e
             self.error_sq += e2 * dt
-            active = {n for n, _ in r.active}
-            for name, space, dmp in self.via:
-                if name in active:
-                    g = np.asarray(dmp.g, float)
-                    self.goal[name] = g[:3] if isinstance(space, str) else g
-        for name, space, _ in self.via:
-            g = self.goal.get(name)
+            for goal in self.via:
+                if goal.name in active:
+                    self.goal[goal.name] = goal.goal()
+        for goal in self.via:
+            g = self.goal.get(goal.name)
             if g is None:
                 continue
-            x = self.model.position(space) if isinstance(space, str) else r.q[space]
-            d = x - g
-            d2 = float(d @ d)
-            if d2 < self.via_min.get(name, math.inf):
-                self.via_min[name] = d2
+            parts = self.last[goal.name] = goal.parts(self.model, r.q, g)
+            d2 = _sq(parts)
+            if d2 < self.via_min.get(goal.name, math.inf):
+                self.via_min[goal.name] = d2
+                self.via_parts[goal.name] = parts
         qd = r.qd
         if self.qd_prev is not None:
             a = qd - self.qd_prev
@@ -192,6 +325,10 @@ class _Accumulator:
         if r.done and not self.done:
             self.done = True
             self.t_done = r.t + dt  # the tick that reports done ends at t + dt
+
+    def end(self) -> dict[str, dict]:
+        """The distance by part of the goal primitives active at the last tick (EpisodeResult.end)."""
+        return {n: p for n, p in self.last.items() if n in self.last_active}
 
 
 # one robot per process: a worker loads it on its first episode and keeps it
@@ -270,16 +407,7 @@ class SkillRollout(Rollout):
         th = self.clip(self.check_theta(theta))
         sk = self.skill(th)
         robot = _robot(self.robot_name)
-        top = min(self._prio.values())
-        via = []
-        for name, spec in sk.primitives.items():
-            space = spec.space
-            if spec.priority != top or spec.kind != "discrete":
-                continue
-            if hasattr(space, "indices"):
-                via.append((name, np.asarray(space.indices, int), spec.dmp))
-            elif space.position:
-                via.append((name, space.frame, spec.dmp))
+        via = [_Goal(name, kind, where, sk.primitives[name].dmp) for name, kind, where in self.goal_spaces(sk)]
         acc = _Accumulator(self.config.dt, self._prio, robot.model, via)
         rt = Runtime(sk, robot, config=self.config, q0=self.q0, on_record=acc)
         # a fault leaves the runtime in safe hold until restarted: ticking on would only add hold time
@@ -288,7 +416,11 @@ class SkillRollout(Rollout):
         failed = bool(acc.fault) or not acc.done
         T = self.max_duration if failed else acc.t_done
         via_sq = float(sum(acc.via_min.values()))
-        cost = rw.w_time * T + rw.w_via * via_sq + rw.w_error * acc.error_sq + rw.w_acc * acc.acc_sq + rw.w_torque * acc.torque_sq
+        end = acc.end()
+        end_via = {n: _sq(p) for n, p in end.items()}
+        end_sq = float(sum(end_via.values()))
+        cost = (rw.w_time * T + rw.w_via * via_sq + rw.w_end * end_sq + rw.w_error * acc.error_sq + rw.w_acc * acc.acc_sq
+                + rw.w_torque * acc.torque_sq)
         if acc.fault:
             cost += rw.fault_penalty
         elif not acc.done:
@@ -298,7 +430,26 @@ class SkillRollout(Rollout):
             # a diverging episode (inf integrals) must still give the learner a finite, bad return
             ret = -(rw.w_time * self.max_duration + rw.fault_penalty + rw.unfinished_penalty) * 10.0
         return EpisodeResult(float(ret), float(T), acc.done and not acc.fault, acc.fault, via_sq, dict(acc.via_min),
-                             acc.error_sq, acc.acc_sq, acc.torque_sq, acc.ticks, dict(zip(self.names, th.tolist())))
+                             acc.error_sq, acc.acc_sq, acc.torque_sq, acc.ticks, dict(zip(self.names, th.tolist())),
+                             end_sq, end_via, dict(acc.via_parts), end)
+
+    def goal_spaces(self, sk=None) -> list[tuple[str, str, Any]]:
+        """The goal terms: ``[(primitive, kind, where)]`` for every discrete primitive of the top
+        priority, ``kind`` "joints" (``where`` its indices (k,)), "position", "orientation" or
+        "pose" (``where`` its frame); ``sk`` defaults to the skill as written."""
+        sk = self.skill() if sk is None else sk
+        top = min(self._prio.values())
+        out = []
+        for name, spec in sk.primitives.items():
+            space = spec.space
+            if spec.priority != top or spec.kind != "discrete":
+                continue
+            if hasattr(space, "indices"):
+                out.append((name, "joints", np.asarray(space.indices, int)))
+            else:
+                kind = "pose" if (space.position and space.orientation) else ("position" if space.position else "orientation")
+                out.append((name, kind, space.frame))
+        return out
 
 class RolloutEpisodes:
     """The `motorik.learners.Episodes` face over a rollout (``rollout.names/low/high/theta0/
