@@ -10,7 +10,7 @@ from .automaton import Edge, HybridAutomaton, Mode
 from .builder import SkillBuilder
 from .errors import InvariantViolation, Loc, Problem, SkillError
 from .expr import Expr
-from .learned import learned_skill_source
+from .learned import learned_skill_source, relocated_skill_source
 from .loader import load_skill, loads_skill
 from .petri import PetriNet, Place, Transition
 from .render import to_dot, to_mermaid, to_networkx
@@ -21,7 +21,7 @@ from .spec import FrameSpace, Gains, JointSpace, PrimitiveSpec
 
 __all__ = [
     "replay_kinematic", "sequential_skill",
-    "check", "learned_skill_source", "load_skill", "loads_skill", "Skill", "SkillBuilder", "SkillError", "InvariantViolation",
+    "check", "learned_skill_source", "relocated_skill_source", "load_skill", "loads_skill", "Skill", "SkillBuilder", "SkillError", "InvariantViolation",
     "HybridAutomaton", "PetriNet", "Snapshot", "Step", "PrimitiveSpec", "JointSpace", "FrameSpace",
     "Gains", "Mode", "Edge", "Place", "Transition", "Expr", "Loc", "Problem", "to_dot", "to_mermaid", "to_networkx",
 ]

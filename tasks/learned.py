@@ -1,12 +1,15 @@
-"""A skill's source rewritten with learned values: the layout and comments of the file are kept."""
+"""A skill's source rewritten with learned values, or for another folder: the layout and comments
+of the file are kept."""
 from __future__ import annotations
 
+import json
+import os
 import re
 
 from .errors import Loc, SkillError
 from .yamlsrc import parse_yaml
 
-__all__ = ["learned_skill_source"]
+__all__ = ["learned_skill_source", "relocated_skill_source", "skill_file_paths"]
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
@@ -50,3 +53,79 @@ def learned_skill_source(source: str, values: dict[str, float], file: str = "<st
     if todo:
         raise SkillError(f"{file}: no learnable parameter {', '.join(map(repr, todo))} to rewrite")
     return out
+
+
+_PLAIN_PATH = re.compile(r"[A-Za-z0-9_./\\-]+")
+
+
+def skill_file_paths(root) -> list:
+    """The located string nodes (`Y`) of every file a skill's own text names, relative to the
+    skill file: primitives' ``file:``, ``library:`` and ``rhythmic: {shape: {demo: ...}}``, a
+    ``scene:`` file, and the ``file:`` of an inline scene's objects (a scene file's own objects
+    are relative to the scene file, which stays where it is)."""
+    top = root.v if isinstance(root.v, dict) else {}
+    out = []
+
+    def string(node):
+        if node is not None and isinstance(node.v, str):
+            out.append(node)
+
+    prims = top.get("primitives")
+    for prim in (prims.v.values() if prims is not None and isinstance(prims.v, dict) else ()):
+        if not isinstance(prim.v, dict):
+            continue
+        string(prim.v.get("file"))
+        string(prim.v.get("library"))
+        rhythmic = prim.v.get("rhythmic")
+        shape = rhythmic.v.get("shape") if rhythmic is not None and isinstance(rhythmic.v, dict) else None
+        if shape is not None and isinstance(shape.v, dict):
+            string(shape.v.get("demo"))
+    scene = top.get("scene")
+    if scene is not None and isinstance(scene.v, str):
+        string(scene)
+    elif scene is not None and isinstance(scene.v, dict):
+        objects = scene.v.get("objects")
+        for obj in (objects.v.values() if objects is not None and isinstance(objects.v, dict) else ()):
+            if isinstance(obj.v, dict):
+                string(obj.v.get("file"))
+    return out
+
+
+def relocated_skill_source(source: str, from_dir: str, to_dir: str, file: str = "<string>") -> str:
+    """The skill source with every relative path it names (`skill_file_paths`) rewritten so that
+    the text, saved in ``to_dir``, names the same files as it did in ``from_dir``: a learned
+    skill written beside its learning curve runs where it is written. Absolute and ``~`` paths
+    are kept; comments and layout too.
+
+    Raises
+    ------
+    SkillError
+        A path whose text cannot be found where the parser located it (an escaped quoted string).
+    """
+    lines = source.splitlines(keepends=True)
+    root = parse_yaml(source, file)
+    edits: list[tuple[int, int, int, str]] = []  # (line, col of the token, its length, new token)
+    for node in skill_file_paths(root):
+        raw = node.v
+        if os.path.isabs(raw) or raw.startswith("~"):
+            continue
+        target = os.path.normpath(os.path.join(os.path.abspath(from_dir), raw))
+        try:
+            new = os.path.relpath(target, os.path.abspath(to_dir))
+        except ValueError:  # another drive (Windows): no relative path between the two
+            new = target
+        if new == raw:
+            continue
+        new = new.replace(os.sep, "/")
+        text = new if _PLAIN_PATH.fullmatch(new) else json.dumps(new)
+        line = lines[node.loc.line - 1]
+        start = node.loc.col - 1
+        length = len(raw) + (2 if node.quoted else 0)
+        token = line[start:start + length]
+        if (token[1:-1] if node.quoted else token) != raw:
+            raise SkillError(f"expected the path {raw!r} here to rewrite it, found {token!r}", node.loc)
+        edits.append((node.loc.line, start, length, text))
+    for line_no, start, length, text in sorted(edits, reverse=True):
+        s = lines[line_no - 1]
+        lines[line_no - 1] = s[:start] + text + s[start + length:]
+    return "".join(lines)

@@ -1,4 +1,4 @@
-"""`motorik learn` learns what the skill asks (issue 23, item 2).
+"""`motorik learn` learns what the skill asks (issue 23, items 2 and 4).
 
 The pour skill: the Panda holds its hand in place (a position primitive) while an orientation
 primitive tilts it 2 rad about the world x axis; at a learnable phase of the tilt it turns back.
@@ -11,19 +11,24 @@ approach and at the end of the episode, and:
 - turning back at phase 0.78 scores worse than at 1.0 (it scored better with position-only
   goals, recomputed here from the same episodes);
 - learning the switch never lowers the goal accuracy the reward reports (the tilt's closest
-  angle and the final orientation error), and ``--explain`` prints every term.
+  angle and the final orientation error), and ``--explain`` prints every term;
+- the learned YAML of a skill whose tilt is a ``file:`` primitive runs where it is written:
+  ``motorik check`` on it exits 0 (it said "primitive file ... not found" before).
 """
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
 
+from motorik.primitives import DiscreteDMP, save_primitive
 from motorik.primitives.rotations import matrix_from_rotvec, rotvec_from_matrix
 from motorik.robots import load_robot
 from motorik.runtime.cli import main
 from motorik.runtime.learning.skill_episodes import SkillRollout
+from motorik.tasks import load_skill, relocated_skill_source
 
 MAX_T = 4.0
 
@@ -112,10 +117,12 @@ def test_explain_prints_every_term_without_learning(pour_file, capsys):
 
 @pytest.fixture(scope="module")
 def learned(tmp_path_factory, pour_goals):
-    """`motorik learn` of the pour skill."""
+    """`motorik learn` of the pour skill whose tilt is a file: primitive, written to another folder."""
     src = tmp_path_factory.mktemp("pour_src")
+    (src / "prims").mkdir()
+    save_primitive(src / "prims" / "tilt.json", DiscreteDMP(3, 10, tau=1.0))
     skill = src / "pour.yaml"
-    skill.write_text(pour_text(pour_goals))
+    skill.write_text(pour_text(pour_goals, tilt_file="prims/tilt.json"))
     out = tmp_path_factory.mktemp("runs") / "learn_pour"
     code = main(["learn", str(skill), "--algo", "power", "--iterations", "3", "--rollouts", "4", "--sigma", "0.3",
                  "--seed", "1", "--max-duration", str(MAX_T), "--out", str(out), "--quiet"])
@@ -132,3 +139,43 @@ def test_learning_never_lowers_the_goal_accuracy(learned):
     assert last["goals"]["tilt"]["angle"] <= first["goals"]["tilt"]["angle"] + 1e-4
     assert last["end"]["back"]["angle"] <= first["end"]["back"]["angle"] + 1e-4
     assert last["via_sq"] <= first["via_sq"] + 1e-6 and last["end_sq"] <= first["end_sq"] + 1e-6
+
+
+def test_the_learned_skill_runs_where_it_is_written(learned, capsys):
+    out, res = learned
+    path = out / "pour.learned.yaml"
+    assert "file: ../../" in path.read_text()  # named from --out, the source's folder untouched
+    capsys.readouterr()
+    assert main(["check", str(path)]) == 0, capsys.readouterr()
+    sk = load_skill(path)
+    assert sk.parameters["switch"] == pytest.approx(res["learned"][0], abs=0)
+    assert sk.primitives["tilt"].dmp.tau == 1.0
+
+
+def test_relocated_source_names_the_same_files(tmp_path):
+    src, dst = tmp_path / "a" / "skills", tmp_path / "b" / "out"
+    (src / "prims").mkdir(parents=True)
+    dst.mkdir(parents=True)
+    text = """skill: s   # a comment that stays
+robot: panda
+primitives:
+  p: {joints: [0], file: prims/p.json}
+  q:
+    joints: [1]
+    file: "prims/q.json"      # quoted
+  r: {joints: [2], file: /abs/r.json}
+  w:
+    joints: [3]
+    rhythmic: {shape: {demo: wave.csv}}
+scene: {objects: {bowl: {file: meshes/bowl.stl, mass: 0.3}}}
+"""
+    out = relocated_skill_source(text, str(src), str(dst))
+    assert "file: ../../a/skills/prims/p.json}" in out
+    assert 'file: ../../a/skills/prims/q.json      # quoted' in out
+    assert "file: /abs/r.json" in out and "demo: ../../a/skills/wave.csv" in out
+    assert "file: ../../a/skills/meshes/bowl.stl" in out and "# a comment that stays" in out
+    for a, b in ((src / "prims" / "p.json", "../../a/skills/prims/p.json"),):
+        assert os.path.normpath(dst / b) == os.path.normpath(a)
+    # a skill that names no files is unchanged
+    plain = "skill: s\nrobot: panda\nprimitives:\n  p: {joints: [0], discrete: {goal: [0.1]}}\n"
+    assert relocated_skill_source(plain, str(src), str(dst)) == plain

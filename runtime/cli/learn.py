@@ -14,7 +14,9 @@ options resumes; another ``--algo``, ``--lr``, ``--sigma``, ``--rollouts`` or ``
 refused with the differences named), ``<skill>.learned.yaml`` (the source with the
 learnable ``init:`` values replaced by the learned ones, validated by loading it),
 ``<skill>.learned_weights.npz`` when weights were learned, and ``result.json`` (names,
-initial and learned parameters, their returns and reward terms).
+initial and learned parameters, their returns and reward terms). The learned YAML runs where
+it is written: the files it names (``file:`` and ``library:`` primitives, demonstrations, its
+scene) are named relative to ``--out`` (`motorik.tasks.relocated_skill_source`).
 
 The default reward (`SkillReward`) covers the whole goal of every top-priority primitive:
 joints, frame positions, orientations (the goal chart's angle) and poses (both), at their
@@ -162,7 +164,7 @@ def _explain_world(args) -> int:
 def _run_skill(args) -> int:
     from motorik.learners import BoundedSearch, LearningSession
     from motorik.runtime.learning.skill_episodes import SkillEpisodes
-    from motorik.tasks import learned_skill_source, loads_skill
+    from motorik.tasks import learned_skill_source, loads_skill, relocated_skill_source
 
     for field, v, lo in (("--iterations", args.iterations, 1), ("--rollouts", args.rollouts, 1), ("--workers", args.workers, 1)):
         if v < lo:
@@ -220,10 +222,11 @@ def _run_skill(args) -> int:
     header = (f"# learned by motorik learn --algo {args.algo} ({session.n_updates_done} updates x {args.rollouts} "
               f"rollouts, seed {args.seed}): return {first.ret:.4f} -> {last.ret:.4f}, the best evaluated parameters "
               f"({best['source']}; the learner's final mean returned {final_ret:.4f})\n")
-    text = header + learned_skill_source(ro.source, values, ro.file)
+    # the files it names (file:/library: primitives, demonstrations, a scene) named from where it is written
+    body = relocated_skill_source(learned_skill_source(ro.source, values, ro.file), ro.base_dir, str(out.resolve()), ro.file)
+    text = header + body
     yaml_path = out / f"{stem}.learned.yaml"
-    # validated against the source's directory: relative file:/library: paths stay those of the source
-    check = loads_skill(text, name=str(yaml_path), base_dir=ro.base_dir)
+    check = loads_skill(text, name=str(yaml_path), base_dir=str(out.resolve()))  # runnable where it is written
     for n, v in values.items():
         if abs(check.parameters[n] - v) > 1e-12 * max(1.0, abs(v)):
             raise _error(f"{yaml_path}: learnable '{n}' reads back as {check.parameters[n]}, expected {v}")

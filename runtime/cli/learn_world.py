@@ -36,7 +36,7 @@ def has_learning(path: str) -> bool:
 def run_world(args, algorithm) -> int:
     from motorik.learners import BoundedSearch, LearningSession
     from motorik.runtime.learning.world_episodes import WorldEpisodes, WorldEpisodesError, WorldRollout, weights_source
-    from motorik.tasks import learned_skill_source, loads_skill
+    from motorik.tasks import learned_skill_source, loads_skill, relocated_skill_source
 
     if not (math.isfinite(args.sigma) and args.sigma > 0):
         raise WorldEpisodesError(f"--sigma: expected a positive fraction of the parameter range, got {args.sigma}")
@@ -70,10 +70,12 @@ def run_world(args, algorithm) -> int:
         j += size
     if weights:
         text = weights_source(text, weights, rollout.file)
+    # the files it names (scene, meshes, primitives) named from where it is written (issue 23)
+    text = relocated_skill_source(text, rollout.base_dir, str(out.resolve()), rollout.file)
     text = (f"# learned by motorik learn --algo {args.algo} ({session.n_updates_done} updates x {args.rollouts} "
             f"rollouts, seed {args.seed}): return {first.ret:.4f} -> {last.ret:.4f}\n" + text)
     yaml_path = out / f"{stem}.learned.yaml"
-    loads_skill(text, name=str(yaml_path), base_dir=rollout.base_dir)
+    loads_skill(text, name=str(yaml_path), base_dir=str(out.resolve()))  # runnable where it is written
     out.mkdir(parents=True, exist_ok=True)
     yaml_path.write_text(text, encoding="utf-8")
     result = {"skill": str(args.skill), "algo": args.algo, "iterations": session.n_updates_done,
