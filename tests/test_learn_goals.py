@@ -28,7 +28,7 @@ from motorik.primitives.rotations import matrix_from_rotvec, rotvec_from_matrix
 from motorik.robots import load_robot
 from motorik.runtime.cli import main
 from motorik.runtime.learning.skill_episodes import SkillRollout
-from motorik.tasks import load_skill, relocated_skill_source
+from motorik.tasks import load_skill, loads_skill, relocated_skill_source
 
 MAX_T = 4.0
 
@@ -179,3 +179,25 @@ scene: {objects: {bowl: {file: meshes/bowl.stl, mass: 0.3}}}
     # a skill that names no files is unchanged
     plain = "skill: s\nrobot: panda\nprimitives:\n  p: {joints: [0], discrete: {goal: [0.1]}}\n"
     assert relocated_skill_source(plain, str(src), str(dst)) == plain
+
+
+def test_a_pose_goal_counts_its_position_and_its_angle(pour_goals):
+    """A pose primitive's goal term is |x - g_x|² + θ²: its parts are reported, and sum to it."""
+    place, up, poured = pour_goals
+    text = f"""
+skill: tip
+robot: panda
+primitives:
+  tip: {{frame: panda_hand, orientation: true, discrete: {{goal: {_vec(list(place + [0.05, 0, 0]) + list(poured))},
+        duration: 0.3, n_basis: 3}}, gains: {{kp: 150}}}}
+automaton:
+  modes:
+    tip: {{active: [tip], final: true}}
+"""
+    ro = SkillRollout(loads_skill(text), primitives=["tip"], max_duration=0.3)
+    r = ro.run(ro.theta0)  # cut off at 0.3 s: still short of its goal in both parts
+    assert not r.done
+    parts = r.goals["tip"]
+    assert set(parts) == {"distance", "angle"} and parts["distance"] > 1e-3 and parts["angle"] > 0.05
+    assert r.via["tip"] == pytest.approx(parts["distance"] ** 2 + parts["angle"] ** 2, rel=1e-12)
+    assert r.via["tip"] <= r.end_via["tip"] * (1 + 1e-12)  # the closest approach is never beyond the end

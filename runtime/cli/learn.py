@@ -262,5 +262,9 @@ def _run_skill(args) -> int:
     print(f"learned: {_fmt(show, learned[:n_show])}  return {last.ret:.4f} (done at {last.t_done:.3f} s"
           f"{', FAULT ' + last.fault if last.fault else ''}) -- the best evaluated parameters: {best['source']}"
           f"{'' if best['source'].startswith('mean after update ' + str(session.n_updates_done)) else f'; the final mean returned {final_ret:.4f}'}")
+    for name, parts in last.goals.items():  # the goal accuracy the reward reports, start -> learned
+        before = first.goals.get(name, {})
+        print(f"  goal of {name} (closest): " + ", ".join(
+            f"{k} {before.get(k, float('nan')):.4g} -> {v:.4g} {'m' if k == 'distance' else 'rad'}" for k, v in parts.items()))
     print(f"{session.rollouts} rollouts in {wall:.1f} s wall; wrote " + ", ".join(str(f) for f in files))
     return 0
