@@ -18,6 +18,8 @@ the primitive's phase slows by the acceleration the bounds took from its rows
   cases of test_core_tick.py, to 1e-9);
 - the Gauss solver's split (``yields``) is the same in both solvers, and a level the bounds
   do not limit is not changed by it;
+- a goal beyond a joint's range is not waited for: the stretch is bounded by the demand of the
+  reference's own motion (x3.0 for a 1 s stroke to 3.3 rad; x14.7 without the bound);
 - ``on_limits`` is validated like every key.
 """
 from __future__ import annotations
@@ -231,3 +233,25 @@ automaton:
         loads_skill(text, name="s.yaml")
     assert "s.yaml:5:" in str(exc.value)
     assert loads_skill(text.replace("strech", "keep_orientation")).primitives["p"].on_limits == "keep_orientation"
+
+
+@pytest.mark.parametrize("core", CORES)
+def test_a_goal_beyond_the_joint_range_is_not_waited_for(panda, core):
+    """A joint goal of 3.3 rad against panda_joint1's 2.8973 rad: no amount of time reaches it, so
+    the stretch is bounded by the reference's own motion (without that bound it took 14.7 s
+    for its 1 s, waiting for a goal the limit never gives). The joint stays inside its range."""
+    text = """
+skill: far
+robot: panda
+primitives:
+  far: {joints: [0], discrete: {goal: [3.3], duration: 1.0}}
+automaton:
+  modes:
+    far: {active: [far], final: true}
+"""
+    rt, records, events = _run(panda, text, core, seconds=10.0)
+    assert records[-1].done
+    took = records[-1].t
+    assert 1.0 < took < 4.0, took
+    assert max(r.q[0] for r in records) <= rt.robot_limits.q_upper[0] + 1e-6
+    assert [k for _, k, _ in events].count("time_scaled") == 1

@@ -44,6 +44,7 @@ import numpy as np
 from motorik.primitives import goal_chart, goal_chart_change, goal_chart_orientation
 from motorik.primitives.rotations import matrix_from_rotvec
 
+from .constraints._gains import apply_gain
 from .constraints.frame_attractor import FrameAttractor
 from .constraints.joint_attractor import JointAttractor
 from .errors import ControlError
@@ -82,7 +83,7 @@ class BoundPrimitive(ArrivalReport):
     __slots__ = ("name", "spec", "dmp", "priority", "weight", "constraint", "kind", "frame", "constraint_rows",
                  "joints", "position", "orientation", "error", "_sqrt_w", "_pos", "_force", "_stiff", "_damp",
                  "_plain", "goal", "goal_dist", "goal_angle", "speed", "_ori", "_ori_dims", "_goal_key", "_G",
-                 "stop_error")
+                 "stop_error", "motion")
 
     def __init__(self, spec, model):
         self.name = spec.name
@@ -93,6 +94,7 @@ class BoundPrimitive(ArrivalReport):
         self._sqrt_w = float(np.sqrt(self.weight))
         self.error = float("inf")
         self.stop_error = float("inf")  # all its rows' tracking error (a pose: [m] and [rad]): its phase stopping
+        self.motion = float("inf")  # ‖ẍ_d + K_D ẋ_d‖ of its rows: what slowing its phase can take off its demand
         # arrival, after each advance: goal (dims,), goal distance [m | rad], goal angle [rad]
         # (inf without an orientation), speed of the space [m/s | rad/s]
         self.goal = np.asarray(self.dmp.g, dtype=float)
@@ -236,6 +238,11 @@ class BoundPrimitive(ArrivalReport):
         e = c.error[:3] if pose else c.error  # [m] for a pose: its position part
         self.error = math.sqrt(e @ e)
         self.stop_error = math.sqrt(c.error @ c.error) if pose else self.error
+        if self.kind == "joint":
+            m = c.qdd_d + apply_gain(c.kd, c.qd_d)
+        else:
+            m = c.xdd_d + apply_gain(c.kd, c.xd_d)
+        self.motion = math.sqrt(m @ m) * self._sqrt_w
         self.arrival(model, q, qd)
         if self._sqrt_w != 1.0:
             return self._sqrt_w * A, self._sqrt_w * b

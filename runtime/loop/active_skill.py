@@ -13,12 +13,14 @@ Time, not the path, gives way (issue 23). When the joint limits (or a torque bou
 primitive from following its DMP, its phase slows (phase stopping, Ijspeert et al. 2013):
 ``τ ṡ = −α_s s / (1 + c)`` (the canonical system of primitives/FORMULATION.md) with
 
-    c = phase_stop_gain · ê² + time_scale_gain · ρ
+    c = phase_stop_gain · ê² + time_scale_gain · min(ρ, μ)
 
 ê the tracking error of all the primitive's own rows (a pose: position [m] and orientation
 [rad] together), ρ = max(0, ‖A q̈ − b‖ − ‖A q̈_free − b‖) [m/s² | rad/s²] the acceleration the
 binding bounds took from its rows in the last solve (q̈_free: the solve without the bounds; 0
-when no bound binds), both of the previous tick. So the path is kept and the movement takes
+when no bound binds), μ = ‖ẍ_d + K_D ẋ_d‖ the demand of its reference's own motion (what a
+slower phase can take off: a goal beyond a joint's range is not waited for once the reference
+has stopped), all of the previous tick. So the path is kept and the movement takes
 longer; a ``time_scaled`` event says by how much when the primitive's phase completes (or it
 stops first). Within one pose primitive the bounded solve meets the position rows first and
 the orientation rows in what they leave (`GaussSolver.solve`'s ``yields``), so a turn that
@@ -230,7 +232,7 @@ class ActiveSkill:
             e = getattr(bp, "stop_error", bp.error)
             coupling = gain * e * e if (gain and math.isfinite(e)) else 0.0
             if stretched and time_scale_gain:
-                coupling += time_scale_gain * residual[name]
+                coupling += time_scale_gain * min(residual[name], getattr(bp, "motion", math.inf))
             if coupling:
                 lost[name] += dt * coupling / (1.0 + coupling)  # the time the phase did not advance
             A, b = bp.advance(dt, model, q, qd, coupling or None)

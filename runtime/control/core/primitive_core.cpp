@@ -15,6 +15,7 @@ void PrimitiveCore::size_buffers(int nv) {
   e_.setZero(space == POSE ? 6 : dims);
   vel_.setZero(dims);
   off_.setZero(dims);
+  mot_.setZero(dims);
   F_.setZero(static_cast<Eigen::Index>(force_idx.size()));
   nv_.setZero(nv);
   lam_inv_.setZero(dims, dims);
@@ -143,6 +144,11 @@ void PrimitiveCore::rows(const ModelCore& model, const Eigen::VectorXd& q, const
     }
   }
   stop_error = (space == POSE && force.kind == ForceLaw::NONE) ? std::sqrt(e_.dot(e_)) : error;
+  if (force.kind == ForceLaw::NONE) {  // ẍ_d + K_D ẋ_d (yd_, ydd_ hold the angular ones of an orientation)
+    mot_ = ydd_;
+    kd.add_to(yd_, mot_);
+    motion = std::sqrt(mot_.dot(mot_)) * sqrt_w;
+  }
   if (sqrt_w != 1.0) {
     A *= sqrt_w;
     b *= sqrt_w;

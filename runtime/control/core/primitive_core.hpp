@@ -66,6 +66,9 @@ struct PrimitiveCore {
   enum OnLimits { STRETCH = 0, KEEP_ORIENTATION = 1, TRADE = 2 };
   OnLimits on_limits = STRETCH;
   double stop_error = std::numeric_limits<double>::infinity();
+  // ‖ẍ_d + K_D ẋ_d‖ of its rows: the demand of the reference's own motion, the part of what
+  // the limits deny that slowing the phase can give back (inf for a force law's rows)
+  double motion = std::numeric_limits<double>::infinity();
   double residual = 0.0;
   double time_lost = 0.0;
   int row_a = 0, n_a = 0, row_b = 0, n_b = 0;
@@ -97,7 +100,7 @@ struct PrimitiveCore {
   void force_rows(const ModelCore& model, const Eigen::VectorXd& qd, double dt, const Eigen::LLT<Eigen::MatrixXd>& llt,
                   Eigen::Ref<RowMatrixXd> A, Eigen::Ref<Eigen::VectorXd> b);
   void channels(const ModelCore& model, const Eigen::LLT<Eigen::MatrixXd>& llt);
-  Eigen::VectorXd y_, yd_, ydd_, e_, vel_, off_, F_, nv_;  // (dims) and (nv) work buffers
+  Eigen::VectorXd y_, yd_, ydd_, e_, vel_, off_, F_, nv_, mot_;  // (dims) and (nv) work buffers
   Eigen::MatrixXd lam_inv_, minv_jt_;                     // (dims, dims), (nv, 3)
 };
 

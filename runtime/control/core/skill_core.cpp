@@ -1,5 +1,6 @@
 #include "skill_core.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace motorik {
@@ -131,10 +132,10 @@ int SkillCore::tick(const std::vector<int>& active, const Eigen::Ref<const Eigen
       last_priority = p.priority;
       first = false;
     }
-    // phase stopping (Ijspeert et al.; active_skill.py): c = gain · ê² + time_gain · ρ, both of
+    // phase stopping (Ijspeert et al.; active_skill.py): c = gain · ê² + time_gain · min(ρ, μ), all of
     // the previous tick; the time the phase did not advance is counted for the time_scaled event
     double coupling = (stop_gain_ != 0.0 && std::isfinite(p.stop_error)) ? stop_gain_ * p.stop_error * p.stop_error : 0.0;
-    if (p.on_limits != PrimitiveCore::TRADE && time_gain_ != 0.0) coupling += time_gain_ * p.residual;
+    if (p.on_limits != PrimitiveCore::TRADE && time_gain_ != 0.0) coupling += time_gain_ * std::min(p.residual, p.motion);
     if (coupling != 0.0) p.time_lost += dt_ * coupling / (1.0 + coupling);
     p.dmp.step(dt_, coupling);
     if (p.needs_minv() && !factored) {  // M⁻¹ for a force law or force channels: one factor for all
