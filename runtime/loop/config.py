@@ -53,9 +53,10 @@ class RuntimeConfig:
         (Ijspeert et al.): a primitive whose tracking error ê (of all its rows: a pose's
         position and orientation) grows waits for the robot. 0 disables it.
     time_scale_gain : float
-        Phase stopping by the limits [s²/m | s²/rad], ``coupling += gain · ρ``: ρ is the
-        acceleration the binding joint limits (or torque bounds) took from the primitive's rows
-        in the last solve, so the limits stretch its time rather than bend its path
+        Phase stopping by the limits [s²/m | s²/rad], ``coupling += gain · min(ρ, μ)``: ρ is
+        the acceleration the binding joint limits (or torque bounds) took from the primitive's
+        rows in the last solve, μ the demand of its reference's own motion ``‖ẍ_d + K_D ẋ_d‖``,
+        so the limits stretch its time rather than bend its path
         (runtime/loop/active_skill.py, issue 23); a primitive with ``on_limits: trade`` keeps its
         time. 0 disables it.
     realtime : bool
