@@ -84,6 +84,11 @@ class GaussSolution:
         self.free_residual = free_residual
 
     @property
+    def row_residual(self) -> np.ndarray:
+        """``A q̈ − b`` per stacked row (rows,), the levels in order."""
+        return self._res
+
+    @property
     def residual(self) -> tuple:
         if self._residual is None:
             res = self._res

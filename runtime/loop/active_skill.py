@@ -269,7 +269,7 @@ class ActiveSkill:
         (the module docstring) for the next tick's phase, from ``sol`` (a `GaussSolution`)."""
         residual = self._residual
         free = sol.free_residual
-        res = sol._res
+        res = sol.row_residual
         for name, spans in step.rows:
             if free is None:
                 residual[name] = 0.0
