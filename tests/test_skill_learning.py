@@ -175,6 +175,7 @@ def test_cli_learn_writes_curve_png_and_a_learned_skill(skill_file, tmp_path, ca
     assert learned.name == "three_strokes"
     assert list(learned.parameters.values()) == pytest.approx(res["learned"], abs=0)
     assert learned.parameter_bounds == {"switch_ab": (0.4, 1.0), "switch_bc": (0.4, 1.0)}
+    assert main(["check", str(out / "three.learned.yaml")]) == 0  # runnable where it is written (issue 23)
     assert main(["learn", str(skill_file), "--out", str(tmp_path / "x"), "--rollouts", "0"]) == 2
 
 
