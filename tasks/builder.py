@@ -135,7 +135,8 @@ class SkillBuilder:
                   joints: Sequence[int] | None = None, frame: str | None = None, position: bool | None = None,
                   orientation: bool | None = None, gains: dict | tuple | None = None, priority: int | None = None,
                   weight: float | None = None, done_when: Any = None, goal: Any = None, duration: float | None = None,
-                  force: dict | None = None, base: Any = None, abstract: bool | None = None) -> "SkillBuilder":
+                  force: dict | None = None, base: Any = None, abstract: bool | None = None,
+                  on_limits: str | None = None) -> "SkillBuilder":
         """A primitive; the keywords are the YAML keys (``lib_name`` is the library's ``name``)."""
         if isinstance(gains, tuple):
             gains = {"kp": gains[0], "kd": gains[1]}
@@ -143,7 +144,7 @@ class SkillBuilder:
                        "name": lib_name, "joints": list(joints) if joints is not None else None, "frame": frame,
                        "position": position, "orientation": orientation, "gains": gains, "priority": priority,
                        "weight": weight, "done_when": done_when, "goal": goal, "duration": duration, "force": force,
-                       "base": base, "abstract": abstract})
+                       "base": base, "abstract": abstract, "on_limits": on_limits})
         self._add("primitives", name, spec, _caller())
         return self
 

@@ -255,3 +255,15 @@ automaton:
     assert 1.0 < took < 4.0, took
     assert max(r.q[0] for r in records) <= rt.robot_limits.q_upper[0] + 1e-6
     assert [k for _, k, _ in events].count("time_scaled") == 1
+
+
+def test_the_builder_takes_on_limits():
+    from motorik.tasks import SkillBuilder
+
+    b = SkillBuilder("b", robot="panda")
+    b.primitive("p", frame="panda_hand", orientation=True, discrete={"goal": [0.5, 0, 0.4, 3.14, 0, 0]},
+                on_limits="keep_orientation")
+    b.mode("p", active=["p"], final=True)
+    sk = b.build()
+    assert sk.primitives["p"].on_limits == "keep_orientation"
+    assert loads_skill(sk.source).primitives["p"].on_limits == "keep_orientation"  # it travels as YAML
