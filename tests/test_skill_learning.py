@@ -78,7 +78,7 @@ def test_layout_bounds_and_initial_episode(episodes):
     # three 0.4 s strokes run back to back: done at ~1.2 s (the DMP phase reaches 1 at tau)
     assert 1.15 < r.t_done < 1.25
     # the return is exactly the documented sum of its terms
-    expect = -(REWARD.w_time * r.t_done + REWARD.w_via * r.via_sq + REWARD.w_error * r.error_sq
+    expect = -(REWARD.w_time * r.t_done + REWARD.w_via * r.via_sq + REWARD.w_end * r.end_sq + REWARD.w_error * r.error_sq
                + REWARD.w_acc * r.acc_sq + REWARD.w_torque * r.torque_sq)
     assert r.ret == pytest.approx(expect, rel=1e-12)
     # switching earlier finishes earlier but passes the first goal further away
@@ -175,6 +175,7 @@ def test_cli_learn_writes_curve_png_and_a_learned_skill(skill_file, tmp_path, ca
     assert learned.name == "three_strokes"
     assert list(learned.parameters.values()) == pytest.approx(res["learned"], abs=0)
     assert learned.parameter_bounds == {"switch_ab": (0.4, 1.0), "switch_bc": (0.4, 1.0)}
+    assert main(["check", str(out / "three.learned.yaml")]) == 0  # runnable where it is written (issue 23)
     assert main(["learn", str(skill_file), "--out", str(tmp_path / "x"), "--rollouts", "0"]) == 2
 
 

@@ -59,6 +59,21 @@ struct PrimitiveCore {
   bool plain = true;
   ForceLaw force;
   double error = std::numeric_limits<double>::infinity();
+  // when the limits bind (issue 23; active_skill.py): how it gives way (PrimitiveSpec.on_limits),
+  // all its rows' tracking error (a pose: [m] and [rad]; its phase stopping), ρ of the last
+  // solve [m/s² | rad/s²], the time its phase lost since its start [s], and where its rows sat
+  // in the last stack (its kept rows, then the rows that yield at its level's end)
+  enum OnLimits { STRETCH = 0, KEEP_ORIENTATION = 1, TRADE = 2 };
+  OnLimits on_limits = STRETCH;
+  double stop_error = std::numeric_limits<double>::infinity();
+  // ‖ẍ_d + K_D ẋ_d‖ of its rows: the demand of the reference's own motion, the part of what
+  // the limits deny that slowing the phase can give back (inf for a force law's rows)
+  double motion = std::numeric_limits<double>::infinity();
+  double residual = 0.0;
+  double time_lost = 0.0;
+  int row_a = 0, n_a = 0, row_b = 0, n_b = 0;
+  // a pose whose position or orientation rows yield when the bounds bind (not a force law's rows)
+  bool splits() const { return space == POSE && force.kind == ForceLaw::NONE && on_limits != TRADE; }
   // arrival (binding.BoundPrimitive.arrival) after each tick: the goal of the space (dims), the
   // distance to it [m | rad], the rotation angle to the goal orientation [rad] (inf without
   // one) and the speed of the space [m/s | rad/s]
@@ -85,7 +100,7 @@ struct PrimitiveCore {
   void force_rows(const ModelCore& model, const Eigen::VectorXd& qd, double dt, const Eigen::LLT<Eigen::MatrixXd>& llt,
                   Eigen::Ref<RowMatrixXd> A, Eigen::Ref<Eigen::VectorXd> b);
   void channels(const ModelCore& model, const Eigen::LLT<Eigen::MatrixXd>& llt);
-  Eigen::VectorXd y_, yd_, ydd_, e_, vel_, off_, F_, nv_;  // (dims) and (nv) work buffers
+  Eigen::VectorXd y_, yd_, ydd_, e_, vel_, off_, F_, nv_, mot_;  // (dims) and (nv) work buffers
   Eigen::MatrixXd lam_inv_, minv_jt_;                     // (dims, dims), (nv, 3)
 };
 
