@@ -89,7 +89,9 @@ def test_a_stalled_writer_costs_counted_records_and_a_log_gap_event(panda, tmp_p
     # one gap for the whole stall (not one per record), from the ring filling to the writer catching up
     # (on a loaded machine a writer slower than the tick after it resumed may add a later gap: counted too)
     (n0, t0, t1), later = gaps[0], gaps[1:]
-    assert t0 < 0.5 and t1 > 1.7 and len(later) <= 2, gaps  # resumed after tick 1800: its last loss ~1.799 s
+    # it starts once the ring is full (0.3 s + what 64 KiB holds: 0.46-0.51 s seen) and ends when the
+    # writer drains again, after the resume at tick 1800 (its last loss ~1.8 s): over 1 s of the stall
+    assert 0.3 <= t0 < t1 - 1.0 and t1 > 1.7 and len(later) <= 2, gaps
     assert sum(n for n, _, _ in gaps) == dropped
     # the ~1 s of silence was reported, then the gap and the end of the silence
     kinds = [n[1] for n in notices]
