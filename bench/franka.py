@@ -63,13 +63,19 @@ def _kills(n: int) -> None:
     seen, early = [], 0
     for _ in range(n):
         with tempfile.TemporaryDirectory() as tmp, FrankySim() as sim:
-            timer = threading.Timer(1.5, sim.kill)
+            killed = threading.Event()
+
+            def kill(sim=sim, killed=killed):
+                sim.kill()
+                killed.set()
+
+            timer = threading.Timer(1.5, kill)  # [s of wall clock] the handshake comes first
             timer.start()
             summary = run_skill_file(SKILL, fast=False, duration=5.0, log_path=os.path.join(tmp, "k.mcap"), bus=False,
                                      robot_ip=sim.host)
             timer.cancel()
         m = re.search(r"no state for (\d+) cycles|closed its connection \((\d+) cycles", summary.fault or "")
-        if m and summary.t_end >= 1.4:
+        if m and killed.is_set():
             seen.append(int(m.group(1) or m.group(2)))
         else:
             early += 1  # franky-sim fell silent on its own before the kill (a true fault, not this measure)
