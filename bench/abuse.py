@@ -52,7 +52,7 @@ successes, located errors, ``internal`` or unlocated errors, and whether the dae
 A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
 shows whether a load ever blocks it, and it reads the daemon's overrun count. Printed: per
 phase the mean rate over the phase, the median and p10/p90 of 1 s windows, the ratio of the
-mean to the idle mean (target: >= 0.98), overruns per second, the CPU the daemon and its
+median to the idle median (target: >= 0.98), overruns per second, the CPU the daemon and its
 skill checker took per second (from /proc), status latency (median, p99, max), the hostile
 replies, and the tracebacks in the daemon's stderr (target 0). Saved: ``runs/abuse/abuse.json`` and ``abuse.png`` (rate over time).
 """
@@ -542,10 +542,13 @@ def main() -> int:
                                        "p99": float(np.percentile(lat, 99)) if len(lat) else None,
                                        "max": float(lat.max()) if len(lat) else None,
                                        "failed": int((status[in_phase, 2] == 0).sum())}}
-    idle = summary["idle"]["mean_hz"]
+    # the steady rate: the median of the 1 s windows. The mean over a phase counts a burst of
+    # samples buffered at the subscriber's start (idle's mean read 1221 Hz against a 1000 Hz
+    # median on a quiet machine, and made every other phase look 19 % slow)
+    idle = summary["idle"]["median_hz"]
     idle_clock = summary["idle"]["clock_hz"]
     for name, s in summary.items():
-        s["ratio_to_idle"] = s["mean_hz"] / idle
+        s["ratio_to_idle"] = s["median_hz"] / idle
         s["clock_ratio_to_idle"] = s["clock_hz"] / idle_clock
     tracebacks = err.count("Traceback")
     by_case = {}
