@@ -197,27 +197,32 @@ class FrankaPlant:
         self.shaper.reset(np.zeros(self.nv))
         self._last_read = time.perf_counter()
 
-    def deactivate(self) -> None:
+    def deactivate(self) -> list[str]:
         """End torque control (motion finished); the robot holds with its own controller.
-        Never raises: ending is the safe thing whatever state the connection is in."""
+        Never raises: ending is the safe thing whatever state the connection is in (without our
+        commands the robot stops by itself); what failed on the way comes back as lines."""
+        problems: list[str] = []
+        lib = self._lib
+        errors = (lib.NetworkException, lib.CommandException, lib.ControlException, RuntimeError) if lib else ()
         control, self._control = self._control, None
         if control is not None and not self.fault:
             try:
-                command = self._lib.Torques([0.0] * self.nv)
+                command = lib.Torques([0.0] * self.nv)
                 command.motion_finished = True
                 control.writeOnce(command)
-            except Exception:  # noqa: BLE001 - the robot stops on its own without commands
-                pass
+            except errors as exc:
+                problems.append(f"robot {self.address}: ending torque control: {_one_line(exc)}")
         robot, self._robot = self._robot, None
         if robot is not None and not self.fault:
             try:
                 robot.stop()
-            except Exception:  # noqa: BLE001
-                pass
+            except errors as exc:
+                problems.append(f"robot {self.address}: stop: {_one_line(exc)}")
         for sock in (self._udp, self._tcp):
             if sock is not None:
                 sock.close()  # our duplicates only: libfranka's sockets close with its objects
         self._udp = self._tcp = None
+        return problems
 
     # -- waiting for the state ----------------------------------------------------------------
     def _wait_for_state(self) -> None:

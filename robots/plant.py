@@ -92,7 +92,9 @@ class Plant(Protocol):
 
     def activate(self) -> None: ...
 
-    def deactivate(self) -> None: ...
+    def deactivate(self) -> list[str]:
+        """Stop commanding (the robot holds by its own means); never raises: what went wrong while
+        ending comes back as lines to report."""
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """The newest state ``(q, qd)``, each (nv,) [rad, rad/s] (blocks on an own-clock plant)."""

@@ -383,8 +383,9 @@ class Simulation:
     def activate(self) -> None:
         """Commands are accepted from the start."""
 
-    def deactivate(self) -> None:
+    def deactivate(self) -> list[str]:
         """Nothing to stop: the world simply is not stepped any more."""
+        return []
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """The plant protocol's read: the current ``(q, qd)`` (`state`); never blocks."""

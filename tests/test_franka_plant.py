@@ -333,3 +333,22 @@ def test_a_robot_held_by_another_controller_is_a_fault_in_seconds_not_a_hang():
             robot.plant(1e-3, address=sim.host).configure()
         assert time.monotonic() - t0 < franka_plant.HANDSHAKE_TIMEOUT + 10.0
         first.deactivate()
+
+
+def test_ending_on_a_dead_connection_reports_what_failed_and_never_raises():
+    """deactivate is the safe end whatever the connection's state: it does not raise, and what
+    failed on the way (the robot gone before it was told to stop) comes back to be reported."""
+    robot = load_robot("fr3")
+    with FrankySim() as sim:
+        plant = robot.plant(1e-3, address=sim.host, loss_cycles=PATIENT)
+        plant.configure()
+        plant.activate()
+        for _ in range(20):
+            q, _ = plant.read()
+            plant.step(robot.model.gravity(q))
+        sim.kill()  # the plant has not read since: it does not know yet
+        time.sleep(0.2)
+        problems = plant.deactivate()
+    assert problems and all(p.startswith(f"robot {sim.host}: ") for p in problems), problems
+    assert plant.deactivate() == []  # ending twice is nothing
+    assert robot.plant(1e-3, address=sim.host).deactivate() == []  # never configured: nothing to end

@@ -690,7 +690,8 @@ class Daemon:
                     break
         finally:
             if self.plant is not None:
-                self.plant.deactivate()  # before the logs close: the robot must not wait for commands
+                for line in self.plant.deactivate():  # before the logs close: the robot must not wait for commands
+                    self._warn(line)
             for s, h in old.items():
                 signal.signal(s, h)
             self.close()

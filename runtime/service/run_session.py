@@ -408,7 +408,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                             between_ticks=io.supervise)
         wall = time.perf_counter() - w0
         if plant is not None:
-            plant.deactivate()  # at once: the robot must not wait for commands while the log closes
+            for line in plant.deactivate():  # at once: the robot must not wait for commands while the log closes
+                notices.append((rt.sim.t, "plant_end", line))
         if rt.skill_done:
             ended = "done"
         elif stop["flag"]:
