@@ -19,10 +19,9 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:0] = [os.path.join(HERE, ".."), os.path.join(HERE, "..", "tests")]
 
-import zenoh  # noqa: E402
-
 from motorik.runtime.io import endpoint, free_port, ros2  # noqa: E402
-from test_ros2_graph import JS_CAPACITY, StandInNode, motorik_run, rmw_zenohd, ros2_node_session  # noqa: E402
+from test_ros2_graph import (StandInNode, drained, motorik_run, rmw_zenohd, ros2_node_session,  # noqa: E402
+                             router_subscriber)
 
 
 def main() -> int:
@@ -38,16 +37,13 @@ def main() -> int:
         router = rmw_zenohd(port)
         session = ros2_node_session(port)
         node = StandInNode(session, distro, domain=9)
-        at_router = router.declare_subscriber(ros2.data_key("/joint_states", ros2.JOINT_STATE, 9, distro),
-                                              zenoh.handlers.FifoChannel(JS_CAPACITY))
+        at_router = router_subscriber(router, distro, 9)
         try:
             ticks, _ = motorik_run(args.seconds, "--ros2", "--ros2-domain", "9", "--ros2-distro", distro,
                                    "--ros2-router", endpoint(port))
             time.sleep(0.5)
             got = node.joint_states()
-            routed = 0
-            while at_router.try_recv() is not None:
-                routed += 1
+            routed = drained(at_router)
         finally:
             node.close()
             at_router.undeclare()

@@ -45,6 +45,21 @@ def motorik_run(seconds: float, *args: str) -> tuple[int, subprocess.CompletedPr
     return int(m[1]), out
 
 
+def router_subscriber(router: zenoh.Session, distro: str, domain: int):
+    """What reaches the router itself on /joint_states (delivered in its process: no queue of its
+    own to drop from), held in a channel."""
+    return router.declare_subscriber(ros2.data_key("/joint_states", ros2.JOINT_STATE, domain, distro),
+                                     zenoh.handlers.FifoChannel(JS_CAPACITY))
+
+
+def drained(sub) -> int:
+    """How many samples wait in `sub`'s channel (taken out)."""
+    n = 0
+    while sub.try_recv() is not None:
+        n += 1
+    return n
+
+
 def _config(pairs: dict) -> zenoh.Config:
     cfg = zenoh.Config()
     for key, value in pairs.items():
@@ -159,9 +174,7 @@ def graph():
 def test_a_ros2_node_behind_rmw_zenohd_receives_the_mirror(graph, distro):
     port, session, router = graph
     node = StandInNode(session, distro, domain=3)
-    # what reaches the router itself (delivered in its process: no queue of its own to drop from)
-    at_router = router.declare_subscriber(ros2.data_key("/joint_states", ros2.JOINT_STATE, 3, distro),
-                                          zenoh.handlers.FifoChannel(JS_CAPACITY))
+    at_router = router_subscriber(router, distro, 3)
     try:
         ticks, _ = motorik_run(SECONDS, "--ros2", "--ros2-domain", "3", "--ros2-distro", distro,
                                "--ros2-router", endpoint(port))
@@ -169,9 +182,7 @@ def test_a_ros2_node_behind_rmw_zenohd_receives_the_mirror(graph, distro):
         pubs = node.publishers()
         got = node.joint_states()
         desc = list(node.samples["/robot_description"])
-        routed = 0
-        while at_router.try_recv() is not None:
-            routed += 1
+        routed = drained(at_router)
     finally:
         node.close()
         at_router.undeclare()

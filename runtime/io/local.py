@@ -64,8 +64,7 @@ class LocalIO:
                                 field="ros2")
             from .ros2_mirror import Ros2Mirror
 
-            names = joint_names if joint_names is not None else getattr(model, "joint_names", [])
-            self.mirror = Ros2Mirror.from_options(session, robot, names, ros2)
+            self.mirror = Ros2Mirror.from_options(session, robot, ros2)
         self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,
                                parent_frame=parent_frame, frames=frames, ros2=self.mirror, joint_names=joint_names,
                                locked_joints=(info or {}).get("locked_joints") or ())

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Sequence
 
 import zenoh
 
@@ -105,8 +104,6 @@ class Ros2Mirror:
         The run's session (not closed by :meth:`close`); unused when `router` is given.
     robot : str
         Names the node ``motorik_<robot>`` (``-`` and ``.`` become ``_``).
-    joint_names : sequence of str
-        In the model's ``q`` order (the JointState's ``name``).
     domain_id : int
         ROS 2 domain (the first chunk of every key).
     distro : str
@@ -118,7 +115,7 @@ class Ros2Mirror:
         The URDF text, published once on ``/robot_description`` (transient local, depth 1).
     """
 
-    def __init__(self, session: zenoh.Session, robot: str, joint_names: Sequence[str], *, domain_id: int = 0,
+    def __init__(self, session: zenoh.Session, robot: str, *, domain_id: int = 0,
                  distro: str = ros2.DEFAULT_DISTRO, router: str | None = None, robot_description: str | None = None):
         opts = ros2_options(domain_id, distro=distro, router=router, field="ros2.domain_id")
         self.domain_id, self.distro, self.router = opts["domain_id"], opts["distro"], opts["router"]
@@ -134,7 +131,6 @@ class Ros2Mirror:
             session = self._own
         self.session = session
         self.node = "motorik_" + "".join(c if c.isalnum() else "_" for c in robot)
-        self.joint_states = ros2.JointStateEncoder(joint_names)
         zid = str(session.zid())
         lv = session.liveliness()
         self._tokens = [lv.declare_token(ros2.node_token(self.domain_id, zid, 0, self.node))]
@@ -166,9 +162,9 @@ class Ros2Mirror:
             self._put(self._desc_pub, 3, ros2.encode_string(robot_description), time.time_ns())
 
     @classmethod
-    def from_options(cls, session, robot: str, joint_names: Sequence[str], options: dict) -> "Ros2Mirror":
+    def from_options(cls, session, robot: str, options: dict) -> "Ros2Mirror":
         """A mirror from the options of `ros2_options` (plus ``robot_description``, the URDF text)."""
-        return cls(session, robot, joint_names, domain_id=options.get("domain_id", 0),
+        return cls(session, robot, domain_id=options.get("domain_id", 0),
                    distro=options.get("distro", ros2.DEFAULT_DISTRO), router=options.get("router"),
                    robot_description=options.get("robot_description"))
 
@@ -178,7 +174,7 @@ class Ros2Mirror:
         self.published += 1
 
     def joint_state(self, payload: bytes, stamp_ns: int) -> None:
-        """Publish one ``JointState`` (CDR bytes from :attr:`joint_states`) stamped `stamp_ns` [ns since the epoch]."""
+        """Publish one ``JointState`` (CDR bytes; the sink encodes them) stamped `stamp_ns` [ns since the epoch]."""
         self._put(self._js_pub, 1, payload, stamp_ns)
 
     def tf(self, payload: bytes, stamp_ns: int) -> None:

@@ -43,8 +43,8 @@ class UrdfTree:
         self.static_parents = [frames[p].name for p, _ in self.static]
         self.static_children = [frames[c].name for _, c in self.static]
 
-    def _relative(self, pairs) -> tuple[np.ndarray, np.ndarray]:
-        oMf = self.data.oMf
+    @staticmethod
+    def _relative(oMf, pairs) -> tuple[np.ndarray, np.ndarray]:
         P = np.empty((len(pairs), 3))
         Q = np.empty((len(pairs), 4))
         for k, (p, c) in enumerate(pairs):
@@ -53,12 +53,12 @@ class UrdfTree:
             Q[k] = pin.Quaternion(M.rotation).coeffs()  # x, y, z, w
         return P, Q
 
-    def moving_poses(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """(k, 3) [m] and (k, 4) quaternions (x, y, z, w) of each moving link in its parent, at `q`."""
-        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
-        return self._relative(self.moving)
+    def moving_poses(self, oMf) -> tuple[np.ndarray, np.ndarray]:
+        """(k, 3) [m] and (k, 4) quaternions (x, y, z, w) of each moving link in its parent, from
+        the frame placements ``oMf`` of a forward kinematics pass the caller already made."""
+        return self._relative(oMf, self.moving)
 
     def static_poses(self) -> tuple[np.ndarray, np.ndarray]:
         """The same for the static links (their poses do not depend on `q`)."""
         pin.framesForwardKinematics(self.model, self.data, pin.neutral(self.model))
-        return self._relative(self.static)
+        return self._relative(self.data.oMf, self.static)

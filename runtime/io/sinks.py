@@ -192,7 +192,7 @@ class RecordSink:
                     mirror.tf_static(static, ns)
                 if ros2_log:
                     self.logger.log_tf_static(static, r.t)
-            P, Q = tree.moving_poses(r.q)
+            P, Q = tree.moving_poses(oMf)  # the placements of the pass above
             cdr = ros2.encode_tf_message(*ros2.stamp(ns), tree.moving_parents, tree.moving_children, P, Q)
             if mirror is not None:
                 mirror.tf(cdr, ns)

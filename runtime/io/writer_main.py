@@ -142,8 +142,7 @@ class Writer:
         if cfg.get("ros2") is not None and self.session is not None:
             from .ros2_mirror import Ros2Mirror
 
-            self.mirror = Ros2Mirror.from_options(self.session, self.robot,
-                                                  (cfg.get("info") or {}).get("joint_names") or [], cfg["ros2"])
+            self.mirror = Ros2Mirror.from_options(self.session, self.robot, cfg["ros2"])
             info["ros2"] = {"domain_id": self.mirror.domain_id, "node": self.mirror.node, "distro": self.mirror.distro,
                             "router": self.mirror.router}
         from .sinks import RecordSink
