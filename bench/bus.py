@@ -34,8 +34,8 @@ import time
 import numpy as np
 
 from motorik.runtime.io import Bus, endpoint, free_port, open_session
-from motorik.runtime.io.mcap_log import McapLogger
-from motorik.runtime.io.schemas import StateEncoder
+from motorik.runtime.io.log.mcap_log import McapLogger
+from motorik.runtime.io.wire.schemas import StateEncoder
 
 SUBSCRIBER = r"""
 import json, socket, struct, sys, threading, time
@@ -236,7 +236,7 @@ def bench_handoff(n: int, dof: int) -> dict[str, np.ndarray]:
     import multiprocessing as mp
 
     from motorik.runtime.io.sinks import RecordSink
-    from motorik.runtime.io.writer import WriterProcess
+    from motorik.runtime.io.ring.writer import WriterProcess
     from motorik.runtime.loop.record import TickRecord
 
     recs = [TickRecord(i * 1e-3, "reach", (("reach", 0.5), ("keep", 1.0)), q, qd, u, {"reach": 0.1, "keep": 0.01},

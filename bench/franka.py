@@ -35,7 +35,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests"))  # franky_server: the test
 from franky_server import FrankySim  # noqa: E402
 
 from motorik.robots import FR3_LIMITS, check_stream, load_robot  # noqa: E402
-from motorik.runtime.io.mcap_log import read_messages  # noqa: E402
+from motorik.runtime.io.log.mcap_log import read_messages  # noqa: E402
 from motorik.runtime.service.run_session import run_skill_file  # noqa: E402
 
 SKILL = os.path.join(HERE, "..", "skills", "reach_fr3.yaml")

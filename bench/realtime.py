@@ -2,7 +2,7 @@
 
 Runs `skills/travelling_salesman.yaml` on `panda` in real-time mode, over and over, exactly as
 `motorik run`/`motorik daemon` do: the tick pushes its record into the shared-memory ring and
-the I/O process (``runtime/io/writer_main.py``) publishes state/tf/events on a loopback Zenoh
+the I/O process (``runtime/io/ring/writer_main.py``) publishes state/tf/events on a loopback Zenoh
 peer and writes the MCAP log. A subscriber in another process measures the state latency
 (push in the tick -> arrival there, both on CLOCK_MONOTONIC).
 
@@ -77,9 +77,9 @@ def main(argv=None) -> int:
 
     from motorik.robots import load_robot
     from motorik.runtime.io import Bus, endpoint, free_port, open_session
-    from motorik.runtime.io.mcap_log import McapLogger, read_messages
+    from motorik.runtime.io.log.mcap_log import McapLogger, read_messages
     from motorik.runtime.io.sinks import RecordSink
-    from motorik.runtime.io.writer import WriterProcess, io_priority
+    from motorik.runtime.io.ring.writer import WriterProcess, io_priority
     from motorik.runtime.loop.tick import Runtime, RuntimeConfig
     from motorik.tasks import load_skill
 

@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=25)
     args = ap.parse_args(argv)
 
-    from motorik.runtime.io.record_codec import RecordPacker
+    from motorik.runtime.io.ring.record_codec import RecordPacker
     from motorik.runtime.loop.record import TickRecord
 
     rng = np.random.default_rng(0)

@@ -55,8 +55,8 @@ def main(argv=None) -> int:
 
     from motorik.robots import load_robot
     from motorik.runtime.io import endpoint, free_port
-    from motorik.runtime.io.mcap_log import read_messages
-    from motorik.runtime.io.writer import WriterProcess, io_priority
+    from motorik.runtime.io.log.mcap_log import read_messages
+    from motorik.runtime.io.ring.writer import WriterProcess, io_priority
     from motorik.runtime.loop.tick import Runtime, RuntimeConfig
     from motorik.tasks import load_skill
 

@@ -75,8 +75,8 @@ def production_round(robot, skill_path, seconds, log_path):
     viewer in a third process subscribes to the state); returns (compute [us], stats dict, path
     taken, log result, states the viewer received)."""
     from motorik.runtime.io import endpoint, free_port
-    from motorik.runtime.io.metadata import run_metadata
-    from motorik.runtime.io.writer import WriterProcess
+    from motorik.runtime.io.log.metadata import run_metadata
+    from motorik.runtime.io.ring.writer import WriterProcess
     from motorik.runtime.loop.config import RuntimeConfig
     from motorik.runtime.loop.tick import Runtime
     from motorik.tasks import load_skill
@@ -128,7 +128,7 @@ def fast_round(robot, skill_path, n):
 
 def stage_round(robot, skill_path, n):
     """``n`` instrumented fast-mode ticks; returns {stage: per-tick [us]}."""
-    from motorik.runtime.io.writer import WriterProcess
+    from motorik.runtime.io.ring.writer import WriterProcess
     from motorik.runtime.loop.config import RuntimeConfig
     from motorik.runtime.loop.tick import Runtime
     from motorik.tasks import load_skill

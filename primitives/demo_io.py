@@ -298,7 +298,7 @@ def read_npz(path, channels=None, *, max_gap: int = 0) -> Demonstration:
 def read_demonstration(path, channels=None, *, max_gap: int = 0) -> Demonstration:
     """:func:`read_csv` or :func:`read_npz` by file suffix (``.csv``, ``.npz``).
 
-    MCAP logs are read by :func:`motorik.runtime.io.demo_mcap.read_mcap_demonstration`.
+    MCAP logs are read by :func:`motorik.runtime.io.log.demo_mcap.read_mcap_demonstration`.
     """
     src = os.fspath(path)
     ext = os.path.splitext(src)[1].lower()

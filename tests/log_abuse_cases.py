@@ -1,7 +1,7 @@
 """The hostile MCAP files of issue 24 item 8, as generators (tests/test_log_abuse.py, bench/abuse.py).
 
 Each ``make_<case>(path)`` writes a small file (at most a few MB on disk; the sparse one is a
-hole) that cost the log tools minutes or gigabytes before `motorik.runtime.io.log_limits`:
+hole) that cost the log tools minutes or gigabytes before `motorik.runtime.io.log.log_limits`:
 decompression bombs (zstd and lz4, honest and lying about their size), a chunk of tens of
 millions of empty messages, a megabyte of fake record headers, a sparse 10 GB file, and a
 record claiming 2**63 bytes. `CASES` maps each case to its generator and to the words every

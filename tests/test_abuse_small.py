@@ -8,7 +8,7 @@ import pytest
 from motorik.errors import MotorikError
 from motorik.runtime.cli.daemon import command_line, printable
 from motorik.runtime.io.errors import WireError
-from motorik.runtime.io.schemas import decode_json
+from motorik.runtime.io.wire.schemas import decode_json
 from motorik.runtime.loop.config import RuntimeConfig
 from motorik.tasks.errors import SkillError
 from motorik.tasks.yamlsrc import parse_yaml

@@ -15,7 +15,7 @@ import pytest
 from motorik.primitives import DiscreteDMP, RhythmicDMP
 from motorik.primitives.serialization import primitive_to_dict
 from motorik.runtime.io import call
-from motorik.runtime.io.metadata import read_metadata
+from motorik.runtime.io.log.metadata import read_metadata
 from motorik.tasks import SkillBuilder, load_skill, loads_skill
 from motorik.tasks.errors import SkillError
 from motorik.tasks.loader import load_with_problems

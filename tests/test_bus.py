@@ -22,7 +22,7 @@ from motorik.runtime.io import (
     query_info,
     session_config,
 )
-from motorik.runtime.io.schemas import (
+from motorik.runtime.io.wire.schemas import (
     SCHEMAS,
     STATE,
     StateEncoder,
@@ -340,7 +340,7 @@ def test_an_error_raised_through_a_safe_point_is_answered_at_once(pair):
 
 
 def test_a_remote_listener_needs_tls_and_a_password_or_insecure(tmp_path):
-    from motorik.runtime.io.session import insecure_listeners
+    from motorik.runtime.io.wire.session import insecure_listeners
 
     for kw in ({"listen": "tcp/0.0.0.0:7601", "allow_remote": True}, {"listen": "tls/0.0.0.0:7601", "allow_remote": True}):
         with pytest.raises(WireError, match="accepts other machines without TLS and user/password authentication") as e:

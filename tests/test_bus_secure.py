@@ -14,7 +14,7 @@ import zenoh
 
 import motorik.runtime as runtime_pkg
 from motorik.runtime.io import Bus, CommandError, Keys, call, free_port, open_session, query_info, session_config
-from motorik.runtime.io.schemas import StateEncoder
+from motorik.runtime.io.wire.schemas import StateEncoder
 
 CONFIG = Path(runtime_pkg.__file__).parent / "config"
 

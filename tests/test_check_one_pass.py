@@ -196,7 +196,7 @@ def test_the_daemon_replies_every_problem_with_the_known_names(daemon):
 
 
 def test_an_error_reply_lists_at_most_max_problems_and_counts_the_rest():
-    from motorik.runtime.io.rpc import MAX_PROBLEMS, problems_of
+    from motorik.runtime.io.wire.rpc import MAX_PROBLEMS, problems_of
     from motorik.tasks import loads_skill, SkillError
 
     many = THREE_TYPOS.replace("      exits:\n", "      exits:\n" + "".join(

@@ -98,8 +98,8 @@ def test_the_readme_python_logging_examples_write_replayable_logs(tmp_path, monk
     """The two README snippets, executed as written (in a scratch directory), give complete logs."""
     import re
 
-    from motorik.runtime.io.mcap_log import is_complete, read_messages
-    from motorik.runtime.io.metadata import read_metadata
+    from motorik.runtime.io.log.mcap_log import is_complete, read_messages
+    from motorik.runtime.io.log.metadata import read_metadata
 
     text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
     blocks = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "McapLogger" in b or "run_skill_file" in b]

@@ -160,7 +160,7 @@ def test_a_run_logs_the_world_for_a_3d_panel(tmp_path):
     ball where it rests) and a foxglove.SceneUpdate with one entity per object."""
     import json
 
-    from motorik.runtime.io.mcap_log import read_messages
+    from motorik.runtime.io.log.mcap_log import read_messages
     from motorik.runtime.service.run_session import run_skill_file
 
     path = tmp_path / "press.yaml"

@@ -9,7 +9,7 @@ import time
 import pytest
 
 from motorik.runtime.io import CommandError, Keys, call, endpoint, free_port, open_session
-from motorik.runtime.io.mcap_log import is_complete, read_messages
+from motorik.runtime.io.log.mcap_log import is_complete, read_messages
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 LOAD_TIMEOUT = 30.0  # a load is checked in a worker process at a lower priority: slow on a busy machine

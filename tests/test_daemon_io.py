@@ -12,9 +12,9 @@ import time
 import pytest
 
 from motorik.runtime.io import CommandError, Keys, call, endpoint, free_port, open_session
-from motorik.runtime.io.mcap_log import is_complete, read_messages
-from motorik.runtime.io.recover import recover
-from motorik.runtime.io.schemas import decode_json
+from motorik.runtime.io.log.mcap_log import is_complete, read_messages
+from motorik.runtime.io.log.recover import recover
+from motorik.runtime.io.wire.schemas import decode_json
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 

@@ -13,12 +13,12 @@ from test_daemon import LOAD_TIMEOUT, start_daemon, stop
 
 
 def io_pid(daemon_pid: int) -> int:
-    """The daemon's I/O process (``motorik.runtime.io.writer_main``) among its children."""
+    """The daemon's I/O process (``motorik.runtime.io.ring.writer_main``) among its children."""
     for tid in os.listdir(f"/proc/{daemon_pid}/task"):
         with open(f"/proc/{daemon_pid}/task/{tid}/children") as f:
             for pid in f.read().split():
                 with open(f"/proc/{pid}/cmdline", "rb") as c:
-                    if b"motorik.runtime.io.writer_main" in c.read():
+                    if b"motorik.runtime.io.ring.writer_main" in c.read():
                         return int(pid)
     raise AssertionError("no I/O process among the daemon's children")
 

@@ -22,7 +22,7 @@ import pytest
 
 from motorik.runtime.io import free_port
 from motorik.runtime.io.live import SUBPROTOCOL, FoxgloveLive, LiveViewError
-from motorik.runtime.io.schemas import EVENT, FRAME_TRANSFORMS, LOG, SCHEMAS, STATE, StateEncoder, WireError, schema_bytes
+from motorik.runtime.io.wire.schemas import EVENT, FRAME_TRANSFORMS, LOG, SCHEMAS, STATE, StateEncoder, WireError, schema_bytes
 from motorik.errors import MotorikError
 
 TIMEOUT = 5.0  # [s] longest wait for any one frame or condition
@@ -203,7 +203,7 @@ def test_record_sink_sends_what_it_logs(fg, tmp_path):
     """Through RecordSink and a real Runtime: every live message equals the logged one,
     bytes and log time, on all four channels."""
     from motorik.robots import load_robot
-    from motorik.runtime.io.mcap_log import McapLogger, read_messages
+    from motorik.runtime.io.log.mcap_log import McapLogger, read_messages
     from motorik.runtime.loop.tick import Runtime
     from motorik.runtime.io.sinks import RecordSink
     from motorik.tasks import load_skill

@@ -22,8 +22,8 @@ import pytest
 from franky_server import FrankySim
 
 from motorik.robots import FR3_LIMITS, PlantFault, RobotError, check_stream, load_robot
-from motorik.runtime.io.mcap_log import read_messages
-from motorik.runtime.io.metadata import read_metadata
+from motorik.runtime.io.log.mcap_log import read_messages
+from motorik.runtime.io.log.metadata import read_metadata
 
 ROOT = Path(__file__).resolve().parents[1]
 SKILL = ROOT / "skills" / "reach_fr3.yaml"
@@ -293,7 +293,7 @@ def test_an_interrupted_run_lets_the_robot_go_and_the_next_run_drives_it(tmp_pat
     the next test's: the robot does not answer a second client while the first controls it.)"""
     import signal as signals
 
-    from motorik.runtime.io.mcap_log import is_complete
+    from motorik.runtime.io.log.mcap_log import is_complete
     from motorik.runtime.service.run_session import run_skill_file
 
     log = tmp_path / "interrupted.mcap"

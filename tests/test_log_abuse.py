@@ -21,10 +21,10 @@ import pytest
 
 from log_abuse_cases import CASES, chunk, head, make_many_chunks, make_sparse, message, run_tool, tools
 from motorik.runtime.io import free_port
-from motorik.runtime.io import log_limits
+from motorik.runtime.io.log import log_limits
 from motorik.runtime.io.errors import WireError
-from motorik.runtime.io.mcap_scan import LogScan
-from motorik.runtime.io.replay import read_log
+from motorik.runtime.io.log.mcap_scan import LogScan
+from motorik.runtime.io.log.replay import read_log
 
 RSS_MB = 512
 ADDRESS_SPACE = 1 << 30  # [B] each tool's RLIMIT_AS: a tool gone wrong fails here, not in the machine's memory
@@ -69,7 +69,7 @@ def test_every_log_tool_ends_bounded_with_a_located_message(case, tmp_path):
 
 
 def test_a_sparse_file_is_skipped_not_read(tmp_path, monkeypatch):
-    from motorik.runtime.io.mcap_scan import _File
+    from motorik.runtime.io.log.mcap_scan import _File
 
     path = tmp_path / "sparse.mcap"
     make_sparse(path)

@@ -1,4 +1,4 @@
-"""motorik.runtime.io.mcap_log / log_recover: self-describing logs, bounded loss on SIGKILL,
+"""motorik.runtime.io.log.mcap_log / log_recover: self-describing logs, bounded loss on SIGKILL,
 complete logs on SIGTERM, recovery readable by the stock indexed reader."""
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import pytest
 from mcap.reader import make_reader
 
 from motorik.runtime.cli import main as cli
-from motorik.runtime.io.recover import recover
-from motorik.runtime.io.mcap_log import McapLogger, is_complete, read_messages
-from motorik.runtime.io.schemas import SCHEMAS, STATE, StateEncoder, WireError, encode_event, encode_frame_transforms
+from motorik.runtime.io.log.recover import recover
+from motorik.runtime.io.log.mcap_log import McapLogger, is_complete, read_messages
+from motorik.runtime.io.wire.schemas import SCHEMAS, STATE, StateEncoder, WireError, encode_event, encode_frame_transforms
 
 
 def _write_run(path: Path, n: int = 400, dt: float = 1e-3, **kw) -> list[bytes]:
@@ -143,8 +143,8 @@ def test_bad_files_are_named(tmp_path):
 WRITER = r"""
 import mmap, struct, sys, time
 import numpy as np
-from motorik.runtime.io.mcap_log import McapLogger, graceful_termination
-from motorik.runtime.io.schemas import StateEncoder, encode_event
+from motorik.runtime.io.log.mcap_log import McapLogger, graceful_termination
+from motorik.runtime.io.wire.schemas import StateEncoder, encode_event
 path, mark = sys.argv[1], sys.argv[2]
 with open(mark, "r+b") as f:
     page = mmap.mmap(f.fileno(), 16)
@@ -262,7 +262,7 @@ def _flip(path, offset, n=16):
 
 def _by_file_order(path):
     """Messages in file order with the stock non-seeking reader, up to a torn end."""
-    from motorik.runtime.io.mcap_log import TORN_END_ERRORS
+    from motorik.runtime.io.log.mcap_log import TORN_END_ERRORS
 
     out = []
     try:
@@ -357,7 +357,7 @@ def test_chunk_indexes_spilled_to_disk_describe_the_chunks(tmp_path):
     from mcap.data_stream import ReadDataStream
     from mcap.records import Chunk
 
-    from motorik.runtime.io.mcap_log import _SpilledChunkIndexes
+    from motorik.runtime.io.log.mcap_log import _SpilledChunkIndexes
 
     path = tmp_path / "run.mcap"
     with McapLogger(path, robot="panda") as lg:

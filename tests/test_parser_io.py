@@ -155,9 +155,9 @@ def test_segment_rejects_too_few_samples():
 
 def test_mcap_state_channel_is_a_demonstration(tmp_path):
     """A real MCAP log written by motorik's logger; joint names from the robot in its metadata."""
-    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
-    from motorik.runtime.io.mcap_log import McapLogger
-    from motorik.runtime.io.schemas import StateEncoder
+    from motorik.runtime.io.log.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.log.mcap_log import McapLogger
+    from motorik.runtime.io.wire.schemas import StateEncoder
 
     enc = StateEncoder()
     path = tmp_path / "run.mcap"
@@ -173,9 +173,9 @@ def test_mcap_state_channel_is_a_demonstration(tmp_path):
 
 
 def test_mcap_reader_errors(tmp_path):
-    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
-    from motorik.runtime.io.mcap_log import McapLogger
-    from motorik.runtime.io.schemas import WireError
+    from motorik.runtime.io.log.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.log.mcap_log import McapLogger
+    from motorik.runtime.io.wire.schemas import WireError
 
     bad = tmp_path / "x.mcap"
     bad.write_bytes(b"not an mcap")
@@ -238,7 +238,7 @@ def test_ros2_joint_state_mcap_is_a_demonstration(tmp_path):
     """sensor_msgs/JointState in CDR (a ROS 2 bag): positions, joint names from the messages,
     time from the log time or the header stamp; then segmented like any demonstration."""
     from lab.fixtures.handwriting import lasa_stroke, stroke_sequence
-    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.log.demo_mcap import read_mcap_demonstration
 
     strokes = [lasa_stroke(n, 1, scale=0.008) for n in ("Angle", "Sshape")]
     d = stroke_sequence(strokes, join="rest", rest=(0.5, 0.5), seed=1)
@@ -260,7 +260,7 @@ def test_json_mcap_topic_by_field_path(tmp_path):
     """A foreign MCAP with JSON messages: positions by comma-separated field paths."""
     from mcap.writer import Writer
 
-    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.log.demo_mcap import read_mcap_demonstration
 
     path = tmp_path / "poses.mcap"
     t = np.arange(0, 2, 0.01)
@@ -280,7 +280,7 @@ def test_json_mcap_topic_by_field_path(tmp_path):
 
 
 def test_foreign_mcap_errors_name_topic_message_and_field(tmp_path):
-    from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+    from motorik.runtime.io.log.demo_mcap import read_mcap_demonstration
     from motorik.runtime.io.errors import WireError
 
     t = np.arange(0, 1, 0.01)

@@ -201,8 +201,8 @@ def test_cli_segment_bad_inputs(tmp_path, capsys):
 def test_cli_segment_mcap_log(tmp_path):
     """A recorded run (real MCAP written by motorik's logger) parsed like any demonstration."""
     from motorik.runtime.cli import main
-    from motorik.runtime.io.mcap_log import McapLogger
-    from motorik.runtime.io.schemas import StateEncoder
+    from motorik.runtime.io.log.mcap_log import McapLogger
+    from motorik.runtime.io.wire.schemas import StateEncoder
 
     d = _repeat_demo(5)
     enc = StateEncoder()

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from mcap.reader import NonSeekingReader, make_reader
 
-from motorik.runtime.io.mcap_log import TORN_END_ERRORS, is_complete
-from motorik.runtime.io.recover import recover
+from motorik.runtime.io.log.mcap_log import TORN_END_ERRORS, is_complete
+from motorik.runtime.io.log.recover import recover
 from test_mcap_log import _chunks, _write_run
 
 

@@ -1,4 +1,4 @@
-"""motorik.runtime.io.replay and `motorik replay`: byte-identical republication on loopback,
+"""motorik.runtime.io.log.replay and `motorik replay`: byte-identical republication on loopback,
 under the replay prefix, with the player flags."""
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from motorik.runtime.io import call, endpoint, free_port, open_session
-from motorik.runtime.io.mcap_log import McapLogger, read_messages
-from motorik.runtime.io.replay import ControlKeys, Replayer, load_log
-from motorik.runtime.io.schemas import StateEncoder, WireError, encode_event, encode_frame_transforms
+from motorik.runtime.io.log.mcap_log import McapLogger, read_messages
+from motorik.runtime.io.log.replay import ControlKeys, Replayer, load_log
+from motorik.runtime.io.wire.schemas import StateEncoder, WireError, encode_event, encode_frame_transforms
 
 
 def wait_for(pred, timeout=5.0, step=0.005):
@@ -196,7 +196,7 @@ def test_nothing_is_published_before_the_subscribers_and_the_delay(log_path):
     """The issue's race: a player that publishes at once loses the start to a late subscriber."""
     port = free_port()
     from motorik.runtime.io import session_config
-    from motorik.runtime.io.replay import enable_admin_space
+    from motorik.runtime.io.log.replay import enable_admin_space
 
     player = open_session(enable_admin_space(session_config(listen=endpoint(port))))
     viewers = [open_session(connect=endpoint(port)) for _ in range(2)]
@@ -270,7 +270,7 @@ def _killed_copy(tmp_path, name="killed.mcap"):
 
 
 def test_a_killed_log_plays_to_its_torn_end_and_a_damaged_one_is_refused(tmp_path, sessions):
-    from motorik.runtime.io.replay import read_log
+    from motorik.runtime.io.log.replay import read_log
 
     player, _ = sessions
     killed = _killed_copy(tmp_path)

@@ -13,8 +13,8 @@ import numpy as np
 
 from motorik.robots import load_robot
 from motorik.runtime import Runtime, RuntimeConfig
-from motorik.runtime.io.mcap_log import McapLogger
-from motorik.runtime.io.metadata import read_metadata, run_metadata
+from motorik.runtime.io.log.mcap_log import McapLogger
+from motorik.runtime.io.log.metadata import read_metadata, run_metadata
 from motorik.runtime.io.sinks import RecordSink
 from motorik.runtime.service.resim import logged_config, resimulate
 from motorik.tasks import load_skill

@@ -20,7 +20,7 @@ from mcap.writer import Writer
 from motorik.robots import load_robot
 from motorik.runtime.io import endpoint, free_port, open_session
 from motorik.runtime.io.errors import WireError
-from motorik.runtime.io.metadata import read_metadata
+from motorik.runtime.io.log.metadata import read_metadata
 from motorik.runtime.loop.tick import RuntimeConfig
 from motorik.runtime.service.daemon import Daemon
 from motorik.runtime.service.resim import resimulate

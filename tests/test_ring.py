@@ -1,4 +1,4 @@
-"""motorik.runtime.io.ring / record_codec: the tick's shared-memory ring and the record packing across it."""
+"""motorik.runtime.io.ring.ring / record_codec: the tick's shared-memory ring and the record packing across it."""
 from __future__ import annotations
 
 import dataclasses
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from motorik.runtime.io.errors import WireError
-from motorik.runtime.io.record_codec import RecordPacker, RecordUnpacker
-from motorik.runtime.io.ring import FRAME, Ring, RingConsumer, RingProducer
+from motorik.runtime.io.ring.record_codec import RecordPacker, RecordUnpacker
+from motorik.runtime.io.ring.ring import FRAME, Ring, RingConsumer, RingProducer
 from motorik.runtime.loop.record import TickRecord
 
 
@@ -76,7 +76,7 @@ def test_a_full_ring_refuses_and_counts_nothing_itself():
 # the consumer in another process, as the I/O process: checks sequence and checksum of every message
 CONSUMER = r"""
 import sys, time, zlib
-from motorik.runtime.io.ring import Ring, RingConsumer
+from motorik.runtime.io.ring.ring import Ring, RingConsumer
 ring = Ring.attach(int(sys.argv[1])); c = RingConsumer(ring); n = int(sys.argv[2])
 expect, bad, end = 0, 0, time.monotonic() + 60
 while expect < n and time.monotonic() < end:

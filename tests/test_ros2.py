@@ -1,4 +1,4 @@
-"""ROS 2 messages without ROS: the CDR bytes, schema texts and type hashes of motorik.runtime.io.ros2,
+"""ROS 2 messages without ROS: the CDR bytes, schema texts and type hashes of motorik.runtime.io.ros2.messages,
 decoded and recomputed with ROS 2 message libraries from PyPI (rosbags, mcap-ros2-support)."""
 import math
 import re
@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from motorik.runtime.io import ros2
+from motorik.runtime.io.ros2 import messages as ros2
 from motorik.runtime.io.errors import WireError
 
 rosbags_typesys = pytest.importorskip("rosbags.typesys")

@@ -26,7 +26,8 @@ import zenoh
 import zenoh.ext as zext
 from rosbags.typesys import Stores, get_typestore
 
-from motorik.runtime.io import endpoint, free_port, ros2
+from motorik.runtime.io import endpoint, free_port
+from motorik.runtime.io.ros2 import messages as ros2
 
 STORES = {"humble": Stores.ROS2_HUMBLE, "jazzy": Stores.ROS2_JAZZY, "kilted": Stores.ROS2_KILTED,
           "rolling": Stores.LATEST}

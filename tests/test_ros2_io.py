@@ -14,11 +14,11 @@ import zenoh
 
 from motorik.errors import MotorikError
 from motorik.robots import load_robot
-from motorik.runtime.io import ros2
-from motorik.runtime.io.mcap_log import URDF_ATTACHMENT, check_profile, read_messages
-from motorik.runtime.io.metadata import read_metadata
-from motorik.runtime.io.ros2_mirror import ros2_options
-from motorik.runtime.io.session import endpoint, free_port, open_session
+from motorik.runtime.io.ros2 import messages as ros2
+from motorik.runtime.io.log.mcap_log import URDF_ATTACHMENT, check_profile, read_messages
+from motorik.runtime.io.log.metadata import read_metadata
+from motorik.runtime.io.ros2.mirror import ros2_options
+from motorik.runtime.io.wire.session import endpoint, free_port, open_session
 from motorik.runtime.service.robot_view import pose_frames, robot_urdf
 from motorik.runtime.service.run_session import run_skill_file
 
@@ -274,7 +274,7 @@ def test_bad_ros2_and_profile_options_are_named(tmp_path, monkeypatch, capsys):
 
 
 def test_replay_refuses_a_ros2_log_by_name(tmp_path):
-    from motorik.runtime.io.replay import load_log
+    from motorik.runtime.io.log.replay import load_log
 
     log = tmp_path / "ros2.mcap"
     run_skill_file(REACH, fast=True, duration=0.02, log_path=str(log), bus=False, log_profile="ros2")

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from motorik.robots import load_robot
-from motorik.runtime.io.mcap_log import McapLogger, is_complete, read_messages
+from motorik.runtime.io.log.mcap_log import McapLogger, is_complete, read_messages
 from motorik.runtime.service.resim import read_metadata, resimulate
 from motorik.runtime.loop.tick import Runtime
 from motorik.runtime.service.run_session import run_skill_file

@@ -127,7 +127,7 @@ def test_shipped_skill_ends_at_its_goals(path):
 def test_transitions_are_events_in_the_log_and_its_log_panel_channel(tmp_path):
     import json
 
-    from motorik.runtime.io.mcap_log import read_messages
+    from motorik.runtime.io.log.mcap_log import read_messages
     from motorik.runtime.service.run_session import run_skill_file
 
     log = tmp_path / "fj.mcap"
@@ -146,7 +146,7 @@ def test_transitions_are_events_in_the_log_and_its_log_panel_channel(tmp_path):
 def test_the_state_records_phase_runs_from_0_to_1_as_its_schema_says(panda):
     import json
 
-    from motorik.runtime.io.schemas import STATE, StateEncoder, schema_bytes
+    from motorik.runtime.io.wire.schemas import STATE, StateEncoder, schema_bytes
 
     doc = json.loads(schema_bytes(STATE))
     assert "0 at its start -> 1 at its end" in doc["properties"]["active"]["items"]["properties"]["phase"]["description"]

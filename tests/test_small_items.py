@@ -15,8 +15,8 @@ import pytest
 import zenoh
 
 from motorik.runtime.io import endpoint, free_port, open_session
-from motorik.runtime.io.mcap_log import read_messages
-from motorik.runtime.io.schemas import SCHEMAS, STATE
+from motorik.runtime.io.log.mcap_log import read_messages
+from motorik.runtime.io.wire.schemas import SCHEMAS, STATE
 from motorik.runtime.service.run_session import run_skill_file
 from motorik.tasks import loads_skill
 

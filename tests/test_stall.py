@@ -15,7 +15,7 @@ import textwrap
 import pytest
 
 from motorik.robots import load_robot
-from motorik.runtime.io.mcap_log import read_messages
+from motorik.runtime.io.log.mcap_log import read_messages
 from motorik.runtime.learning.world_runtime import make_runtime
 from motorik.runtime.loop.config import RuntimeConfig
 from motorik.tasks import SkillError, loads_skill

@@ -11,10 +11,10 @@ import pytest
 
 from motorik.robots import RobotError, load_robot
 from motorik.runtime.io.local import LocalIO
-from motorik.runtime.io.mcap_log import McapLogger, read_messages
+from motorik.runtime.io.log.mcap_log import McapLogger, read_messages
 from motorik.runtime.io.scene_view import SceneSink
-from motorik.runtime.io.schemas import WRENCH
-from motorik.runtime.io.writer import WriterProcess
+from motorik.runtime.io.wire.schemas import WRENCH
+from motorik.runtime.io.ring.writer import WriterProcess
 from motorik.runtime.control.scene_binding import robot_scene
 from motorik.runtime.learning.world_runtime import WorldRuntime, WorldTickRecord
 from motorik.runtime.loop.active_skill import ActiveSkill

@@ -11,7 +11,7 @@ import json
 import pytest
 
 from motorik.runtime.io import Keys, call
-from motorik.runtime.io import body_limits as L
+from motorik.runtime.io.wire import body_limits as L
 from motorik.runtime.io.errors import WireError
 from test_daemon import LOAD_TIMEOUT, start_daemon, stop
 
@@ -29,7 +29,7 @@ def test_a_body_over_a_structural_limit_names_the_field_and_the_limit(body, limi
     with pytest.raises(WireError) as e:
         L.check_structure(body, "set", "motorik/panda/cmd/set")
     msg = str(e.value)
-    assert e.value.code == "too_large" and f"motorik.runtime.io.body_limits.{limit} = " in msg, msg
+    assert e.value.code == "too_large" and f"motorik.runtime.io.wire.body_limits.{limit} = " in msg, msg
     assert msg.startswith(f"motorik/panda/cmd/set: {where}"), msg
 
 

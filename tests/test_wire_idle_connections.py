@@ -10,7 +10,7 @@ import json
 import socket
 
 from motorik.runtime.io import Bus, endpoint, free_port, open_session, query_info
-from motorik.runtime.io.session import ACCEPT_PENDING, ACCEPT_TIMEOUT_MS, session_config
+from motorik.runtime.io.wire.session import ACCEPT_PENDING, ACCEPT_TIMEOUT_MS, session_config
 
 
 def test_the_handshake_is_bounded_and_has_room():

@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from motorik.runtime.io import WireError
-from motorik.runtime.io.session import INSECURE_WARNING, insecure_connectors, insecure_endpoints, session_config
+from motorik.runtime.io.wire.session import INSECURE_WARNING, insecure_connectors, insecure_endpoints, session_config
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 REMOTE = "tcp/192.0.2.7:7447"  # TEST-NET-1: never routed

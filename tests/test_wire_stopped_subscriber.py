@@ -14,7 +14,7 @@ import pytest
 import zenoh
 
 from motorik.runtime.io import Bus, Keys, WireError, endpoint, free_port, open_session
-from motorik.runtime.io.bus import EVENT_HISTORY, HISTORY_REPLY, event_history
+from motorik.runtime.io.wire.bus import EVENT_HISTORY, HISTORY_REPLY, event_history
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""The I/O process (runtime/io/writer*.py): a stalled or killed writer and a failing disk never stop the loop;
+"""The I/O process (runtime/io/ring/writer*.py): a stalled or killed writer and a failing disk never stop the loop;
 every loss is counted and reported as an event; what was written stays readable."""
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import pytest
 
 from motorik.robots import load_robot
 from motorik.runtime.io import Keys, endpoint, free_port, open_session
-from motorik.runtime.io.mcap_log import is_complete, read_messages
-from motorik.runtime.io.recover import recover
-from motorik.runtime.io.writer import WriterProcess
+from motorik.runtime.io.log.mcap_log import is_complete, read_messages
+from motorik.runtime.io.log.recover import recover
+from motorik.runtime.io.ring.writer import WriterProcess
 from motorik.runtime.loop.tick import Runtime, RuntimeConfig
 from motorik.tasks import load_skill
 
@@ -167,7 +167,7 @@ def test_events_from_other_threads_reach_the_log_in_order(panda, tmp_path):
 
 
 def test_a_skill_source_or_an_event_larger_than_the_ring_never_blocks_it(panda, tmp_path):
-    from motorik.runtime.io.metadata import read_metadata
+    from motorik.runtime.io.log.metadata import read_metadata
 
     big = "# " + "x" * 300_000 + "\n"  # a 300 kB skill source through a 64 KiB ring
 

@@ -1,7 +1,7 @@
 """A message the I/O process cannot handle is dropped, counted and reported with its cause."""
-from motorik.runtime.io import handoff as H
-from motorik.runtime.io.ring import Ring
-from motorik.runtime.io.writer_main import Writer
+from motorik.runtime.io.ring import handoff as H
+from motorik.runtime.io.ring.ring import Ring
+from motorik.runtime.io.ring.writer_main import Writer
 
 
 def test_a_message_that_cannot_be_decoded_is_reported_with_its_cause(capsys):

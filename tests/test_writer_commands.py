@@ -10,8 +10,8 @@ import pytest
 
 from motorik.runtime.io import CommandError, Keys, call, endpoint, free_port, open_session
 from motorik.runtime.io.errors import WireError
-from motorik.runtime.io.writer import WriterProcess
-from motorik.runtime.io.writer_main import MAX_PENDING_PER_CLIENT
+from motorik.runtime.io.ring.writer import WriterProcess
+from motorik.runtime.io.ring.writer_main import MAX_PENDING_PER_CLIENT
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from motorik.runtime.io.errors import WireError
-from motorik.runtime.io.mcap_log import is_complete, read_messages
-from motorik.runtime.io.recover import recover
+from motorik.runtime.io.log.mcap_log import is_complete, read_messages
+from motorik.runtime.io.log.recover import recover
 from motorik.runtime.service.run_session import run_skill_file
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))

@@ -8,9 +8,9 @@ consumer frees 600 B per tick while the tick pushes 1 KB: a writer that drains a
 import collections
 import marshal
 
-from motorik.runtime.io import handoff as H
-from motorik.runtime.io.ring import Ring, RingConsumer, RingProducer
-from motorik.runtime.io.writer import LOSS_EVERY, WriterProcess
+from motorik.runtime.io.ring import handoff as H
+from motorik.runtime.io.ring.ring import Ring, RingConsumer, RingProducer
+from motorik.runtime.io.ring.writer import LOSS_EVERY, WriterProcess
 
 
 def _tick_side(ring: Ring) -> WriterProcess:

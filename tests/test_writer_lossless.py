@@ -11,9 +11,9 @@ import zenoh
 
 from motorik.robots import load_robot
 from motorik.runtime.io import Keys, endpoint, free_port, open_session
-from motorik.runtime.io.bus import event_history
-from motorik.runtime.io.mcap_log import is_complete, read_messages
-from motorik.runtime.io.writer import WriterProcess
+from motorik.runtime.io.wire.bus import event_history
+from motorik.runtime.io.log.mcap_log import is_complete, read_messages
+from motorik.runtime.io.ring.writer import WriterProcess
 from motorik.runtime.loop.tick import Runtime, RuntimeConfig
 from motorik.tasks import load_skill
 

@@ -123,11 +123,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from motorik.robots import load_robot
     from motorik.runtime.io import DEFAULT_PORT, endpoint
-    from motorik.runtime.io.session import INSECURE_WARNING
+    from motorik.runtime.io.wire.session import INSECURE_WARNING
     from motorik.runtime.loop.tick import RuntimeConfig
     from motorik.runtime.service.daemon import Daemon
 
-    from motorik.runtime.io.mcap_log import check_profile
+    from motorik.runtime.io.log.mcap_log import check_profile
     from .ros2_args import ros2_from_args
 
     check_profile(args.log_profile)
@@ -161,7 +161,7 @@ def run(args) -> int:
     info = daemon.io.info
     eps = info.get("locators") or []
     if not listen and not eps and args.zenoh_config:  # the endpoints the config names (issue 24: none were printed)
-        from motorik.runtime.io.session import listen_endpoints, session_config
+        from motorik.runtime.io.wire.session import listen_endpoints, session_config
 
         eps = listen_endpoints(session_config(args.zenoh_config))
     print(f"listening on {listen or (', '.join(eps) if eps else 'no endpoint (the Zenoh config has no listen endpoints)')}",

@@ -25,7 +25,7 @@ def run(args) -> int:
     from motorik.runtime.service.resim import resimulate
     from motorik.runtime.service.run_session import run_skill_file
 
-    from motorik.runtime.io.storage import unique_log_path
+    from motorik.runtime.io.log.storage import unique_log_path
 
     log = str(unique_log_path(args.out, "demo"))  # reserved: two demos never share a file
     png = str(Path(log).with_suffix(".png"))

@@ -28,11 +28,11 @@ def log_info(path: str | Path) -> dict:
     """Summary of a log: complete?, channels (topic, schema, encoding, count), span, metadata,
     damage (every damaged stretch), torn tail (a killed writer's last write) [B].
 
-    One bounded pass (`LogScan`: the limits of `motorik.runtime.io.log_limits`), whatever the
+    One bounded pass (`LogScan`: the limits of `motorik.runtime.io.log.log_limits`), whatever the
     file holds: a file over a limit is reported as damage naming it."""
     from mcap.records import Channel, Message, Metadata, Schema
 
-    from motorik.runtime.io.mcap_scan import LogScan, check_mcap_file
+    from motorik.runtime.io.log.mcap_scan import LogScan, check_mcap_file
 
     path = check_mcap_file(path)
     scan = LogScan(path)
@@ -79,7 +79,7 @@ def _state(info: dict) -> str:
 
 def run(args: argparse.Namespace) -> int:
     if args.log_command == "recover":
-        from motorik.runtime.io.recover import recover
+        from motorik.runtime.io.log.recover import recover
 
         report = recover(args.input, args.output)
         print(report.summary())

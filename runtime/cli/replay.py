@@ -81,7 +81,7 @@ def _stdin_control(replayer) -> None:
 
 def _open(args, listen):
     from motorik.runtime.io import open_session, session_config
-    from motorik.runtime.io.replay import enable_admin_space
+    from motorik.runtime.io.log.replay import enable_admin_space
 
     cfg = session_config(args.config, listen=listen, connect=args.connect, allow_remote=args.allow_remote)
     if args.wait_for_subscribers:
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from motorik.runtime.io.errors import WireError
-    from motorik.runtime.io.replay import Replayer
+    from motorik.runtime.io.log.replay import Replayer
 
     prefix = "" if args.no_prefix else args.prefix
     if args.no_prefix and args.prefix != REPLAY_PREFIX:

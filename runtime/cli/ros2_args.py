@@ -5,8 +5,8 @@ import argparse
 
 
 def add_ros2_arguments(p: argparse.ArgumentParser) -> None:
-    from motorik.runtime.io.ros2 import DEFAULT_DISTRO, DISTROS
-    from motorik.runtime.io.ros2_mirror import DEFAULT_ROUTER
+    from motorik.runtime.io.ros2.messages import DEFAULT_DISTRO, DISTROS
+    from motorik.runtime.io.ros2.mirror import DEFAULT_ROUTER
 
     p.add_argument("--ros2", action="store_true",
                    help="mirror for ROS 2: sensor_msgs/JointState on /joint_states, tf2_msgs/TFMessage on /tf and the "
@@ -23,7 +23,7 @@ def add_ros2_arguments(p: argparse.ArgumentParser) -> None:
 def ros2_from_args(args) -> dict | None:
     """The mirror's options (``ros2_mirror.ros2_options``), or None without ``--ros2``."""
     from motorik.runtime.io.errors import WireError
-    from motorik.runtime.io.ros2_mirror import ros2_options
+    from motorik.runtime.io.ros2.mirror import ros2_options
 
     if not args.ros2:
         for flag in ("ros2_domain", "ros2_distro", "ros2_router"):

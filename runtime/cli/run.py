@@ -69,9 +69,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from motorik.runtime.io.mcap_log import check_profile
+    from motorik.runtime.io.log.mcap_log import check_profile
     from .ros2_args import ros2_from_args
-    from motorik.runtime.io.storage import unique_log_path
+    from motorik.runtime.io.log.storage import unique_log_path
     from motorik.runtime.service.run_session import run_skill_file
 
     check_profile(args.log_profile)  # before a log name is reserved

@@ -90,7 +90,7 @@ def _read(args):
     path = args.demo
     ext = os.path.splitext(path)[1].lower()
     if ext == ".mcap":
-        from motorik.runtime.io.demo_mcap import read_mcap_demonstration
+        from motorik.runtime.io.log.demo_mcap import read_mcap_demonstration
 
         return read_mcap_demonstration(path, robot=args.robot, topic=args.topic, field=args.field,
                                        time_field=args.time_field)

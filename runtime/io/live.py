@@ -36,8 +36,8 @@ from typing import Any
 from motorik.errors import MotorikError
 
 from .errors import WireError
-from .keys import LOOPBACK, Keys, LogClock
-from .schemas import encode_log, encoding_of, schema_bytes
+from .wire.keys import LOOPBACK, Keys, LogClock
+from .wire.schemas import encode_log, encoding_of, schema_bytes
 
 __all__ = ["FoxgloveLive", "LiveViewError", "LOOPBACK", "DEFAULT_PORT", "SUBPROTOCOL", "EXTRA"]
 
@@ -81,7 +81,7 @@ class FoxgloveLive:
     allow_remote : bool
         Opt-in to bind any other host (the protocol has no authentication).
     prefix : str
-        Topic prefix, as for :class:`~motorik.runtime.io.mcap_log.McapLogger` (``""`` live).
+        Topic prefix, as for :class:`~motorik.runtime.io.log.mcap_log.McapLogger` (``""`` live).
     t0_ns : int, optional
         Log-time origin [ns since the Unix epoch]; default now. Pass ``logger.t0_ns`` when a
         run is also logged so both carry the same log times.

@@ -1,6 +1,6 @@
 """Publishing and logging in the tick's own process: fast mode, tests, a daemon built on a caller's session.
 
-:class:`LocalIO` has the interface of :class:`~motorik.runtime.io.writer.WriterProcess`
+:class:`LocalIO` has the interface of :class:`~motorik.runtime.io.ring.writer.WriterProcess`
 (``record``, ``event``, ``supervise``, ``open_log``, ``end_log``/``finish_log``/``close_log``,
 ``serve``, ``stats``, ``close``) but encodes, publishes and writes in the caller's thread.
 A fast-mode run has no deadline to protect, so the I/O process would only add a hop (and drop records when the
@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import WireError
-from .rpc import Submit, SubmitQueries
-from .mcap_log import check_profile
+from .wire.rpc import Submit, SubmitQueries
+from .log.mcap_log import check_profile
 from .sinks import RecordSink
-from .storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
+from .log.storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
 
 __all__ = ["LocalIO"]
 
@@ -51,7 +51,7 @@ class LocalIO:
         self.prefix = prefix
         self.bus = None
         if session is not None:
-            from .bus import Bus
+            from .wire.bus import Bus
 
             self.bus = Bus(session, robot, prefix=prefix, info=info)
         self.verbs = None if verbs is None else list(verbs)
@@ -62,7 +62,7 @@ class LocalIO:
             if session is None:
                 raise WireError("ros2: the ROS 2 mirror publishes on a Zenoh session; this run has none (--no-bus?)",
                                 field="ros2")
-            from .ros2_mirror import Ros2Mirror
+            from .ros2.mirror import Ros2Mirror
 
             self.mirror = Ros2Mirror.from_options(session, robot, ros2)
         self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,

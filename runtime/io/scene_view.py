@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .keys import LogClock
-from .schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench
+from .wire.keys import LogClock
+from .wire.schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench
 
 __all__ = ["SceneSink", "scene_config", "scene_entities", "scene_sink_from_config"]
 

@@ -27,10 +27,10 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from . import ros2
+from .ros2 import messages as ros2
 from .errors import WireError
-from .keys import LogClock
-from .schemas import StateEncoder, encode_event, encode_frame_transforms, frame_poses
+from .wire.keys import LogClock
+from .wire.schemas import StateEncoder, encode_event, encode_frame_transforms, frame_poses
 
 
 class RecordSink:
@@ -41,7 +41,7 @@ class RecordSink:
     model : motorik.robots.RobotModel or pinocchio.Model, optional
         For link poses (its Pinocchio model; a private data object is used). None: no link
         poses (``tf_every`` is ignored).
-    bus : motorik.runtime.io.bus.Bus, optional
+    bus : motorik.runtime.io.wire.bus.Bus, optional
     logger : McapLogger or storage.GuardedLog, optional
     live : motorik.runtime.io.live.FoxgloveLive, optional
         Live view: gets the same state/tf/event bytes (create it with ``t0_ns=logger.t0_ns``
@@ -201,7 +201,7 @@ class RecordSink:
 
     def _urdf_tree(self):
         if self._tree is None:
-            from .ros2_tf import UrdfTree
+            from .ros2.tf import UrdfTree
 
             self._tree = UrdfTree(self._pin)
         return self._tree

@@ -32,7 +32,7 @@ from collections import OrderedDict, deque
 from typing import Any, Callable
 
 from ..io.errors import WireError
-from ..io.rpc import BODY_BYTES, SubmitQueries
+from ..io.wire.rpc import BODY_BYTES, SubmitQueries
 
 __all__ = ["CommandDesk", "ZenohCommands", "PER_CLIENT", "PER_LANE", "BODY_BYTES"]
 

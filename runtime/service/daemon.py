@@ -89,8 +89,8 @@ from motorik.tasks.paths import SkillPaths
 from motorik.tasks.yamlsrc import check_text
 
 from ..io.errors import WireError
-from ..io.metadata import run_metadata
-from ..io.storage import MIN_FREE, check_free_space, unique_log_path
+from ..io.log.metadata import run_metadata
+from ..io.log.storage import MIN_FREE, check_free_space, unique_log_path
 from ..loop import gc_guard
 from ..loop.config import RuntimeConfig
 from ..loop.tick import Runtime
@@ -170,7 +170,7 @@ class Daemon:
         self.plant = plant
         self._plant_meta = None
         if plant is not None:
-            from ..io.metadata import plant_metadata
+            from ..io.log.metadata import plant_metadata
 
             if not config.realtime:
                 raise WireError("a real robot runs in real time, paced by the robot: drop --fast", field="--fast")
@@ -185,7 +185,7 @@ class Daemon:
         self.log_min_free = int(log_min_free)
         self.on_log_fault = on_log_fault
         self.log_fault = ""  # why the current run's log stopped ("" while it runs)
-        from ..io.mcap_log import check_profile
+        from ..io.log.mcap_log import check_profile
         from .robot_view import pose_frames, robot_urdf
 
         self.log_profile, self._urdf = check_profile(log_profile), robot_urdf(robot)
@@ -246,8 +246,8 @@ class Daemon:
             self.io = LocalIO(robot.model, robot=robot.name, session=session, info=info, verbs=VERBS,
                               state_every=state_every, live=live, on_notice=self._on_notice, frames=frames, ros2=ros2)
         else:
-            from ..io.session import DEFAULT_PORT, endpoint
-            from ..io.writer import WriterProcess, io_priority
+            from ..io.wire.session import DEFAULT_PORT, endpoint
+            from ..io.ring.writer import WriterProcess, io_priority
 
             zenoh = dict(zenoh or {})
             if not zenoh.get("config") and not zenoh.get("listen"):

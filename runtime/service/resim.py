@@ -22,9 +22,9 @@ import numpy as np
 from motorik.errors import MotorikError
 
 from ..io.errors import WireError
-from ..io.keys import Keys
-from ..io.mcap_log import read_messages
-from ..io.metadata import read_metadata
+from ..io.wire.keys import Keys
+from ..io.log.mcap_log import read_messages
+from ..io.log.metadata import read_metadata
 from ..loop.config import RuntimeConfig
 from ..learning.world_runtime import make_runtime
 from .command_record import COMMAND_KIND, Command, CommandReader

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from ..control.errors import RuntimeSetupError
-from ..io.metadata import plant_metadata, run_metadata
-from ..io.ring import DEFAULT_CAPACITY
-from ..io.storage import MIN_FREE
+from ..io.log.metadata import plant_metadata, run_metadata
+from ..io.ring.ring import DEFAULT_CAPACITY
+from ..io.log.storage import MIN_FREE
 from ..loop.config import RuntimeConfig
 from ..learning.world_runtime import make_runtime
 
@@ -237,7 +237,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
 
     if on_log_fault not in LOG_FAULT_POLICIES:
         raise RuntimeSetupError(f"on_log_fault: {on_log_fault!r}; expected one of {', '.join(LOG_FAULT_POLICIES)}")
-    from ..io.mcap_log import check_profile
+    from ..io.log.mcap_log import check_profile
 
     check_profile(log_profile)
     if ros2 is not None and not bus:
@@ -303,19 +303,19 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         info = {"skill": skill.name, "dof": robot.model.nv, "joint_names": robot.model.joint_names,
                 "locked_joints": list(robot.source.locked_joints)}
         if bus:
-            from ..io.session import endpoint, free_port
+            from ..io.wire.session import endpoint, free_port
 
             endpoint_used = listen or (None if (connect or zenoh_config) else endpoint(free_port()))
         t0_ns = time.time_ns()
         if log_path:
-            from ..io.storage import check_free_space, reserve_log_path
+            from ..io.log.storage import check_free_space, reserve_log_path
 
             check_free_space(log_path, log_min_free, field="--log")
             if not reserved_log:
                 reserve_log_path(log_path, field="--log")
         if use_process:
             from ..io.scene_view import scene_config
-            from ..io.writer import WriterProcess, io_priority
+            from ..io.ring.writer import WriterProcess, io_priority
 
             zenoh_opts = ({"config": zenoh_config, "listen": endpoint_used, "connect": connect,
                            "allow_remote": allow_remote, "insecure": insecure,
@@ -330,12 +330,12 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
 
             session = None
             if bus:
-                from ..io.session import open_session
+                from ..io.wire.session import open_session
 
                 config_z = zenoh_config
                 if wait_for_subscribers:  # read only: the wait below counts the subscribers there
-                    from ..io.replay import enable_admin_space
-                    from ..io.session import session_config
+                    from ..io.log.replay import enable_admin_space
+                    from ..io.wire.session import session_config
 
                     config_z = enable_admin_space(session_config(zenoh_config, listen=endpoint_used, connect=connect,
                                                                  allow_remote=allow_remote, insecure=insecure))
@@ -445,8 +445,8 @@ def _wait_for_subscribers(n: int, robot: str, listen: str, stopped, poll: float 
     """Block until `n` other sessions subscribe to a key under ``motorik/<robot>/`` on the
     run's listener `listen` (whose admin space is readable), or `stopped()` says so. A probe
     session connects there and reads the subscriptions that listener's session was told of."""
-    from ..io.replay import admin_subscribers
-    from ..io.session import open_session
+    from ..io.log.replay import admin_subscribers
+    from ..io.wire.session import open_session
 
     print(f"waiting for {n} subscriber(s) on {listen} (motorik/{robot}/state, events, tf); "
           f"e.g. motorik echo motorik/{robot}/events --connect {listen}", flush=True)

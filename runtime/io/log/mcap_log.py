@@ -52,12 +52,12 @@ from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
-from .errors import WireError
-from .keys import Keys, LogClock
+from ..errors import WireError
+from ..wire.keys import Keys, LogClock
 from .mcap_scan import TORN_END_ERRORS  # noqa: F401 - re-exported: the readers catch it
 from .metadata import METADATA_NAME
-from . import ros2
-from .schemas import encode_log, encoding_of, schema_bytes
+from ..ros2 import messages as ros2
+from ..wire.schemas import encode_log, encoding_of, schema_bytes
 
 __all__ = [
     "McapLogger", "LoggedMessage", "read_messages", "is_complete", "versions",
@@ -494,7 +494,7 @@ def read_messages(path: str | os.PathLike, *, topics: list[str] | None = None,
                   on_damage: Callable[[Any], None] | None = None) -> Iterator[LoggedMessage]:
     """Iterate the messages of a log, complete, killed or damaged, in file order.
 
-    One bounded pass of :class:`~motorik.runtime.io.mcap_scan.LogScan` (chunk CRCs checked,
+    One bounded pass of :class:`~motorik.runtime.io.log.mcap_scan.LogScan` (chunk CRCs checked,
     the limits of `log_limits`), up to the torn end of a killed log. Chunks are flushed in
     time order, so file order is log-time order per channel (the order the logger wrote).
 
@@ -516,7 +516,7 @@ def read_records(path: str | os.PathLike, *, topics: list[str] | None = None,
                  on_damage: Callable[[Any], None] | None = None) -> Iterator[tuple[Any, Any, Any]]:
     """`read_messages`'s bounded pass, as the file's own records: ``(schema or None, channel,
     message)`` per message (mcap.records types), for readers that decode them (demonstrations
-    from foreign logs: runtime/io/demo_mcap.py)."""
+    from foreign logs: runtime/io/log/demo_mcap.py)."""
     from .mcap_scan import LogScan, check_mcap_file
 
     path = check_mcap_file(path)

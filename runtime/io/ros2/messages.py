@@ -37,7 +37,7 @@ from typing import Sequence
 import numpy as np
 import xxhash
 
-from .errors import WireError
+from ..errors import WireError
 
 __all__ = ["JOINT_STATE", "TF_MESSAGE", "STRING", "LOG", "CLOCK", "encode_clock", "QOS_VOLATILE", "QOS_LATCHED",
            "QOS_ROSOUT", "QOS_CLOCK", "qos_profiles_yaml", "TYPE_HASHES", "MSGDEFS", "dds_type", "data_key",

@@ -34,8 +34,8 @@ import time
 
 import zenoh
 
-from . import ros2
-from .errors import WireError
+from . import messages as ros2
+from ..errors import WireError
 
 __all__ = ["Ros2Mirror", "ros2_options", "JOINT_STATES", "TF", "ROBOT_DESCRIPTION", "DEFAULT_ROUTER"]
 
@@ -121,7 +121,7 @@ class Ros2Mirror:
         self.domain_id, self.distro, self.router = opts["domain_id"], opts["distro"], opts["router"]
         self._own = None
         if self.router is not None:
-            from .session import open_session
+            from ..wire.session import open_session
 
             try:
                 self._own = open_session(_router_client_config(), connect=self.router, mode="client")

@@ -18,7 +18,7 @@ import zenoh
 from motorik.errors import MotorikError
 
 from .body_limits import body_bytes_limit, check_raw, check_structure
-from .errors import CommandError, WireError
+from ..errors import CommandError, WireError
 from .keys import Keys
 from .schemas import ERROR, REPLY, decode_json, encode_json, encoding_of
 

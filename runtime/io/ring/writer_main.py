@@ -1,7 +1,7 @@
 """The I/O process of a real-time run: drains the tick's ring, publishes on Zenoh, writes the MCAP log.
 
-Started by :class:`~motorik.runtime.io.writer.WriterProcess` as
-``python -m motorik.runtime.io.writer_main`` with the ring's memfd and one end of a control
+Started by :class:`~motorik.runtime.io.ring.writer.WriterProcess` as
+``python -m motorik.runtime.io.ring.writer_main`` with the ring's memfd and one end of a control
 socket inherited (``pass_fds``) and its configuration as JSON on stdin. It owns the run's only
 Zenoh session: state/tf/events publishers, ``info``, the ``alive`` token, the command
 queryables (bodies sized and parsed here, handed to the tick's process with their client's key, answered when the
@@ -9,7 +9,7 @@ reply comes back), the live view, the link poses (Pinocchio forward kinematics) 
 
 Nothing it does can stall the tick: it runs in its own process and interpreter. When it
 falls behind, the ring fills and the tick counts what it could not push; when the disk
-fails, the log stops (:class:`~motorik.runtime.io.storage.GuardedLog`) and publishing goes
+fails, the log stops (:class:`~motorik.runtime.io.log.storage.GuardedLog`) and publishing goes
 on; when the tick's process goes away (even by SIGKILL), it drains what is left in the ring,
 closes the log complete and exits. SIGINT is ignored (a terminal's Ctrl-C reaches the whole
 process group; the tick's process decides when to stop), SIGTERM without a STOP closes
@@ -99,8 +99,8 @@ class Writer:
         info: dict = {"pid": os.getpid()}
         z = cfg.get("zenoh")
         if z is not None:
-            from .bus import Bus
-            from .session import INSECURE_WARNING, insecure_connectors, insecure_listeners, open_session, session_config
+            from ..wire.bus import Bus
+            from ..wire.session import INSECURE_WARNING, insecure_connectors, insecure_listeners, open_session, session_config
 
             kw = dict(listen=z.get("listen"), connect=z.get("connect"), allow_remote=z.get("allow_remote", False),
                       insecure=z.get("insecure", False))
@@ -109,7 +109,7 @@ class Writer:
             exposed = listeners + connectors
             config = z.get("config")
             if z.get("admin_space"):  # read only: a run that waits for its subscribers counts them there
-                from .replay import enable_admin_space
+                from ..log.replay import enable_admin_space
 
                 config = enable_admin_space(session_config(config, **kw))
             self.session = open_session(config, **kw)
@@ -128,7 +128,7 @@ class Writer:
             info["insecure"] = exposed
         fox = cfg.get("foxglove")
         if fox is not None:
-            from .live import FoxgloveLive
+            from ..live import FoxgloveLive
 
             self.live = FoxgloveLive(self.robot, port=int(fox["port"]), prefix=self.prefix, t0_ns=fox.get("t0_ns"))
             info["live_url"] = self.live.url
@@ -140,12 +140,12 @@ class Writer:
             model = pin.buildModelFromXML(cfg["urdf_xml"])
         self.mirror = None
         if cfg.get("ros2") is not None and self.session is not None:
-            from .ros2_mirror import Ros2Mirror
+            from ..ros2.mirror import Ros2Mirror
 
             self.mirror = Ros2Mirror.from_options(self.session, self.robot, cfg["ros2"])
             info["ros2"] = {"domain_id": self.mirror.domain_id, "node": self.mirror.node, "distro": self.mirror.distro,
                             "router": self.mirror.router}
-        from .sinks import RecordSink
+        from ..sinks import RecordSink
 
         self.sink = RecordSink(model, bus=self.bus, live=self.live, state_every=cfg.get("state_every", 1),
                                tf_every=cfg.get("tf_every", 0), parent_frame=cfg.get("parent_frame", "world"),
@@ -153,7 +153,7 @@ class Writer:
                                joint_names=(cfg.get("info") or {}).get("joint_names"),
                                locked_joints=(cfg.get("info") or {}).get("locked_joints") or ())
         if cfg.get("scene"):
-            from .scene_view import scene_sink_from_config
+            from ..scene_view import scene_sink_from_config
 
             self.scene = scene_sink_from_config(cfg["scene"], self.robot, bus=self.bus, live=self.live,
                                                 parent_frame=cfg.get("parent_frame", "world"))
@@ -163,7 +163,7 @@ class Writer:
 
     # -- commands (Zenoh threads) ---------------------------------------------------------
     def _on_command(self, query) -> None:
-        from .rpc import client_of, error_of, parse_command, reply_error
+        from ..wire.rpc import client_of, error_of, parse_command, reply_error
 
         key = str(query.key_expr)
         rid = None
@@ -205,7 +205,7 @@ class Writer:
 
     def _answer_replies(self) -> None:
         """Answer the replies whose ring position the drain has passed (events before replies)."""
-        from .rpc import reply_error, reply_ok
+        from ..wire.rpc import reply_error, reply_ok
 
         now = time.monotonic()
         if now > self._next_reap:  # a command the tick's process never answered is not kept forever
@@ -249,7 +249,7 @@ class Writer:
 
     # -- the log ------------------------------------------------------------------------
     def _open_log(self, spec: dict) -> None:
-        from .storage import GuardedLog
+        from ..log.storage import GuardedLog
 
         self._close_log()
         try:
@@ -453,7 +453,7 @@ class Writer:
             pending = list(self._pending.values())
             self._pending.clear()
             self._per_client.clear()
-        from .rpc import reply_error
+        from ..wire.rpc import reply_error
 
         for query, rid, _, _ in pending:
             reply_error(query, rid, "unavailable", "the robot's I/O process is shutting down")

@@ -42,7 +42,7 @@ import os
 import platform
 import struct
 
-from .errors import WireError
+from ..errors import WireError
 
 __all__ = ["Ring", "RingProducer", "RingConsumer", "WRAP", "FRAME", "DEFAULT_CAPACITY"]
 

@@ -37,7 +37,7 @@ from typing import Any, Callable, Iterable
 
 import zenoh
 
-from .errors import WireError
+from ..errors import WireError
 from .keys import Keys
 from .rpc import Handler, answer
 from .schemas import ERROR, EVENT, FRAME_TRANSFORMS, INFO, REPLY, SCHEMAS, STATE, encode_event, encode_json, encoding_of

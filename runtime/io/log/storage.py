@@ -5,7 +5,7 @@
   starts within one second get three files).
 - :func:`check_free_space` refuses to start a log on a disk with less than ``min_free``
   bytes free; :class:`GuardedLog` watches the free space while it writes.
-- :class:`GuardedLog` is an :class:`~motorik.runtime.io.mcap_log.McapLogger` whose disk
+- :class:`GuardedLog` is an :class:`~motorik.runtime.io.log.mcap_log.McapLogger` whose disk
   faults (ENOSPC, EIO, EFBIG past a file-size limit, a vanished directory) stop the log and
   never reach the caller: the log's ``stopped`` says why, ``on_stop`` is told, and the part
   already written stays readable (complete when the stop was a free-space watch, a torn tail
@@ -21,9 +21,9 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from .errors import WireError
+from ..errors import WireError
 from .mcap_log import McapLogger
-from .schemas import encode_event
+from ..wire.schemas import encode_event
 
 __all__ = ["MIN_FREE", "free_bytes", "check_free_space", "unique_log_path", "reserve_log_path", "GuardedLog"]
 
@@ -110,7 +110,7 @@ class GuardedLog:
         The log file; normally reserved by :func:`reserve_log_path` (``overwrite=True`` then
         truncates our own empty reservation).
     robot, metadata, t0_ns, prefix, profile, urdf :
-        As for :class:`~motorik.runtime.io.mcap_log.McapLogger`.
+        As for :class:`~motorik.runtime.io.log.mcap_log.McapLogger`.
     min_free : int
         [B] the log stops (closed complete, with a ``log_stopped`` event as its last message)
         when the disk's free space falls below this, checked every ``WATCH_PERIOD`` seconds.

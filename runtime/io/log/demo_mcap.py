@@ -28,10 +28,10 @@ import numpy as np
 from motorik.primitives.demo_io import Demonstration
 from motorik.robots import RobotError
 
-from .errors import WireError
+from ..errors import WireError
 from .mcap_log import check_magic, read_messages, read_records
 from .metadata import METADATA_NAME, read_all_metadata
-from .schemas import STATE
+from ..wire.schemas import STATE
 
 __all__ = ["read_mcap_demonstration", "read_topic_demonstration"]
 
@@ -42,7 +42,7 @@ MAX_SAMPLES = 2_000_000
 
 
 def _too_many(src: str, topic: str) -> WireError:
-    return WireError(f"{src}: {topic}: more than {MAX_SAMPLES} samples (limit runtime.io.demo_mcap.MAX_SAMPLES = "
+    return WireError(f"{src}: {topic}: more than {MAX_SAMPLES} samples (limit runtime.io.log.demo_mcap.MAX_SAMPLES = "
                      f"{MAX_SAMPLES}); cut the log to the demonstration (`--topic`, or a shorter recording)")
 
 

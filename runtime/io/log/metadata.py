@@ -14,7 +14,7 @@ import json
 
 import numpy as np
 
-from .errors import WireError
+from ..errors import WireError
 
 __all__ = ["METADATA_NAME", "plant_metadata", "run_metadata", "read_metadata", "read_all_metadata"]
 

@@ -7,7 +7,7 @@ callbacks (one ``marshal.dumps`` and one ring push, no JSON, no system call, nev
 ``supervise`` goes at the safe point between ticks, ``open_log``/``close_log`` start and end
 a run's log, ``serve`` answers commands that the I/O process received on Zenoh.
 
-Start method: ``subprocess.Popen([python, -m, motorik.runtime.io.writer_main])``, i.e.
+Start method: ``subprocess.Popen([python, -m, motorik.runtime.io.ring.writer_main])``, i.e.
 fork + exec of a fresh interpreter that inherits only the ring's memfd and one end of a
 socket pair (``pass_fds``). Nothing of the tick's process is copied (no threads of Zenoh or
 DART, no locks held mid-fork), it works the same under pytest-xdist, and unlike
@@ -60,12 +60,12 @@ from typing import Any, Callable
 from motorik.errors import MotorikError
 
 from . import handoff as H
-from .errors import WireError
+from ..errors import WireError
 from .record_codec import RecordPacker
 from .ring import DEFAULT_CAPACITY, Ring, RingProducer
-from .mcap_log import check_profile
-from .rpc import Submit, error_of, problems_of
-from .storage import MIN_FREE, check_free_space, reserve_log_path
+from ..log.mcap_log import check_profile
+from ..wire.rpc import Submit, error_of, problems_of
+from ..log.storage import MIN_FREE, check_free_space, reserve_log_path
 
 __all__ = ["WriterProcess", "io_priority"]
 
@@ -96,7 +96,7 @@ def io_priority(loop_priority: int | None) -> int | None:
 
 def _error_class(name: str) -> type[MotorikError]:
     if name == "LiveViewError":
-        from .live import LiveViewError
+        from ..live import LiveViewError
 
         return LiveViewError
     return WireError
@@ -173,7 +173,7 @@ class WriterProcess:
                  frames=(), ros2: dict | None = None, silence: float | None = SILENCE, backpressure: float = 0.0,
                  scene: dict | None = None):
         if zenoh is not None:
-            from .session import session_config
+            from ..wire.session import session_config
 
             session_config(zenoh.get("config"), listen=zenoh.get("listen"), connect=zenoh.get("connect"),
                            allow_remote=zenoh.get("allow_remote", False), insecure=zenoh.get("insecure", False))
@@ -244,7 +244,7 @@ class WriterProcess:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")
         try:
-            proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.io.writer_main"], stdin=subprocess.PIPE,
+            proc = subprocess.Popen([sys.executable, "-m", "motorik.runtime.io.ring.writer_main"], stdin=subprocess.PIPE,
                                     pass_fds=(self.ring.fd, theirs.fileno()), env=env)
         finally:
             theirs.close()

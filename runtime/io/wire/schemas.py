@@ -38,7 +38,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 import orjson
 
-from .errors import WireError
+from ..errors import WireError
 
 __all__ = [
     "WireError",

@@ -1,7 +1,7 @@
 """Recover a log: copy every intact record into a new, complete (indexed) file, past damage, saying what was lost.
 
 A run killed with SIGKILL leaves a log without summary and footer; a disk can flip bytes
-anywhere. :func:`recover` walks the input with :class:`~motorik.runtime.io.mcap_scan.LogScan`
+anywhere. :func:`recover` walks the input with :class:`~motorik.runtime.io.log.mcap_scan.LogScan`
 (chunk CRCs checked, resync at the next valid record after damage) and rewrites schemas,
 channels, metadata, attachments and every message of every undamaged chunk, byte for byte and
 in file order, into a file that ends with a proper summary and footer. The report says exactly
@@ -17,7 +17,7 @@ from pathlib import Path
 from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
-from .errors import WireError
+from ..errors import WireError
 from .mcap_scan import Damage, LogScan, check_mcap_file
 
 __all__ = ["RecoverReport", "recover", "default_output"]

@@ -4,7 +4,7 @@ A log is input like any other: a file of a few kilobytes can declare a chunk of 
 a zstd frame that inflates 30 000-fold, claim a record of 2**63 bytes, or be a sparse file of
 10 GB that occupies no disk. Every reading path of `mcap_scan.LogScan` checks these limits
 before it allocates or decompresses, and a file over one is reported as damage that names the
-limit (``limit runtime.io.log_limits.MAX_CHUNK_BYTES = 16777216``), at its byte offset. With
+limit (``limit runtime.io.log.log_limits.MAX_CHUNK_BYTES = 16777216``), at its byte offset. With
 them, the work of reading a file is linear in its size and its memory bounded by a chunk:
 the worst a file of S bytes can hold is (16 S + 1 MiB) / 31 B empty messages (34 000 for a
 small file, 0.5 per byte of a large one; each a Python object when read).
@@ -38,5 +38,5 @@ RESYNC_BYTES = 256 << 20
 
 
 def named(name: str) -> str:
-    """``"limit runtime.io.log_limits.NAME = value"``: how a message names the limit it hit."""
-    return f"limit runtime.io.log_limits.{name} = {globals()[name]}"
+    """``"limit runtime.io.log.log_limits.NAME = value"``: how a message names the limit it hit."""
+    return f"limit runtime.io.log.log_limits.{name} = {globals()[name]}"

@@ -25,7 +25,7 @@ from typing import Iterable
 
 import zenoh
 
-from .errors import WireError
+from ..errors import WireError
 from .keys import LOOPBACK
 from .schemas import encoding_of
 

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import WireError
+from ..errors import WireError
 
 __all__ = ["RecordPacker", "RecordUnpacker", "layout_of"]
 

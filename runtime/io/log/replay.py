@@ -41,13 +41,13 @@ from typing import Callable
 import zenoh
 from mcap.records import Channel, DataEnd, Message, Metadata, Schema
 
-from .errors import WireError
-from .keys import REPLAY_PREFIX
+from ..errors import WireError
+from ..wire.keys import REPLAY_PREFIX
 from .mcap_log import LoggedMessage
 from .mcap_scan import LogScan
 from .metadata import METADATA_NAME
-from .rpc import answer
-from .schemas import EVENT, LOG, encode_event, encoding_of
+from ..wire.rpc import answer
+from ..wire.schemas import EVENT, LOG, encode_event, encoding_of
 
 __all__ = ["ControlKeys", "Replayer", "ReplayStats", "LogContents", "load_log", "read_log", "replay_key",
            "control_key", "enable_admin_space", "admin_subscribers"]
@@ -275,7 +275,7 @@ class ReplayStats:
 
 
 class ControlKeys:
-    """Keys of a replay's control queryable, usable with :func:`motorik.runtime.io.rpc.call`."""
+    """Keys of a replay's control queryable, usable with :func:`motorik.runtime.io.wire.rpc.call`."""
 
     def __init__(self, prefix: str = REPLAY_PREFIX):
         self.root = control_key(prefix)
@@ -292,7 +292,7 @@ class Replayer:
     path : str or Path
         The MCAP log (complete or killed; a damaged one is refused, see `read_log`).
     session : zenoh.Session
-        From :func:`motorik.runtime.io.session.open_session`; owned by the caller. For
+        From :func:`motorik.runtime.io.wire.session.open_session`; owned by the caller. For
         ``wait_for_subscribers`` its admin space must be readable (`enable_admin_space`).
     prefix : str
         Key prefix (default ``"replay"``; ``""`` republishes on the original keys: refused
@@ -447,7 +447,7 @@ class Replayer:
         found = admin_subscribers(self.session, keys, me, timeout)
         if found is None:
             raise WireError("--wait-for-subscribers needs the session's admin space "
-                            "(open it with motorik.runtime.io.replay.enable_admin_space(config))")
+                            "(open it with motorik.runtime.io.log.replay.enable_admin_space(config))")
         return found
 
     def wait_for_subscribers(self, n: int, poll: float = 0.05) -> float:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from .errors import WireError
+from ..errors import WireError
 from .schemas import EVENT, FRAME_TRANSFORMS, LOG, STATE
 
 __all__ = ["Keys", "LogClock", "LOOPBACK", "REPLAY_PREFIX", "is_key_chunk"]

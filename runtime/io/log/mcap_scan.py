@@ -2,7 +2,7 @@
 
 The stock readers stop at the first bad byte, and trust the sizes a file declares. :class:`LogScan`
 walks the file itself (opcode, length, body), checks every chunk's CRC and the data section's,
-and checks the limits of :mod:`~motorik.runtime.io.log_limits` *before* it reads, allocates or
+and checks the limits of :mod:`~motorik.runtime.io.log.log_limits` *before* it reads, allocates or
 decompresses: a record over ``MAX_RECORD_BYTES``, a chunk that declares more than
 ``MAX_CHUNK_BYTES`` or inflates past what it declares (decompression is streamed with that
 cap), a file whose chunks together inflate past ``MAX_EXPANSION`` times its size: each is
@@ -42,7 +42,7 @@ from mcap.records import (Attachment, AttachmentIndex, Channel, ChunkIndex, Data
 from mcap.writer import MCAP0_MAGIC
 
 from . import log_limits as limits
-from .errors import WireError
+from ..errors import WireError
 
 # What reading the torn end of a killed log raises: EndOfFile at a record boundary, a short
 # read inside a record (struct.error), a truncated compressed chunk (zstd), a bad length.

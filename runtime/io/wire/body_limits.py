@@ -13,13 +13,13 @@ the process that receives it (the I/O process of a daemon), before it goes anywh
   in all, the length of a key or of a string other than a load's text, the size of a number.
 
 Every refusal is a `WireError` with code ``too_large`` naming the field path, the value
-found and the limit's name (``motorik.runtime.io.body_limits.<NAME> = <value>``).
+found and the limit's name (``motorik.runtime.io.wire.body_limits.<NAME> = <value>``).
 """
 from __future__ import annotations
 
 import math
 
-from .errors import WireError
+from ..errors import WireError
 
 __all__ = ["check_raw", "CONTROL_BODY_BYTES", "MAX_DEPTH", "MAX_ITEMS", "MAX_TOTAL_ITEMS", "MAX_KEY_CHARS", "MAX_STRING_CHARS",
            "MAX_INT", "TEXT_FIELDS", "body_bytes_limit", "check_structure"]
@@ -35,7 +35,7 @@ TEXT_FIELDS = {"load": frozenset({"yaml"})}  # top-level string fields bounded b
 
 
 def _limit(name: str) -> str:
-    return f"motorik.runtime.io.body_limits.{name} = {globals()[name]}"
+    return f"motorik.runtime.io.wire.body_limits.{name} = {globals()[name]}"
 
 
 def body_bytes_limit(verb: str, load_bytes: int) -> int:
