@@ -49,7 +49,7 @@ loads carrying absurd values, swaps, sets, starts) and prints how many replies w
 successes, located errors, ``internal`` or unlocated errors, and whether the daemon exited
 (it is restarted then, and counted); target: 0 exits, 0 internal replies.
 
-A sixth client asks ``status`` 5 times a second throughout: its reply latency per phase
+A sixth client, in a process of its own, asks ``status`` 5 times a second throughout: its reply latency per phase
 shows whether a load ever blocks it, and it reads the daemon's overrun count. Printed: per
 phase the mean rate over the phase, the median and p10/p90 of 1 s windows, the ratio of the
 median to the idle median (target: >= 0.98), overruns per second, the CPU the daemon and its
@@ -135,21 +135,43 @@ def children(pid: int) -> list[int]:
     return out
 
 
+STATUS_POLLER = r"""
+import sys, threading, time
+from motorik.runtime.io import CommandError, call, open_session
+stop = threading.Event()
+threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True).start()
+with open_session(connect=sys.argv[1]) as s:
+    print("ready", flush=True)
+    while not stop.is_set():
+        t0 = time.monotonic_ns()
+        try:
+            st = call(s, "panda", "status", timeout=10.0)
+            ok, overruns, t_sim = 1, st["overruns"], st["t"]
+        except CommandError:
+            ok, overruns, t_sim = 0, -1, float("nan")
+        print(t0, time.monotonic_ns() - t0, ok, overruns, t_sim, flush=True)
+        stop.wait(0.2)
+"""
+
+
 class StatusPoller(threading.Thread):
-    def __init__(self, session):
+    """The sixth client: ``status`` 5 times a second from a process of its own (a thread of
+    this one measured this process's GIL too: the idleconn phase's sessions opened here held
+    it); ``samples`` are (t0 ns CLOCK_MONOTONIC, latency ns, ok, overruns, t)."""
+
+    def __init__(self, ep: str):
         super().__init__(daemon=True)
-        self.session, self.samples, self.stop = session, [], threading.Event()
+        self.samples, self.stop = [], threading.Event()
+        self.proc = subprocess.Popen([sys.executable, "-c", STATUS_POLLER, ep], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True)
+        self.proc.stdout.readline()
 
     def run(self):
-        while not self.stop.is_set():
-            t0 = time.monotonic_ns()
-            try:
-                st = call(self.session, "panda", "status", timeout=10.0)
-                ok, overruns, t_sim = True, st["overruns"], st["t"]
-            except CommandError:
-                ok, overruns, t_sim = False, -1, float("nan")
-            self.samples.append((t0, time.monotonic_ns() - t0, ok, overruns, t_sim))
-            self.stop.wait(0.2)
+        threading.Thread(target=lambda: (self.stop.wait(), self.proc.stdin.close()), daemon=True).start()
+        for line in self.proc.stdout:
+            t0, dt, ok, overruns, t_sim = line.split()
+            self.samples.append((int(t0), int(dt), bool(int(ok)), int(overruns), float(t_sim)))
+        self.proc.wait()
 
 
 def hostile_phase(session, n: int) -> list[dict]:
@@ -452,7 +474,7 @@ def main() -> int:
         sub = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, ep], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                text=True)
         sub.stdout.readline()
-        poller = StatusPoller(open_session(connect=ep))
+        poller = StatusPoller(ep)
         poller.start()
         marks = []
 

@@ -53,6 +53,27 @@ def test_the_quote_bound_never_refuses_what_the_structure_allows():
         L.check_raw(orjson.dumps({f"k{i}": "v" for i in range(1025)}), "k")
 
 
+def test_the_separator_bound_never_refuses_what_the_structure_allows():
+    import orjson
+
+    # at the limits, with strings full of separators, escaped quotes and trailing backslashes
+    text = 'a: [1, 2, {b: "3"}]\\n, [{' * 20000
+    for body in ({"yaml": text, "start": True},
+                 {f"k{i}": [f"v{i}\\", "x,[{" * 10, 1] for i in range(256)},
+                 {"a": [[[j for j in range(255)] for _ in range(3)], *range(252)], "b": "\\,[{" * 1000}):
+        raw = orjson.dumps(body)
+        assert raw.count(b",") + raw.count(b"[") + raw.count(b"{") > 2 * L.MAX_TOTAL_ITEMS + 1  # the slow path
+        L.check_structure(orjson.loads(raw), "load", "k")  # within every structural limit
+        L.check_raw(raw, "k")
+    # just over: one more element than the structure allows, every separator outside strings
+    over = orjson.dumps({"a": list(range(L.MAX_TOTAL_ITEMS + 2)), "b": ["," * 50000]})
+    with pytest.raises(WireError, match="separators outside strings"):
+        L.check_raw(b"[" + over + b"," + over + b"]", "k")
+    # a nesting bomb is refused before decoding (json.loads would recurse)
+    with pytest.raises(WireError, match="100001 separators"):
+        L.check_raw(b'{"a":' + b"[" * 100_000 + b"]" * 100_000 + b"}", "k")
+
+
 def _big_object(keys: int) -> bytes:
     return b"{" + b",".join(b'"k%06d":1' % i for i in range(keys)) + b"}"
 
@@ -84,7 +105,7 @@ def test_the_campaigns_bodies_are_refused_in_the_io_process(daemon):
     err = _error(session, "load", escaped)  # under the quote bound: decoded, then refused by its shape
     assert err["code"] == "too_large" and "body: 1000 keys" in err["message"] and "MAX_ITEMS" in err["message"], err
     err = _error(session, "load", b'{"yaml": "x", "a": [' + b"0," * 1_900_000 + b"0]}")  # the 1.9 M-element list
-    assert err["code"] == "too_large" and "field 'a': 1900001 elements" in err["message"], err
+    assert err["code"] == "too_large" and "body: 1900003 separators outside strings" in err["message"], err  # not decoded
     call(session, "panda", "status", timeout=LOAD_TIMEOUT)
     stop(proc)
     out = proc.stdout.read()

@@ -44,14 +44,36 @@ def body_bytes_limit(verb: str, load_bytes: int) -> int:
 
 
 def check_raw(raw: bytes, what: str) -> None:
-    """Refuse, before decoding, a body that certainly holds more strings than a body within
-    `MAX_TOTAL_ITEMS` can (a key and its string value per item): decoding the campaign's
-    330 000 keys took the I/O process 80-470 ms, counting its quotes ~1 ms. A quote is a
-    delimiter unless escaped, and ``count('"') - count('\\"')`` never exceeds the delimiters
-    (an escaped backslash before a closing quote only lowers it): never a false refusal."""
+    """Refuse, before decoding, a body that certainly holds more than a body within
+    `MAX_TOTAL_ITEMS` can: decoding the campaign's 330 000 keys took the I/O process
+    80-470 ms and its 1.9 M-element list 40-70 ms, holding the GIL that every other client's
+    status needs; counting here costs 1-10 ms for 4 MB, at C speed. Two bounds, neither ever refusing a
+    body the structure allows:
+
+    - strings: a quote is a delimiter unless escaped, and ``count('"') - count('\\"')`` never
+      exceeds the delimiters (an escaped backslash before a closing quote only lowers it); a
+      body within the limits holds at most a key and a string value per item;
+    - separators outside strings: every ``,`` separates two items of one container and every
+      ``[``/``{`` opens a container that is itself an item, so a body within the limits has at
+      most ``2 MAX_TOTAL_ITEMS + 1`` of them. All of them are counted first; only when that
+      count is over the bound are the ones inside string literals (a load's skill text has
+      many) left out: with every escape pair (``\\\\``, ``\\"``) blanked, the quotes left
+      are the delimiters, and the even pieces between them are outside strings (at most
+      ``4 (2 MAX_TOTAL_ITEMS + 1)`` delimiters pass the first bound: an opening quote never
+      follows a backslash, so at most half of them are the ones it did not count).
+    """
     strings_at_least = (raw.count(b'"') - raw.count(b'\\"')) // 2
     if strings_at_least > 2 * MAX_TOTAL_ITEMS + 1:
         raise WireError(f"{what}: body: at least {strings_at_least} strings, over what "
+                        f"{_limit('MAX_TOTAL_ITEMS')} keys and elements can hold", code="too_large")
+    bound = 2 * MAX_TOTAL_ITEMS + 1
+    separators = raw.count(b",") + raw.count(b"[") + raw.count(b"{")
+    if separators <= bound:
+        return
+    outside = raw.replace(b"\\\\", b"__").replace(b'\\"', b"__").split(b'"')[0::2]
+    separators = sum(p.count(b",") + p.count(b"[") + p.count(b"{") for p in outside)
+    if separators > bound:
+        raise WireError(f"{what}: body: {separators} separators outside strings, over what "
                         f"{_limit('MAX_TOTAL_ITEMS')} keys and elements can hold", code="too_large")
 
 

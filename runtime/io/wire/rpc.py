@@ -51,7 +51,7 @@ def parse_command(query: zenoh.Query, verbs: Iterable[str] | None = None, *,
     size = len(query.payload) if query.payload is not None else 0
     limit = body_bytes_limit(verb, max_bytes)
     if size > limit:
-        name = "rpc.BODY_BYTES" if limit == max_bytes else "body_limits.CONTROL_BODY_BYTES"
+        name = "wire.rpc.BODY_BYTES" if limit == max_bytes else "wire.body_limits.CONTROL_BODY_BYTES"
         raise WireError(f"{key}: body of {size} bytes is too large (limit motorik.runtime.io.{name} = "
                         f"{limit})", code="too_large")
     raw = query.payload.to_bytes() if size else b""
