@@ -375,3 +375,19 @@ def test_chunk_indexes_spilled_to_disk_describe_the_chunks(tmp_path):
         assert (chunk.message_start_time, chunk.message_end_time) == (ci.message_start_time, ci.message_end_time)
     assert [m for m in read_messages(path)][-1].sequence == 3000
     assert not list(tmp_path.glob(".mcap-index-*"))  # the index file never shows in the folder
+
+
+def test_with_record_boundaries_a_chunk_ends_only_where_the_writer_says_a_record_ends(tmp_path):
+    # the I/O process releases ring records by `flushes`: a chunk closed inside a record (by
+    # size or time) would put half of it on disk unreleased, and its replacement would log it twice
+    log = McapLogger(tmp_path / "b.mcap", robot="panda", chunk_size=1000, flush_period=0.001, record_boundaries=True)
+    for k in range(50):
+        log.log_state(b'{"t": %d, "pad": "%s"}' % (k, b"x" * 200), k * 1e-3)  # a record: state + tf
+        log.log_tf(b"{}", k * 1e-3)
+        assert log.flushes == k  # never inside the record's writes, though over size and time
+        time.sleep(0.002)
+        assert log.end_record() and log.flushes == k + 1  # over size and time: the chunk ends here
+    assert not log.end_record()  # nothing in progress
+    log.close()
+    assert [m.log_time for m in read_messages(tmp_path / "b.mcap") if m.topic.endswith("state")] == \
+        [round(k * 1e6) + log.t0_ns for k in range(50)]

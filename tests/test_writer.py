@@ -141,8 +141,8 @@ def test_a_killed_writer_is_replaced_and_nothing_is_lost(panda, tmp_path):
     assert cont == str(tmp_path / "run.cont1.mcap") and is_complete(cont)
     after = _states(cont)
     ticks_seen = {round(t, 6) for t in before + after}
-    assert len(ticks_seen) == ticks  # every tick is in one of the two files (a few in both)
-    assert len(before) + len(after) - ticks < 200  # the overlap is what was flushed but not yet released
+    assert len(ticks_seen) == ticks  # every tick is in one of the two files ...
+    assert len(before) + len(after) == ticks  # ... and in only one: a chunk on disk ends where its release does
     (ev,) = _events(cont, "log_stopped")
     assert "killed by SIGKILL" in ev["message"] and str(log) in ev["message"]
     # publishing resumed: the client (which reconnects by itself, ~1 s) hears the replacement

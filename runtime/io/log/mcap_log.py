@@ -28,7 +28,11 @@ Layout of a motorik log
 
 Crash safety: the chunk in progress is closed and flushed to the OS every ``flush_period``
 seconds of wall clock or of log time (default 50 ms) and whenever it exceeds ``chunk_size``,
-so a SIGKILL loses at most the last ~50 ms. Such a file has no footer: read it with
+so a SIGKILL loses at most the last ~50 ms. With ``record_boundaries`` (the I/O process) the
+logger never closes a chunk by itself: its writer calls :meth:`end_record` after the last
+message of each ring record, so every chunk on disk ends at a record's end and ``flushes``
+says exactly which records are there (a replacement I/O process resumes after them: none
+lost, none twice). Such a file has no footer: read it with
 :func:`read_messages` (a bounded scan that reads killed and damaged logs alike) or rewrite it with
 ``motorik log recover``. SIGINT/SIGTERM inside :func:`graceful_termination` close it complete.
 """
@@ -142,6 +146,9 @@ class McapLogger:
     urdf : str, optional
         The robot's URDF text, written as the attachment :data:`URDF_ATTACHMENT` (and, in
         ``ros2``, on ``/robot_description``).
+    record_boundaries : bool
+        Close chunks only in :meth:`end_record` (the caller marks where its records end), never
+        inside a write; default: inside the write that passes ``chunk_size`` or the flush period.
 
     The write methods cost one ``add_message`` plus two clock reads; they are thread-safe (a
     lock), so events may be logged from a command thread. A disk fault raises ``OSError``
@@ -161,8 +168,12 @@ class McapLogger:
         overwrite: bool = False,
         profile: str = "motorik",
         urdf: str | None = None,
+        record_boundaries: bool = False,
     ):
         self.profile = check_profile(profile, field="log profile")
+        self.record_boundaries = bool(record_boundaries)
+        self._chunk_size = int(chunk_size)
+        self._chunk_bytes = 0  # payload bytes in the chunk in progress
         self.path = Path(path)
         self.keys = Keys(robot, prefix)
         self.t0_ns = time.time_ns() if t0_ns is None else int(t0_ns)
@@ -178,7 +189,9 @@ class McapLogger:
             raise WireError(f"{self.path}: exists; a log never overwrites another (give a new path)", code="exists") from None
         except OSError as exc:
             raise WireError(f"{self.path}: cannot write the log ({exc.strerror})") from None
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        # the chunks are closed here (write/end_record), never by the mcap Writer: a chunk it
+        # closed inside a record would put half a record on disk without `flushes` knowing
+        self._writer = Writer(self._file, chunk_size=1 << 62, compression=CompressionType.ZSTD)
         _spill_chunk_indexes(self._writer, self.path.parent)
         self._writer.start(profile="" if profile == "motorik" else "ros2", library=f"motorik {versions().get('motorik', '?')}")
         self._schema_ids: dict[str, int] = {}
@@ -206,6 +219,7 @@ class McapLogger:
                 **({"urdf": URDF_ATTACHMENT} if urdf is not None else {}), **dict(metadata or {})}
         self._writer.add_metadata(METADATA_NAME, {key: _as_str(v) for key, v in meta.items()})
         self._chunk_log0: int | None = None
+        self._chunk_log1 = 0
         self._last_flush = time.monotonic()
         if urdf is not None:
             self._writer.add_attachment(create_time=self.t0_ns, log_time=self.t0_ns, name=URDF_ATTACHMENT,
@@ -267,14 +281,12 @@ class McapLogger:
                     sequence=seq,
                 )
                 self.messages += 1
+                self._chunk_bytes += len(payload)
                 if self._chunk_log0 is None:
                     self._chunk_log0 = log_time_ns
-                now = time.monotonic()
-                if now - self._last_flush >= self._flush_wall or log_time_ns - self._chunk_log0 >= self._flush_log_ns:
-                    self._writer.flush()
-                    self._chunk_log0 = None
-                    self._last_flush = now
-                    self.flushes += 1
+                self._chunk_log1 = log_time_ns
+                if not self.record_boundaries and self._chunk_full():
+                    self._flush_locked()
             finally:
                 self._writing = 0
         if _PENDING and threading.current_thread() is threading.main_thread():
@@ -318,14 +330,32 @@ class McapLogger:
         self.write(self.events_channel, payload, ns)
         self.write(self.log_channel, encode_log(ns, kind, message, self.keys.root), ns)
 
+    def _chunk_full(self) -> bool:
+        """The chunk in progress is over `chunk_size` or open longer than the flush period."""
+        return (self._chunk_bytes > self._chunk_size or time.monotonic() - self._last_flush >= self._flush_wall
+                or self._chunk_log1 - self._chunk_log0 >= self._flush_log_ns)
+
+    def _flush_locked(self) -> None:
+        self._writer.flush()
+        self._chunk_log0 = None
+        self._chunk_bytes = 0
+        self._last_flush = time.monotonic()
+        self.flushes += 1
+
+    def end_record(self) -> bool:
+        """After the last message of a record (``record_boundaries``): close the chunk if it is
+        full or due, so it ends here. Returns whether it did (everything written is on disk)."""
+        with self._lock:
+            if self.closed or self._chunk_log0 is None or not self._chunk_full():
+                return False
+            self._flush_locked()
+            return True
+
     def flush(self) -> None:
         """Close the chunk in progress and hand everything to the OS."""
         with self._lock:
             if not self.closed:
-                self._writer.flush()
-                self._chunk_log0 = None
-                self._last_flush = time.monotonic()
-                self.flushes += 1
+                self._flush_locked()
 
     def flush_due(self) -> bool:
         """Whether the chunk in progress has been open longer than the flush period (wall clock)."""

@@ -125,7 +125,7 @@ class GuardedLog:
     def __init__(self, path, *, robot: str, metadata: Mapping[str, Any] | None = None, t0_ns: int | None = None,
                  prefix: str = "", min_free: int = MIN_FREE, overwrite: bool = False,
                  on_stop: Callable[[float, str, bool], None] | None = None, profile: str = "motorik",
-                 urdf: str | None = None):
+                 urdf: str | None = None, record_boundaries: bool = False):
         self.path = Path(path)
         self.min_free = int(min_free)
         self.on_stop = on_stop
@@ -135,7 +135,8 @@ class GuardedLog:
         self._next_watch = time.monotonic() + WATCH_PERIOD
         try:
             self.logger = McapLogger(self.path, robot=robot, metadata=metadata, t0_ns=t0_ns, prefix=prefix,
-                                     overwrite=overwrite, profile=profile, urdf=urdf)
+                                     overwrite=overwrite, profile=profile, urdf=urdf,
+                                     record_boundaries=record_boundaries)
         except WireError:
             raise
         except OSError as exc:  # the header itself did not fit
@@ -255,6 +256,16 @@ class GuardedLog:
                 self.logger.flush()
             except OSError as exc:
                 self._fail(_reason(exc, self.path))
+
+    def end_record(self) -> bool:
+        """``McapLogger.end_record`` (a chunk ends after this record when full or due); False
+        once the log stopped."""
+        if self.active:
+            try:
+                return self.logger.end_record()
+            except OSError as exc:
+                self._fail(_reason(exc, self.path))
+        return False
 
     @property
     def flushes(self) -> int:

@@ -16,9 +16,10 @@ process group; the tick's process decides when to stop), SIGTERM without a STOP 
 everything after a grace period, SIGXFSZ is ignored so that a file-size limit is an ``EFBIG``
 error (a stopped log), not death.
 
-A record is released from the ring only once the log has handed it to the OS, so a
-replacement for a SIGKILLed writer starts at the first record not yet on disk, and skips
-publishing what its predecessor had already published.
+A record is released from the ring exactly when the log has handed it to the OS (chunks end
+only at message ends: ``McapLogger(record_boundaries=True)``), so a replacement for a
+SIGKILLed writer starts at the first record not yet on disk (none lost, none logged twice),
+and skips publishing what its predecessor had already published.
 """
 from __future__ import annotations
 
@@ -80,7 +81,6 @@ class Writer:
         self._replies: list[tuple] = []
         self._replies_lock = threading.Lock()
         self._flushes = 0
-        self._handled_end = 0  # ring position after the last message handled
         self._next_reap = 0.0
         self._specs: dict[int, dict] = {int(k): v for k, v in (cfg.get("specs") or {}).items()}
         self._specs_ready = threading.Condition()
@@ -256,7 +256,7 @@ class Writer:
             self.log = GuardedLog(spec["path"], robot=self.robot, metadata=spec.get("metadata"), t0_ns=spec.get("t0_ns"),
                                   prefix=self.prefix, min_free=int(spec.get("min_free", 0)), overwrite=True,
                                   on_stop=self._log_stopped, profile=spec.get("profile", "motorik"),
-                                  urdf=spec.get("urdf"))
+                                  urdf=spec.get("urdf"), record_boundaries=True)
         except MotorikError as exc:
             self.log = None
             self._log_stopped(self.t_last, f"{spec.get('path')}: the log cannot be opened: {exc}", False)
@@ -400,12 +400,11 @@ class Writer:
                 payload.release()
                 n += 1
                 log = self.log
-                if log is not None and log.active and log.flushes != self._flushes:
-                    # a chunk filled while this message was written: what came before it is on
-                    # disk, this one may be in the next chunk (kept: a replacement logs it again)
+                if log is not None and log.active and log.end_record():
+                    # a chunk ends with this message (the logger closes chunks only here, at
+                    # message ends): everything up to `end` is on disk, nothing after it
                     self._flushes = log.flushes
-                    consumer.release(self._handled_end)
-                self._handled_end = end
+                    consumer.release(end)
                 if self.stop:
                     break
             consumer.set_published(max(self.skip_publish_until, batch[-1][2]))
@@ -420,9 +419,11 @@ class Writer:
         """Release the ring up to what the log has handed to the OS (everything, without a log).
 
         After a flush of the whole log (``run``'s timed flush, between drains) that is every
-        message handled; a chunk that fills inside a batch is released message-exactly in
-        ``drain``. Releasing the whole batch there lost the records after the one that filled
-        the chunk when the writer was killed before the next flush (1 of 4000 in a test)."""
+        message handled; a chunk that fills inside a batch ends with a message and is released
+        message-exactly in ``drain`` (releasing the whole batch there lost the records after the
+        one that filled the chunk when the writer was killed before the next flush: 1 of 4000 in
+        a test; a chunk that the mcap writer closed inside a message put it on disk unreleased,
+        and the replacement logged it a second time)."""
         log = self.log
         if log is None or not log.active:
             self.consumer.release(self.consumer.pos)
