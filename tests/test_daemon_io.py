@@ -118,8 +118,10 @@ def test_a_file_size_limit_stops_the_log_and_the_robot_goes_on(tmp_path):
         (stopped,) = [e for e in events if e["kind"] == "log_stopped"]
         assert "File too large (EFBIG)" in stopped["message"] and log in stopped["message"]
         n = len(states)
-        time.sleep(0.5)
-        assert len(states) > n + 100  # the loop still runs and publishes
+        deadline = time.monotonic() + 10.0  # the loop still runs and publishes (a loaded machine: slower)
+        while len(states) <= n + 100 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert len(states) > n + 100, (n, len(states))
         assert call(session, "panda", "status")["state"] == "running" and proc.poll() is None
         logged = [m for m in read_messages(log) if m.topic.endswith("/state")]  # the part written is readable
         assert 0 < len(logged) and recover(log, tmp_path / "rec.mcap").per_topic["motorik/panda/state"] == len(logged)

@@ -56,7 +56,13 @@ def test_a_subscriber_that_missed_events_fills_the_gap_from_the_history(pair):
         time.sleep(0.01)
         probes = [e for e in heard if e["kind"] == "probe"]
     sub.undeclare()
-    assert probes == sent  # a subscriber that keeps up hears every event, in order, with its seq
+    # what it heard is in order, each with its seq (a burst published DROP may lose some on a
+    # loaded machine: that is what the history is for) ...
+    by_seq = {e["seq"]: e for e in sent}
+    assert probes and [e["seq"] for e in probes] == sorted({e["seq"] for e in probes})
+    assert all(by_seq[e["seq"]] == e for e in probes)
+    # ... and the history has every one: what it missed is there, in order
+    assert event_history(client, "panda", since=warm)["events"] == sent
     got = event_history(client, "panda", since=warm + 10)  # as one that saw the 10th probe and then nothing
     assert (got["first"], got["last"]) == (1, warm + 30) and got["events"] == sent[10:]
     assert event_history(client, "panda", since=warm + 30)["events"] == []
