@@ -1,0 +1,122 @@
+"""Real time for every shipped skill: N seconds each at 1 kHz with bus and log, overruns counted.
+
+Issue 21's target: 60 s per skill, no SCHED_FIFO, nothing else running on a 2-core machine:
+at most 0.1 % overruns for every shipped skill (``wipe_table``, ``tball`` and ``tumble_box``
+included); none with SCHED_FIFO (``--rt-priority 80``, needs root or CAP_SYS_NICE).
+
+Each skill runs as ``motorik run --log`` runs it: the runtime ``make_runtime`` builds (its world
+when it has a scene), records pushed into the shared-memory ring, the I/O process publishing
+state/tf/events (and the scene's objects and wrenches) on a loopback Zenoh peer and writing the
+MCAP log, a viewer in a third process subscribed to the state. A skill that ends is restarted,
+so every second is controlled. Nothing is wrapped around the tick: the figures are the pacer's
+own (``RealtimeStats``: an overrun is a tick that ended after the next one was due).
+
+Prints per skill: ticks, overruns (count, %, worst), start lateness p99, the tick's compute
+time (median, p99), records logged of ticks, states the viewer received; the machine's load
+average before and after (the target assumes nothing else runs). Saves ``runs/bench/overruns.json``.
+
+Usage: python bench/overruns.py [--seconds 60] [--skills reach wipe_table] [--rt-priority 80]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from _subscriber import CountingSubscriber  # noqa: E402
+
+SKILLS = os.path.join(HERE, "..", "skills")
+SHIPPED = ("reach", "fork_join", "travelling_salesman", "tball", "tumble_box", "wipe_table")
+
+
+def run_skill(robot, skill_path: str, seconds: float, log_path: str, rt_priority: int | None) -> dict:
+    from motorik.runtime.control.scene_binding import robot_scene
+    from motorik.runtime.io import endpoint, free_port
+    from motorik.runtime.io.log.metadata import run_metadata
+    from motorik.runtime.io.ring.writer import WriterProcess, io_priority
+    from motorik.runtime.io.scene_view import scene_config
+    from motorik.runtime.learning.world_runtime import make_runtime
+    from motorik.runtime.loop.config import RuntimeConfig
+    from motorik.tasks import load_skill
+
+    skill = load_skill(skill_path)
+    scene = scene_config(*robot_scene(skill.scene)) if getattr(skill, "scene", None) is not None else None
+    port = free_port()
+    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"listen": endpoint(port)}, state_every=1,
+                       rt_priority=io_priority(rt_priority), scene=scene)
+    viewer = CountingSubscriber(endpoint(port))
+    try:
+        rt = make_runtime(skill, robot, config=RuntimeConfig(realtime=True, rt_priority=rt_priority),
+                          on_record=io.record, on_event=io.event)
+        io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
+        n_total = int(round(seconds / rt.config.dt))
+        k = 0
+        while k < n_total:
+            k += rt.run((n_total - k) * rt.config.dt, until_done=True, between_ticks=io.supervise)
+            if k < n_total:
+                rt.restart()
+        stats = rt.realtime.as_dict()
+        compute = np.asarray(rt.realtime.compute, dtype=float) * 1e6
+        lateness = np.asarray(rt.realtime.lateness, dtype=float) * 1e6
+        log = io.close_log() or {}
+        path = "reference" if rt.reference_reason else rt.config.core
+    finally:
+        io.close()
+        received = viewer.stop()
+    return {"path": path, "ticks": stats["ticks"], "overruns": stats["overruns"],
+            "worst_overrun_ms": stats["worst_overrun_s"] * 1e3,
+            "lateness_p99_us": float(np.percentile(lateness, 99)) if len(lateness) else 0.0,
+            "compute_p50_us": float(np.percentile(compute, 50)), "compute_p99_us": float(np.percentile(compute, 99)),
+            "records_logged": int(log.get("records", 0) or 0), "received": int(max(received, 0))}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="real-time seconds per skill")
+    ap.add_argument("--skills", nargs="+", default=list(SHIPPED))
+    ap.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO priority of the loop (I/O 10 below)")
+    ap.add_argument("--out", default=os.path.join(HERE, "..", "runs", "bench"))
+    args = ap.parse_args(argv)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from tqdm import tqdm
+
+    from motorik.robots import load_robot
+
+    robot = load_robot("panda")
+    tmp = tempfile.mkdtemp(prefix="motorik-overruns-")
+    load0 = os.getloadavg()
+    rows = {}
+    for name in tqdm(args.skills, desc="skills", unit="skill"):
+        rows[name] = run_skill(robot, os.path.join(SKILLS, f"{name}.yaml"), args.seconds,
+                               os.path.join(tmp, f"{name}.mcap"), args.rt_priority)
+    load1 = os.getloadavg()
+    sched = f"SCHED_FIFO {args.rt_priority}" if args.rt_priority else "no SCHED_FIFO"
+    print(f"bench/overruns.py: {args.seconds:g} s per skill at 1 kHz, bus + log + viewer, {sched}; "
+          f"{os.cpu_count()} CPUs, load average {load0[0]:.2f} before, {load1[0]:.2f} after")
+    target = 0.0 if args.rt_priority else 0.1
+    print(f"{'skill':<20} {'path':<9} {'ticks':>6} {'overruns':>8} {'%':>6} {'worst ms':>8} {'late p99 us':>11} "
+          f"{'tick p50':>8} {'p99 us':>7} {'logged':>7} {'viewer':>7}  target <= {target:g} %")
+    met = True
+    for name, r in rows.items():
+        pct = 100.0 * r["overruns"] / max(r["ticks"], 1)
+        ok = pct <= target
+        met &= ok
+        print(f"{name:<20} {r['path']:<9} {r['ticks']:>6} {r['overruns']:>8} {pct:>6.3f} {r['worst_overrun_ms']:>8.2f} "
+              f"{r['lateness_p99_us']:>11.1f} {r['compute_p50_us']:>8.1f} {r['compute_p99_us']:>7.1f} "
+              f"{r['records_logged']:>7} {r['received']:>7}  {'met' if ok else 'NOT met'}")
+    print(f"target (issue 21: <= {target:g} % overruns for every skill, {sched}): {'met' if met else 'NOT met'}")
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "overruns.json"), "w") as f:
+        json.dump({"seconds": args.seconds, "rt_priority": args.rt_priority, "load": [load0, load1], "skills": rows}, f,
+                  indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
