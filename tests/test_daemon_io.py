@@ -17,6 +17,7 @@ from motorik.runtime.io.log.recover import recover
 from motorik.runtime.io.wire.schemas import decode_json
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+LOAD_TIMEOUT = 30.0  # a load is checked in a worker process at a lower priority: slow on a busy machine
 
 
 def start_daemon(tmp_path, *extra, preexec=None, new_session=False):
@@ -72,7 +73,7 @@ def test_an_error_through_the_safe_point_is_answered_at_once(daemon):
 def test_three_starts_within_a_second_write_three_logs_on_the_wall_clock(daemon):
     proc, session, logs = daemon
     time.sleep(1.5)  # the daemon's simulated time runs ahead of any run's start
-    call(session, "panda", "load", {"path": "reach.yaml"})
+    call(session, "panda", "load", {"path": "reach.yaml"}, timeout=LOAD_TIMEOUT)
     paths, walls = [], []
     for _ in range(3):
         walls.append(time.time_ns())
@@ -110,7 +111,7 @@ def test_a_file_size_limit_stops_the_log_and_the_robot_goes_on(tmp_path):
     subs = [session.declare_subscriber(keys.events, lambda s: events.append(json.loads(s.payload.to_bytes()))),
             session.declare_subscriber(keys.state, lambda s: states.append(json.loads(s.payload.to_bytes())["t"]))]
     try:
-        call(session, "panda", "load", {"path": "reach.yaml", "start": True})
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
         log = call(session, "panda", "status")["log"]
         deadline = time.monotonic() + 20
         while not any(e["kind"] == "log_stopped" for e in events) and time.monotonic() < deadline:
@@ -122,7 +123,8 @@ def test_a_file_size_limit_stops_the_log_and_the_robot_goes_on(tmp_path):
         while len(states) <= n + 100 and time.monotonic() < deadline:
             time.sleep(0.05)
         assert len(states) > n + 100, (n, len(states))
-        assert call(session, "panda", "status")["state"] == "running" and proc.poll() is None
+        st = call(session, "panda", "status", timeout=LOAD_TIMEOUT)  # the skill went on: running or done, no hold
+        assert st["state"] in ("running", "done") and proc.poll() is None, st
         logged = [m for m in read_messages(log) if m.topic.endswith("/state")]  # the part written is readable
         assert 0 < len(logged) and recover(log, tmp_path / "rec.mcap").per_topic["motorik/panda/state"] == len(logged)
     finally:
@@ -136,7 +138,7 @@ def test_a_file_size_limit_stops_the_log_and_the_robot_goes_on(tmp_path):
 def test_sigkill_of_the_process_group_leaves_a_log_recover_completes(tmp_path):
     proc, session = start_daemon(tmp_path, new_session=True)
     try:
-        call(session, "panda", "load", {"path": "reach.yaml", "start": True})
+        call(session, "panda", "load", {"path": "reach.yaml", "start": True}, timeout=LOAD_TIMEOUT)
         log = call(session, "panda", "status")["log"]
         time.sleep(0.8)
         last_t = call(session, "panda", "status")["t"]

@@ -76,3 +76,31 @@ def test_a_flooding_client_is_refused_beyond_its_bound_and_the_others_still_pass
     ok = [r[0] for r in replies if r[0].ok is not None]
     busy = [r[0] for r in replies if r[0].err is not None and b'"busy"' in r[0].err.payload.to_bytes()]
     assert (len(ok), len(busy)) == (MAX_PENDING_PER_CLIENT, 3)
+
+
+def test_a_status_is_answered_at_once_while_the_drain_is_behind():
+    # A reply waits until the I/O process has drained the ring to where the tick's process
+    # stood when it answered, so the events a command caused are published first. A status
+    # changes nothing: it must not wait behind a backlog (under a flood of hostile bodies the
+    # drain fell 0.5-12 s behind and a status timed out). Here the drain is held for 10 s by
+    # an OPEN_LOG whose spec never comes (it waits that long for it).
+    from motorik.runtime.io.ring import handoff as H
+
+    port = free_port()
+    io = WriterProcess("bot", zenoh={"listen": endpoint(port)}, verbs=["status", "set"])
+    io.serve(submit=lambda client, verb, body, reply: reply({"verb": verb}))
+    session = open_session(connect=endpoint(port))
+    try:
+        assert call(session, "bot", "status", timeout=20) == {"verb": "status"}  # up and answering
+        assert io.producer.push(H.OPEN_LOG, b'{"token": 987654}')
+        time.sleep(0.3)  # the drain reaches the OPEN_LOG and waits in it
+        assert io.ring.published < io.ring.head  # held
+        t0 = time.monotonic()
+        assert call(session, "bot", "status", timeout=8) == {"verb": "status"}
+        assert time.monotonic() - t0 < 8
+        with pytest.raises(CommandError) as info:  # an ordered verb's reply waits for the drain
+            call(session, "bot", "set", timeout=1.0)
+        assert info.value.code == "timeout", info.value
+    finally:
+        session.close()
+        io.close()

@@ -24,19 +24,23 @@ Through the control socket (pickled tuples, both ways):
   (``log_stopped``); ``("bye", stats)`` when it exits.
 - tick -> I/O: ``("reply", id, ok, result_or_(code, message), ring_position)``: the query is
   answered once the I/O process has drained the ring up to ``ring_position``, so the events
-  a command caused are published before its reply; ``("log_spec", token, spec)`` before the
+  a command caused are published before its reply (``UNORDERED`` for a verb that changes
+  nothing, `UNORDERED_VERBS`: answered as it arrives, so a status never waits behind a
+  backlog of records the I/O process has not drained); ``("log_spec", token, spec)`` before the
   ``OPEN_LOG`` that names it (a skill's source can be larger than the ring).
 """
 from __future__ import annotations
 
 __all__ = ["RECORD", "RECORD_PKL", "EVENT", "LAYOUT", "OPEN_LOG", "CLOSE_LOG", "LOSS", "STOP", "LOG_NONE", "LOG_OPEN",
-           "LOG_STOPPED", "MAX_EVENT_TEXT", "gap_message"]
+           "LOG_STOPPED", "MAX_EVENT_TEXT", "UNORDERED", "UNORDERED_VERBS", "gap_message"]
 
 RECORD, RECORD_PKL, EVENT, LAYOUT, OPEN_LOG, CLOSE_LOG, LOSS, STOP = range(8)
 
 # log state the I/O process shows in the ring's header
 LOG_NONE, LOG_OPEN, LOG_STOPPED = 0, 1, 2
 
+UNORDERED = -1  # the ring position of a reply that waits for nothing
+UNORDERED_VERBS = frozenset({"status"})  # verbs that change nothing, so cause no event to publish first
 MAX_EVENT_TEXT = 16 * 1024  # [characters] of an event message; longer ones are cut (and say so)
 
 

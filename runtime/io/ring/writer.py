@@ -323,12 +323,18 @@ class WriterProcess:
         self._handler = handler
         self._submit = submit
 
+    def _after(self, verb: str) -> int:
+        """The ring position a reply to `verb` waits for in the I/O process: the head now (the
+        events the command caused go out first), or `H.UNORDERED` for a verb that changes
+        nothing (``status``: answered as soon as it arrives, never behind a backlog)."""
+        return H.UNORDERED if verb in H.UNORDERED_VERBS else self.ring.head
+
     def _replier(self, conn: Connection, cid: int, verb: str) -> Callable[[Any, BaseException | None], None]:
         def reply(result, exc: BaseException | None = None) -> None:
             if exc is None:
-                self._send_reply(conn, ("reply", cid, True, result, self.ring.head))
+                self._send_reply(conn, ("reply", cid, True, result, self._after(verb)))
             else:
-                self._send_reply(conn, ("reply", cid, False, _error(exc, f"{self.robot}/cmd/{verb}"), self.ring.head))
+                self._send_reply(conn, ("reply", cid, False, _error(exc, f"{self.robot}/cmd/{verb}"), self._after(verb)))
         return reply
 
     def _run_command(self, conn: Connection, cid: int, verb: str, body: dict) -> None:
@@ -336,9 +342,9 @@ class WriterProcess:
         try:
             if handler is None:
                 raise WireError(f"cmd/{verb}: the robot is not accepting commands yet", code="unavailable")
-            reply = ("reply", cid, True, handler(verb, body), self.ring.head)
+            reply = ("reply", cid, True, handler(verb, body), self._after(verb))
         except Exception as exc:  # noqa: BLE001 - a client must never be able to kill the daemon
-            reply = ("reply", cid, False, _error(exc, f"{self.robot}/cmd/{verb}"), self.ring.head)
+            reply = ("reply", cid, False, _error(exc, f"{self.robot}/cmd/{verb}"), self._after(verb))
             del exc
         self._send_reply(conn, reply)
 

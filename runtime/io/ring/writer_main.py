@@ -206,7 +206,7 @@ class Writer:
 
     def _answer_replies(self) -> None:
         """Answer the replies whose ring position the drain has passed (events before replies)."""
-        from ..wire.rpc import reply_error, reply_ok
+        from ..wire.rpc import reply_error
 
         now = time.monotonic()
         if now > self._next_reap:  # a command the tick's process never answered is not kept forever
@@ -221,16 +221,23 @@ class Writer:
                 return
             ready = [r for r in self._replies if r[4] <= self.consumer.pos]
             self._replies = [r for r in self._replies if r[4] > self.consumer.pos]
-        for _, cid, ok, payload, _pos in ready:
-            with self._pending_lock:
-                entry = self._take_pending(cid)
-            if entry is None:
-                continue
-            query, rid, _, _ = entry
-            if ok:
-                reply_ok(query, rid, payload)
-            else:
-                reply_error(query, rid, payload[0], payload[1], payload[2] if len(payload) > 2 else None)
+        for msg in ready:
+            self._answer(msg)
+
+    def _answer(self, msg: tuple) -> None:
+        """Answer the query of one ``("reply", cid, ok, payload, pos)`` from the tick's process."""
+        from ..wire.rpc import reply_error, reply_ok
+
+        _, cid, ok, payload, _pos = msg
+        with self._pending_lock:
+            entry = self._take_pending(cid)
+        if entry is None:
+            return
+        query, rid, _, _ = entry
+        if ok:
+            reply_ok(query, rid, payload)
+        else:
+            reply_error(query, rid, payload[0], payload[1], payload[2] if len(payload) > 2 else None)
 
     def control_loop(self) -> None:
         """The control socket's reader thread: replies, and the end of the tick's process."""
@@ -241,6 +248,9 @@ class Writer:
                 self.parent_gone = True
                 return
             if msg and msg[0] == "reply":
+                if msg[4] == H.UNORDERED:  # changes nothing: no event to wait for, answered now
+                    self._answer(msg)
+                    continue
                 with self._replies_lock:
                     self._replies.append(msg)
             elif msg and msg[0] == "log_spec":
