@@ -45,7 +45,6 @@ GRACE = 3.0  # [s] after SIGTERM without a STOP from the tick's process
 # the service's fair queue decides who waits, and a flooding client cannot fill this one for others.
 MAX_PENDING = 1024
 MAX_PENDING_PER_CLIENT = 64
-IO_NICE = 3  # added to the I/O process's niceness when the loop has no SCHED_FIFO (half a nice-0 share)
 STALE_COMMAND = 30.0  # [s] a command without a reply from the tick's process is answered `unavailable`
 LINGER = 0.2  # [s] between the last publication and closing the session (Zenoh has no flush)
 
@@ -517,11 +516,6 @@ def main() -> int:
         except OSError as exc:
             w.send("fatal", "WireError", "rt_priority", f"I/O process: cannot switch to SCHED_FIFO {prio} ({exc.strerror})")
             return 2
-    else:
-        # without SCHED_FIFO the loop and we share the scheduler's fair shares: a flood on the
-        # wire (received, sized and refused here) or a slow disk must cost the tick's process
-        # its core as little as possible; the ring absorbs what we fall behind
-        os.nice(IO_NICE)
     try:
         info = w.open()
     except MotorikError as exc:
