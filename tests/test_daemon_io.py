@@ -124,7 +124,7 @@ def test_a_file_size_limit_stops_the_log_and_the_robot_goes_on(tmp_path):
             time.sleep(0.05)
         assert len(states) > n + 100, (n, len(states))
         st = call(session, "panda", "status", timeout=LOAD_TIMEOUT)  # the skill went on: running or done, no hold
-        assert st["state"] in ("running", "done") and proc.poll() is None, st
+        assert st["state"] in ("running", "done") and proc.poll() is None, (st, [(e["kind"], e["message"][:80]) for e in events])
         logged = [m for m in read_messages(log) if m.topic.endswith("/state")]  # the part written is readable
         assert 0 < len(logged) and recover(log, tmp_path / "rec.mcap").per_topic["motorik/panda/state"] == len(logged)
     finally:
