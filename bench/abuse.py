@@ -261,6 +261,24 @@ def body_phase(session, seconds: float) -> dict:
     return out
 
 
+BODY_ATTACKER = r"""
+import json, os, sys
+sys.path.insert(0, sys.argv[3])
+os.nice(int(sys.argv[2]))
+import abuse
+from motorik.runtime.io import open_session
+with open_session(connect=sys.argv[1]) as s:
+    print(json.dumps(abuse.body_phase(s, float(sys.argv[4]))))
+"""
+
+
+def body_phase_niced(ep: str, seconds: float, nice: int) -> dict:
+    """`body_phase` from a process of its own at niceness `nice` (``--attacker-nice``)."""
+    out = subprocess.run([sys.executable, "-c", BODY_ATTACKER, ep, str(nice), os.path.dirname(os.path.abspath(__file__)),
+                          str(seconds)], capture_output=True, text=True, timeout=seconds + 120)
+    return {**json.loads(out.stdout.strip().splitlines()[-1]), "attacker_nice": nice}
+
+
 STOPPED_SUBSCRIBER = r"""
 import sys, time
 from motorik.runtime.io import open_session
@@ -442,6 +460,9 @@ def main() -> int:
     ap.add_argument("--phases", default="hostile,clients,petri,body,stopped,idleconn,logs",
                     help="comma-separated attacks, each followed by an idle phase")
     ap.add_argument("--attack-seconds", type=float, default=10.0, help="seconds of each body/stopped/idleconn phase")
+    ap.add_argument("--attacker-nice", type=int, default=None, metavar="N",
+                    help="send the body phase's bodies from a process at nice N (19: as if from another machine, "
+                         "whose CPU is not this one's); default: from this process, at its priority")
     ap.add_argument("--log-repeats", type=int, default=3, help="runs of each log tool on each hostile MCAP file")
     ap.add_argument("--logs-only", action="store_true", help="only the log tools on hostile MCAP files (no daemon)")
     ap.add_argument("--out", default=os.path.join(ROOT, "runs", "abuse"))
@@ -492,7 +513,8 @@ def main() -> int:
 
         attacks = {"hostile": lambda: hostile_phase(session, args.loads),
                    "clients": lambda: clients_phase(ep, args.clients, args.clients_seconds),
-                   "body": lambda: body_phase(session, args.attack_seconds),
+                   "body": lambda: (body_phase(session, args.attack_seconds) if args.attacker_nice is None
+                                    else body_phase_niced(ep, args.attack_seconds, args.attacker_nice)),
                    "stopped": lambda: stopped_phase(session, ep, args.attack_seconds),
                    "idleconn": lambda: idleconn_phase(port, ep, args.attack_seconds),
                    "logs": lambda: logs_phase(args.log_repeats),
