@@ -48,18 +48,23 @@ class ContactReader:
         for g, members in self.groups.items():
             for m in members:
                 self._member_of[m] = (*self._member_of.get(m, ()), g)
-        self.pairs: frozenset = _NONE
         self.count = 0
-        # per contact point (Python lists: a few points per step are cheaper as floats than as arrays)
+        # per contact point of the last step: the names, read at once (a sensor's set and the
+        # pairs need them); the points and forces are converted when first read (only the
+        # contacts a sensor feels need them: the 4 box-on-table points of tumble_box cost 30 us
+        # a step when every one was converted)
         self.names1: list[str] = []  # the name the force acts on
         self.names2: list[str] = []  # the name that receives its opposite
-        self.points: list[list[float]] = []  # [m] world
-        self.forces: list[list[float]] = []  # [N] world, on names1[i]
+        self._contacts: list = []  # dart Contact of each point (valid until the next step)
+        self._points: list | None = []
+        self._forces: list | None = []
+        self._pairs: frozenset | None = _NONE
 
     def clear(self) -> None:
         """Forget the last step's contacts (after a reset of the world)."""
-        self.pairs, self.count = _NONE, 0
-        self.names1, self.names2, self.points, self.forces = [], [], [], []
+        self.count = 0
+        self.names1, self.names2, self._contacts = [], [], []
+        self._points, self._forces, self._pairs = [], [], _NONE
 
     def update(self) -> None:
         """Read the world's last collision result (call once after each step)."""
@@ -70,16 +75,37 @@ class ContactReader:
                 self.clear()
             return
         name_of = self._name_of
-        names1, names2, points, forces = [], [], [], []
+        contacts = [result.getContact(i) for i in range(n)]
+        self.names1 = [name_of(c.collisionObject1) for c in contacts]
+        self.names2 = [name_of(c.collisionObject2) for c in contacts]
+        self._contacts = contacts
+        self._points = self._forces = self._pairs = None
+        self.count = n
+
+    @property
+    def points(self) -> list[list[float]]:
+        """[m] world, per contact point of the last step."""
+        if self._points is None:
+            self._points = [c.point.tolist() for c in self._contacts]
+        return self._points
+
+    @property
+    def forces(self) -> list[list[float]]:
+        """[N] world, on ``names1[i]``, per contact point of the last step."""
+        if self._forces is None:
+            self._forces = [c.force.tolist() for c in self._contacts]
+        return self._forces
+
+    @property
+    def pairs(self) -> frozenset:
+        """See the class docstring (made when first read after a step)."""
+        if self._pairs is None:
+            self._pairs = self._make_pairs()
+        return self._pairs
+
+    def _make_pairs(self) -> frozenset:
         pairs = set()
-        for i in range(n):
-            c = result.getContact(i)
-            a = name_of(c.collisionObject1)
-            b = name_of(c.collisionObject2)
-            names1.append(a)
-            names2.append(b)
-            points.append(c.point.tolist())
-            forces.append(c.force.tolist())
+        for a, b in zip(self.names1, self.names2):
             pairs.add((a, b) if a < b else (b, a))
         singles = set()
         for a, b in list(pairs):
@@ -94,8 +120,15 @@ class ContactReader:
                 if g != a and a not in self.groups[g]:
                     pairs.add((g, a) if g < a else (a, g))
                     singles.add(g)
-        self.pairs = frozenset(pairs | singles)
-        self.names1, self.names2, self.points, self.forces, self.count = names1, names2, points, forces, n
+        return frozenset(pairs | singles)
+
+    def involves(self, names) -> bool:
+        """Whether a contact of the last step acts on the set ``names`` from outside it (one
+        with a member on exactly one side); `wrench_on` is zero when none does."""
+        for n1, n2 in zip(self.names1, self.names2):
+            if (n1 in names) != (n2 in names):
+                return True
+        return False
 
     def _name_of(self, obj) -> str:
         name = self._by_object.get(obj)
@@ -123,10 +156,14 @@ class ContactReader:
         names = names if isinstance(names, (set, frozenset)) else frozenset(names)
         px, py, pz = float(about[0]), float(about[1]), float(about[2])
         fx = fy = fz = tx = ty = tz = 0.0
-        for n1, n2, (x, y, z), (f0, f1, f2) in zip(self.names1, self.names2, self.points, self.forces):
+        points, forces = self._points, self._forces  # None: not converted yet (only what is used is)
+        for i, (n1, n2) in enumerate(zip(self.names1, self.names2)):
             sign = (n1 in names) - (n2 in names)  # contacts inside the set cancel
             if not sign:
                 continue
+            c = self._contacts[i] if points is None or forces is None else None
+            x, y, z = points[i] if points is not None else c.point.tolist()
+            f0, f1, f2 = forces[i] if forces is not None else c.force.tolist()
             f0, f1, f2 = sign * f0, sign * f1, sign * f2
             rx, ry, rz = x - px, y - py, z - pz
             fx += f0
@@ -136,12 +173,4 @@ class ContactReader:
             ty += rz * f0 - rx * f2
             tz += rx * f1 - ry * f0
         out[:] = (fx, fy, fz, tx, ty, tz)
-        return out
-        f = self.forces * sign[:, None]  # (k, 3) on the set; contacts inside the set have sign 0
-        r = self.points - np.asarray(about, dtype=float)
-        out[:3] = f.sum(axis=0)
-        # sum of r x f without np.cross (slow for small arrays)
-        out[3] = (r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1]).sum()
-        out[4] = (r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2]).sum()
-        out[5] = (r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]).sum()
         return out

@@ -71,6 +71,7 @@ class ForceTorqueSensor:
         self.measured = frozenset(measured)
         self._sigma = np.array([spec.noise_force] * 3 + [spec.noise_torque] * 3)
         self._noisy = bool(self._sigma.any())
+        self._noise = np.zeros(6)  # this step's draw (a buffer: the update allocates nothing)
         self.true_wrench = np.zeros(6)
         self._wrench = np.zeros(6)
         self.wrench = self._wrench.view()
@@ -94,9 +95,18 @@ class ForceTorqueSensor:
         return self.wrench[3:]
 
     def update(self, contacts) -> None:
-        """Read the contacts of the step just taken (called by `Simulation.step`)."""
-        origin = self.body.getWorldTransform().translation() if contacts.count else None
-        self.true_wrench[:] = contacts.wrench_on(self.measured, origin) if contacts.count else 0.0
-        self._wrench[:] = self.true_wrench
+        """Read the contacts of the step just taken (called by `Simulation.step`).
+
+        The link's pose is read only when a contact acts on the measured set (the wrench of no
+        contact is zero about any point), with ``getTransform()``: the world transform, as
+        ``getWorldTransform()`` gives it, whose binding costs 2.5x as much."""
+        if contacts.count and contacts.involves(self.measured):
+            np.copyto(self.true_wrench, contacts.wrench_on(self.measured, self.body.getTransform().translation()))
+        else:
+            self.true_wrench.fill(0.0)
+        np.copyto(self._wrench, self.true_wrench)
         if self._noisy:
-            self._wrench += self._sigma * self._rng.standard_normal(6)
+            noise = self._noise
+            self._rng.standard_normal(out=noise)  # the same draws as standard_normal(6)
+            np.multiply(noise, self._sigma, out=noise)
+            np.add(self._wrench, noise, out=self._wrench)

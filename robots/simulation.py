@@ -199,7 +199,7 @@ class Simulation:
         b = self._object(name)
         if b.spec.fixed:
             return b.fixed_pose[0].copy(), b.fixed_pose[1].copy()
-        T = b.body.getWorldTransform()
+        T = b.body.getTransform()  # = getWorldTransform(), without its 2x dearer binding (_world_pose)
         return np.array(T.translation()), np.array(T.rotation())
 
     def object_position(self, name: str) -> np.ndarray:
@@ -209,7 +209,7 @@ class Simulation:
             return b.skeleton.getPositions()[3:]
         if b.spec.fixed:
             return b.fixed_pose[0].copy()
-        return np.array(b.body.getWorldTransform().translation())
+        return np.array(b.body.getTransform().translation())  # the world pose (see object_pose)
 
     def object_velocity(self, name: str) -> np.ndarray:
         """World linear (3,) [m/s] and angular (3,) [rad/s] velocity of the object's frame, (6,)."""
@@ -230,7 +230,9 @@ class Simulation:
             k = sin(angle / 2) / angle if angle > 1e-12 else 0.5
             out[i] = (x[3], x[4], x[5], r0 * k, r1 * k, r2 * k, cos(angle / 2), w[3], w[4], w[5], w[0], w[1], w[2])
         for i, body in self._moving_rows:  # tools and file objects: from DART's transforms
-            T = body.getWorldTransform()
+            # getTransform() with no frame is the world transform; dartpy's getWorldTransform
+            # binding costs 2.5x as much (12 us against 4.5, the wipe's sponge on every record)
+            T = body.getTransform()
             q = T.quaternion()
             out[i, 0:3] = T.translation()
             out[i, 3:7] = (q.x(), q.y(), q.z(), q.w())
@@ -243,11 +245,15 @@ class Simulation:
         return not self.non_finite_objects()
 
     def non_finite_objects(self) -> list[str]:
-        """Names of the free objects whose state is not finite (a contact explosion)."""
+        """Names of the free objects whose state is not finite (a contact explosion).
+
+        Every tick: one dot product per vector (NaN and inf propagate into it, as into the sum
+        it replaces; an entry beyond ~1e154 also reads as non-finite, which no object's state is)."""
         out = []
         for b in self._free if self.objects else ():
             s = b.skeleton
-            if not (math.isfinite(float(np.sum(s.getPositions()))) and math.isfinite(float(np.sum(s.getVelocities())))):
+            x, v = s.getPositions(), s.getVelocities()
+            if not (math.isfinite(x @ x) and math.isfinite(v @ v)):
                 out.append(b.spec.name)
         return out
 

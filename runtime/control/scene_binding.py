@@ -127,6 +127,6 @@ class SceneReadout:
             for n, s in self.sensors.items():
                 forces[n], torques[n] = s.force.copy(), s.torque.copy()
             for n, b in self.bodies.items():
-                w = contacts.wrench_on((n,), np.array(b.body.getWorldTransform().translation()))
+                w = contacts.wrench_on((n,), np.array(b.body.getTransform().translation()))
                 forces[n], torques[n] = w[:3], w[3:]
             S.forces, S.torques = forces, torques

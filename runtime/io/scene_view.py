@@ -118,9 +118,11 @@ class SceneSink:
     def __call__(self, r, publish: bool = True) -> None:
         """Publish (unless `publish` is False: a replacement I/O process catching up) and log
         the world of record `r`; records without ``objects``/``wrenches`` pass by."""
-        objects = getattr(r, "objects", None)
         n = self._n
         self._n = n + 1
+        if self.logger is None and self.bus is None and self.live is None:
+            return  # nobody reads it: no frames encoded (the count keeps tf_every's phase)
+        objects = getattr(r, "objects", None)
         wrenches = getattr(r, "wrenches", None)
         if wrenches is not None and self._wrench_channels and n % self.wrench_every == 0:
             self._wrenches(r.t, wrenches)

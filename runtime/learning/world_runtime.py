@@ -21,8 +21,8 @@ and angular velocity; `Simulation.object_states`) for the state record, tf and t
 ``wrenches``, the (s, 6) readings of the force/torque sensors after the step (the wrench
 channels of the log, ``io.scene_view``). Both are the tick's own hooks, not a copy of its
 code: the world's readouts reach the guards through ``ActiveSkill``'s ``readout`` and the
-record is made by ``Runtime._make_record``. Without an ``on_record`` no world record is made
-(learning reads the simulation directly and pays nothing for it).
+record is made by ``Runtime._make_record``. Without an ``on_record``, or with ``world_records``
+False, no world record is made (learning reads the simulation directly and pays nothing for it).
 
 It lives in ``runtime/learning`` because that is the lowest room that may build on the
 tick (``loop``) and that both the service (run, daemon, resim) and the learners' episodes
@@ -86,6 +86,9 @@ class WorldRuntime(Runtime):
                          on_record=on_record, on_event=on_event)
         self._sensor_list = list(self.sim.sensors.values())
         self._make_record = self._world_record
+        # whether the records carry the world (objects, wrenches): a caller whose records are
+        # neither published nor logged (`motorik run --fast --no-log --no-bus`) turns it off
+        self.world_records = True
 
     # -- binding: force primitives and the one world -------------------------------------
     def bind(self, skill):
@@ -126,7 +129,7 @@ class WorldRuntime(Runtime):
     def _world_record(self, *fields) -> TickRecord:
         """The tick's record with the world's readouts (`Runtime._make_record`'s hook); a plain
         `TickRecord` when nobody takes records (``on_record`` None: learning)."""
-        if self.on_record is None:
+        if self.on_record is None or not self.world_records:
             return TickRecord(*fields)
         sensors = self._sensor_list
         wrenches = np.array([s.wrench for s in sensors]) if sensors else np.zeros((0, 6))

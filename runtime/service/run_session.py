@@ -123,7 +123,7 @@ class _Trace:
     def __init__(self, model, frame: str, every: int = 10):
         self.model, self.frame = model, frame
         self.every, self.n = every, 0
-        self.t, self.q, self.hand, self.labels = [], [], [], []
+        self.t, self.q, self.labels = [], [], []
         self.errors: dict[str, list] = {}
         self.max_errors: dict[str, float] = {}
         self.last = None
@@ -138,7 +138,6 @@ class _Trace:
             i = len(self.t)
             self.t.append(r.t)
             self.q.append(r.q.copy())
-            self.hand.append(self.model.frame_position(r.q, self.frame) if np.isfinite(r.q).all() else np.full(3, np.nan))
             self.labels.append(r.label)
             for k, v in r.errors.items():
                 self.errors.setdefault(k, [np.nan] * i)
@@ -146,6 +145,13 @@ class _Trace:
                 series.extend([np.nan] * (i - len(series)))
                 series.append(r.errors.get(k, np.nan))
         self.n += 1
+
+    @property
+    def hand(self) -> list:
+        """The frame's position (3,) [m] at each kept record (NaN where q is not finite): made
+        when the plot asks, not in the tick's callback."""
+        return [self.model.frame_position(q, self.frame) if np.isfinite(q).all() else np.full(3, np.nan)
+                for q in self.q]
 
 
 def plot_run(trace: _Trace, path: str, title: str, joint_names) -> None:
@@ -383,6 +389,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         rt = make_runtime(skill, robot, config=config, q0=runtime_q0, on_record=on_record, on_event=on_event,
                           **({"plant": plant} if plant is not None else {}))
         holder["rt"] = rt
+        if not use_process and io.sink.idle and hasattr(rt, "world_records"):
+            rt.world_records = False  # nothing publishes or logs the world: its records need not carry it
         stop = {"flag": False}
 
         def request_stop(*_):
