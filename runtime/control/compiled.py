@@ -106,18 +106,9 @@ class CompiledModel:
         self.compute = self.core.compute  # (q, qd): the tick calls it directly
         # (3,) views the core updates in place: a guard's pos('frame') reads them with no copy
         self.positions = {f: self.core.position_view(i) for f, i in self.slots.items()}
-
-    @property
-    def M(self):
-        return self.core.M
-
-    @property
-    def h(self):
-        return self.core.h
-
-    @property
-    def g(self):
-        return self.core.g
+        # M (nv, nv), h = C q̇ + G and g = G (nv,): numpy views of the core's buffers, which every
+        # compute overwrites in place (taken once: each read through the binding costs ~1 us)
+        self.M, self.h, self.g = self.core.M, self.core.h, self.core.g
 
 
 class CompiledSkill:

@@ -390,16 +390,17 @@ class ActiveSkill:
             index = core.index
             idx = self._index_cache[active] = [index[n] for n in active]
         u = core.tick(idx, q, qd)
-        phase, err, done_flags = core.phase, core.error, core.done
-        was = self._done
+        # Python floats/bools of every primitive at once: one call each, not two per active one
+        phase, err, done_flags = core.phase.tolist(), core.error.tolist(), core.done.tolist()
+        was, phases, errors = self._done, self.phase, self.errors
         for n, i in zip(active, idx):
-            self.phase[n] = float(phase[i])
-            done = bool(done_flags[i])
+            phases[n] = phase[i]
+            done = done_flags[i]
             if done and not was[n]:  # its phase completed this tick: slowed by the limits on the way?
                 self.time_lost[n] = float(core.time_lost[i])
                 self._time_scaled(t, core.dt, n, emit)
             was[n] = done
-            self.errors[n] = float(err[i])
+            errors[n] = err[i]
         core.report(active, idx, S)  # goal, goal distance/angle, speed: computed in the core
         self._track_progress(t, active, emit)
         for n in step.stopped:

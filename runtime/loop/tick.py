@@ -585,12 +585,13 @@ class Runtime:
             u = self._blend(u_old, u)
         limits = ()
         if cfg.limits:
-            if np.count_nonzero(core.core.outside):
+            skill_core = core.core
+            if skill_core.any_outside:
                 self._report_outside(q, act.limits)
-            if core.limited:
+            if skill_core.limited:
                 limits = self._limit_report(_CoreSolution(core), act.limits, core)
         phase = act.phase
-        return u, tuple((n, phase[n]) for n in active), events, core.damping, limits
+        return u, tuple([(n, phase[n]) for n in active]), events, core.damping, limits
 
     def _take_external(self) -> frozenset:
         """The external events posted since the last tick (both paths' graph steps see them once)."""

@@ -270,6 +270,8 @@ void bind_tick(py::module_& m) {
         return upper ? s.limits().origin_hi(joint) : s.limits().origin_lo(joint);
       })
       .def_property_readonly("outside", [](const SkillCore& s) { return Eigen::VectorXi(s.limits().outside.cast<int>()); })
+      .def_property_readonly("any_outside", [](const SkillCore& s) { return s.limits().outside.any(); },
+                             "Whether a joint was outside its position box at the last tick (no array made: every tick reads it)")
       .def_property_readonly("qdd", [](const SkillCore& s) { return s.result.qdd; });
 }
 
