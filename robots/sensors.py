@@ -83,6 +83,7 @@ class ForceTorqueSensor:
         self._rng = np.random.default_rng(self.spec.seed)
         self.true_wrench[:] = 0.0
         self._wrench[:] = 0.0
+        self._zero = True  # true_wrench is all zeros (no contact acted on the set at the last step)
 
     @property
     def force(self) -> np.ndarray:
@@ -100,13 +101,17 @@ class ForceTorqueSensor:
         The link's pose is read only when a contact acts on the measured set (the wrench of no
         contact is zero about any point), with ``getTransform()``: the world transform, as
         ``getWorldTransform()`` gives it, whose binding costs 2.5x as much."""
+        true = self.true_wrench
         if contacts.count and contacts.involves(self.measured):
-            np.copyto(self.true_wrench, contacts.wrench_on(self.measured, self.body.getTransform().translation()))
-        else:
-            self.true_wrench.fill(0.0)
-        np.copyto(self._wrench, self.true_wrench)
-        if self._noisy:
+            np.copyto(true, contacts.wrench_on(self.measured, self.body.getTransform().translation()))
+            self._zero = False
+        elif not self._zero:  # stays zero while nothing acts on the set
+            true.fill(0.0)
+            self._zero = True
+        if self._noisy:  # wrench = true + σ z, z ~ N(0, 1) per axis
             noise = self._noise
             self._rng.standard_normal(out=noise)  # the same draws as standard_normal(6)
             np.multiply(noise, self._sigma, out=noise)
-            np.add(self._wrench, noise, out=self._wrench)
+            np.add(true, noise, out=self._wrench)
+        else:
+            np.copyto(self._wrench, true)
