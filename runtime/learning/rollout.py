@@ -15,6 +15,26 @@ import numpy as np
 from motorik.learners import LearnerError
 
 
+_PARSED: dict = {}  # (source, file) -> its YAML tree, per process (`_parsed`)
+_PARSED_MAX = 8
+
+
+def _parsed(source: str, file: str):
+    """The located YAML tree of a skill's source (tasks.yamlsrc.parse_yaml), parsed once per
+    process. Building a skill reads the tree and never changes it (a schema check removes a
+    value only from a file with errors, and this source loaded without any when the rollout
+    was made), so every episode's skill is built from the same tree."""
+    key = (source, file)
+    root = _PARSED.get(key)
+    if root is None:
+        from motorik.tasks.yamlsrc import parse_yaml
+
+        if len(_PARSED) >= _PARSED_MAX:
+            _PARSED.clear()
+        root = _PARSED[key] = parse_yaml(source, file)
+    return root
+
+
 class Rollout:
     """The parameter layout of one skill and a fresh skill per episode (picklable).
 
@@ -75,10 +95,18 @@ class Rollout:
         return th
 
     def skill(self, theta=None):
-        """A fresh `Skill` from the source with ``theta`` (P,) applied after clipping (None: initial values)."""
-        from motorik.tasks import loads_skill
+        """A fresh `Skill` from the source with ``theta`` (P,) applied after clipping (None: initial values).
 
-        sk = loads_skill(self.source, name=self.file, base_dir=self.base_dir)
+        As ``loads_skill(source)`` makes it, from the source's YAML tree parsed once per process
+        (`_parsed`): the parse was ~45 ms of a T-ball rollout's ~450; the skill is built anew."""
+        from motorik.tasks.errors import Problems
+        from motorik.tasks.loader import build_skill
+        from motorik.tasks.paths import UNCONFINED
+
+        P = Problems()
+        sk = build_skill(_parsed(self.source, self.file), P, file=self.file, base_dir=self.base_dir, source=self.source,
+                         path=None, paths=UNCONFINED)
+        P.raise_if_errors()
         sk.path = self.path
         if theta is None:
             return sk
