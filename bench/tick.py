@@ -20,8 +20,8 @@ the instrumented tick, whose median is printed beside the production one.
 
 Fast mode as a user runs it (``run_skill_file(fast=True)``, what ``motorik run --fast
 --no-bus --no-plot`` calls): wall time per tick of whole runs without a log and with
-``--log``, against the fast ``Runtime.tick()`` loop of the same skill measured in the same run
-(targets: within 1.2x without a log, 1.5x with one).
+``--log``, against whole runs (start to done: the same ticks) of the bare fast ``Runtime.tick()``
+loop of the same skill, interleaved with them (targets: within 1.2x without a log, 1.5x with one).
 
 Usage: python bench/tick.py [--seconds 10] [--skills fork_join wipe_table] [--rounds 3]
 Prints medians with p10/p90 and the ratio to the floor (target: tick <= 4x floor).
@@ -179,21 +179,30 @@ def stage_round(robot, skill_path, n):
         io.close()
 
 
-def user_fast_round(skill_path, log_dir, n_runs):
+def user_fast_round(robot, skill_path, log_dir, n_runs):
     """``n_runs`` whole runs as ``motorik run --fast --no-bus --no-plot`` makes them, without a
-    log and with ``--log``; returns (per-tick wall [s] of each run without, with a log; the
-    last log's records and ticks)."""
+    log and with ``--log``, each beside a whole run of the bare fast ``Runtime.tick()`` loop of
+    the same skill (from its start until it is done: the same ticks, the same phases; blocks of
+    the first ticks would compare a free-space approach with a run that also wipes). Returns
+    (per-tick wall [s] of each bare run, each run without, each with a log; the last log's
+    records and ticks)."""
+    from motorik.runtime.loop.config import RuntimeConfig
     from motorik.runtime.service.run_session import run_skill_file
+    from motorik.tasks import load_skill
 
-    plain, logged, last = [], [], (0, 0)
+    bare, plain, logged, last = [], [], [], (0, 0)
     for i in range(n_runs):
+        rt = _runtime(robot, load_skill(skill_path), config=RuntimeConfig(realtime=False))
+        t0 = time.perf_counter()
+        k = rt.run(60.0, until_done=True)  # run_skill_file's cap is longer; every shipped skill ends sooner
+        bare.append((time.perf_counter() - t0) / max(k, 1))
         s = run_skill_file(skill_path, fast=True, bus=False, log_path=None, plot_path=None)
         plain.append(s.wall_s / max(s.ticks, 1))
         log = os.path.join(log_dir, f"user-{os.path.basename(skill_path)}-{i}.mcap")
         s = run_skill_file(skill_path, fast=True, bus=False, log_path=log, plot_path=None)
         logged.append(s.wall_s / max(s.ticks, 1))
         last = (int((s.log_result or {}).get("records") or 0), s.ticks)
-    return np.asarray(plain), np.asarray(logged), last
+    return np.asarray(bare), np.asarray(plain), np.asarray(logged), last
 
 
 def main(argv=None) -> int:
@@ -235,7 +244,7 @@ def main(argv=None) -> int:
         f50 = _q(floor, 50)
         stage, stage_path = stage_round(robot, path, args.stage_ticks)
         fast_blocks, rt_factor = fast_round(robot, path, args.stage_ticks)
-        user_plain, user_log, (user_records, user_ticks) = user_fast_round(path, tmp, args.user_runs)
+        user_bare, user_plain, user_log, (user_records, user_ticks) = user_fast_round(robot, path, tmp, args.user_runs)
         print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
               f"(stage pass: {stage_path!r})")
         print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
@@ -247,7 +256,9 @@ def main(argv=None) -> int:
         print(f"fast mode (no I/O, no pacing, as learning runs): {_q(fast_blocks, 50) * 1e6:.1f} us per tick "
               f"[p10 {_q(fast_blocks, 10) * 1e6:.1f}, p90 {_q(fast_blocks, 90) * 1e6:.1f}] over blocks of 500, "
               f"{rt_factor:.1f}x real time (target >= 30x: {'met' if rt_factor >= 30 else 'NOT met'})")
-        fast50 = _q(fast_blocks, 50) * 1e6
+        fast50 = _q(user_bare, 50) * 1e6
+        print(f"fast Runtime.tick() loop over whole runs (start to done, as the runs below): {fast50:.1f} us per tick "
+              f"[p10 {_q(user_bare, 10) * 1e6:.1f}, p90 {_q(user_bare, 90) * 1e6:.1f}] over {len(user_bare)} runs")
         for what, a, target in (("no log", user_plain, 1.2), ("--log", user_log, 1.5)):
             med = _q(a, 50) * 1e6
             print(f"motorik run --fast --no-bus ({what}): {med:.1f} us per tick [p10 {_q(a, 10) * 1e6:.1f}, "
