@@ -15,7 +15,8 @@ Rounds alternate between the interpreters, so both see the same machine load; th
 their medians is the before/after of one run.
 
 Prints per interpreter: the per-rollout cost ratio (median [p10, p90] over every rollout of
-every round), the setup (world, bind, core) per rollout, the floor per tick, serial rollouts/s
+every round; in wall time, and in this thread's CPU time against the floor's, which another
+process's load inflates less), the setup (world, bind, core) per rollout, the floor per tick, serial rollouts/s
 (median over rounds), and the load average.
 
 Usage: OPENBLAS_NUM_THREADS=1 python bench/rollout_cost.py [--batch 6] [--rounds 3] [--compare /work/main/.venv/bin/python]
@@ -54,23 +55,27 @@ def worker(batch: int, skill: str) -> dict:
     probe = WorldRuntime(sk, robot, config=rollout.config)  # the controller's model with the skill's tools
     world = build_world(robot, load_skill(skill), rollout.config.dt)
     rollout.run(thetas[0])  # imports, caches: as in a learning run, the first rollout is not timed
-    walls, ticks, setups, floors = [], [], [], []
+    walls, cpus, ticks, setups, floors, floor_cpu = [], [], [], [], [], []
     for i, th in enumerate(thetas):
+        c0 = time.thread_time()
         floors.append(floor_times(probe.model, world, 500))
+        floor_cpu.append((time.thread_time() - c0) / 500)
         first = {}
 
         def on_tick(rt, r, first=first):
             if not first:
                 first["t"] = time.perf_counter()
 
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         res = rollout.run(th, np.random.default_rng(5 + i), on_tick=on_tick)
         t1 = time.perf_counter()
+        cpus.append(time.thread_time() - c0)
         walls.append(t1 - t0)
         ticks.append(res.ticks)
         setups.append(first.get("t", t1) - t0)
     floors.append(floor_times(probe.model, world, 500))
-    return {"walls": walls, "ticks": ticks, "setups": setups, "floor_us": float(np.median(np.concatenate(floors)))}
+    return {"walls": walls, "cpus": cpus, "ticks": ticks, "setups": setups,
+            "floor_us": float(np.median(np.concatenate(floors))), "floor_cpu_us": float(np.median(floor_cpu)) * 1e6}
 
 
 def _q(a, p):
@@ -104,11 +109,12 @@ def main(argv=None) -> int:
     rates = {}
     for name, py in pythons.items():
         rounds = results[name]
-        cost, setup, floor = [], [], []
+        cost, cost_cpu, setup, floor = [], [], [], []
         for r in rounds:
             floor.append(r["floor_us"])
-            for w, k, s in zip(r["walls"], r["ticks"], r["setups"]):
+            for w, c, k, s in zip(r["walls"], r["cpus"], r["ticks"], r["setups"]):
                 cost.append(w / (k * r["floor_us"] * 1e-6))
+                cost_cpu.append(c / (k * r["floor_cpu_us"] * 1e-6))
                 setup.append(s * 1e3)
         rate = [len(r["walls"]) / sum(r["walls"]) for r in rounds]
         rates[name] = float(np.median(rate))
@@ -116,6 +122,9 @@ def main(argv=None) -> int:
         print(f"  {name} ({py}):")
         print(f"    rollout / (ticks x floor) {_q(cost, 50):6.2f}x [p10 {_q(cost, 10):.2f}, p90 {_q(cost, 90):.2f}]  "
               f"target <= 5x: {'met' if _q(cost, 50) <= 5 else 'NOT met'}")
+        print(f"    in CPU time (this thread's; less sensitive to other load): {_q(cost_cpu, 50):6.2f}x "
+              f"[p10 {_q(cost_cpu, 10):.2f}, p90 {_q(cost_cpu, 90):.2f}]; serial rollouts/s by CPU time "
+              f"{np.median([len(r['cpus']) / sum(r['cpus']) for r in rounds]):.2f}")
         print(f"    floor {np.median(floor):.1f} us per tick; {np.median(ticks):.0f} ticks per rollout; "
               f"setup {_q(setup, 50):.1f} ms per rollout [p10 {_q(setup, 10):.1f}, p90 {_q(setup, 90):.1f}]")
         print(f"    {rates[name]:.2f} rollouts/s serial (median over rounds; min {min(rate):.2f}, max {max(rate):.2f})")
