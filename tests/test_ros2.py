@@ -1,7 +1,6 @@
 """ROS 2 messages without ROS: the CDR bytes, schema texts and type hashes of motorik.runtime.io.ros2.messages,
 decoded and recomputed with ROS 2 message libraries from PyPI (rosbags, mcap-ros2-support)."""
 import math
-import re
 
 import numpy as np
 import pytest
@@ -16,12 +15,11 @@ STORE = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
 @pytest.mark.parametrize("ros_type", [ros2.JOINT_STATE, ros2.TF_MESSAGE, ros2.STRING, ros2.LOG, ros2.CLOCK])
 def test_type_hashes_and_definitions_are_rosbags_jazzy(ros_type):
     assert ros2.TYPE_HASHES[ros_type] == STORE.hash_rihs01(ros_type)
-    # rosbags' text, with each dependency's "MSG:" line naming the package resource (pkg/msg/Type)
-    # as rosbag2 writes it (its docs' message definition encoding); the definitions are rosbags'
+    # rosbags' text, with a blank line before each dependency's delimiter as rosbag2's writer
+    # puts it; the "MSG:" lines name the type as its field spells it (pkg/Type), as rosbag2's
+    # writer does (not the pkg/msg/Type of its docs; tests/test_ros2_bag_distro.py)
     theirs = STORE.generate_msgdef(ros_type, ros_version=2)[0]
-    assert ros2.MSGDEFS[ros_type] == re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", theirs, flags=re.M)
-    assert "MSG: " not in ros2.MSGDEFS[ros_type] or all(
-        line.count("/") == 2 for line in ros2.MSGDEFS[ros_type].splitlines() if line.startswith("MSG: "))
+    assert ros2.MSGDEFS[ros_type] == theirs.replace("\n" + "=" * 80 + "\n", "\n\n" + "=" * 80 + "\n")
     # and the text parses back into the same types
     from rosbags.typesys import get_types_from_msg
     assert ros_type in get_types_from_msg(ros2.MSGDEFS[ros_type].split("=" * 80)[0], ros_type)

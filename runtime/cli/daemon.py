@@ -146,7 +146,7 @@ def run(args) -> int:
                         config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
                         state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
                         log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
-                        log_profile=args.log_profile, io_restarts=args.io_restarts,
+                        log_profile=args.log_profile, ros2_distro=args.ros2_distro, io_restarts=args.io_restarts,
                         io_silence=args.io_silence or None, on_io_lost=args.on_io_lost, plant=plant)
     except WireError as exc:
         # the session opens in the I/O process: its error arrives as text

@@ -95,7 +95,7 @@ def run(args) -> int:
         foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote, rt_priority=args.rt_priority,
         insecure=args.insecure, log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault,
         reserved_log=log is not None and args.log is None,
-        keep_open=args.keep_open, ros2=ros2, log_profile=args.log_profile,
+        keep_open=args.keep_open, ros2=ros2, log_profile=args.log_profile, ros2_distro=args.ros2_distro,
         robot_ip=args.robot_ip, loss_cycles=args.robot_loss_cycles,
         wait_for_subscribers=args.wait_for_subscribers,
     )

@@ -18,6 +18,7 @@ from typing import Any, Callable
 from .errors import WireError
 from .wire.rpc import Submit, SubmitQueries
 from .log.mcap_log import check_profile
+from .ros2.messages import check_distro
 from .sinks import RecordSink
 from .log.storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
 
@@ -110,9 +111,12 @@ class LocalIO:
 
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
-                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None) -> str:
+                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None,
+                 distro: str | None = None) -> str:
         """Start logging to `path` (free space checked, file reserved: see ``WriterProcess.open_log``)."""
         check_profile(profile)
+        if distro is not None:
+            check_distro(distro, field="--ros2-distro")
         self.close_log()
         path = Path(path)
         check_free_space(path, min_free)
@@ -120,7 +124,7 @@ class LocalIO:
             reserve_log_path(path)
         self.log = GuardedLog(path, robot=self.robot, metadata=metadata, t0_ns=t0_ns if t0_ns is not None else time.time_ns(),
                               prefix=self.prefix, min_free=min_free, overwrite=True, on_stop=self._log_stopped,
-                              profile=profile, urdf=urdf)
+                              profile=profile, urdf=urdf, distro=distro)
         self.sink.logger = self.log
         return str(path)
 

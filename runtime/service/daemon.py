@@ -153,7 +153,7 @@ class Daemon:
     def __init__(self, robot, session=None, *, skill_dirs=("skills",), log_dir="runs", config: RuntimeConfig | None = None,
                  state_every: int = 1, log: bool = True, foxglove_port: int | None = None, zenoh: dict | None = None,
                  log_min_free: int = MIN_FREE, on_log_fault: str = "continue", ros2: dict | None = None,
-                 log_profile: str = "motorik", io_restarts: int = 3, io_silence: float | None = 1.0,
+                 log_profile: str = "motorik", ros2_distro: str | None = None, io_restarts: int = 3, io_silence: float | None = 1.0,
                  on_io_lost: str = "exit", plant=None):
         if on_log_fault not in ("continue", "hold"):
             raise WireError(f"on_log_fault: {on_log_fault!r}; expected 'continue' or 'hold'")
@@ -188,7 +188,10 @@ class Daemon:
         from ..io.log.mcap_log import check_profile
         from .robot_view import pose_frames, robot_urdf
 
+        from ..io.ros2.mirror import log_distro
+
         self.log_profile, self._urdf = check_profile(log_profile), robot_urdf(robot)
+        self.log_distro = log_distro(ros2, ros2_distro)  # whose rosbag2 a ros2 log is written like
         frames = pose_frames(robot)  # the end effector: the skills come and go, the state's layout stays
         info = {"dof": robot.model.nv, "joint_names": robot.model.joint_names, "verbs": list(VERBS),
                 "locked_joints": list(robot.source.locked_joints)}
@@ -510,7 +513,7 @@ class Daemon:
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
         try:
             self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True,
-                                             profile=self.log_profile, urdf=self._urdf)
+                                             profile=self.log_profile, urdf=self._urdf, distro=self.log_distro)
             self.log_parts = [self.log_path]
         except WireError as exc:
             raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",

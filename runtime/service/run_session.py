@@ -203,7 +203,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    on_log_fault: str = "continue", io_process: bool | None = None,
                    ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False,
                    keep_open: bool = False, ros2: dict | None = None, log_profile: str = "motorik",
-                   robot_ip: str | None = None, loss_cycles: int | None = None,
+                   ros2_distro: str | None = None, robot_ip: str | None = None, loss_cycles: int | None = None,
                    wait_for_subscribers: int = 0) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
@@ -222,7 +222,9 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     can still connect to the bus or the live view. ``ros2``: mirror joint states and link poses
     for ROS 2 on the bus (``io.ros2_mirror.ros2_options()``: ``{"domain_id", "distro", "router"}``; the
     robot's URDF goes on ``/robot_description``); `log_profile`:
-    ``"motorik"`` (JSON) or ``"ros2"`` (CDR channels that ROS 2 tools read; ``io.mcap_log``).
+    ``"motorik"`` (JSON) or ``"ros2"`` (CDR channels that ROS 2 tools read; ``io.mcap_log``);
+    ``ros2_distro``: the distro whose rosbag2 a ``ros2`` log is written like (default: the
+    mirror's, else ``jazzy``).
     ``robot_ip``: drive the real robot at this address instead of DART (the catalogue's real
     plant, ``robots/plant.py``; the FR3 through pylibfranka): always real time, paced by the
     robot; it starts where it stands; a fault of the robot or a lost connection ends the run
@@ -240,6 +242,9 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     from ..io.log.mcap_log import check_profile
 
     check_profile(log_profile)
+    from ..io.ros2.mirror import log_distro as _log_distro
+
+    log_distro = _log_distro(ros2, ros2_distro)
     if ros2 is not None and not bus:
         raise RuntimeSetupError("--ros2: the ROS 2 mirror publishes on the Zenoh bus; it cannot go with --no-bus")
     if isinstance(wait_for_subscribers, bool) or not isinstance(wait_for_subscribers, int) or wait_for_subscribers < 0:
@@ -356,7 +361,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         if log_path:
             extra = {"plant": plant_metadata(plant, robot_ip)} if plant is not None else {}
             io.open_log(log_path, run_metadata(skill, config, runtime_q0, **extra), t0_ns=t0_ns, min_free=log_min_free,
-                        reserved=True, profile=log_profile, urdf=robot_urdf(robot))
+                        reserved=True, profile=log_profile, urdf=robot_urdf(robot), distro=log_distro)
         trace = _Trace(robot.model, robot.end_effector)
         events: list = []
         record_to_io = io.record

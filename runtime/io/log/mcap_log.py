@@ -21,7 +21,9 @@ Layout of a motorik log
   String`` holding the ``motorik.State`` / ``motorik.Event`` JSON, so nothing of the record is
   lost). Every channel carries the ``offered_qos_profiles`` rosbag2 records (transient local
   for ``/robot_description`` and ``/tf_static``, so ``ros2 bag play`` latches them), and every
-  header stamp is the message's log time (one time axis: `ros2`'s docstring).
+  header stamp is the message's log time (one time axis: `ros2`'s docstring). The bag is
+  written like the rosbag2 of one ROS 2 distro (``--ros2-distro``, default jazzy): its message
+  definitions, QoS text and type hashes, and a ``rosbag2`` metadata record that names it.
 - Times: ``log_time = t0_ns + t * 1e9`` with ``t`` the simulation time of the tick and ``t0_ns``
   the wall clock when the logger was created, so a replay paces the motion in simulated time
   (real time for a real-time run); ``publish_time`` is the wall clock at write.
@@ -142,6 +144,10 @@ class McapLogger:
     urdf : str, optional
         The robot's URDF text, written as the attachment :data:`URDF_ATTACHMENT` (and, in
         ``ros2``, on ``/robot_description``).
+    distro : str
+        ``ros2`` only: the ROS 2 distro (``ros2.DISTROS``) whose rosbag2 the bag is written
+        like: its message definitions (Humble's ``Log`` constants are ``byte``), the
+        channels' QoS text and type hashes, and the ``rosbag2`` metadata record naming it.
 
     The write methods cost one ``add_message`` plus two clock reads; they are thread-safe (a
     lock), so events may be logged from a command thread. A disk fault raises ``OSError``
@@ -161,8 +167,10 @@ class McapLogger:
         overwrite: bool = False,
         profile: str = "motorik",
         urdf: str | None = None,
+        distro: str = ros2.DEFAULT_DISTRO,
     ):
         self.profile = check_profile(profile, field="log profile")
+        self.distro = ros2.check_distro(distro, field="ROS 2 distro of the log")
         self.path = Path(path)
         self.keys = Keys(robot, prefix)
         self.t0_ns = time.time_ns() if t0_ns is None else int(t0_ns)
@@ -202,7 +210,10 @@ class McapLogger:
                    for name, (topic, schema, pub) in self.keys.channels().items()}
             self.state_channel, self.events_channel = ids["state"], ids["events"]
             self.tf_channel, self.log_channel = ids["tf"], ids["log"]
+        if profile == "ros2":
+            self._writer.add_metadata(ros2.ROSBAG2_METADATA, ros2.rosbag2_metadata(self.distro, self.path.name))
         meta = {"robot": robot, "versions": versions(), "started_ns": self.t0_ns, "profile": profile,
+                **({"ros2_distro": self.distro} if profile == "ros2" else {}),
                 **({"urdf": URDF_ATTACHMENT} if urdf is not None else {}), **dict(metadata or {})}
         self._writer.add_metadata(METADATA_NAME, {key: _as_str(v) for key, v in meta.items()})
         self._chunk_log0: int | None = None
@@ -236,16 +247,16 @@ class McapLogger:
     def _ros2_channel(self, topic: str, ros_type: str, qos: tuple = ros2.QOS_VOLATILE) -> int:
         """Id of the CDR channel `topic` of ROS 2 type `ros_type` (``ros2msg`` schema; registered once),
         with the QoS it is offered with as rosbag2 records it (``offered_qos_profiles``: ``ros2 bag
-        play`` republishes a transient-local topic latched)."""
+        play`` republishes a transient-local topic latched), all in the log's distro's form."""
         with self._lock:
             if topic in self._channels:
                 return self._channels[topic]
             if ros_type not in self._schema_ids:
-                self._schema_ids[ros_type] = self._writer.register_schema(ros_type, "ros2msg",
-                                                                          ros2.MSGDEFS[ros_type].encode())
+                self._schema_ids[ros_type] = self._writer.register_schema(
+                    ros_type, "ros2msg", ros2.msgdef(ros_type, self.distro).encode())
             cid = self._writer.register_channel(topic, "cdr", self._schema_ids[ros_type],
                                                 metadata={"encoding": f"application/cdr;{ros_type}", "published": "false",
-                                                          "offered_qos_profiles": ros2.qos_profiles_yaml(qos)})
+                                                          **ros2.channel_metadata(ros_type, qos, self.distro)})
             self._channels[topic] = cid
             self._sequence[cid] = 0
             return cid

@@ -64,6 +64,7 @@ from ..errors import WireError
 from .record_codec import RecordPacker
 from .ring import DEFAULT_CAPACITY, Ring, RingProducer
 from ..log.mcap_log import check_profile
+from ..ros2.messages import check_distro
 from ..wire.rpc import Submit, error_of, problems_of
 from ..log.storage import MIN_FREE, check_free_space, reserve_log_path
 
@@ -547,20 +548,24 @@ class WriterProcess:
 
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
-                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None) -> str:
+                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None,
+                 distro: str | None = None) -> str:
         """Start logging every following record and event to `path` (at a safe point).
 
         Checks the free space and reserves the file here (a located ``WireError`` before
         anything is written: an existing file, an unwritable folder, a full disk); the I/O
         process opens it. `t0_ns` [ns since the epoch] is the log time of simulation time 0;
-        `profile` and `urdf` as for ``mcap_log.McapLogger``."""
+        `profile`, `urdf` and `distro` (the ROS 2 distro of a ``ros2`` log; None: the default) as
+        for ``mcap_log.McapLogger``."""
         check_profile(profile)
+        if distro is not None:
+            check_distro(distro, field="--ros2-distro")
         path = Path(path)
         check_free_space(path, min_free)
         if not reserved:
             reserve_log_path(path)
         spec = {"path": str(path), "metadata": dict(metadata or {}), "t0_ns": t0_ns if t0_ns is not None else time.time_ns(),
-                "min_free": int(min_free), "profile": profile, "urdf": urdf}
+                "min_free": int(min_free), "profile": profile, "urdf": urdf, "distro": distro}
         self._log = spec
         # the spec (the skill's source may be large) travels over the socket; the ring message
         # only says where in the stream of records the new log begins

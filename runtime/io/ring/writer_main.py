@@ -256,7 +256,7 @@ class Writer:
             self.log = GuardedLog(spec["path"], robot=self.robot, metadata=spec.get("metadata"), t0_ns=spec.get("t0_ns"),
                                   prefix=self.prefix, min_free=int(spec.get("min_free", 0)), overwrite=True,
                                   on_stop=self._log_stopped, profile=spec.get("profile", "motorik"),
-                                  urdf=spec.get("urdf"))
+                                  urdf=spec.get("urdf"), distro=spec.get("distro"))
         except MotorikError as exc:
             self.log = None
             self._log_stopped(self.t_last, f"{spec.get('path')}: the log cannot be opened: {exc}", False)

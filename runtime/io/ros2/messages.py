@@ -3,10 +3,13 @@
 motorik can mirror a run for ROS 2 tools: ``sensor_msgs/msg/JointState`` (joint positions,
 velocities, torques) and ``tf2_msgs/msg/TFMessage`` (link poses), serialized in CDR
 (little endian, the encapsulation ROS 2 uses), published on the key expressions of ROS 2's
-Zenoh middleware (rmw_zenoh, Jazzy and later) and written into an MCAP log of profile
+Zenoh middleware (rmw_zenoh, per distro: ``DISTROS``) and written into an MCAP log of profile
 ``ros2`` (schema encoding ``ros2msg``, message encoding ``cdr``) that ``ros2 bag`` and
-Foxglove read. Nothing here imports ROS; the tests decode with ROS 2 message libraries from
-PyPI (``rosbags``, ``mcap-ros2-support``).
+Foxglove read, like the rosbag2 of one distro (`msgdef`, `channel_metadata`,
+`rosbag2_metadata`: the message definitions differ in Humble's ``Log`` constants, ``byte``
+there and ``uint8`` from Jazzy on; Humble's rosbag2 writes QoS enums as integers and no type
+hash, and records the distro as ``ROS_DISTRO``). Nothing here imports ROS; the tests decode
+with ROS 2 message libraries from PyPI (``rosbags``, ``mcap-ros2-support``).
 
 rmw_zenoh conventions, checked against its released sources (Humble 0.1.9, Jazzy 0.2.10,
 Kilted 0.6.7, Rolling 0.12.0; ``DISTROS``):
@@ -19,9 +22,9 @@ Kilted 0.6.7, Rolling 0.12.0; ``DISTROS``):
 * every sample carries an attachment: sequence number (int64), source timestamp (int64,
   [ns]), source GID (16 bytes), in Zenoh's serialization format (little-endian integers,
   the byte sequence prefixed by its length as a LEB128 varint): the positional form of
-  Humble >= 0.1.2 and Jazzy >= 0.2.4 (earlier releases wrote key-value attachments, which
-  this module does not); an entity's GID is the XXH3-128 hash of its liveliness key, low
-  64 bits then high 64 bits, each little endian (``liveliness_utils.cpp``, `entity_gid`);
+  Humble >= 0.1.2, Jazzy >= 0.2.4, every Kilted (0.6.x) and Rolling >= 0.6.0 (earlier
+  releases wrote key-value attachments, which this module does not); an entity's GID is the
+  XXH3-128 hash of its liveliness key, low 64 bits then high 64 bits, each little endian (``liveliness_utils.cpp``, `entity_gid`);
 * discovery (``ros2 topic list``) reads liveliness tokens ``@ros2_lv/<domain>/<zid>/<node
   id>/<entity id>/<kind>/<enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]`` where
   ``/`` inside names is written ``%`` and an empty name is ``%``; the QoS part names only
@@ -30,7 +33,6 @@ Kilted 0.6.7, Rolling 0.12.0; ``DISTROS``):
 """
 from __future__ import annotations
 
-import re
 import struct
 from typing import Sequence
 
@@ -40,7 +42,8 @@ import xxhash
 from ..errors import WireError
 
 __all__ = ["JOINT_STATE", "TF_MESSAGE", "STRING", "LOG", "CLOCK", "encode_clock", "QOS_VOLATILE", "QOS_LATCHED",
-           "QOS_ROSOUT", "QOS_CLOCK", "qos_profiles_yaml", "TYPE_HASHES", "MSGDEFS", "dds_type", "data_key",
+           "QOS_ROSOUT", "QOS_CLOCK", "qos_profiles_yaml", "TYPE_HASHES", "MSGDEFS", "MSGDEFS_BY_DISTRO", "msgdef",
+           "channel_metadata", "rosbag2_metadata", "ROSBAG2_METADATA", "dds_type", "data_key",
            "attachment", "JointStateEncoder", "encode_tf_message", "encode_string", "encode_log",
            "node_token", "publisher_token", "CDR_LE", "stamp", "DISTROS", "DEFAULT_DISTRO", "check_distro",
            "type_hash", "qos_keyexpr", "entity_gid"]
@@ -80,26 +83,52 @@ def type_hash(ros_type: str, distro: str = DEFAULT_DISTRO) -> str:
 _SEP = "=" * 80
 _TIME = "int32 sec\nuint32 nanosec\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
-
-# the ros2msg schema text of each type: its fields, then every type it uses, each after a line
-# "MSG: <package resource name>" (the rosbag2 docs' message definition encoding: pkg/msg/Type)
-MSGDEFS = {
-    JOINT_STATE: ("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
-                  f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
-    TF_MESSAGE: ("geometry_msgs/TransformStamped[] transforms\n"
-                 f"{_SEP}\nMSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\n"
-                 "geometry_msgs/Transform transform\n"
-                 f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"
-                 f"{_SEP}\nMSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n"
-                 f"{_SEP}\nMSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n"
-                 f"{_SEP}\nMSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n"),
-    STRING: "string data\n",
-    LOG: ("uint8 DEBUG=10\nuint8 INFO=20\nuint8 WARN=30\nuint8 ERROR=40\nuint8 FATAL=50\n"
-          "builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\nstring function\nuint32 line\n"
-          f"{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"),
-    CLOCK: f"builtin_interfaces/Time clock\n{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}",
+_DEPS = {  # each type a definition uses, as its .msg file spells it, and that type's fields
+    "std_msgs/Header": _HEADER, "builtin_interfaces/Time": _TIME,
+    "geometry_msgs/TransformStamped": "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+    "geometry_msgs/Transform": "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z\n",
+    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
 }
-MSGDEFS = {k: re.sub(r"^MSG: (\w+)/(\w+)$", r"MSG: \1/msg/\2", v, flags=re.M) for k, v in MSGDEFS.items()}
+
+
+def _msgdef(root: str, *deps: str) -> str:
+    """A ``ros2msg`` schema text as rosbag2's MCAP writer forms it (Humble's
+    ``message_definition_cache.cpp``, Jazzy's ``local_message_definition_source.cpp``): the
+    type's fields, then per type it uses a blank line, 80 ``=`` and ``MSG: <type as the field
+    spells it>`` (``std_msgs/Header``, not the ``pkg/msg/Type`` of rosbag2's docs: its own test
+    bags read ``MSG: builtin_interfaces/Time``) before that type's fields."""
+    return root + "".join(f"\n{_SEP}\nMSG: {d}\n{_DEPS[d]}" for d in deps)
+
+
+def _definitions(distro: str) -> dict[str, str]:
+    # Humble's rcl_interfaces/msg/Log declares its level constants `byte`, Jazzy and later
+    # `uint8` (the field `level` is uint8 in both): rosbags' typestores of the two distros
+    level_t = "byte" if distro == "humble" else "uint8"
+    log = "".join(f"{level_t} {k}={v}\n" for k, v in (("DEBUG", 10), ("INFO", 20), ("WARN", 30), ("ERROR", 40), ("FATAL", 50)))
+    return {
+        JOINT_STATE: _msgdef("std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\n"
+                             "float64[] effort\n", "std_msgs/Header", "builtin_interfaces/Time"),
+        TF_MESSAGE: _msgdef("geometry_msgs/TransformStamped[] transforms\n", "geometry_msgs/TransformStamped",
+                            "std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Transform",
+                            "geometry_msgs/Vector3", "geometry_msgs/Quaternion"),
+        STRING: "string data\n",
+        LOG: _msgdef(log + "builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\n"
+                     "string function\nuint32 line\n", "builtin_interfaces/Time"),
+        CLOCK: _msgdef("builtin_interfaces/Time clock\n", "builtin_interfaces/Time"),
+    }
+
+
+# the ros2msg schema text of each type per distro (the only difference among the five types
+# motorik writes: Humble's Log constants); MSGDEFS: the default distro's
+MSGDEFS_BY_DISTRO = {d: _definitions(d) for d in DISTROS}
+MSGDEFS = MSGDEFS_BY_DISTRO[DEFAULT_DISTRO]
+
+
+def msgdef(ros_type: str, distro: str = DEFAULT_DISTRO) -> str:
+    """The ``ros2msg`` schema text of `ros_type` in `distro`'s message definitions."""
+    return MSGDEFS_BY_DISTRO[check_distro(distro, field="ROS 2 distro")][ros_type]
+
 
 CDR_LE = b"\x00\x01\x00\x00"  # encapsulation: plain CDR, little endian
 
@@ -291,17 +320,23 @@ QOS_VOLATILE = ("reliable", "volatile", 10, None)  # joint states, tf, state, ev
 QOS_LATCHED = ("reliable", "transient_local", 1, None)  # robot_state_publisher's /robot_description, /tf_static
 QOS_ROSOUT = ("reliable", "transient_local", 1000, 10)  # rcl's rosout publisher
 QOS_CLOCK = ("best_effort", "volatile", 1, None)  # rclcpp's ClockQoS
-_INFINITE = {"sec": 9223372036, "nsec": 854775807}  # rosbag2's spelling of an infinite duration (Jazzy)
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE as rosbag2 writes it (Humble on)
+# rmw's enum values (rmw/types.h), what Humble's rosbag2 writes for them (metadata version <= 8)
+_QOS_ENUMS = {"keep_last": 1, "reliable": 1, "best_effort": 2, "transient_local": 1, "volatile": 2, "automatic": 1}
 
 
-def qos_profiles_yaml(qos: tuple) -> str:
-    """The ``offered_qos_profiles`` text of one publisher with `qos` (rosbag2's metadata version 9:
-    enum names, durations as {sec, nsec})."""
+def qos_profiles_yaml(qos: tuple, distro: str = DEFAULT_DISTRO) -> str:
+    """The ``offered_qos_profiles`` text of one publisher with `qos`, as `distro`'s rosbag2 writes
+    it: Jazzy and later (metadata version 9) enum names; Humble integers, which are all its
+    player reads (``node["history"].as<int>()`` in Humble's ``rosbag2_transport/qos.cpp``);
+    durations as {sec, nsec}."""
     reliability, durability, depth, lifespan = qos
     span = _INFINITE if lifespan is None else {"sec": int(lifespan), "nsec": 0}
-    fields = [("history", "keep_last"), ("depth", depth), ("reliability", reliability), ("durability", durability),
-              ("deadline", _INFINITE), ("lifespan", span), ("liveliness", "automatic"),
-              ("liveliness_lease_duration", _INFINITE), ("avoid_ros_namespace_conventions", "false")]
+    enum = (lambda v: _QOS_ENUMS[v]) if check_distro(distro, field="ROS 2 distro") == "humble" else (lambda v: v)
+    fields = [("history", enum("keep_last")), ("depth", depth), ("reliability", enum(reliability)),
+              ("durability", enum(durability)), ("deadline", _INFINITE), ("lifespan", span),
+              ("liveliness", enum("automatic")), ("liveliness_lease_duration", _INFINITE),
+              ("avoid_ros_namespace_conventions", "false")]
     lines = []
     for k, (key, value) in enumerate(fields):
         lead = "- " if k == 0 else "  "
@@ -311,6 +346,35 @@ def qos_profiles_yaml(qos: tuple) -> str:
         else:
             lines.append(f"{lead}{key}: {value}")
     return "\n".join(lines)
+
+
+def channel_metadata(ros_type: str, qos: tuple, distro: str = DEFAULT_DISTRO) -> dict[str, str]:
+    """What `distro`'s rosbag2 puts in a channel's metadata: ``offered_qos_profiles``, and from
+    Jazzy on ``topic_type_hash`` (the RIHS01 hash; Humble has none: its MCAP writer stores the
+    QoS alone)."""
+    meta = {"offered_qos_profiles": qos_profiles_yaml(qos, distro)}
+    if distro != "humble":
+        meta["topic_type_hash"] = TYPE_HASHES[ros_type]
+    return meta
+
+
+ROSBAG2_METADATA = "rosbag2"  # the name of rosbag2's metadata record in an MCAP bag
+
+
+def rosbag2_metadata(distro: str, file_name: str) -> dict[str, str]:
+    """The ``rosbag2`` metadata record `distro`'s rosbag2 writes when it opens the MCAP file
+    `file_name`, which records the distro: Humble ``{"ROS_DISTRO": "humble"}``
+    (``ensure_rosdistro_metadata_added``); Jazzy and later the bag's metadata as YAML (version 9,
+    no messages yet: readers take the counts from the file's summary) with ``ros_distro``."""
+    if check_distro(distro, field="ROS 2 distro") == "humble":
+        return {"ROS_DISTRO": distro}
+    never = 9223372036854775807  # rosbag2's starting time before the first message
+    text = (f"version: 9\nstorage_identifier: mcap\nduration:\n  nanoseconds: 0\nstarting_time:\n"
+            f"  nanoseconds_since_epoch: {never}\nmessage_count: 0\ntopics_with_message_count: []\n"
+            f'compression_format: ""\ncompression_mode: ""\nrelative_file_paths:\n  - {file_name}\nfiles:\n'
+            f"  - path: {file_name}\n    starting_time:\n      nanoseconds_since_epoch: {never}\n"
+            f"    duration:\n      nanoseconds: 0\n    message_count: 0\ncustom_data: {{}}\nros_distro: {distro}\n")
+    return {"serialized_metadata": text}
 
 
 def entity_gid(token_key: str) -> bytes:

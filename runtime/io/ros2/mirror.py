@@ -37,7 +37,7 @@ import zenoh
 from . import messages as ros2
 from ..errors import WireError
 
-__all__ = ["Ros2Mirror", "ros2_options", "JOINT_STATES", "TF", "ROBOT_DESCRIPTION", "DEFAULT_ROUTER"]
+__all__ = ["Ros2Mirror", "ros2_options", "log_distro", "JOINT_STATES", "TF", "ROBOT_DESCRIPTION", "DEFAULT_ROUTER"]
 
 JOINT_STATES, TF, TF_STATIC, ROBOT_DESCRIPTION, CLOCK = "/joint_states", "/tf", "/tf_static", "/robot_description", "/clock"
 DESCRIPTION_HEARTBEAT = 0.5  # [s] rmw_zenoh's SAMPLE_MISS_DETECTION_HEARTBEAT_PERIOD
@@ -68,6 +68,17 @@ def ros2_options(domain_id=None, *, distro: str | None = None, router: str | Non
     if router is not None and (not isinstance(router, str) or "/" not in router):
         raise WireError(f"--ros2-router: {router!r}; expected an endpoint like {DEFAULT_ROUTER}", field="--ros2-router")
     return {"domain_id": value, "distro": distro, "router": router}
+
+
+def log_distro(mirror: dict | None, distro: str | None = None) -> str:
+    """The ROS 2 distro a ``ros2`` log is written like: `distro`, else the mirror's (`mirror`: the
+    options of `ros2_options`, or None), else ``ros2.DEFAULT_DISTRO``. One run has one distro:
+    a :class:`WireError` when both are given and differ."""
+    mirrored = (mirror or {}).get("distro")
+    if distro is not None and mirrored is not None and distro != mirrored:
+        raise WireError(f"--ros2-distro: the log's {distro!r} and the mirror's {mirrored!r} differ; one run has one "
+                        "distro", field="--ros2-distro")
+    return ros2.check_distro(distro or mirrored or ros2.DEFAULT_DISTRO)
 
 
 # [us] how long a put may wait for room in the client session's queue before it drops: zenoh's
