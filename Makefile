@@ -25,6 +25,12 @@ NUMERICS := tests/test_gauss.py tests/test_core_gauss.py tests/test_core_tick.py
 	tests/test_learners_estimators.py tests/test_learners_algorithms.py tests/test_robots.py tests/test_runtime.py \
 	tests/test_tick_runs.py tests/test_resim_config.py tests/test_skill_learning.py lab/tests/test_learners_studies.py
 
+# the ROS 2 side of tests/test_ros2_zenoh_compat.py: older eclipse-zenoh releases, each in a venv of its
+# own (only the binding; made once). Every current rmw_zenoh bundles zenoh-c 1.8.0, whose Python
+# binding has no binary wheel on the index (an sdist needing Rust): the releases on either side of it
+ROS2_ZENOH := 1.7.2 1.9.0
+ROS2_ZENOH_VENVS := $(foreach v,$(ROS2_ZENOH),.venv-zenoh/$(v)/.installed)
+
 .PHONY: demo test test-numerics install-check bench clean compiler
 
 $(PY):
@@ -39,6 +45,12 @@ $(STAMP): pyproject.toml setup.py $(CORE) | $(PY) compiler
 	$(PY) -m pip install --quiet $(BUILD_DEPS)
 	$(PY) -m pip install --quiet --no-build-isolation -e '.[test,live]'
 	touch $(STAMP)
+
+.venv-zenoh/%/.installed:
+	rm -rf .venv-zenoh/$*
+	$(PYTHON) -m venv .venv-zenoh/$*
+	.venv-zenoh/$*/bin/python -m pip install --quiet --only-binary :all: eclipse-zenoh==$*
+	touch $@
 
 demo: $(STAMP)
 	$(VENV)/bin/motorik demo
@@ -58,8 +70,8 @@ install-check: $(WHEEL_STAMP)
 test-numerics: $(STAMP)
 	$(KERNEL2) $(PY) -m pytest -n 2 -q -p no:cacheprovider $(NUMERICS)
 
-test: $(STAMP) install-check
-	MOTORIK_WHEEL_DIR=$(WHEEL_DIR) $(PY) -m pytest -n 2 -q tests lab/tests
+test: $(STAMP) install-check $(ROS2_ZENOH_VENVS)
+	MOTORIK_WHEEL_DIR=$(WHEEL_DIR) MOTORIK_ROS2_ZENOH="$(ROS2_ZENOH)" $(PY) -m pytest -n 2 -q tests lab/tests
 	$(MAKE) --no-print-directory test-numerics
 
 bench: $(STAMP)
@@ -67,4 +79,4 @@ bench: $(STAMP)
 	$(VENV)/bin/motorik bench
 
 clean:
-	rm -rf $(VENV) runs .pytest_cache build dist runtime/control/_core*.so
+	rm -rf $(VENV) .venv-zenoh runs .pytest_cache build dist runtime/control/_core*.so

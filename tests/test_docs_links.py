@@ -4,7 +4,7 @@ import os
 import re
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SKIP = {".git", ".venv", "runs", "node_modules", "__pycache__", ".pytest_cache", "build"}
+SKIP = {".git", ".venv", ".venv-zenoh", "runs", "node_modules", "__pycache__", ".pytest_cache", "build"}
 MD = re.compile(r"(?<![\w/.-])((?:[\w.-]+/)*[\w.-]+\.md)\b")
 
 
