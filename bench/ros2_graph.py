@@ -19,7 +19,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:0] = [os.path.join(HERE, ".."), os.path.join(HERE, "..", "tests")]
 
-from motorik.runtime.io import endpoint, free_port, ros2  # noqa: E402
+from motorik.runtime.io import endpoint, free_port  # noqa: E402
+from motorik.runtime.io.ros2 import messages as ros2  # noqa: E402
 from test_ros2_graph import (StandInNode, drained, motorik_run, rmw_zenohd, ros2_node_session,  # noqa: E402
                              router_subscriber)
 
