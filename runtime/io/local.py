@@ -20,6 +20,7 @@ from .wire.rpc import Submit, SubmitQueries
 from .log.mcap_log import check_profile
 from .sinks import RecordSink
 from .log.storage import MIN_FREE, GuardedLog, check_free_space, reserve_log_path
+from .scene_view import KEEP
 
 __all__ = ["LocalIO"]
 
@@ -68,6 +69,7 @@ class LocalIO:
         self.sink = RecordSink(model, bus=self.bus, live=live, state_every=state_every, tf_every=tf_every,
                                parent_frame=parent_frame, frames=frames, ros2=self.mirror, joint_names=joint_names,
                                locked_joints=(info or {}).get("locked_joints") or ())
+        self.scene = None  # the world's sink of the current log's records (a daemon's scene skill: open_log)
         self.on_notice = on_notice
         self._notices: collections.deque = collections.deque()
         self.log: GuardedLog | None = None
@@ -80,6 +82,8 @@ class LocalIO:
         self._t = r.t
         self.records += 1
         self.sink(r)
+        if self.scene is not None:
+            self.scene(r)
 
     def event(self, t: float, kind: str, message: str) -> None:
         if not self.sink.idle:  # as for records: nothing to encode for nobody
@@ -110,8 +114,10 @@ class LocalIO:
 
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
-                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None) -> str:
-        """Start logging to `path` (free space checked, file reserved: see ``WriterProcess.open_log``)."""
+                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None, scene=KEEP) -> str:
+        """Start logging to `path` (free space checked, file reserved: see ``WriterProcess.open_log``;
+        `scene` too: the world of the records from here on, its object frames, scene update and
+        wrenches published and logged by a ``scene_view.SceneSink``)."""
         check_profile(profile)
         self.close_log()
         path = Path(path)
@@ -122,6 +128,12 @@ class LocalIO:
                               prefix=self.prefix, min_free=min_free, overwrite=True, on_stop=self._log_stopped,
                               profile=profile, urdf=urdf)
         self.sink.logger = self.log
+        if scene is not KEEP:
+            from .scene_view import scene_sink_from_config
+
+            self.scene = scene_sink_from_config(scene, self.robot, bus=self.bus, live=self.live) if scene else None
+        if self.scene is not None:
+            self.scene.logger = self.log
         return str(path)
 
     @property
@@ -134,6 +146,8 @@ class LocalIO:
 
     def _log_stopped(self, t: float, reason: str, graceful: bool) -> None:
         self.sink.logger = None
+        if self.scene is not None:
+            self.scene.logger = None
         self.sink.event(t, "log_stopped", reason)  # published (the log has stopped)
         self._notices.append((t, "log_stopped", reason))
 
@@ -145,6 +159,8 @@ class LocalIO:
         :meth:`finish_log` closes (None without a log). See ``WriterProcess.end_log``."""
         log, self.log = self.log, None
         self.sink.logger = None
+        if self.scene is not None:
+            self.scene.logger = None
         return log
 
     def finish_log(self, handle, timeout: float = 10.0) -> dict | None:

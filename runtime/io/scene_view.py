@@ -12,8 +12,9 @@ plane as a 4 m x 4 m slab, a capsule as its cylinder and end spheres, a file obj
 bounding box is not known here and is drawn as a small marker cube). A 3D panel then shows
 the ball fly and the box tip. Records that carry ``wrenches`` ((s, 6): each sensor's measured
 ``[F; τ]`` after the step) give one ``motorik.WrenchStamped`` per sensor and record on
-``motorik/<robot>/wrench/<sensor>`` in the log (not yet on the bus or the live view): a Plot panel draws the contact
-force of ``wipe_table`` from ``.wrench.force.z``.
+``motorik/<robot>/wrench/<sensor>`` on the bus (congestion DROP) and in the log (not yet in the live view): a
+Plot panel draws the contact force of ``wipe_table`` from ``.wrench.force.z``, ``motorik echo
+motorik/<robot>/wrench/hand`` prints it live.
 """
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ import numpy as np
 from .wire.keys import LogClock
 from .wire.schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench
 
-__all__ = ["SceneSink", "scene_config", "scene_entities", "scene_sink_from_config"]
+__all__ = ["KEEP", "SceneSink", "scene_config", "scene_entities", "scene_sink_from_config"]
+
+KEEP = object()  # ``open_log(scene=KEEP)`` (LocalIO, WriterProcess): the scene sink stays as it is
 
 
 def _stamp(t_ns: int) -> dict:
@@ -108,8 +111,8 @@ class SceneSink:
         self._logger = logger
         self._last_scene = None
         self._channel = logger.channel(self._topic, SCENE_UPDATE, published=False) if logger is not None else None
-        self._wrench_channels = [logger.channel(topic, WRENCH, published=False) for topic in self._wrench_topics] \
-            if logger is not None else []
+        self._wrench_channels = [logger.channel(topic, WRENCH, published=self.bus is not None)
+                                 for topic in self._wrench_topics] if logger is not None else []
 
     def _clock(self):
         clock = self.logger if self.logger is not None else self.live
@@ -122,8 +125,9 @@ class SceneSink:
         n = self._n
         self._n = n + 1
         wrenches = getattr(r, "wrenches", None)
-        if wrenches is not None and self._wrench_channels and n % self.wrench_every == 0:
-            self._wrenches(r.t, wrenches)
+        if wrenches is not None and self.sensors and n % self.wrench_every == 0 and (
+                self._wrench_channels or (publish and self.bus is not None)):
+            self._wrenches(r.t, wrenches, publish)
         if objects is None or not len(objects) or not self.names:
             return
         t_ns = self._clock()(r.t)
@@ -142,14 +146,19 @@ class SceneSink:
             if publish and self.live is not None:
                 self.live.tf(payload, r.t)
 
-    def _wrenches(self, t: float, wrenches) -> None:
+    def _wrenches(self, t: float, wrenches, publish: bool) -> None:
         w = np.asarray(wrenches, dtype=float)
         if w.size != 6 * len(self.sensors):
             return  # a record of another scene: nothing of it is this sink's
         w = w.reshape(len(self.sensors), 6)
         t_ns = self._clock()(t)
+        bus = self.bus if publish else None
         for i, (name, link) in enumerate(self.sensors):
-            self.logger.write(self._wrench_channels[i], encode_wrench(t_ns, link, w[i]), t_ns)
+            payload = encode_wrench(t_ns, link, w[i])
+            if bus is not None:
+                bus.publish_wrench(name, payload)
+            if self._wrench_channels:
+                self.logger.write(self._wrench_channels[i], payload, t_ns)
 
 
 def scene_config(objects, sensors) -> dict:

@@ -10,7 +10,9 @@ kind             payload
 ``EVENT``        ``marshal((t, kind, message))``
 ``LAYOUT``       JSON: the record layout, once before the first record
 ``OPEN_LOG``     JSON ``{token}``: later records go to the log whose spec ``{path, metadata,
-                 t0_ns, min_free}`` came over the socket as ``("log_spec", token, spec)``
+                 t0_ns, min_free[, scene]}`` came over the socket as ``("log_spec", token, spec)``
+                 (``scene``: the records' world from here on, ``scene_view.scene_config``
+                 or null for the robot alone; absent: the I/O process keeps its own)
 ``CLOSE_LOG``    JSON ``{token}``: finish the log; the I/O process acknowledges with ``token``
 ``LOSS``         ``marshal((records, events, t_first, t_last))``: what the tick could not push
 ``STOP``         empty: drain, close, exit

@@ -89,14 +89,17 @@ class RecordPacker:
     """Tick side: ``pack(record) -> (kind, bytes)``; the layout is fixed by the first record.
 
     Lives inside the tick: :meth:`pack` is one ``marshal.dumps`` of one attrgetter tuple.
+    ``type`` is the record class the layout was read from: a caller whose records change class
+    (a daemon moving between the robot alone and a skill's world) binds again (`bind`).
     """
 
     MARSHAL, PICKLE = 0, 1
 
-    __slots__ = ("layout", "_get", "_dumps", "_nested", "_clock")
+    __slots__ = ("layout", "type", "_get", "_dumps", "_nested", "_clock")
 
     def __init__(self, record=None):
         self.layout: dict | None = None
+        self.type: type | None = None
         self._get = None
         self._dumps = marshal.dumps
         self._nested: tuple[int, ...] = ()
@@ -106,11 +109,11 @@ class RecordPacker:
 
     def bind(self, record) -> dict:
         self.layout = layout_of(record)
+        self.type = type(record)
         names = self.layout["fields"]
         self._get = operator.attrgetter(*names)
         self._nested = tuple(names.index(n) for n in self.layout["nested"])
-        if not self.layout["stamp"]:  # the record stamps itself
-            self._clock = None
+        self._clock = time.time_ns if self.layout["stamp"] else None  # else the record stamps itself
         return self.layout
 
     def pack(self, record) -> tuple[int, bytes]:

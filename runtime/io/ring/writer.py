@@ -66,6 +66,7 @@ from .ring import DEFAULT_CAPACITY, Ring, RingProducer
 from ..log.mcap_log import check_profile
 from ..wire.rpc import Submit, error_of, problems_of
 from ..log.storage import MIN_FREE, check_free_space, reserve_log_path
+from ..scene_view import KEEP
 
 __all__ = ["WriterProcess", "io_priority"]
 
@@ -361,7 +362,7 @@ class WriterProcess:
                 self._lose(r.t, records=1)
                 return
         packer = self.packer
-        if packer.layout is None:
+        if packer.type is not type(r):  # the first record, or records of another world (a daemon's scene skill)
             self._bind(r)
         kind, data = packer.pack(r)
         self._t = r.t
@@ -547,13 +548,16 @@ class WriterProcess:
 
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
-                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None) -> str:
+                 reserved: bool = False, profile: str = "motorik", urdf: str | None = None, scene=KEEP) -> str:
         """Start logging every following record and event to `path` (at a safe point).
 
         Checks the free space and reserves the file here (a located ``WireError`` before
         anything is written: an existing file, an unwritable folder, a full disk); the I/O
         process opens it. `t0_ns` [ns since the epoch] is the log time of simulation time 0;
-        `profile` and `urdf` as for ``mcap_log.McapLogger``."""
+        `profile` and `urdf` as for ``mcap_log.McapLogger``. `scene`: the world of the records
+        from here on (``scene_view.scene_config``, or None for the robot alone), replacing the
+        I/O process's scene sink with this log (a daemon's runs change worlds); `KEEP` (the
+        default) leaves the one given at construction."""
         check_profile(profile)
         path = Path(path)
         check_free_space(path, min_free)
@@ -561,6 +565,8 @@ class WriterProcess:
             reserve_log_path(path)
         spec = {"path": str(path), "metadata": dict(metadata or {}), "t0_ns": t0_ns if t0_ns is not None else time.time_ns(),
                 "min_free": int(min_free), "profile": profile, "urdf": urdf}
+        if scene is not KEEP:
+            spec["scene"] = scene
         self._log = spec
         # the spec (the skill's source may be large) travels over the socket; the ring message
         # only says where in the stream of records the new log begins

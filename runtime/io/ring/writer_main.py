@@ -262,10 +262,27 @@ class Writer:
             self._log_stopped(self.t_last, f"{spec.get('path')}: the log cannot be opened: {exc}", False)
             return
         self.sink.logger = self.log
+        if "scene" in spec:  # this log's world (a daemon's runs change worlds): its sink replaces the last
+            self._set_scene(spec["scene"])
         if self.scene is not None:
             self.scene.logger = self.log
         self.consumer.set_log_state(H.LOG_OPEN)
         self._flushes = self.log.flushes
+
+    def _set_scene(self, cfg) -> None:
+        """The scene sink of `cfg` (``scene_view.scene_config``; None: the robot alone, no sink).
+        A config that is not one is reported as a ``fault`` event; the records go on without it."""
+        from ..errors import WireError
+        from ..scene_view import scene_sink_from_config
+
+        self.scene = None
+        if not cfg:
+            return
+        try:
+            self.scene = scene_sink_from_config(cfg, self.robot, bus=self.bus, live=self.live,
+                                                parent_frame=self.cfg.get("parent_frame", "world"))
+        except WireError as exc:
+            self._publish_event(self.t_last, "fault", f"the I/O process cannot show this log's world: {exc}")
 
     def _spec(self, token: int, timeout: float = 10.0) -> dict | None:
         """The log spec sent over the socket before its OPEN_LOG (it is on its way: wait)."""

@@ -40,7 +40,7 @@ import zenoh
 from ..errors import WireError
 from .keys import Keys
 from .rpc import Handler, answer
-from .schemas import ERROR, EVENT, FRAME_TRANSFORMS, INFO, REPLY, SCHEMAS, STATE, encode_event, encode_json, encoding_of
+from .schemas import ERROR, EVENT, FRAME_TRANSFORMS, INFO, REPLY, SCHEMAS, STATE, WRENCH, encode_event, encode_json, encoding_of
 from .session import zenoh_encoding
 
 __all__ = ["Bus", "state_publisher", "event_publisher", "event_history", "EVENT_HISTORY", "HISTORY_REPLY"]
@@ -106,6 +106,7 @@ class Bus:
         self._tf_pub = session.declare_publisher(
             self.keys.tf, encoding=zenoh_encoding(FRAME_TRANSFORMS), congestion_control=zenoh.CongestionControl.DROP
         )
+        self._wrench_pubs: dict[str, zenoh.Publisher] = {}  # sensor -> publisher, declared at its first wrench
         self._info_q = session.declare_queryable(self.keys.info, self._on_info)
         self._seq = 0
         self._history: collections.deque = collections.deque(maxlen=EVENT_HISTORY)  # (seq, payload)
@@ -131,6 +132,16 @@ class Bus:
             self._history.append((self._seq, payload))
         self._event_pub.put(payload)
         return payload
+
+    def publish_wrench(self, sensor: str, payload: bytes) -> None:
+        """Publish one ``motorik.WrenchStamped`` of `sensor` on ``wrench/<sensor>`` (congestion
+        DROP, like the state: a slow subscriber never stalls the I/O); its publisher is declared
+        at the sensor's first wrench."""
+        pub = self._wrench_pubs.get(sensor)
+        if pub is None:
+            pub = self._wrench_pubs[sensor] = self.session.declare_publisher(
+                self.keys.wrench(sensor), encoding=zenoh_encoding(WRENCH), congestion_control=zenoh.CongestionControl.DROP)
+        pub.put(payload)
 
     def publish_event_bytes(self, payload: bytes) -> None:
         """Publish one already encoded ``motorik.Event`` (DROP) as it is: no ``seq``, no history
@@ -172,6 +183,8 @@ class Bus:
             "events_history": {"key": k.events_history, "kind": "queryable", "encoding": "application/json",
                                "parameters": "since=<seq>", "keeps": EVENT_HISTORY, "per_reply": HISTORY_REPLY},
             "tf": {"key": k.tf, "kind": "publication", "encoding": encoding_of(FRAME_TRANSFORMS), "congestion": "drop"},
+            "wrench": {"key": f"{k.root}/wrench/*", "kind": "publication", "encoding": encoding_of(WRENCH),
+                       "congestion": "drop", "note": "one key per force/torque sensor of the running skill's world"},
             "cmd": {"key": k.cmd_all, "kind": "queryable", "encoding": "application/json",
                     "reply": encoding_of(REPLY), "error": encoding_of(ERROR),
                     "verbs": sorted(self._verbs) if self._verbs is not None else None},
@@ -247,7 +260,7 @@ class Bus:
             return
         self._closed = True
         for entity in (self._token, self._cmd_q, self._info_q, self._history_q, self._tf_pub, self._event_pub,
-                       self._state_pub):
+                       self._state_pub, *self._wrench_pubs.values()):
             if entity is not None:
                 try:
                     entity.undeclare()

@@ -92,6 +92,12 @@ class Keys:
             raise WireError(f"verb: {verb!r}; expected one key chunk such as 'start'")
         return f"{self.root}/cmd/{verb}"
 
+    def wrench(self, sensor: str) -> str:
+        """``.../wrench/<sensor>``: a force/torque sensor's measured wrench (``motorik.WrenchStamped``)."""
+        if not is_key_chunk(sensor):
+            raise WireError(f"sensor: {sensor!r}; expected one key chunk such as 'hand'")
+        return f"{self.root}/wrench/{sensor}"
+
     def published(self) -> dict[str, tuple[str, str]]:
         """Published channels: name -> (key, schema)."""
         return {"state": (self.state, STATE), "events": (self.events, EVENT), "tf": (self.tf, FRAME_TRANSFORMS)}
