@@ -20,6 +20,8 @@ PRIMITIVE_PARAMS    200 000    forcing weights (n_dims x n_basis) summed over al
 PETRI_MARKINGS      20 000     markings the Petri net analysis explores
 PETRI_FIRINGS       2 000 000  transition-enabling tests + ancestor comparisons in that analysis
 MESH_BYTES          64 Mi      bytes of one mesh file a scene names (a 1 GB sparse .stl cost check 5 s, 1.25 GB)
+SCENE_OBJECTS       64         objects plus sensors of one scene (each is a DART body the daemon builds and collides)
+SCENE_MESH_BYTES    64 Mi      bytes of all mesh files of one scene together
 ==================  =========  =================================================================
 
 Petri nets over ``PETRI_MARKINGS`` are not refused: the analysis reports that it stopped
@@ -28,7 +30,8 @@ and checks only the part it explored (no deadlock is reported from the unexplore
 from __future__ import annotations
 
 __all__ = ["SKILL_CHARS", "YAML_NODES", "YAML_ALIASES", "DESCRIPTION_CHARS", "EXPR_NODES", "SKILL_EXPR_NODES",
-           "N_BASIS", "PRIMITIVE_PARAMS", "PETRI_MARKINGS", "PETRI_FIRINGS", "MESH_BYTES", "named"]
+           "N_BASIS", "PRIMITIVE_PARAMS", "PETRI_MARKINGS", "PETRI_FIRINGS", "MESH_BYTES", "SCENE_OBJECTS",
+           "SCENE_MESH_BYTES", "named"]
 
 SKILL_CHARS = 1 << 20
 YAML_NODES = 100_000
@@ -41,6 +44,8 @@ PRIMITIVE_PARAMS = 200_000
 PETRI_MARKINGS = 20_000
 PETRI_FIRINGS = 2_000_000
 MESH_BYTES = 64 << 20
+SCENE_OBJECTS = 64
+SCENE_MESH_BYTES = 64 << 20
 
 
 def named(name: str) -> str:

@@ -190,10 +190,19 @@ def build_scene(node: Y | None, P: Problems, base_dir: str, paths: SkillPaths = 
     objects: list[ObjectSpec] = []
     sensors: list[SensorSpec] = []
     names: dict[str, Loc] = {}
+    count = 0
     for section, builder, out in (("objects", _object, objects), ("sensors", _sensor, sensors)):
         block = node.v.get(section)
         if block is None:
             continue
+        if not isinstance(block.v, dict):
+            P.error(f"scene: '{section}' must be a mapping of names to entries, got {type_name(block.v)}", block.loc)
+            continue
+        count += len(block.v)
+        if count > input_limits.SCENE_OBJECTS:
+            P.error(f"scene: {count} objects and sensors, more than {input_limits.SCENE_OBJECTS} "
+                    f"({input_limits.named('SCENE_OBJECTS')})", block.loc)
+            return None
         for name, v in block.v.items():
             loc = block.kloc.get(name, block.loc)
             if not name.isidentifier():
@@ -206,11 +215,22 @@ def build_scene(node: Y | None, P: Problems, base_dir: str, paths: SkillPaths = 
             item = builder(name, v, loc, P, base_dir, paths)
             if item is not None:
                 out.append(item)
+    mesh_bytes = sum(_size(o.file) for o in objects if o.shape == "mesh" and o.file)
+    if mesh_bytes > input_limits.SCENE_MESH_BYTES:
+        P.error(f"scene: its mesh files have {mesh_bytes} bytes together, more than {input_limits.SCENE_MESH_BYTES} "
+                f"({input_limits.named('SCENE_MESH_BYTES')})", node.loc)
     if not objects and not sensors and len(P.errors) == n_errors:
         P.error("scene: declares no objects and no sensors", node.loc)
     if len(P.errors) > n_errors:
         return None
     return SceneSpec(tuple(objects), tuple(sensors), file, node.loc)
+
+
+def _size(path: str) -> int:
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0  # gone since it was checked: the world's build names it
 
 
 def _object(name: str, node: Y, loc: Loc, P: Problems, base_dir: str, paths: SkillPaths = UNCONFINED) -> ObjectSpec | None:

@@ -92,7 +92,6 @@ def test_malformed_commands_get_error_replies_and_daemon_lives(daemon):
         ("start", {}, "no skill loaded"),
         ("event", {"name": 3}, "'name' must be str"),
         ("set", {"primitive": "reach", "param": "g", "value": [1, 2]}, "no skill loaded"),
-        ("load", {"path": "tumble_box.yaml"}, "runs skills without a world"),  # a scene needs `motorik run`
     ]
     for verb, body, expected in cases:
         with pytest.raises(CommandError, match=expected):

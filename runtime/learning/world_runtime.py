@@ -41,7 +41,7 @@ from ..loop.config import RuntimeConfig
 from ..loop.record import TickRecord
 from ..loop.tick import Runtime
 
-__all__ = ["WorldRuntime", "WorldTickRecord", "make_runtime", "scene_key"]
+__all__ = ["WorldRuntime", "WorldTickRecord", "make_runtime", "needs_world", "scene_key"]
 
 @dataclass(slots=True)
 class WorldTickRecord(TickRecord):
@@ -62,15 +62,23 @@ def scene_key(scene) -> tuple:
     return tuple(objects), tuple(sensors)
 
 
+def needs_world(skill) -> bool:
+    """The skill acts in a world: it declares a ``scene:`` or has primitives with a ``force:`` block."""
+    return getattr(skill, "scene", None) is not None or any(getattr(s, "force", None) is not None
+                                                            for s in skill.primitives.values())
+
+
 class WorldRuntime(Runtime):
     """`Runtime` for a skill with a ``scene:`` (see the module docstring).
 
     Parameters are `Runtime`'s; ``sim`` and ``controller_model`` default to the skill's world
     and the tool model. A hot swap (`swap`) must keep the same scene: the world is built once.
+    ``load=False`` builds the skill's world without loading the skill (the daemon prepares it
+    off the loop and installs it at a safe point: `Runtime.load` with the `prepare` d skill).
     """
 
     def __init__(self, skill, robot, *, config: RuntimeConfig | None = None, sim=None, controller_model=None,
-                 q0=None, on_record=None, on_event=None):
+                 q0=None, on_record=None, on_event=None, load: bool = True):
         config = config or RuntimeConfig()
         self._scene_key = scene_key(getattr(skill, "scene", None))
         if sim is None:
@@ -82,10 +90,22 @@ class WorldRuntime(Runtime):
                                     f"(objects, sensors); {type(sim).__name__} has none")
         if controller_model is None:
             controller_model = robot.tool_model(list(self._scene_key[0]) if self._scene_key else [])
-        super().__init__(skill, robot, config=config, sim=sim, controller_model=controller_model, q0=q0,
-                         on_record=on_record, on_event=on_event)
+        super().__init__(skill if load else None, robot, config=config, sim=sim, controller_model=controller_model,
+                         q0=q0, on_record=on_record, on_event=on_event)
         self._sensor_list = list(self.sim.sensors.values())
         self._make_record = self._world_record
+
+    def release(self) -> None:
+        """Break the one reference cycle a world runtime has (its record hook is its own bound
+        method), so that it is freed by reference counting once out of use: a daemon freezes
+        what it builds out of the collector's reach (``loop.gc_guard``), and a frozen cycle is
+        never collected. Its records are plain `TickRecord` s afterwards."""
+        self._make_record = TickRecord
+
+    @property
+    def scene_key(self) -> tuple:
+        """The `scene_key` of the world this runtime was built for."""
+        return self._scene_key
 
     # -- binding: force primitives and the one world -------------------------------------
     def bind(self, skill):
@@ -135,7 +155,6 @@ class WorldRuntime(Runtime):
 
 def make_runtime(skill, robot, **kwargs) -> Runtime:
     """A `WorldRuntime` for a skill with a scene (or force primitives), else a plain `Runtime`."""
-    has_force = any(getattr(s, "force", None) is not None for s in skill.primitives.values())
-    if getattr(skill, "scene", None) is not None or has_force:
+    if needs_world(skill):
         return WorldRuntime(skill, robot, **kwargs)
     return Runtime(skill, robot, **kwargs)

@@ -64,6 +64,17 @@ command it any more (``"hold"``: it stays up, holding). An I/O process that is a
 silent for ``io_silence`` seconds (SIGSTOPped, stuck: an operator who cannot reach the robot
 cannot stop it) holds a running skill too, printed; ``resume`` goes on once it is back.
 
+Skills with a ``scene:`` (or force primitives) run in their own world (`daemon_world`): each
+start builds a fresh DART world with the scene's objects on the command's thread, and the
+safe point moves the robot into it, carried over (positions, velocities, simulated time; a
+world that would put an object through the robot where it stands is refused with
+``conflict``, nothing changed). The run's log holds the objects' frames, the scene update and
+the sensors' wrenches (the I/O gets the world with each log: ``open_log(scene=)``); the
+wrenches are on the bus too. A skill without a scene runs on the robot-alone runtime kept
+from the start; ``status`` says which world the robot is in (``world``). The loop's run of
+the old runtime ends at that safe point and goes on at once with the new one
+(`serve_forever`).
+
 Loading is untrusted input: the text (or the file, which must resolve inside the skill
 directories, as must every file it names: `motorik.tasks.paths`) is checked by a worker
 process under hard limits (`skill_check`), then built here bounded by `motorik.tasks.input_limits`.
@@ -101,6 +112,10 @@ from .skill_set import apply_set
 from .skill_state import skill_state
 from .daemon_states import ACTIVE, State, next_state
 from .skill_check import SkillChecker
+from . import daemon_world
+from .daemon_world import PreparedWorld, world_key
+from ..io.scene_view import KEEP
+from ..learning.world_runtime import scene_key
 
 VERBS = ("load", "start", "stop", "pause", "resume", "status", "set", "event")
 SAFE_POINT_SECONDS = 5.0  # a command waits this long for the loop's next safe point
@@ -203,6 +218,10 @@ class Daemon:
             raise
         self.runtime = Runtime(None, robot, config=config, on_record=self.io.record, on_event=self.io.event,
                                plant=plant)
+        # the robot alone, for every skill without a scene; a skill with one gets a world of its
+        # own at its start (`daemon_world`: built off the loop, the robot carried over into it)
+        self._alone = self.runtime
+        self._scene_cfg = None  # scene_view.scene_config of the world the robot is in (None: alone)
         self.state = State.IDLE
         self.loaded = None  # the skill loaded but maybe not running
         self.hold_reason = ""
@@ -291,12 +310,13 @@ class Daemon:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
         log = self._new_log(skill)
         # built here, off the loop, unless this very skill object is running (its primitives are
-        # in the tick's hands then: it is rebuilt at the safe point, as before)
+        # in the tick's hands then: it is rebuilt at the safe point, as before, in the world it
+        # runs in); a skill with a scene gets a new world, the objects as the scene declares them
         prepared = None
         if not (self.state is State.RUNNING and self.runtime.skill is skill):
             try:
                 with self._building():
-                    prepared = self.runtime.prepare(skill)
+                    prepared = self._prepare(skill)
             except BaseException:
                 self._discard(log)
                 raise
@@ -305,6 +325,16 @@ class Daemon:
         except BaseException:
             self._discard(log)
             raise
+        finally:
+            daemon_world.discard(prepared, self.runtime)
+
+    def _prepare(self, skill, *, reload: bool = False) -> PreparedWorld:
+        """`daemon_world.prepare` of `skill` (on the command's thread): the runtime it runs in
+        (the robot alone, a new world, or with `reload` the current world if it is the skill's)
+        and the skill bound to it."""
+        return daemon_world.prepare(skill, alone=self._alone, current=self.runtime, robot=self.robot,
+                                    on_record=self.io.record, on_event=self.io.event, plant=self.plant,
+                                    reuse_current=reload)
 
     def _on_notice(self, t: float, kind: str, message: str) -> None:
         """What the I/O layer reports, at the safe point (from ``io.supervise``): a stopped log
@@ -367,7 +397,9 @@ class Daemon:
         return {"state": str(self.state), "skill": getattr(self.loaded, "name", None), "label": rt.label,
                 "t": rt.sim.t, "run_ticks": self._run_ticks, "fault": rt.fault, "hold_reason": self.hold_reason,
                 "overruns": rt.realtime.overruns,
-                "log": self.log_path, "log_parts": list(self.log_parts), "log_fault": self.log_fault, "q": q.tolist(), "parameters": dict(getattr(self.loaded, "parameters", {}) or {})}
+                "log": self.log_path, "log_parts": list(self.log_parts), "log_fault": self.log_fault, "q": q.tolist(),
+                "parameters": dict(getattr(self.loaded, "parameters", {}) or {}),
+                "world": daemon_world.describe(rt)}
 
     def _reply(self, previous: State, did: str) -> dict:
         return {**self.status(), "previous": str(previous), "did": did}
@@ -415,22 +447,23 @@ class Daemon:
         with self._building():
             skill, P = loads_with_problems(text, name, base_dir, path=real, roots=self.skill_dirs, analyse=False)
             P.raise_if_errors()
-            if getattr(skill, "scene", None) is None:
-                # bound, validated against the robot and its core built here, on the command's
-                # thread: an error replies and nothing changes; the safe point only installs it
-                prepared = self.runtime.prepare(skill)
-        if getattr(skill, "scene", None) is not None:
-            # the daemon's runtime simulates the robot alone; a skill that needs its world would
-            # read objects and forces that are not there (and fault at its first guard)
-            raise SkillError("the skill declares a 'scene:'; the daemon runs skills without a world: "
-                             "run it with `motorik run`", skill.scene.loc if getattr(skill.scene, "loc", None) else None)
+            # bound, validated against the robot and its core built here, on the command's
+            # thread, and so is a scene's world (DART, meshes): an error replies and nothing
+            # changes; the safe point only installs it. A new version of the running skill in
+            # the same world is bound to that world (a hot reload)
+            loaded = self.loaded
+            reload = self.state in ACTIVE and loaded is not None and skill.name == loaded.name
+            prepared = self._prepare(skill, reload=reload)
         skill.warnings = [w for w in warnings if w.severity == "warning"]
-        log = self._new_log(skill) if start else None
+        # a reload into another world is a start there (`_install`): its log is reserved here too
+        log = self._new_log(skill) if start or (reload and prepared.runtime is not self.runtime) else None
         try:
             result = self._at_safe_point(self._install, skill, prepared, bool(start), log)
         except BaseException:
             self._discard(log)
             raise
+        finally:
+            daemon_world.discard(prepared, self.runtime)  # a load without start builds its world only to check it
         return {**result, "warnings": [str(w) for w in skill.warnings]}
 
     @staticmethod
@@ -450,18 +483,32 @@ class Daemon:
     def _install(self, skill, prepared, start: bool, log=None) -> dict:
         previous = self.state
         rt = self.runtime
-        if self.state in ACTIVE and self.loaded is not None and skill.name == self.loaded.name:
+        hot = self.state in ACTIVE and self.loaded is not None and skill.name == self.loaded.name
+        if hot and not (prepared.runtime is rt and world_key(rt) == scene_key(getattr(skill, "scene", None))):
+            # the new version's world differs (another scene, or one where there was none): not a
+            # hot reload but a start in that world, from the robot's current state (a new log)
+            hot, start = False, True
+            if log is None:
+                log = self._new_log(skill)
+        if hot:
             # hot reload at the next tick: the new primitives start from the robot's current state
             # and the command blends over config.blend_time (Runtime.swap, which emits "reload");
             # a stop, start or load before that tick drops the swap (Runtime.load)
             self._discard(log)
-            rt.swap(skill, prepared=prepared)
+            rt.swap(skill, prepared=prepared.prepared)
             self.loaded = skill
             self._run_ticks = 0
             self._record("load", {"skill_source": skill.source, "skill_path": str(skill.path or "")})
             return {"skill": skill.name, "robot": skill.robot, "reloaded": True, "state": str(self.state),
                     "previous": str(previous),
                     "did": f"hot reload: skill {skill.name!r} swapped in at the next tick, from the robot's current state"}
+        if start and prepared.fresh:
+            try:  # a world the robot stands in is refused before the running skill is stopped
+                daemon_world.install(prepared, rt)
+            except WireError as exc:
+                self._discard(log)
+                raise WireError(f"cmd/load: {exc}; skill {getattr(self.loaded, 'name', None)!r} goes on as it was "
+                                f"(state {self.state})", code=exc.code) from None
         stopped = self._halt() if self.state in (*ACTIVE, State.FAULT) else None
         self.loaded = skill
         self._to(next_state(previous, "load"))
@@ -491,14 +538,17 @@ class Daemon:
             raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
                             code=exc.code or "storage") from None
 
-    def _use_log(self, path: Path | None) -> None:
+    def _use_log(self, path: Path | None, rt=None, scene=KEEP) -> None:
         """Start logging to the reserved `path` (at the safe point, before the run's first tick):
         log time = the wall clock of this start + (t - t_start), so the daemon's uptime never
-        shifts a log into the future. Raises WireError (free space gone meanwhile): nothing changed."""
+        shifts a log into the future. `rt`: the runtime the run ticks in (default the current
+        one); `scene`: its world for the I/O (``scene_view.scene_config``, None: the robot
+        alone), so that the log gets the objects' frames, the scene update and the wrenches.
+        Raises WireError (free space gone meanwhile): nothing changed."""
         self._close_log()
         if path is None:
             return
-        rt = self.runtime
+        rt = rt if rt is not None else self.runtime
         t_start = rt.sim.t
         q0, qd0 = rt.sim.state()  # the robot may be moving (a start from a running skill)
         # what a re-simulation needs besides the source: where in simulated time the run begins
@@ -510,7 +560,7 @@ class Daemon:
         t0_ns = time.time_ns() - int(round(t_start * 1e9))
         try:
             self.log_path = self.io.open_log(path, meta, t0_ns=t0_ns, min_free=self.log_min_free, reserved=True,
-                                             profile=self.log_profile, urdf=self._urdf)
+                                             profile=self.log_profile, urdf=self._urdf, scene=scene)
             self.log_parts = [self.log_path]
         except WireError as exc:
             raise WireError(f"cmd/start: cannot open the run's log: {exc}; nothing started",
@@ -566,7 +616,9 @@ class Daemon:
 
     def _cmd_start(self, body, log=None, skill=None, prepared=None):
         """At the safe point; the `log` file was reserved for `skill` beforehand (`_start`), else
-        here; ``prepared``: `Runtime.prepare` of `skill`, made off the loop (None: made here)."""
+        here; ``prepared``: the `PreparedWorld` of `skill`, made off the loop (None: the skill is
+        bound here, to the world the robot is in, which must then be the skill's). The robot
+        moves into the skill's world here (`daemon_world.install`), carried over."""
         _only(body, "start")
         if self.loaded is None:
             raise WireError("cmd/start: no skill loaded; send cmd/load first", code="conflict")
@@ -579,14 +631,23 @@ class Daemon:
             log = self._new_log(self.loaded)
             prepared = None
         if prepared is None or prepared.skill is not self.loaded:
-            prepared = rt.prepare(self.loaded)
+            if world_key(rt) != scene_key(getattr(self.loaded, "scene", None)):
+                self._discard(log)
+                raise WireError(f"cmd/start: skill {self.loaded.name!r} needs another world than the one being "
+                                "built for it (a load came in between); nothing started: send start again",
+                                code="conflict")
+            prepared = PreparedWorld(self.loaded, rt, rt.prepare(self.loaded), self._scene_cfg, False)
         try:
-            self._use_log(log)
+            new = daemon_world.install(prepared, rt)  # the robot placed and checked in the skill's world
+            self._use_log(log, new, prepared.scene)
         except BaseException:
             self._discard(log)
             raise
         try:
-            rt.load(self.loaded, prepared)
+            daemon_world.commit(new, rt)
+            self.runtime = rt = new  # serve_forever's run of the old runtime ends after this safe point
+            self._scene_cfg = prepared.scene
+            rt.load(self.loaded, prepared.prepared)
             rt.restart()
             rt.paused = False
         except BaseException:
@@ -679,15 +740,22 @@ class Daemon:
         try:
             if self.plant is not None:
                 self.plant.activate()  # from here on the robot expects a command every cycle
+            left = duration
             while not self._stop:
-                chunk = 3600.0 if duration is None else duration
-                self.runtime.run(chunk, until_done=False, should_stop=lambda: self._stop, between_ticks=self._between)
-                if self.runtime.ended and self.plant is not None:  # the robot is lost: nothing left to drive
+                chunk = 3600.0 if left is None else left
+                rt = self.runtime
+                # a start that moved the robot into another world (`daemon_world`) ends this run
+                # at its safe point; the loop goes on at once with the new runtime
+                ticks = rt.run(chunk, until_done=False, should_stop=lambda: self._stop or self.runtime is not rt,
+                               between_ticks=self._between)
+                if rt.ended and self.plant is not None:  # the robot is lost: nothing left to drive
                     self._between()  # the fault reaches the state machine and the log
                     self.exit_code = 4
                     break
-                if duration is not None:
-                    break
+                if left is not None:
+                    left -= ticks * rt.config.dt
+                    if self.runtime is rt or left < 0.5 * rt.config.dt:
+                        break
         finally:
             if self.plant is not None:
                 for line in self.plant.deactivate():  # before the logs close: the robot must not wait for commands
