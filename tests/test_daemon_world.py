@@ -173,6 +173,7 @@ def test_swap_reach_wipe_reach_carries_the_robot_within_limits(local_daemon):
     r = _from_client(d, tick, "load", {"path": "wipe_table.yaml", "start": True})
     assert r["state"] == "running" and d.runtime is not alone
     assert d.status()["world"]["objects"] == ["table", "sponge"]
+    wipe_log = d.log_path
     # carried over: the robot moves on from where it was, with its velocity (a few ticks later)
     q, qd = d.runtime.sim.state()
     assert np.abs(q - before[0]).max() < 0.05 and np.abs(qd).max() > 1e-3
@@ -180,8 +181,16 @@ def test_swap_reach_wipe_reach_carries_the_robot_within_limits(local_daemon):
     r = _from_client(d, tick, "load", {"path": "reach.yaml", "start": True})
     assert r["state"] == "running" and d.runtime is alone and d.status()["world"]["objects"] == []
     t_swap = d.runtime.sim.t
+    reach_log = d.log_path
     tick(4000)
     assert str(d.state) == "done"
+    _from_client(d, tick, "stop", {})
+    for closer in d._closers:
+        closer.join()
+    # both runs started from a moving robot carried over from another world, and re-simulate exactly
+    for log in (wipe_log, reach_log):
+        report = resimulate(log)
+        assert report.records > 1000 and report.max_diff == 0.0 and not report.label_mismatches, (log, report.line())
     # simulated time ran on across both swaps, one period per tick
     t = np.array([r.t for r in records])
     assert np.allclose(np.diff(t), d.runtime.config.dt, atol=1e-9)
@@ -252,3 +261,22 @@ def test_a_world_out_of_use_is_freed_by_reference_counting():
     finally:
         if was:
             gc.enable()
+
+
+def test_reload_keeps_the_world_of_the_same_scene_and_restarts_in_another(local_daemon):
+    d = local_daemon
+    tick = _ticker(d, [])
+    source = open(os.path.join(SKILLS, "wipe_table.yaml")).read()
+    _from_client(d, tick, "load", {"path": "wipe_table.yaml", "start": True})
+    tick(100)
+    world, log = d.runtime, d.log_path
+    # a new version, same scene: a hot reload in the world it runs in, the same log
+    r = _from_client(d, tick, "load", {"yaml": source.replace("above: [0.45, 0.0, 0.58]", "above: [0.46, 0.0, 0.58]")})
+    assert r["reloaded"] is True and d.runtime is world and d.log_path == log, r
+    tick(100)
+    # another scene (the table 1 cm lower): a start in a new world from the moving robot, a new log
+    r = _from_client(d, tick, "load", {"yaml": source.replace("position: [0.5, 0.0, 0.425]", "position: [0.5, 0.0, 0.415]")})
+    assert r["reloaded"] is False and "started" in r["did"] and r["state"] == "running", r
+    assert d.runtime is not world and d.log_path != log
+    assert np.abs(d.runtime.sim.state()[1]).max() > 1e-3  # carried over moving
+    tick(100)
