@@ -222,6 +222,7 @@ class Daemon:
         # own at its start (`daemon_world`: built off the loop, the robot carried over into it)
         self._alone = self.runtime
         self._scene_cfg = None  # scene_view.scene_config of the world the robot is in (None: alone)
+        self._old_world = None  # a world out of use, freed on a command's thread, not the loop's
         self.state = State.IDLE
         self.loaded = None  # the skill loaded but maybe not running
         self.hold_reason = ""
@@ -300,6 +301,7 @@ class Daemon:
             return self._at_safe_point(getattr(self, f"_cmd_{verb}"), body)
         finally:
             self._close_retired()  # a log the command took out of use is closed here, off the loop
+            self._old_world = None  # freeing a DART world takes ~1 ms: here, while the loop waits for its next tick
 
     def _start(self, body):
         """``start``: the run's log file is checked and reserved here, on the command's thread
@@ -644,7 +646,7 @@ class Daemon:
             self._discard(log)
             raise
         try:
-            daemon_world.commit(new, rt)
+            self._old_world = daemon_world.commit(new, rt)  # dropped by the command's thread (`execute`)
             self.runtime = rt = new  # serve_forever's run of the old runtime ends after this safe point
             self._scene_cfg = prepared.scene
             rt.load(self.loaded, prepared.prepared)
@@ -742,19 +744,14 @@ class Daemon:
                 self.plant.activate()  # from here on the robot expects a command every cycle
             left = duration
             while not self._stop:
-                chunk = 3600.0 if left is None else left
-                rt = self.runtime
-                # a start that moved the robot into another world (`daemon_world`) ends this run
-                # at its safe point; the loop goes on at once with the new runtime
-                ticks = rt.run(chunk, until_done=False, should_stop=lambda: self._stop or self.runtime is not rt,
-                               between_ticks=self._between)
-                if rt.ended and self.plant is not None:  # the robot is lost: nothing left to drive
+                ticks, switched = self._run_once(3600.0 if left is None else left)
+                if self.runtime.ended and self.plant is not None:  # the robot is lost: nothing left to drive
                     self._between()  # the fault reaches the state machine and the log
                     self.exit_code = 4
                     break
                 if left is not None:
-                    left -= ticks * rt.config.dt
-                    if self.runtime is rt or left < 0.5 * rt.config.dt:
+                    left -= ticks * self.runtime.config.dt
+                    if not switched or left < 0.5 * self.runtime.config.dt:
                         break
         finally:
             if self.plant is not None:
@@ -763,6 +760,16 @@ class Daemon:
             for s, h in old.items():
                 signal.signal(s, h)
             self.close()
+
+    def _run_once(self, seconds: float) -> tuple[int, bool]:
+        """Tick the current runtime for `seconds` of simulated time, or until a start moves the
+        robot into another world (`daemon_world`: that run ends at its safe point and the next
+        goes on at once with the new runtime). Returns (ticks, whether the runtime changed);
+        holds no reference to the old runtime afterwards (it is freed off the loop)."""
+        rt = self.runtime
+        ticks = rt.run(seconds, until_done=False, should_stop=lambda: self._stop or self.runtime is not rt,
+                       between_ticks=self._between)
+        return ticks, self.runtime is not rt
 
     def _between(self):
         """The safe point after each tick: the I/O layer's notices, what the tick did to the

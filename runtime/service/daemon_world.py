@@ -9,8 +9,8 @@ builds a new world for every *start* of a scene skill:
   milliseconds to seconds, never the tick's) builds the world with the scene's objects at
   their declared poses, at rest, and binds the skill to it. A hot reload of the running
   skill with the same scene keeps the world it runs in (only the skill is prepared).
-* `install` (at the safe point, assignments and one collision query) moves the robot into
-  it: **the robot carries over** — joint positions and velocities, the simulated time, the
+* `install` (at the safe point: assignments and one collision query, ~0.3 ms for
+  wipe_table) places the robot in it and `commit` hands the loop over: **the robot carries over** — joint positions and velocities, the simulated time, the
   graph's time origin, pending events and the loop's real-time statistics — exactly as a real
   arm would stand in a rearranged cell; it never jumps to the skill's initial posture. The
   objects are where the scene declares them. If the robot at that moment intersects one of
@@ -19,6 +19,12 @@ builds a new world for every *start* of a scene skill:
   clear with a skill without a scene, then start again). A swap between two scene skills
   with different scenes is such a start: the robot's state carries, the old world's objects
   vanish, the new ones appear clear of the robot or the swap is refused.
+
+A ``start`` while that very skill object runs (its primitives are in the tick's hands) is
+the one start that keeps the world as it is, objects where they are now: its log's
+re-simulation rebuilds the declared scene and differs if an object had moved. A world out of
+use is released (`WorldRuntime.release`): the daemon freezes what it builds out of the
+collector's reach (``loop.gc_guard``), so a cycle left in it would never be freed.
 
 Hostile input: the scene was checked by the loader under `tasks.input_limits` (its object
 count `SCENE_OBJECTS`, each mesh under `MESH_BYTES` and confined to the skill directories);
@@ -61,6 +67,7 @@ class PreparedWorld:
     prepared: object
     scene: dict | None
     fresh: bool
+    placed_t: float | None = None  # [s] simulated time at which `install` placed the robot in it
 
 
 def world_key(runtime) -> tuple:
@@ -116,6 +123,9 @@ def prepare(skill, *, alone, current, robot, on_record, on_event, plant=None, re
         sim = build_world(robot, skill, config.dt)
         rt = WorldRuntime(skill, robot, config=config, sim=sim, q0=q, on_record=on_record, on_event=on_event,
                           load=False)
+        # one set of real-time statistics runs on across worlds (overruns, jitter); the new
+        # runtime's own buffers are freed here, not at the safe point (~0.2 ms of munmap)
+        rt.realtime = current.realtime
     except MotorikError:
         raise
     except Exception as exc:  # noqa: BLE001 - whatever DART raises for a hostile scene is the load's error
@@ -130,7 +140,7 @@ def install(world: PreparedWorld, current):
     the robot where it is now would intersect one of the new world's objects. Changes nothing
     of `current` (a later step may still fail: `commit` makes the move)."""
     rt = world.runtime
-    if rt is current:
+    if rt is current or world.placed_t == current.sim.t:  # the same, or placed at this safe point already
         return rt
     q, qd = current.sim.state()
     rt.sim.set_state(q, qd)
@@ -145,16 +155,19 @@ def install(world: PreparedWorld, current):
     # a fresh world's objects are where the scene declares them, at rest, its sensors seeded
     # (WorldRuntime's reset when it was built), as a re-simulation of the log builds it
     rt.t0 = current.t0
+    world.placed_t = current.sim.t
     return rt
 
 
-def commit(rt, current) -> None:
+def commit(rt, current):
     """At the same safe point, last step: `rt` (from `install`) takes over from `current`: the
     loop's real-time statistics and the events posted but not yet seen move over, `current`
-    is emptied (a robot-alone runtime is kept for the next skill without a scene)."""
+    is emptied (a robot-alone runtime is kept for the next skill without a scene). Returns
+    `current` when it is a world now out of use (released: the caller lets go of it off the
+    loop, since freeing a DART world takes ~1 ms), else None."""
     if rt is current:
-        return
-    rt.realtime = current.realtime  # overruns and jitter run on across worlds
+        return None
+    rt.realtime = current.realtime  # overruns and jitter run on across worlds (already so for a prepared world)
     for name in current._take_external():  # events posted but not yet seen reach the skill's first tick
         rt.post_event(name)
     rt.paused = False
@@ -162,7 +175,9 @@ def commit(rt, current) -> None:
     current.paused = False
     current.restart()
     if isinstance(current, WorldRuntime):
-        current.release()  # the old world is freed when the loop lets go of it
+        current.release()
+        return current
+    return None
 
 
 def discard(world, current) -> None:
