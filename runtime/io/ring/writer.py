@@ -67,6 +67,7 @@ from ..log.mcap_log import check_profile
 from ..ros2.messages import check_distro
 from ..wire.rpc import Submit, error_of, problems_of
 from ..log.storage import MIN_FREE, check_free_space, reserve_log_path
+from ..scene_view import KEEP
 
 __all__ = ["WriterProcess", "io_priority"]
 
@@ -368,7 +369,7 @@ class WriterProcess:
                 self._lose(r.t, records=1)
                 return
         packer = self.packer
-        if packer.layout is None:
+        if packer.type is not type(r):  # the first record, or records of another world (a daemon's scene skill)
             self._bind(r)
         kind, data = packer.pack(r)
         self._t = r.t
@@ -555,14 +556,17 @@ class WriterProcess:
     # -- logs ----------------------------------------------------------------------------
     def open_log(self, path, metadata: dict | None = None, *, t0_ns: int | None = None, min_free: int = MIN_FREE,
                  reserved: bool = False, profile: str = "motorik", urdf: str | None = None,
-                 distro: str | None = None) -> str:
+                 distro: str | None = None, scene=KEEP) -> str:
         """Start logging every following record and event to `path` (at a safe point).
 
         Checks the free space and reserves the file here (a located ``WireError`` before
         anything is written: an existing file, an unwritable folder, a full disk); the I/O
         process opens it. `t0_ns` [ns since the epoch] is the log time of simulation time 0;
         `profile`, `urdf` and `distro` (the ROS 2 distro of a ``ros2`` log; None: the default) as
-        for ``mcap_log.McapLogger``."""
+        for ``mcap_log.McapLogger``. `scene`: the world of the records from here on
+        (``scene_view.scene_config``, or None for the robot alone), replacing the I/O process's
+        scene sink with this log (a daemon's runs change worlds); `KEEP` (the default) leaves the
+        one given at construction."""
         check_profile(profile)
         if distro is not None:
             check_distro(distro, field="--ros2-distro")
@@ -572,6 +576,8 @@ class WriterProcess:
             reserve_log_path(path)
         spec = {"path": str(path), "metadata": dict(metadata or {}), "t0_ns": t0_ns if t0_ns is not None else time.time_ns(),
                 "min_free": int(min_free), "profile": profile, "urdf": urdf, "distro": distro}
+        if scene is not KEEP:
+            spec["scene"] = scene
         self._log = spec
         # the spec (the skill's source may be large) travels over the socket; the ring message
         # only says where in the stream of records the new log begins
