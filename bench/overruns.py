@@ -35,7 +35,8 @@ SKILLS = os.path.join(HERE, "..", "skills")
 SHIPPED = ("reach", "fork_join", "travelling_salesman", "tball", "tumble_box", "wipe_table")
 
 
-def run_skill(robot, skill_path: str, seconds: float, log_path: str, rt_priority: int | None) -> dict:
+def run_skill(robot, skill_path: str, seconds: float, log_path: str, rt_priority: int | None,
+              spin_margin: float | None = None) -> dict:
     from motorik.runtime.control.scene_binding import robot_scene
     from motorik.runtime.io import endpoint, free_port
     from motorik.runtime.io.log.metadata import run_metadata
@@ -52,7 +53,8 @@ def run_skill(robot, skill_path: str, seconds: float, log_path: str, rt_priority
                        rt_priority=io_priority(rt_priority), scene=scene)
     viewer = CountingSubscriber(endpoint(port))
     try:
-        rt = make_runtime(skill, robot, config=RuntimeConfig(realtime=True, rt_priority=rt_priority),
+        rt = make_runtime(skill, robot, config=RuntimeConfig(realtime=True, rt_priority=rt_priority,
+                                                            **({} if spin_margin is None else {"spin_margin": spin_margin})),
                           on_record=io.record, on_event=io.event)
         io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
         n_total = int(round(seconds / rt.config.dt))
@@ -81,6 +83,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=60.0, help="real-time seconds per skill")
     ap.add_argument("--skills", nargs="+", default=list(SHIPPED))
     ap.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO priority of the loop (I/O 10 below)")
+    ap.add_argument("--spin-margin", type=float, default=None, metavar="S",
+                    help="the pacer sleeps until S before a tick is due, then spins (default: RuntimeConfig's)")
     ap.add_argument("--out", default=os.path.join(HERE, "..", "runs", "bench"))
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -94,9 +98,12 @@ def main(argv=None) -> int:
     rows = {}
     for name in tqdm(args.skills, desc="skills", unit="skill"):
         rows[name] = run_skill(robot, os.path.join(SKILLS, f"{name}.yaml"), args.seconds,
-                               os.path.join(tmp, f"{name}.mcap"), args.rt_priority)
+                               os.path.join(tmp, f"{name}.mcap"), args.rt_priority, args.spin_margin)
     load1 = os.getloadavg()
-    sched = f"SCHED_FIFO {args.rt_priority}" if args.rt_priority else "no SCHED_FIFO"
+    from motorik.runtime.loop.config import RuntimeConfig
+
+    sched = (f"SCHED_FIFO {args.rt_priority}" if args.rt_priority else "no SCHED_FIFO") + \
+        f", spin margin {1e6 * (args.spin_margin if args.spin_margin is not None else RuntimeConfig().spin_margin):.0f} us"
     print(f"bench/overruns.py: {args.seconds:g} s per skill at 1 kHz, bus + log + viewer, {sched}; "
           f"{os.cpu_count()} CPUs, load average {load0[0]:.2f} before, {load1[0]:.2f} after")
     target = 0.0 if args.rt_priority else 0.1
@@ -113,7 +120,7 @@ def main(argv=None) -> int:
     print(f"target (issue 21: <= {target:g} % overruns for every skill, {sched}): {'met' if met else 'NOT met'}")
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "overruns.json"), "w") as f:
-        json.dump({"seconds": args.seconds, "rt_priority": args.rt_priority, "load": [load0, load1], "skills": rows}, f,
+        json.dump({"seconds": args.seconds, "rt_priority": args.rt_priority, "spin_margin": args.spin_margin, "load": [load0, load1], "skills": rows}, f,
                   indent=1)
     return 0
 

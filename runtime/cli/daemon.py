@@ -104,6 +104,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=float, default=1e-3)
     p.add_argument("--rt-priority", type=int, default=None, metavar="P",
                    help="run the loop under SCHED_FIFO priority P (1-99; needs root/CAP_SYS_NICE)")
+    p.add_argument("--spin-margin", type=float, default=None, metavar="S",
+                   help="sleep until S seconds before each tick is due, then spin (default 0.0002; a period or more "
+                        "spins all the time: a core of its own, warm, for contact skills on a VM)")
     p.add_argument("--metric", default="M^-2")
     p.add_argument("--state-every", type=int, default=1)
     p.add_argument("--foxglove", action="store_true", help="live view on a Foxglove websocket on 127.0.0.1")
@@ -143,7 +146,8 @@ def run(args) -> int:
 
     try:
         daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
-                        config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority),
+                        config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority,
+                                             **({} if args.spin_margin is None else {"spin_margin": args.spin_margin})),
                         state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
                         log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault, ros2=ros2,
                         log_profile=args.log_profile, ros2_distro=args.ros2_distro, io_restarts=args.io_restarts,

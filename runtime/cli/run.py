@@ -39,6 +39,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=float, default=1e-3, help="tick period [s]")
     p.add_argument("--rt-priority", type=int, default=None, metavar="P",
                    help="real-time mode: run the loop under SCHED_FIFO priority P (1-99; needs root/CAP_SYS_NICE)")
+    p.add_argument("--spin-margin", type=float, default=None, metavar="S",
+                   help="real-time mode: sleep until S seconds before each tick is due, then spin (default 0.0002; "
+                        "a period or more spins all the time: a core of its own, warm, for contact skills on a VM)")
     p.add_argument("--listen", default=None, help="Zenoh endpoint to listen on (default tcp/127.0.0.1:<free port>)")
     p.add_argument("--connect", default=None, help="Zenoh endpoint to connect to (e.g. a daemon or router on loopback)")
     p.add_argument("--zenoh-config", default=None, help="Zenoh json5 config file (opt-in, e.g. TLS + auth)")
@@ -93,6 +96,7 @@ def run(args) -> int:
         # a progress bar only on a terminal: in a pipe or a file its carriage returns run into the summary
         bus=not args.no_bus, state_every=args.state_every, progress=not args.quiet and sys.stderr.isatty(),
         foxglove_port=args.foxglove_port if args.foxglove else None, allow_remote=args.allow_remote, rt_priority=args.rt_priority,
+        spin_margin=args.spin_margin,
         insecure=args.insecure, log_min_free=int(args.log_min_free * 2**20), on_log_fault=args.on_log_fault,
         reserved_log=log is not None and args.log is None,
         keep_open=args.keep_open, ros2=ros2, log_profile=args.log_profile, ros2_distro=args.ros2_distro,

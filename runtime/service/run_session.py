@@ -210,7 +210,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
                    ring_bytes: int = DEFAULT_CAPACITY, reserved_log: bool = False,
                    keep_open: bool = False, ros2: dict | None = None, log_profile: str = "motorik",
                    ros2_distro: str | None = None, robot_ip: str | None = None, loss_cycles: int | None = None,
-                   wait_for_subscribers: int = 0) -> RunSummary:
+                   wait_for_subscribers: int = 0, spin_margin: float | None = None) -> RunSummary:
     """Load ``skill_path`` and run it on its robot. See `motorik run --help` for the options.
 
     Real time (``fast=False``) publishes and logs from the I/O process (``io.writer``): the
@@ -278,7 +278,8 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
     frames = pose_frames(robot, skill)
     if ros2 is not None:
         ros2 = dict(ros2, robot_description=robot_urdf(robot))  # latched on /robot_description
-    config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority)
+    config = RuntimeConfig(dt=dt, metric=metric, realtime=not fast, rt_priority=rt_priority,
+                           **({} if spin_margin is None else {"spin_margin": spin_margin}))
     # whatever is published or logged leaves through the ring and the I/O process, in fast mode
     # too (waiting for room instead of dropping: `backpressure`), so that encoding and the disk
     # cost the tick's process a pack and a push; a skill with a scene sends its world the same
