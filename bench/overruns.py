@@ -4,7 +4,7 @@ Issue 21's target: 60 s per skill, no SCHED_FIFO, nothing else running on a 2-co
 at most 0.1 % overruns for every shipped skill (``wipe_table``, ``tball`` and ``tumble_box``
 included); none with SCHED_FIFO (``--rt-priority 80``, needs root or CAP_SYS_NICE).
 
-Each skill runs as ``motorik run --log`` runs it: the runtime ``make_runtime`` builds (its world
+Each skill runs as ``motorik run --log`` runs it (``bench/tick.py``'s production pass): the runtime ``make_runtime`` builds (its world
 when it has a scene), records pushed into the shared-memory ring, the I/O process publishing
 state/tf/events (and the scene's objects and wrenches) on a loopback Zenoh peer and writing the
 MCAP log, a viewer in a third process subscribed to the state. A skill that ends is restarted,
@@ -29,7 +29,6 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _subscriber import CountingSubscriber  # noqa: E402
 
 SKILLS = os.path.join(HERE, "..", "skills")
 SHIPPED = ("reach", "fork_join", "travelling_salesman", "tball", "tumble_box", "wipe_table")
@@ -37,45 +36,15 @@ SHIPPED = ("reach", "fork_join", "travelling_salesman", "tball", "tumble_box", "
 
 def run_skill(robot, skill_path: str, seconds: float, log_path: str, rt_priority: int | None,
               spin_margin: float | None = None) -> dict:
-    from motorik.runtime.control.scene_binding import robot_scene
-    from motorik.runtime.io import endpoint, free_port
-    from motorik.runtime.io.log.metadata import run_metadata
-    from motorik.runtime.io.ring.writer import WriterProcess, io_priority
-    from motorik.runtime.io.scene_view import scene_config
-    from motorik.runtime.learning.world_runtime import make_runtime
-    from motorik.runtime.loop.config import RuntimeConfig
-    from motorik.tasks import load_skill
+    """One skill's run, as `bench/tick.py`'s production pass runs it; the row of the table."""
+    from tick import production_round
 
-    skill = load_skill(skill_path)
-    scene = scene_config(*robot_scene(skill.scene)) if getattr(skill, "scene", None) is not None else None
-    port = free_port()
-    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"listen": endpoint(port)}, state_every=1,
-                       rt_priority=io_priority(rt_priority), scene=scene)
-    viewer = CountingSubscriber(endpoint(port))
-    try:
-        rt = make_runtime(skill, robot, config=RuntimeConfig(realtime=True, rt_priority=rt_priority,
-                                                            **({} if spin_margin is None else {"spin_margin": spin_margin})),
-                          on_record=io.record, on_event=io.event)
-        io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
-        n_total = int(round(seconds / rt.config.dt))
-        k = 0
-        while k < n_total:
-            k += rt.run((n_total - k) * rt.config.dt, until_done=True, between_ticks=io.supervise)
-            if k < n_total:
-                rt.restart()
-        stats = rt.realtime.as_dict()
-        compute = np.asarray(rt.realtime.compute, dtype=float) * 1e6
-        lateness = np.asarray(rt.realtime.lateness, dtype=float) * 1e6
-        log = io.close_log() or {}
-        path = "reference" if rt.reference_reason else rt.config.core
-    finally:
-        io.close()
-        received = viewer.stop()
+    compute, stats, path, log, received = production_round(robot, skill_path, seconds, log_path,
+                                                           rt_priority=rt_priority, spin_margin=spin_margin)
     return {"path": path, "ticks": stats["ticks"], "overruns": stats["overruns"],
-            "worst_overrun_ms": stats["worst_overrun_s"] * 1e3,
-            "lateness_p99_us": float(np.percentile(lateness, 99)) if len(lateness) else 0.0,
+            "worst_overrun_ms": stats["worst_overrun_s"] * 1e3, "lateness_p99_us": stats["p99_jitter_s"] * 1e6,
             "compute_p50_us": float(np.percentile(compute, 50)), "compute_p99_us": float(np.percentile(compute, 99)),
-            "records_logged": int(log.get("records", 0) or 0), "received": int(max(received, 0))}
+            "records_logged": int((log or {}).get("records", 0) or 0), "received": int(max(received, 0))}
 
 
 def main(argv=None) -> int:

@@ -70,23 +70,29 @@ def floor_round(robot, skill_path, n):
     return floor_times(rt.model, rt.sim, n)
 
 
-def production_round(robot, skill_path, seconds, log_path):
-    """One real-time run with the production I/O (the I/O process listens on a loopback port, a
-    viewer in a third process subscribes to the state); returns (compute [us], stats dict, path
-    taken, log result, states the viewer received)."""
+def production_round(robot, skill_path, seconds, log_path, *, rt_priority=None, spin_margin=None):
+    """One real-time run with the production I/O (the I/O process listens on a loopback port,
+    with the scene's sink for a skill with a scene, as `motorik run` has it; a viewer in a third
+    process subscribes to the state); returns (compute [us], stats dict, path taken, log
+    result, states the viewer received). `rt_priority`/`spin_margin` as for ``RuntimeConfig``."""
+    from motorik.runtime.control.scene_binding import robot_scene
     from motorik.runtime.io import endpoint, free_port
     from motorik.runtime.io.log.metadata import run_metadata
-    from motorik.runtime.io.ring.writer import WriterProcess
+    from motorik.runtime.io.ring.writer import WriterProcess, io_priority
+    from motorik.runtime.io.scene_view import scene_config
     from motorik.runtime.loop.config import RuntimeConfig
-    from motorik.runtime.loop.tick import Runtime
     from motorik.tasks import load_skill
 
     skill = load_skill(skill_path)
+    scene = scene_config(*robot_scene(skill.scene)) if getattr(skill, "scene", None) is not None else None
     port = free_port()
-    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"listen": endpoint(port)}, state_every=1)
+    io = WriterProcess(robot.name, urdf_xml=robot.source.xml, zenoh={"listen": endpoint(port)}, state_every=1,
+                       rt_priority=io_priority(rt_priority), scene=scene)
     viewer = CountingSubscriber(endpoint(port))
     try:
-        rt = _runtime(robot, skill, config=RuntimeConfig(realtime=True), on_record=io.record, on_event=io.event)
+        config = RuntimeConfig(realtime=True, rt_priority=rt_priority,
+                               **({} if spin_margin is None else {"spin_margin": spin_margin}))
+        rt = _runtime(robot, skill, config=config, on_record=io.record, on_event=io.event)
         io.open_log(log_path, run_metadata(skill, rt.config, rt.sim.state()[0]))
         n_total = int(round(seconds / rt.config.dt))
         k = 0
