@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import threading
@@ -78,6 +79,17 @@ def _printing(cls):
     return PrintingDaemon
 
 
+def default_skill_dirs() -> list[str]:
+    """``./skills`` when it is a folder (a checkout, a user's project), else the shipped skills'
+    folder (a fresh install run from anywhere serves ``reach.yaml`` as `motorik run reach` runs it)."""
+    from .shipped import shipped_dir
+
+    if os.path.isdir("skills"):
+        return ["skills"]
+    shipped = shipped_dir()
+    return [str(shipped)] if shipped is not None else ["skills"]
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", default="panda", help="catalogue name or URDF path (default panda)")
     p.add_argument("--listen", default=None, help="endpoint (default tcp/127.0.0.1:7447)")
@@ -85,7 +97,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--allow-remote", action="store_true", help="accept a non-loopback --listen endpoint (opt-in; prefer a config with TLS + auth)")
     p.add_argument("--insecure", action="store_true",
                    help="accept a non-loopback listener without TLS + user/password authentication (warns at start and in info)")
-    p.add_argument("--skills", action="append", default=None, help="allowed skill directory (repeatable; default ./skills)")
+    p.add_argument("--skills", action="append", default=None, help="allowed skill directory (repeatable; default ./skills, or the shipped skills "
+                        "where there is no ./skills)")
     p.add_argument("--log-dir", default="runs", help="where each run's MCAP log goes")
     p.add_argument("--no-log", action="store_true")
     p.add_argument("--log-min-free", type=float, default=32.0, metavar="MIB",
@@ -145,7 +158,7 @@ def run(args) -> int:
     from motorik.runtime.io.errors import WireError
 
     try:
-        daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or ["skills"], log_dir=args.log_dir, log=not args.no_log,
+        daemon = (Daemon if args.quiet else _printing(Daemon))(robot, skill_dirs=args.skills or default_skill_dirs(), log_dir=args.log_dir, log=not args.no_log,
                         config=RuntimeConfig(dt=args.dt, metric=args.metric, realtime=not args.fast, rt_priority=args.rt_priority,
                                              **({} if args.spin_margin is None else {"spin_margin": args.spin_margin})),
                         state_every=args.state_every, foxglove_port=args.foxglove_port if args.foxglove else None, zenoh=zenoh,
