@@ -11,7 +11,7 @@ import pytest
 
 from motorik.runtime.io import CommandError, call
 
-from test_daemon import LOAD_TIMEOUT, start_daemon, stop
+from test_daemon import LOAD_TIMEOUT, daemon  # noqa: F401 (daemon: the fixture)
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 
@@ -167,14 +167,6 @@ def test_the_shipped_skills_ask_for_nothing_out_of_reach(tmp_path):
                           timeout=300)
     assert proc.returncode == 0, proc.stdout
     assert "out of reach" not in proc.stdout and "outside its position limits" not in proc.stdout
-
-
-@pytest.fixture
-def daemon(tmp_path):
-    proc, session = start_daemon(tmp_path)
-    yield proc, session
-    session.close()
-    stop(proc)
 
 
 def test_the_daemon_replies_every_problem_with_the_known_names(daemon):

@@ -20,7 +20,7 @@ from motorik.runtime.io.wire.schemas import SCHEMAS, STATE
 from motorik.runtime.service.run_session import run_skill_file
 from motorik.tasks import loads_skill
 
-from test_daemon import start_daemon, stop
+from test_daemon import daemon  # noqa: F401 (daemon: the fixture)
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -191,14 +191,6 @@ def test_the_readme_hand_wired_logging_logs_the_driven_frames_poses(tmp_path):
     info = subprocess.run([sys.executable, "-m", "motorik.runtime.cli", "replay", str(tmp_path / "by-hand.mcap"), "--resim"],
                           capture_output=True, text=True, timeout=180, env=ENV)
     assert info.returncode == 0, info.stdout + info.stderr
-
-
-@pytest.fixture
-def daemon(tmp_path):
-    proc, session = start_daemon(tmp_path)
-    yield proc, session
-    session.close()
-    stop(proc)
 
 
 def test_the_readme_plain_zenoh_client_gets_the_documented_replies(daemon):
