@@ -118,3 +118,18 @@ def test_the_stream_check_names_a_torque_rate_beyond_the_limit():
     check = check_stream(t, q, qd, tau, FR3_LIMITS, [f"joint{i + 1}" for i in range(7)])
     assert not check.ok and check.torque_rate == pytest.approx(2.0)
     assert check.violations == ["joint5 torque rate 2000 N m/s > 1000"]
+
+
+def test_a_world_skill_is_refused_on_a_real_robot_before_anything_connects():
+    # the real robot's world is not modelled: a scene or a force primitive runs in simulation only
+    import os
+
+    from motorik.runtime.control.errors import RuntimeSetupError
+    from motorik.runtime.service.run_session import run_skill_file
+
+    skills = os.path.join(os.path.dirname(__file__), "..", "skills")
+    for name in ("wipe_table", "tumble_box"):
+        with pytest.raises(RuntimeSetupError, match="simulated world only") as info:
+            run_skill_file(os.path.join(skills, f"{name}.yaml"), fast=False, robot_ip="127.0.0.1", bus=False,
+                           log_path=None, plot_path=None)
+        assert info.value.field == "--robot-ip"

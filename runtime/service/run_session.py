@@ -20,7 +20,7 @@ from ..io.log.metadata import plant_metadata, run_metadata
 from ..io.ring.ring import DEFAULT_CAPACITY
 from ..io.log.storage import MIN_FREE
 from ..loop.config import RuntimeConfig
-from ..learning.world_runtime import make_runtime
+from ..learning.world_runtime import make_runtime, needs_world
 
 LOG_FAULT_POLICIES = ("continue", "hold")
 
@@ -267,8 +267,7 @@ def run_skill_file(skill_path: str, *, fast: bool = True, duration: float | None
         if fast:
             raise RuntimeSetupError("--robot-ip: a real robot runs in real time, paced by the robot; drop --fast",
                                     field="--fast")
-        if getattr(skill, "scene", None) is not None or any(getattr(p, "force", None) is not None
-                                                            for p in skill.primitives.values()):
+        if needs_world(skill):
             raise RuntimeSetupError(f"{skill.path or skill.name}: a skill with a scene or force primitives runs in the simulated world only; "
                                     "the real robot's world is not modelled (--robot-ip)", field="--robot-ip")
         options = {} if loss_cycles is None else {"loss_cycles": loss_cycles}
