@@ -26,6 +26,7 @@ from typing import Iterable
 import zenoh
 
 from ..errors import WireError
+from . import accept_guard
 from .keys import LOOPBACK
 from .schemas import encoding_of
 
@@ -272,14 +273,19 @@ def open_session(
     Close the session with ``session.close()`` (or use it as a context manager).
     """
     cfg = session_config(config, listen=listen, connect=connect, mode=mode, allow_remote=allow_remote, insecure=insecure)
+    tcp_listener = any(str(ep).startswith(("tcp/", "tls/")) for ep in listen_endpoints(cfg))
+    before = accept_guard.listening_inodes() if tcp_listener else set()
     try:
-        return zenoh.open(cfg)
+        session = zenoh.open(cfg)
     except zenoh.ZError as exc:
         first = str(exc).split(" at /", 1)[0].strip()
         err = WireError(f"listen: cannot open the Zenoh session ({first}); endpoints {cfg.get_json('listen/endpoints')}",
                         code="unavailable")
         err.address_in_use = "Address already in use" in first  # a caller with a default port says what to do
         raise err from None
+    if tcp_listener:  # connections that never speak stay in the kernel (accept_guard's docstring)
+        accept_guard.defer_accepts(before)
+    return session
 
 
 def zenoh_encoding(schema: str) -> zenoh.Encoding:
