@@ -11,11 +11,12 @@ idle connections left a querier without replies for 220-300 ms, 1 s after they w
 ``TCP_DEFER_ACCEPT`` is the kernel's answer (nginx's ``deferred``, Apache's ``AcceptFilter``): a
 connection reaches ``accept()`` only once it has sent data, or when the deferral ends. A Zenoh
 client (TCP or TLS) speaks first, right after connecting, so it is accepted at its first bytes;
-one that never speaks is kept in the kernel's SYN queue for `DEFER_ACCEPT_S` (rounded up to the
-kernel's SYN-ACK retry schedule) and only then handed to Zenoh, which drops it after its
+one that never speaks is kept in the kernel's SYN queue for about `DEFER_ACCEPT_S` (the kernel
+counts it in SYN-ACK retransmissions) and only then handed to Zenoh, which drops it after its
 ``accept_timeout``. Its client sees a connected socket that nobody answers. Measured here: 150
 connections renewed every 5 s never reach Zenoh (the daemon's status under them: max 6-17 ms
-against 360-390 ms without); with a 60 s deferral, 150 held for 80 s reached it at 64 s.
+against 360-390 ms without); 150 held idle reached it after 64 s with a 60 s deferral, and after
+451 s with this module's 600 s.
 While the SYN queue is full the kernel answers new clients with SYN cookies, so they still connect.
 
 Zenoh opens its listening sockets itself and offers no socket options for them, so the option
