@@ -349,7 +349,8 @@ def test_log_info_names_empty_and_foreign_files(tmp_path, capsys):
     assert capsys.readouterr().out.splitlines()[0].endswith(": complete; %d B, 57 messages, 0.049 s" % good.stat().st_size)
 
 
-def test_chunk_indexes_spilled_to_disk_describe_the_chunks(tmp_path):
+@pytest.mark.parametrize("writer", ["lean", "mcap"])
+def test_chunk_indexes_spilled_to_disk_describe_the_chunks(tmp_path, writer):
     """The summary's chunk indexes (kept in a temporary file while writing, not in memory) point
     at the chunks as written: offset, length and time span of each, in order."""
     from io import BytesIO
@@ -360,8 +361,9 @@ def test_chunk_indexes_spilled_to_disk_describe_the_chunks(tmp_path):
     from motorik.runtime.io.log.mcap_log import _SpilledChunkIndexes
 
     path = tmp_path / "run.mcap"
-    with McapLogger(path, robot="panda") as lg:
-        assert isinstance(lg._writer._Writer__chunk_indices, _SpilledChunkIndexes)
+    with McapLogger(path, robot="panda", writer=writer) as lg:
+        kept = lg._writer._chunk_indexes if writer == "lean" else lg._writer._Writer__chunk_indices
+        assert isinstance(kept, _SpilledChunkIndexes)
         enc, q = StateEncoder(), np.zeros(7)
         for i in range(3000):
             lg.log_state(enc.encode(i * 1e-3, "m", [], q, q, q, {}, 0.0, 0, i), i * 1e-3)

@@ -30,7 +30,7 @@ import pinocchio as pin
 from .ros2 import messages as ros2
 from .errors import WireError
 from .wire.keys import LogClock
-from .wire.schemas import StateEncoder, encode_event, encode_frame_transforms, frame_poses
+from .wire.schemas import StateEncoder, encode_event, encode_frame_transforms
 
 
 class RecordSink:
@@ -100,11 +100,19 @@ class RecordSink:
         return self.logger is not None and getattr(self.logger, "profile", "motorik") == "ros2"
 
     def _poses(self, q) -> dict:
+        """``schemas.frame_poses`` of the frames at `q`, built here without its stacking of the
+        arrays (the I/O process does this every record; tests/test_mcap_writer_equal.py holds the
+        bytes equal to ``frame_poses``'s)."""
         m, d = self._pin, self._data
         pin.forwardKinematics(m, d, q)
-        oMf = [pin.updateFramePlacement(m, d, i) for i in self._frame_ids]
-        return frame_poses(self.frames, [x.translation for x in oMf],
-                           [pin.Quaternion(x.rotation).coeffs() for x in oMf])  # x, y, z, w
+        out = {}
+        for name, i in zip(self.frames, self._frame_ids):
+            x = pin.updateFramePlacement(m, d, i)
+            a = x.translation.tolist()
+            b = pin.Quaternion(x.rotation).coeffs().tolist()  # x, y, z, w
+            out[name] = {"position": {"x": a[0], "y": a[1], "z": a[2]},
+                         "orientation": {"x": b[0], "y": b[1], "z": b[2], "w": b[3]}}
+        return out
 
     @property
     def idle(self) -> bool:

@@ -60,6 +60,7 @@ from mcap.writer import CompressionType, Writer
 
 from ..errors import WireError
 from ..wire.keys import Keys, LogClock
+from .mcap_chunks import ChunkWriter
 from .mcap_scan import TORN_END_ERRORS  # noqa: F401 - re-exported: the readers catch it
 from .metadata import METADATA_NAME
 from ..ros2 import messages as ros2
@@ -68,11 +69,21 @@ from ..wire.schemas import encode_log, encoding_of, schema_bytes
 __all__ = [
     "McapLogger", "LoggedMessage", "read_messages", "is_complete", "versions",
     "graceful_termination", "METADATA_NAME", "TORN_END_ERRORS", "check_magic", "PROFILES", "URDF_ATTACHMENT",
-    "check_profile",
+    "check_profile", "WRITERS", "check_writer",
 ]
 
 PROFILES = ("motorik", "ros2")  # JSON with JSON schemas (motorik's keys) | ROS 2 CDR with ros2msg schemas
 URDF_ATTACHMENT = "robot.urdf"  # the attachment holding the robot's URDF (metadata key ``urdf`` names it)
+
+
+WRITERS = ("lean", "mcap")  # motorik's chunk builder | the mcap library's Writer (the same records)
+
+
+def check_writer(writer) -> str:
+    """`writer` if it is one of :data:`WRITERS`, else a :class:`WireError`."""
+    if writer not in WRITERS:
+        raise WireError(f"log writer: {writer!r} is not one; expected one of {', '.join(WRITERS)}", field="writer")
+    return writer
 
 
 def check_profile(profile, *, field: str = "--log-profile") -> str:
@@ -113,6 +124,8 @@ def _as_str(v: Any) -> str:
 # the writer half-updated, so a signal that lands inside a write of the main thread is deferred
 # to the end of that write.
 _LOGGERS: "set[McapLogger]" = set()
+_get_ident = threading.get_ident
+_time_ns = time.time_ns
 
 _PENDING: list[int] = []
 
@@ -151,6 +164,9 @@ class McapLogger:
     record_boundaries : bool
         Close chunks only in :meth:`end_record` (the caller marks where its records end), never
         inside a write; default: inside the write that passes ``chunk_size`` or the flush period.
+    writer : str
+        ``"lean"`` (``mcap_chunks.ChunkWriter``, the default) or ``"mcap"`` (the ``mcap``
+        library's Writer: the same records at ~3x the CPU per message; the tests' oracle).
     distro : str
         ``ros2`` only: the ROS 2 distro (``ros2.DISTROS``) whose rosbag2 the bag is written
         like: its message definitions (Humble's ``Log`` constants are ``byte``), the
@@ -176,8 +192,10 @@ class McapLogger:
         urdf: str | None = None,
         record_boundaries: bool = False,
         distro: str = ros2.DEFAULT_DISTRO,
+        writer: str = "lean",
     ):
         self.profile = check_profile(profile, field="log profile")
+        self.writer = check_writer(writer)
         self.distro = ros2.check_distro(distro, field="ROS 2 distro of the log")
         self.record_boundaries = bool(record_boundaries)
         self._chunk_size = int(chunk_size)
@@ -197,10 +215,14 @@ class McapLogger:
             raise WireError(f"{self.path}: exists; a log never overwrites another (give a new path)", code="exists") from None
         except OSError as exc:
             raise WireError(f"{self.path}: cannot write the log ({exc.strerror})") from None
-        # the chunks are closed here (write/end_record), never by the mcap Writer: a chunk it
+        # the chunks are closed here (write/end_record), never by the writer itself: a chunk it
         # closed inside a record would put half a record on disk without `flushes` knowing
-        self._writer = Writer(self._file, chunk_size=1 << 62, compression=CompressionType.ZSTD)
-        _spill_chunk_indexes(self._writer, self.path.parent)
+        if writer == "lean":
+            self._writer = ChunkWriter(self._file, chunk_indexes=_chunk_index_store(self.path.parent))
+        else:
+            self._writer = Writer(self._file, chunk_size=1 << 62, compression=CompressionType.ZSTD)
+            _spill_chunk_indexes(self._writer, self.path.parent)
+        self._add = self._writer.add_message  # (channel id, log time, data, publish time, sequence), positional
         self._writer.start(profile="" if profile == "motorik" else "ros2", library=f"motorik {versions().get('motorik', '?')}")
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -281,16 +303,11 @@ class McapLogger:
         with self._lock:
             if self.closed:
                 raise WireError(f"{self.path}: write after close")
-            self._writing = threading.get_ident()
+            self._writing = _get_ident()
             try:
                 seq = self._sequence[channel_id] = self._sequence[channel_id] + 1
-                self._writer.add_message(
-                    channel_id,
-                    log_time=log_time_ns,
-                    data=payload,
-                    publish_time=time.time_ns() if publish_time_ns is None else publish_time_ns,
-                    sequence=seq,
-                )
+                self._add(channel_id, log_time_ns, payload, _time_ns() if publish_time_ns is None else publish_time_ns,
+                          seq)
                 self.messages += 1
                 self._chunk_bytes += len(payload)
                 if self._chunk_log0 is None:
@@ -452,6 +469,14 @@ class _RawRecord:
 
     def write(self, stream) -> None:
         stream.write(self.data)
+
+
+def _chunk_index_store(directory: Path):
+    """A :class:`_SpilledChunkIndexes` beside the log, or a list when no temporary file can be made there."""
+    try:
+        return _SpilledChunkIndexes(directory)
+    except OSError:
+        return []  # no temporary file beside the log: keep the indexes in memory
 
 
 def _spill_chunk_indexes(writer: Writer, directory: Path) -> None:

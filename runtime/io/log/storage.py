@@ -109,7 +109,7 @@ class GuardedLog:
     path : path
         The log file; normally reserved by :func:`reserve_log_path` (``overwrite=True`` then
         truncates our own empty reservation).
-    robot, metadata, t0_ns, prefix, profile, urdf, distro :
+    robot, metadata, t0_ns, prefix, profile, urdf, distro, writer :
         As for :class:`~motorik.runtime.io.log.mcap_log.McapLogger`.
     min_free : int
         [B] the log stops (closed complete, with a ``log_stopped`` event as its last message)
@@ -125,7 +125,8 @@ class GuardedLog:
     def __init__(self, path, *, robot: str, metadata: Mapping[str, Any] | None = None, t0_ns: int | None = None,
                  prefix: str = "", min_free: int = MIN_FREE, overwrite: bool = False,
                  on_stop: Callable[[float, str, bool], None] | None = None, profile: str = "motorik",
-                 urdf: str | None = None, record_boundaries: bool = False, distro: str | None = None):
+                 urdf: str | None = None, record_boundaries: bool = False, distro: str | None = None,
+                 writer: str = "lean"):
         self.path = Path(path)
         self.min_free = int(min_free)
         self.on_stop = on_stop
@@ -136,7 +137,7 @@ class GuardedLog:
         try:
             self.logger = McapLogger(self.path, robot=robot, metadata=metadata, t0_ns=t0_ns, prefix=prefix,
                                      overwrite=overwrite, profile=profile, urdf=urdf,
-                                     record_boundaries=record_boundaries,
+                                     record_boundaries=record_boundaries, writer=writer,
                                      **({} if distro is None else {"distro": distro}))
         except WireError:
             raise

@@ -26,6 +26,7 @@ import dataclasses
 import marshal
 import operator
 import pickle
+import struct
 import time
 from collections import namedtuple
 from typing import Any
@@ -131,16 +132,35 @@ class RecordPacker:
                                                    for v in values), protocol=5)
 
 
+_F64 = struct.Struct("=d").unpack  # native order, as marshal wrote the scalar's buffer (np.frombuffer's reading)
+_SCALAR_UNPACK = {np.float64: struct.Struct("=d").unpack, np.int64: struct.Struct("=q").unpack,
+                  np.bool_: struct.Struct("=?").unpack}
+_LEAVES = (str, float, int, bool, type(None))
+
+
 def _number(b: bytes):
     """A numpy scalar that marshal wrote as its bytes, inside a container: float64 (8 B) or bool (1 B)."""
     if len(b) == 8:
-        return float(np.frombuffer(b, np.float64)[0])
+        return _F64(b)[0]
     if len(b) == 1:
         return bool(b[0])
     return b
 
 
 def _fix(value):
+    """`value` with the numpy scalars inside it restored (`_number`); dispatched on the exact type
+    first (the I/O process runs this on every record's phases and errors), subclasses after."""
+    t = type(value)
+    if t in _LEAVES:
+        return value
+    if t is tuple:  # the leaves inline: no call for a name or a plain float
+        return tuple([v if type(v) in _LEAVES else _fix(v) for v in value]) if value else value
+    if t is dict:
+        return {k: v if type(v) in _LEAVES else _fix(v) for k, v in value.items()}
+    if t is bytes:
+        return _number(value)
+    if t is list:
+        return [_fix(v) for v in value]
     if isinstance(value, bytes):
         return _number(value)
     if isinstance(value, tuple):
@@ -172,18 +192,26 @@ class RecordUnpacker:
         self._type = namedtuple(str(layout.get("type", "Record")), names)
         self._scalars = {i: _SCALAR_DTYPES[annotations[n]] for i, n in enumerate(names)
                          if annotations.get(n) in _SCALAR_DTYPES and i not in self._arrays}
+        self._array_items = tuple(self._arrays.items())
+        self._others = tuple(i for i in range(len(names)) if i not in self._arrays)
+        self._make = self._type._make
 
     def unpack(self, kind: int, payload) -> Any:
         values = list(marshal.loads(payload) if kind == RecordPacker.MARSHAL else pickle.loads(payload))
         if len(values) != len(self.fields):
             raise WireError(f"record: {len(values)} values for {len(self.fields)} fields")
-        for i, v in enumerate(values):
-            if i in self._arrays:
-                values[i] = np.frombuffer(v, self._arrays[i]) if isinstance(v, (bytes, bytearray)) else np.asarray(v)
-            elif isinstance(v, bytes):
+        for i, dtype in self._array_items:
+            v = values[i]
+            values[i] = np.frombuffer(v, dtype) if isinstance(v, (bytes, bytearray)) else np.asarray(v)
+        for i in self._others:
+            v = values[i]
+            t = type(v)
+            if t in _LEAVES:
+                continue
+            if isinstance(v, bytes):
                 dtype = self._scalars.get(i)
-                values[i] = np.frombuffer(v, dtype)[0].item() if dtype is not None and len(v) == np.dtype(dtype).itemsize \
+                values[i] = _SCALAR_UNPACK[dtype](v)[0] if dtype is not None and len(v) == np.dtype(dtype).itemsize \
                     else _number(v)
             elif isinstance(v, (tuple, list, dict)):
                 values[i] = _fix(v)
-        return self._type(*values)
+        return self._make(values)

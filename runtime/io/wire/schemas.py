@@ -421,7 +421,10 @@ class StateEncoder:
         r = self._record
         r["t"] = float(t)
         r["mode"] = mode
-        r["active"] = [a if isinstance(a, Mapping) else {"name": a[0], "phase": a[1]} for a in active]
+        # a (name, phase) pair is the tick's form: tested by exact type first (a typing.Mapping
+        # isinstance costs ~2 us a record in the I/O process)
+        r["active"] = [{"name": a[0], "phase": a[1]} if type(a) is tuple or not isinstance(a, Mapping) else a
+                       for a in active]
         r["q"] = np.ascontiguousarray(q, dtype=float)
         r["qd"] = np.ascontiguousarray(qd, dtype=float)
         r["u"] = np.ascontiguousarray(u, dtype=float)
