@@ -75,6 +75,13 @@ CHECK_EVERY = 64  # ticks between two looks at the writer's health (a waitpid an
 MAX_BACKLOG = 4096  # events kept in the tick's process while the ring is full
 RESPAWN_LIMIT = 3  # writer deaths tolerated within RESPAWN_WINDOW
 RESPAWN_WINDOW = 60.0  # [s]
+# [s] the I/O process's poll period of an empty ring in a fast run (backpressure > 0; real time
+# keeps writer_main.IDLE_SLEEP, 0.2 ms, for the state's latency). A fast run has no latency to keep:
+# a drain then handles ~10 ms of records at once instead of one or two, and the process wakes 100
+# times a second instead of ~5000. wipe_table --fast --log, 2 vCPUs at load ~2, the I/O process's
+# CPU (/proc) per record 134 -> 80 us, the run's wall per tick 400 -> 300 us (each wake-up's kernel
+# entry, batch bookkeeping and cache pollution had been paid per record).
+FAST_IDLE_SLEEP = 1e-2
 SILENCE = 1.0  # [s] of no heartbeat from a ready I/O process before it is reported silent
 LOSS_ROOM = 4  # a gap is reported once 1/LOSS_ROOM of the ring is free again ...
 LOSS_EVERY = 1.0  # [s of simulated time] ... or once the writer has drained this long without catching up
@@ -184,7 +191,10 @@ class WriterProcess:
                           "verbs": list(verbs) if verbs is not None else None, "state_every": int(state_every),
                           "tf_every": int(tf_every) if urdf_xml else 0, "parent_frame": parent_frame,
                           "foxglove": None if foxglove_port is None else {"port": int(foxglove_port), "t0_ns": live_t0_ns},
-                          "rt_priority": rt_priority, "frames": list(frames), "ros2": ros2, "scene": scene}
+                          "rt_priority": rt_priority, "frames": list(frames), "ros2": ros2, "scene": scene,
+                          # a fast run (backpressure) has no latency to keep: the I/O process polls the
+                          # empty ring less often and handles its records in larger batches
+                          "idle_sleep": FAST_IDLE_SLEEP if backpressure > 0 else None}
         self.on_notice = on_notice
         self.backpressure = max(0.0, float(backpressure))
         self._stalled = False  # a backpressure wait timed out: no waiting until the ring has room again

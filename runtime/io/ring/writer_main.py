@@ -205,14 +205,14 @@ class Writer:
 
     def _answer_replies(self) -> None:
         """Answer the replies whose ring position the drain has passed (events before replies)."""
-        from ..wire.rpc import reply_error
-
         now = time.monotonic()
         if now > self._next_reap:  # a command the tick's process never answered is not kept forever
             self._next_reap = now + 1.0
             with self._pending_lock:
                 stale = [cid for cid, entry in self._pending.items() if now - entry[2] > STALE_COMMAND]
                 stale = [(cid, self._take_pending(cid)) for cid in stale]
+            from ..wire.rpc import reply_error  # here, once a second: an import statement per drain cost ~2 % of the process
+
             for cid, (query, rid, _, _) in stale:
                 reply_error(query, rid, "unavailable", f"no reply from the control loop within {STALE_COMMAND:.0f} s")
         with self._replies_lock:
@@ -460,6 +460,10 @@ class Writer:
 
     def run(self) -> None:
         sleep, consumer = time.sleep, self.consumer
+        idle = float(self.cfg.get("idle_sleep") or IDLE_SLEEP)  # a fast run's: writer.FAST_IDLE_SLEEP
+        # a long sleep must not let the ring fill (the tick would wait for room): when more than
+        # an eighth of it arrived since the last sleep, the next one is the short one
+        busy, last = self.ring.capacity // 8, consumer.pos
         while True:
             if self.drain():
                 if self.stop:
@@ -473,7 +477,9 @@ class Writer:
                 break  # the tick's process is gone and everything it pushed is handled
             if self.term_at is not None and time.monotonic() > self.term_at:
                 break
-            sleep(IDLE_SLEEP)
+            pos = consumer.pos
+            sleep(IDLE_SLEEP if pos - last > busy else idle)
+            last = pos
 
     def close(self) -> dict:
         result = self._close_log()
