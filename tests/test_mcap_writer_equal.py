@@ -1,6 +1,7 @@
 """The log writer's output, message for message: what the I/O process writes for a fixed stream of
 ring records (robot, world, events; both profiles) is what the writer wrote before its chunk
-builder was replaced (a digest of every message kept in tests/data), and what the ``mcap``
+builder was replaced (a digest of every message kept in tests/data; in a ros2 bag of a world the
+objects' /tf messages are CDR since, see below), and what the ``mcap``
 library's own Writer writes for the same records; the file reads back with the stock indexed
 reader (summary, chunk and message indexes), our bounded scan, and ``motorik log info``.
 """
@@ -105,7 +106,9 @@ def golden() -> dict:
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_messages_equal_the_writer_of_before(tmp_path, case):
     """Every message (topic, log time, sequence, bytes) as the writer before the lean chunk builder
-    wrote it for the same records (digests generated then: ``python tests/test_mcap_writer_equal.py``)."""
+    wrote it for the same records (digests generated then: ``python tests/test_mcap_writer_equal.py``;
+    regenerated once since, for the 24 object /tf messages of ``ros2-world`` alone, when they
+    became CDR: every other digest is main's)."""
     path = tmp_path / f"{case}.mcap"
     write_log(path, **CASES[case])
     got = _digest(_messages(path))
@@ -204,6 +207,29 @@ def test_frame_poses_in_the_state_are_forward_kinematics(tmp_path):
         want = frame_poses([ee, "panda_link4"], [x.translation for x in oMf],
                            [pin.Quaternion(x.rotation).coeffs() for x in oMf])
         assert doc["poses"] == want
+
+
+def test_a_ros2_bag_of_a_world_has_its_object_frames_as_tf_messages(tmp_path):
+    """In profile ``ros2`` the objects' frames on ``/tf`` are ``tf2_msgs/msg/TFMessage`` CDR (the
+    writer of before put the bus's FrameTransforms JSON there, on the CDR channel), each object's
+    pose that of its record. The golden digests differ from before by exactly these 24 messages."""
+    typesys = pytest.importorskip("rosbags.typesys")
+    store = typesys.get_typestore(typesys.Stores.ROS2_JAZZY)
+    path = tmp_path / "bag.mcap"
+    write_log(path, profile="ros2", world=True)
+    tfs = [m for m in read_messages(path) if m.topic == "/tf"]
+    assert len(tfs) == N // 10
+    records = _records(True)
+    for k, m in enumerate(tfs):
+        msg = store.deserialize_cdr(m.data, "tf2_msgs/msg/TFMessage")
+        r = records[10 * k]
+        assert [t.child_frame_id for t in msg.transforms] == [o.name for o in OBJECTS]
+        for row, t in zip(np.asarray(r.objects).reshape(-1, 13), msg.transforms):
+            assert t.header.frame_id == "world"
+            assert t.header.stamp.sec * 1_000_000_000 + t.header.stamp.nanosec == m.log_time
+            got = [t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
+                   t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w]
+            assert got == row[:7].tolist()
 
 
 def test_log_info_reads_it(tmp_path, capsys):

@@ -4,7 +4,8 @@ the force/torque sensors' wrenches.
 `SceneSink` is an ``on_record`` companion of `RecordSink` for runs whose records carry the
 world (``record.objects``, (k, 13): position, quaternion x y z w, velocities; see
 runtime/learning/world_runtime.py). Every ``tf_every`` records it publishes and logs the
-objects' frames (``world`` -> object name) on the ``tf`` channel, next to the robot's links;
+objects' frames (``world`` -> object name) on the ``tf`` channel, next to the robot's links
+(in a log of profile ``ros2``: ``/tf`` as ``tf2_msgs/msg/TFMessage`` CDR);
 the first record and then every ``scene_every`` seconds of log time it logs a
 ``foxglove.SceneUpdate`` on ``motorik/<robot>/scene`` (MCAP and live view): one entity per
 object, attached to its frame, as a cube, sphere or cylinder of its size and colour (a
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .ros2 import messages as ros2
 from .wire.keys import LogClock
 from .wire.schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench
 
@@ -144,7 +146,13 @@ class SceneSink:
             if publish and self.bus is not None:
                 self.bus.publish_tf(payload)
             if self.logger is not None:
-                self.logger.log_tf(payload, r.t)
+                if getattr(self.logger, "profile", "motorik") == "ros2":
+                    # the bag's /tf is tf2_msgs/TFMessage CDR: the JSON of the bus there was a
+                    # message no ROS 2 reader could decode
+                    self.logger.log_tf(ros2.encode_tf_message(*ros2.stamp(t_ns), self._parent, self.names,
+                                                              states[:, 0:3], states[:, 3:7]), r.t)
+                else:
+                    self.logger.log_tf(payload, r.t)
             if publish and self.live is not None:
                 self.live.tf(payload, r.t)
 
