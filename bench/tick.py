@@ -191,12 +191,13 @@ def user_fast_round(robot, skill_path, log_dir, n_runs):
     the same skill (from its start until it is done: the same ticks, the same phases; blocks of
     the first ticks would compare a free-space approach with a run that also wipes). Returns
     (per-tick wall [s] of each bare run, each run without, each with a log; the last log's
-    records and ticks)."""
+    records and ticks; the I/O process's CPU [s] per record of each logged run, its drain loop
+    from ``writer_main``'s own clock)."""
     from motorik.runtime.loop.config import RuntimeConfig
     from motorik.runtime.service.run_session import run_skill_file
     from motorik.tasks import load_skill
 
-    bare, plain, logged, last = [], [], [], (0, 0)
+    bare, plain, logged, last, io_cpu = [], [], [], (0, 0), []
     for i in range(n_runs):
         rt = _runtime(robot, load_skill(skill_path), config=RuntimeConfig(realtime=False))
         t0 = time.perf_counter()
@@ -208,7 +209,9 @@ def user_fast_round(robot, skill_path, log_dir, n_runs):
         s = run_skill_file(skill_path, fast=True, bus=False, log_path=log, plot_path=None)
         logged.append(s.wall_s / max(s.ticks, 1))
         last = (int((s.log_result or {}).get("records") or 0), s.ticks)
-    return np.asarray(bare), np.asarray(plain), np.asarray(logged), last
+        writer = (getattr(s, "io", None) or {}).get("writer") or {}
+        io_cpu.append(float(writer.get("cpu_s", np.nan)) / max(int(writer.get("records") or 0), 1))
+    return np.asarray(bare), np.asarray(plain), np.asarray(logged), last, np.asarray(io_cpu)
 
 
 def main(argv=None) -> int:
@@ -250,7 +253,8 @@ def main(argv=None) -> int:
         f50 = _q(floor, 50)
         stage, stage_path = stage_round(robot, path, args.stage_ticks)
         fast_blocks, rt_factor = fast_round(robot, path, args.stage_ticks)
-        user_bare, user_plain, user_log, (user_records, user_ticks) = user_fast_round(robot, path, tmp, args.user_runs)
+        user_bare, user_plain, user_log, (user_records, user_ticks), user_io = user_fast_round(robot, path, tmp,
+                                                                                              args.user_runs)
         print(f"\n== {name}: {args.rounds} x {args.seconds:g} s at 1 kHz, core path {taken!r} "
               f"(stage pass: {stage_path!r})")
         print(f"{'':<22} {'median':>8} [{'p10':>7}, {'p90':>7}]  x floor   (us)")
@@ -271,7 +275,9 @@ def main(argv=None) -> int:
                   f"p90 {_q(a, 90) * 1e6:.1f}] over {len(a)} runs, {1e-3 / (med * 1e-6):.1f}x real time, "
                   f"{med / fast50:.2f}x the fast Runtime.tick() loop (target <= {target}x: "
                   f"{'met' if med <= target * fast50 else 'NOT met'}), {med / f50:.2f}x floor")
-        print(f"  the last --log run logged {user_records} records of {user_ticks} ticks")
+        print(f"  the last --log run logged {user_records} records of {user_ticks} ticks; the I/O process's CPU "
+              f"{_q(user_io, 50) * 1e6:.1f} us per record [p10 {_q(user_io, 10) * 1e6:.1f}, p90 {_q(user_io, 90) * 1e6:.1f}]"
+              f" (its drain loop, all threads), against {fast50:.1f} us per tick")
         print("stage pass (instrumented; rows add up to its tick):")
         for key in ("graph", "model", "core", "sim", "push", "other", "tick"):
             print("  " + _row(key, stage[key], f50, width=20))

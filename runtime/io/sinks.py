@@ -23,6 +23,7 @@ mode, and in the tick's own process in fast mode (``local.LocalIO``): the bytes 
 from __future__ import annotations
 
 import time
+from math import isfinite
 
 import numpy as np
 import pinocchio as pin
@@ -31,6 +32,15 @@ from .ros2 import messages as ros2
 from .errors import WireError
 from .wire.keys import LogClock
 from .wire.schemas import StateEncoder, encode_event, encode_frame_transforms
+
+
+def _finite(q) -> bool:
+    """Every entry of `q` finite (over the list: ~5x cheaper than numpy's ``isfinite().all()`` for
+    7 joints, once a record in the I/O process)."""
+    try:
+        return all(map(isfinite, q.tolist()))
+    except AttributeError:  # a sequence, not an array
+        return bool(np.isfinite(np.asarray(q, dtype=float)).all())
 
 
 class RecordSink:
@@ -130,7 +140,7 @@ class RecordSink:
             stamp = time.time_ns()
         mirror = self.ros2 if publish else None
         if n % self.state_every == 0:
-            poses = self._poses(r.q) if self._frame_ids and np.isfinite(r.q).all() else None
+            poses = self._poses(r.q) if self._frame_ids and _finite(r.q) else None
             payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns,
                                        stamp, poses, getattr(r, "limits", ()), getattr(r, "marking", None))
             if publish and self.bus is not None:

@@ -72,6 +72,7 @@ class Writer:
         self.skip_publish_until = ring.published if cfg.get("resume") else 0
         self.t_last = 0.0
         self.stop = False
+        self.run_cpu = 0.0  # [s] CPU time (all threads) of the drain loop: its cost per record, for bench/tick.py
         self.parent_gone = False
         self.term_at: float | None = None
         self._pending: dict[int, tuple] = {}  # cid -> (query, request id, monotonic time, client)
@@ -459,6 +460,13 @@ class Writer:
             self.consumer.release(self.consumer.pos)
 
     def run(self) -> None:
+        cpu0 = time.process_time()
+        try:
+            self._run()
+        finally:
+            self.run_cpu = time.process_time() - cpu0
+
+    def _run(self) -> None:
         sleep, consumer = time.sleep, self.consumer
         idle = float(self.cfg.get("idle_sleep") or IDLE_SLEEP)  # a fast run's: writer.FAST_IDLE_SLEEP
         # a long sleep must not let the ring fill (the tick would wait for room): when more than
@@ -500,7 +508,8 @@ class Writer:
             self.bus.close()
         if self.session is not None:
             self.session.close()
-        return {"records": self.records, "events": self.events, "gaps": self.gaps, "bad": self.bad, "log": result}
+        return {"records": self.records, "events": self.events, "gaps": self.gaps, "bad": self.bad, "log": result,
+                "cpu_s": round(self.run_cpu, 6)}
 
 
 def _clean(value):
