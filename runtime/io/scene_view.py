@@ -23,7 +23,7 @@ import numpy as np
 
 from .ros2 import messages as ros2
 from .wire.keys import LogClock
-from .wire.schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench
+from .wire.schemas import SCENE_UPDATE, WRENCH, encode_frame_transforms, encode_json, encode_wrench_values
 
 __all__ = ["KEEP", "SceneSink", "scene_config", "scene_entities", "scene_sink_from_config"]
 
@@ -160,11 +160,11 @@ class SceneSink:
         w = np.asarray(wrenches, dtype=float)
         if w.size != 6 * len(self.sensors):
             return  # a record of another scene: nothing of it is this sink's
-        w = w.reshape(len(self.sensors), 6)
+        rows = w.reshape(len(self.sensors), 6).tolist()
         t_ns = self._clock()(t)
         bus = self.bus if publish else None
         for i, (name, link) in enumerate(self.sensors):
-            payload = encode_wrench(t_ns, link, w[i])
+            payload = encode_wrench_values(t_ns, link, rows[i])
             if bus is not None:
                 bus.publish_wrench(name, payload)
             if self._wrench_channels:

@@ -148,7 +148,7 @@ class ChunkWriter:
     def _finalize_chunk(self) -> None:
         if not self._chunk_messages:
             return  # a chunk of schemas/channels only waits for its first message, as in the stock Writer
-        data = bytes(self._chunk)
+        data = self._chunk  # compressed and checksummed in place (the chunk is not kept after this)
         compressed = self._zstd.compress(data)
         start, end = self._chunk_start, self._chunk_end
         body = 8 + 8 + 8 + 4 + 4 + len(_ZSTD) + 8 + len(compressed)

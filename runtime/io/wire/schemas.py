@@ -45,7 +45,7 @@ __all__ = [
     "STATE", "EVENT", "FRAME_TRANSFORMS", "LOG", "REPLY", "ERROR", "INFO", "SCENE_UPDATE", "WRENCH",
     "SCHEMAS", "encoding_of", "schema_name_of_encoding", "schema_bytes",
     "StateEncoder", "frame_poses", "encode_event", "encode_frame_transforms", "encode_log", "encode_wrench",
-    "encode_json", "decode_json",
+    "encode_json", "decode_json", "encode_wrench_values",
 ]
 
 
@@ -465,7 +465,13 @@ def encode_wrench(t_ns: int, frame_id: str, wrench) -> bytes:
     w = np.asarray(wrench, dtype=float)
     if w.shape != (6,):
         raise WireError(f"wrench: expected 6 numbers [fx, fy, fz, tx, ty, tz], got shape {w.shape}")
-    f0, f1, f2, t0, t1, t2 = w.tolist()
+    return encode_wrench_values(t_ns, frame_id, w.tolist())
+
+
+def encode_wrench_values(t_ns: int, frame_id: str, values: Sequence[float]) -> bytes:
+    """:func:`encode_wrench` of six Python floats ``[fx, fy, fz, tx, ty, tz]`` already checked
+    (the I/O process: one ``tolist`` for every sensor of a record)."""
+    f0, f1, f2, t0, t1, t2 = values
     sec, nsec = divmod(int(t_ns), 1_000_000_000)
     return _dumps({"header": {"stamp": {"sec": sec, "nsec": nsec}, "frame_id": frame_id},
                    "wrench": {"force": {"x": f0, "y": f1, "z": f2}, "torque": {"x": t0, "y": t1, "z": t2}}},
