@@ -23,6 +23,7 @@ mode, and in the tick's own process in fast mode (``local.LocalIO``): the bytes 
 from __future__ import annotations
 
 import time
+from math import isfinite
 
 import numpy as np
 import pinocchio as pin
@@ -30,7 +31,16 @@ import pinocchio as pin
 from .ros2 import messages as ros2
 from .errors import WireError
 from .wire.keys import LogClock
-from .wire.schemas import StateEncoder, encode_event, encode_frame_transforms, frame_poses
+from .wire.schemas import StateEncoder, encode_event, encode_frame_transforms
+
+
+def _finite(q) -> bool:
+    """Every entry of `q` finite (over the list: ~5x cheaper than numpy's ``isfinite().all()`` for
+    7 joints, once a record in the I/O process)."""
+    try:
+        return all(map(isfinite, q.tolist()))
+    except AttributeError:  # a sequence, not an array
+        return bool(np.isfinite(np.asarray(q, dtype=float)).all())
 
 
 class RecordSink:
@@ -100,11 +110,19 @@ class RecordSink:
         return self.logger is not None and getattr(self.logger, "profile", "motorik") == "ros2"
 
     def _poses(self, q) -> dict:
+        """``schemas.frame_poses`` of the frames at `q`, built here without its stacking of the
+        arrays (the I/O process does this every record; tests/test_mcap_writer_equal.py holds the
+        bytes equal to ``frame_poses``'s)."""
         m, d = self._pin, self._data
         pin.forwardKinematics(m, d, q)
-        oMf = [pin.updateFramePlacement(m, d, i) for i in self._frame_ids]
-        return frame_poses(self.frames, [x.translation for x in oMf],
-                           [pin.Quaternion(x.rotation).coeffs() for x in oMf])  # x, y, z, w
+        out = {}
+        for name, i in zip(self.frames, self._frame_ids):
+            x = pin.updateFramePlacement(m, d, i)
+            a = x.translation.tolist()
+            b = pin.Quaternion(x.rotation).coeffs().tolist()  # x, y, z, w
+            out[name] = {"position": {"x": a[0], "y": a[1], "z": a[2]},
+                         "orientation": {"x": b[0], "y": b[1], "z": b[2], "w": b[3]}}
+        return out
 
     @property
     def idle(self) -> bool:
@@ -122,7 +140,7 @@ class RecordSink:
             stamp = time.time_ns()
         mirror = self.ros2 if publish else None
         if n % self.state_every == 0:
-            poses = self._poses(r.q) if self._frame_ids and np.isfinite(r.q).all() else None
+            poses = self._poses(r.q) if self._frame_ids and _finite(r.q) else None
             payload = self._enc.encode(r.t, r.label, r.active, r.q, r.qd, r.u, r.errors, r.damping, r.clamped, r.overruns,
                                        stamp, poses, getattr(r, "limits", ()), getattr(r, "marking", None))
             if publish and self.bus is not None:

@@ -72,6 +72,7 @@ class Writer:
         self.skip_publish_until = ring.published if cfg.get("resume") else 0
         self.t_last = 0.0
         self.stop = False
+        self.run_cpu = 0.0  # [s] CPU time (all threads) of the drain loop: its cost per record, for bench/tick.py
         self.parent_gone = False
         self.term_at: float | None = None
         self._pending: dict[int, tuple] = {}  # cid -> (query, request id, monotonic time, client)
@@ -205,14 +206,14 @@ class Writer:
 
     def _answer_replies(self) -> None:
         """Answer the replies whose ring position the drain has passed (events before replies)."""
-        from ..wire.rpc import reply_error
-
         now = time.monotonic()
         if now > self._next_reap:  # a command the tick's process never answered is not kept forever
             self._next_reap = now + 1.0
             with self._pending_lock:
                 stale = [cid for cid, entry in self._pending.items() if now - entry[2] > STALE_COMMAND]
                 stale = [(cid, self._take_pending(cid)) for cid in stale]
+            from ..wire.rpc import reply_error  # here, once a second: an import statement per drain cost ~2 % of the process
+
             for cid, (query, rid, _, _) in stale:
                 reply_error(query, rid, "unavailable", f"no reply from the control loop within {STALE_COMMAND:.0f} s")
         with self._replies_lock:
@@ -459,7 +460,18 @@ class Writer:
             self.consumer.release(self.consumer.pos)
 
     def run(self) -> None:
+        cpu0 = time.process_time()
+        try:
+            self._run()
+        finally:
+            self.run_cpu = time.process_time() - cpu0
+
+    def _run(self) -> None:
         sleep, consumer = time.sleep, self.consumer
+        idle = float(self.cfg.get("idle_sleep") or IDLE_SLEEP)  # a fast run's: writer.FAST_IDLE_SLEEP
+        # a long sleep must not let the ring fill (the tick would wait for room): when more than
+        # an eighth of it arrived since the last sleep, the next one is the short one
+        busy, last = self.ring.capacity // 8, consumer.pos
         while True:
             if self.drain():
                 if self.stop:
@@ -473,7 +485,9 @@ class Writer:
                 break  # the tick's process is gone and everything it pushed is handled
             if self.term_at is not None and time.monotonic() > self.term_at:
                 break
-            sleep(IDLE_SLEEP)
+            pos = consumer.pos
+            sleep(IDLE_SLEEP if pos - last > busy else idle)
+            last = pos
 
     def close(self) -> dict:
         result = self._close_log()
@@ -494,7 +508,8 @@ class Writer:
             self.bus.close()
         if self.session is not None:
             self.session.close()
-        return {"records": self.records, "events": self.events, "gaps": self.gaps, "bad": self.bad, "log": result}
+        return {"records": self.records, "events": self.events, "gaps": self.gaps, "bad": self.bad, "log": result,
+                "cpu_s": round(self.run_cpu, 6)}
 
 
 def _clean(value):
