@@ -7,6 +7,7 @@ The session now bounds a handshake in time and has room for more of them
 under 150 idle connections renewed every 5 s are measured by ``bench/abuse.py --phases idleconn``.
 A connection that never speaks does not even reach Zenoh (`accept_guard`: TCP_DEFER_ACCEPT).
 """
+import contextlib
 import json
 import os
 import socket
@@ -25,22 +26,29 @@ def test_the_handshake_is_bounded_and_has_room():
     assert json.loads(cfg.get_json("transport/unicast/accept_pending")) == ACCEPT_PENDING >= 1000
 
 
-def test_a_new_client_is_answered_beside_150_idle_connections():
-    port = free_port()
-    robot = open_session(listen=endpoint(port))
+@contextlib.contextmanager
+def _robot_beside_idle(port: int, n: int, cfg=None):
+    """A robot's session and bus on `port` (`cfg`: its config) with `n` connections that never send
+    a byte of handshake; yields the list of those sockets."""
+    robot = open_session(cfg) if cfg is not None else open_session(listen=endpoint(port))
     bus = Bus(robot, "panda")
     idle = []
     try:
-        for _ in range(150):  # connected, never a byte of handshake
+        for _ in range(n):
             idle.append(socket.create_connection(("127.0.0.1", port), timeout=5.0))
-        with open_session(connect=endpoint(port)) as client:
-            # before the fix the session waited for a handshake slot, ~10 s, and this timed out
-            assert query_info(client, "panda", timeout=5.0)["robot"] == "panda"
+        yield idle
     finally:
         for s in idle:
             s.close()
         bus.close()
         robot.close()
+
+
+def test_a_new_client_is_answered_beside_150_idle_connections():
+    port = free_port()
+    with _robot_beside_idle(port, 150), open_session(connect=endpoint(port)) as client:
+        # before the fix the session waited for a handshake slot, ~10 s, and this timed out
+        assert query_info(client, "panda", timeout=5.0)["robot"] == "panda"
 
 
 def _listener_defer(port: int) -> int:
@@ -70,19 +78,8 @@ def test_connections_that_never_speak_never_reach_zenoh():
     cfg = session_config(listen=endpoint(port))
     cfg.insert_json5("transport/unicast/accept_pending", "4")
     cfg.insert_json5("transport/unicast/accept_timeout", "20000")
-    robot = open_session(cfg)
-    bus = Bus(robot, "panda")
-    idle = []
-    try:
+    with _robot_beside_idle(port, 12, cfg):
         assert _listener_defer(port) >= DEFER_ACCEPT_S - 1  # the kernel rounds it to its retry schedule
-        for _ in range(12):
-            idle.append(socket.create_connection(("127.0.0.1", port), timeout=5.0))
         time.sleep(0.3)  # what the kernel hands over, Zenoh has taken by now
         with open_session(connect=endpoint(port)) as client:
             assert query_info(client, "panda", timeout=5.0)["robot"] == "panda"
-    finally:
-        for s in idle:
-            s.close()
-        bus.close()
-        robot.close()
-
