@@ -86,7 +86,7 @@ class DiscreteDMP(TransformationSystem):
     def tau(self, value) -> None:
         self._tau = duration(value, "tau")
         self._dirty = True
-        self._param_version += 1
+        self._params_set()
 
     y0 = VectorParameter("Start (n,), a copy; settable (reset() also sets it).")
     g = VectorParameter("Goal (n,), a copy; settable any time, also during an execution.")

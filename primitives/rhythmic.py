@@ -75,7 +75,7 @@ class RhythmicDMP(TransformationSystem):
     def period(self, value) -> None:
         self._period = duration(value, "period")
         self._dirty = True
-        self._param_version += 1
+        self._params_set()
 
     @property
     def tau(self) -> float:

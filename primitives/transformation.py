@@ -46,7 +46,7 @@ class VectorParameter:
 
     def __set__(self, obj, value) -> None:
         setattr(obj, self._attr, obj._vector(value, self._name))
-        obj._param_version += 1
+        obj._params_set()
         if self._derived:
             obj._params_changed()
 
@@ -152,7 +152,36 @@ class TransformationSystem:
         """Called by every setter: recompute derived arrays, recompute u_k at the next step."""
         self._derive()
         self._dirty = True
+        self._params_set()
+
+    # who is told of parameter sets (`watch_params`): [(weak reference to a set, key)]; None: nobody
+    _watchers = None
+
+    def _params_set(self) -> None:
+        """A parameter was set: ``param_version`` grows and every live watcher gets its key."""
         self._param_version += 1
+        watchers = self._watchers
+        if watchers:
+            live = []
+            for ref, key in watchers:
+                into = ref()
+                if into is not None:
+                    into.add(key)
+                    live.append((ref, key))
+            if len(live) != len(watchers):
+                self._watchers = live
+
+    def watch_params(self, into, key) -> None:
+        """From now on, every parameter set (g, y0, tau, period, theta, ...: whatever grows
+        ``param_version``) adds ``key`` to ``into`` (a set-like object with ``add``, held by
+        a weak reference: a watcher that is gone is forgotten). A copy of the parameters
+        elsewhere (the compiled tick core) then looks only at the keys it was given, instead
+        of polling every DMP's ``param_version`` each tick. `copy` does not copy watchers."""
+        import weakref
+
+        live = [(r, k) for r, k in (self._watchers or ()) if r() is not None]
+        live.append((weakref.ref(into), key))
+        self._watchers = live
 
     @property
     def param_version(self) -> int:
@@ -341,5 +370,6 @@ class TransformationSystem:
         new = object.__new__(type(self))
         for k, v in self.__dict__.items():
             new.__dict__[k] = v.copy() if isinstance(v, np.ndarray) else v
+        new.__dict__.pop("_watchers", None)  # the copy's parameter sets are its own
         new._bind_views()
         return new

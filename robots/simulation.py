@@ -425,7 +425,19 @@ class Simulation:
         np.minimum(v, self._tau_max, out=v)
         clamped = self._clamped
         np.not_equal(v, u, out=clamped)
-        if np.count_nonzero(clamped):
+        self._advance(v, np.count_nonzero(clamped))
+        return clamped
+
+    def step_clamped(self, v: np.ndarray, n_clamped: int) -> None:
+        """`step` for a command its caller has already checked finite and clamped to
+        ``±tau_max`` (the tick does both in one compiled call: runtime/loop/tick.py): ``v``
+        (nv,) float64 [N m] goes to DART as it is; ``n_clamped`` (how many joints the caller
+        clamped) counts in ``clamp_count``. Anything else is the caller's error: use `step`."""
+        self._advance(v, n_clamped)
+
+    def _advance(self, v: np.ndarray, n_clamped: int) -> None:
+        """Apply the clamped command ``v`` for one step of ``dt``; then the contacts and sensors."""
+        if n_clamped:
             self.clamp_count += 1
         if self._identity:
             self.skeleton.setForces(v)
@@ -438,7 +450,6 @@ class Simulation:
             contacts.update()
             for sensor in self._sensor_list:
                 sensor.update(contacts)
-        return clamped
 
     # -- brakes ------------------------------------------------------------------------------
     @property

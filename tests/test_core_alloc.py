@@ -50,9 +50,9 @@ def count(skill, ticks, until=None, after=0, q0=None, **config):
     core = rt._active.compiled[1]
     counts = []
     def counted(idx, q, qd):
-        status, n = core.core.tick_counting_allocations(idx, q, qd)
+        flags, n = core.core.tick_counting_allocations(idx, q, qd)  # what tick_flags answers
         counts.append(n)
-        return status
+        return flags
     core._tick = counted
     labels, seen = [], None
     for k in range(ticks):

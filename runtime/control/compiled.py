@@ -78,6 +78,16 @@ def supports(bp) -> bool:
     return type(bp) is BoundPrimitive and type(bp.constraint) in (JointAttractor, FrameAttractor)
 
 
+class _Changed(set):
+    """Names of primitives whose DMP had a parameter set (a DMP holds it weakly, as any set can be)."""
+
+    __slots__ = ("polled",)
+
+    def __init__(self):
+        super().__init__()
+        self.polled: set[str] = set()  # primitives whose DMP has no watch_params: looked at every tick
+
+
 def _gain(g):
     return np.asarray(g, dtype=float)
 
@@ -152,8 +162,16 @@ class CompiledSkill:
             self.core.set_passive(True, posture.rank_tol)
         self.index: dict[str, int] = {}
         self.versions: list[int] = [-1] * len(bound)  # the DMP's param_version last copied, per index
+        # the primitives whose DMP had a parameter set since it was copied (their DMP adds them:
+        # `watch_params`), so a tick looks at these only instead of every DMP's param_version
+        self._changed = _Changed()
         for name, bp in bound.items():
             self.index[name] = self._add(bp, cmodel, nv)
+            watch = getattr(bp.dmp, "watch_params", None)
+            if watch is not None:
+                watch(self._changed, name)
+            else:  # a DMP that cannot say when it changes is polled, as every one was before
+                self._changed.polled.add(name)
         self.names = list(bound)
         # views of the core's per-primitive outputs (updated in place by every tick; taken after
         # every primitive is added, as the core's storage is then fixed)
@@ -174,7 +192,10 @@ class CompiledSkill:
         for i, _, _, bp in self._force:
             if bp.law in ("hybrid", "push"):  # the attractor's set-point is the DMP's position: the core's, live
                 bp.constraint.x_d = self.core.desired_view(i)
-        self._tick = self.core.tick
+        self._tick = self.core.tick_flags
+        # after each tick: bit 0 a joint was outside its position box, bit 1 a bound held (the
+        # loop reads them here: one crossing, not a property call each)
+        self.flags = 0
 
     def _add(self, bp, cmodel: CompiledModel, nv: int) -> int:
         if _is_force(bp):
@@ -243,13 +264,21 @@ class CompiledSkill:
         self.core.set_state(i, *bp.rechart(g_old, y, yd))
 
     def sync_changed(self, names) -> None:
-        """Copy the parameters of those primitives whose DMP was changed since the last copy
-        (a goal or duration set between ticks: the daemon's ``set``, a user's ``dmp.g = ...``)."""
+        """Copy the parameters of those primitives ``names`` whose DMP was changed since the last
+        copy (a goal or duration set between ticks: the daemon's ``set``, a user's ``dmp.g =
+        ...``). Only the primitives their DMPs said were set are looked at (the others' stay
+        marked until they are among ``names``)."""
+        changed = self._changed
+        if not changed and not changed.polled:
+            return
         index, bound, versions = self.index, self.bound, self.versions
+        polled = changed.polled
         for name in names:
-            i = index[name]
-            if bound[name].dmp.param_version != versions[i]:
-                self._set_dmp(i, bound[name])
+            if name in changed or name in polled:
+                changed.discard(name)
+                i = index[name]
+                if bound[name].dmp.param_version != versions[i]:
+                    self._set_dmp(i, bound[name])
 
     def gains(self, name: str):
         """``(kp, kd)`` the primitive's attractor uses now (stiffness/damping channels drive them)."""
@@ -270,9 +299,10 @@ class CompiledSkill:
         force = self._force
         for _, dst, src, _ in force:
             np.copyto(dst, src)
-        status = self._tick(active_idx, q, qd)
-        if status:
+        flags = self._tick(active_idx, q, qd)
+        if flags < 0:
             raise ControlError(self.core.message)
+        self.flags = flags
         if force:
             meas, cmd, err = self.force_meas, self.force_cmd, self.error
             for i, _, _, bp in force:

@@ -25,6 +25,11 @@ import math
 
 import numpy as np
 
+from ..control import compiled as _compiled
+
+# the finite check and the watch in one compiled call (runtime/control/core/bind_loop.cpp), when built
+_watch_state = getattr(_compiled._core, "watch_state", None)
+
 __all__ = ["finite", "LimitWatch", "GRACE", "Q_MARGIN", "QD_MARGIN"]
 
 Q_MARGIN = 0.01  # [rad] beyond the position box (the solve keeps 1e-6 inside; contact may push a few mrad)
@@ -70,12 +75,10 @@ class LimitWatch:
         self.qd_margin = float(qd_margin)
         self.grace = int(grace)
         self._out = np.zeros(len(self.names))
-        # the per-tick state on Python floats/ints (see `check`): allowed distance outside the
-        # box [rad or m] and consecutive ticks beyond the velocity limit, per joint
-        self._lo, self._hi = self.lo.tolist(), self.hi.tolist()
-        self._lim, self._vmax = self.qd_limit.tolist(), self.qd_max.tolist()
-        self._allowed = [self.q_margin] * len(self.names)
-        self._over_n = [0] * len(self.names)
+        # the per-tick state, in place (the compiled `watch_state` updates it): allowed distance
+        # outside the box [rad or m] and consecutive ticks beyond the velocity limit, per joint
+        self._allowed = np.full(len(self.names), self.q_margin)
+        self._over_n = np.zeros(len(self.names), dtype=np.int64)
 
     def outside(self, q: np.ndarray) -> np.ndarray:
         """Distance of each joint outside its position box, (nv,) [rad or m], 0 inside."""
@@ -89,22 +92,32 @@ class LimitWatch:
         """Allow each joint ``q_margin`` beyond where it is now (a start, a restart, a fault);
         ``grace``: the velocity grace starts again (not at a fault: a joint still beyond its
         limit inside the hold stays a violation)."""
-        self._allowed = (self.outside(q) + self.q_margin).tolist()
+        np.add(self.outside(q), self.q_margin, out=self._allowed)
         if grace:
-            self._over_n = [0] * len(self.names)
+            self._over_n.fill(0)
 
-    def check(self, q: np.ndarray, qd: np.ndarray) -> str:
-        """"" if ``(q, q̇)`` is inside what is allowed, else one line naming the first joint
-        that is not, its value and its limit; then lowers the allowed distances (ratchet).
+    def state(self, q: np.ndarray, qd: np.ndarray) -> int:
+        """The tick's one look at the measured state: -1 when ``q`` or ``q̇`` is not finite
+        (`finite`'s rule; nothing else is done then), 0 when it is inside what is allowed, else
+        a violation code for `message`; the allowed distances are lowered (ratchet) and the
+        ticks beyond the velocity limit counted. One compiled call (bind_loop.cpp) when the core
+        is built, else the same rules on Python floats."""
+        if _watch_state is not None:
+            return _watch_state(q, qd, self.lo, self.hi, self.qd_limit, self.qd_max, self._allowed, self._over_n,
+                                self.q_margin, self.grace)
+        if not finite(q, qd):
+            return -1
+        return self._state_py(q, qd)
 
-        Every tick: on Python floats, one pass over the joints (a robot has a handful; the ten
-        small numpy calls this took cost 24 us per tick, more than the physics floor)."""
+    def _state_py(self, q: np.ndarray, qd: np.ndarray) -> int:
+        """`state` for a finite state on Python floats (one pass over the joints): the reference
+        of the compiled ``watch_state``."""
         qs, vs = q.tolist(), qd.tolist()
-        lo, hi, lim, vmax = self._lo, self._hi, self._lim, self._vmax
-        allowed, over = self._allowed, self._over_n
+        lo, hi = self.lo.tolist(), self.hi.tolist()
+        lim, vmax = self.qd_limit.tolist(), self.qd_max.tolist()
+        allowed, over = self._allowed.tolist(), self._over_n.tolist()
         margin, grace = self.q_margin, self.grace
         fast_i = far_i = -1
-        far_d = far_allowed = 0.0
         for i in range(len(qs)):
             v = abs(vs[i])
             if v > lim[i]:
@@ -116,20 +129,41 @@ class LimitWatch:
             x = qs[i]
             d = x - hi[i] if x > hi[i] else (lo[i] - x if x < lo[i] else 0.0)
             if far_i < 0 and d > allowed[i]:
-                far_i, far_d, far_allowed = i, d, allowed[i]
+                far_i = i
             if d + margin < allowed[i]:
                 allowed[i] = d + margin
-        if fast_i < 0 and far_i < 0:
-            return ""
+        self._allowed[:] = allowed
+        self._over_n[:] = over
         if fast_i >= 0:
-            i = fast_i
+            return 1 + fast_i
+        return 1 + len(qs) + far_i if far_i >= 0 else 0
+
+    def message(self, code: int, q: np.ndarray, qd: np.ndarray) -> str:
+        """The line of a violation `state` returned ``code`` (> 0) for at ``(q, q̇)``: the first
+        joint that is too fast, else the first one too far out, its value and its limit."""
+        n = len(self.names)
+        if code <= n:
+            i = code - 1
+            v = abs(float(qd[i]))
             return (f"{self.names[i]} velocity {qd[i]:.4g} rad/s beyond its limit ±{self.qd_limit[i]:.4g} "
-                    + (f"(+{self.qd_margin:.0%})" if abs(vs[i]) > vmax[i] else f"for {over[i]} ticks"))
-        i = far_i
-        return (f"{self.names[i]} position {q[i]:.4g} is {far_d:.4g} outside its limits "
-                f"[{self.lo[i]:.4g}, {self.hi[i]:.4g}] (allowed: {far_allowed:.4g})")
+                    + (f"(+{self.qd_margin:.0%})" if v > self.qd_max[i] else f"for {int(self._over_n[i])} ticks"))
+        i = code - 1 - n
+        x = float(q[i])
+        d = x - self.hi[i] if x > self.hi[i] else (self.lo[i] - x if x < self.lo[i] else 0.0)
+        # its allowed distance was not lowered this tick: d > allowed, so d + margin is not below it
+        return (f"{self.names[i]} position {q[i]:.4g} is {d:.4g} outside its limits "
+                f"[{self.lo[i]:.4g}, {self.hi[i]:.4g}] (allowed: {float(self._allowed[i]):.4g})")
+
+    def check(self, q: np.ndarray, qd: np.ndarray) -> str:
+        """"" if ``(q, q̇)`` is inside what is allowed, else one line naming the first joint
+        that is not, its value and its limit (`message`); then lowers the allowed distances
+        (ratchet), as `state` does. A state that is not finite is not judged: "not finite"."""
+        code = self.state(q, qd)
+        if code > 0:
+            return self.message(code, q, qd)
+        return "" if code == 0 else "q or qd not finite"
 
     @property
     def allowed(self) -> np.ndarray:
         """How far each joint may be outside its box now, (nv,) [rad or m] (a copy)."""
-        return np.array(self._allowed)
+        return self._allowed.copy()

@@ -71,6 +71,9 @@ from .record import TickRecord
 from .safety import GRACE, LimitWatch, finite
 from .threads import limit_blas_threads
 
+# the plant's torque clamp and finite check in one call (runtime/control/core/bind_loop.cpp), when built
+_clamp_command = getattr(compiled_core._core, "clamp_command", None)
+
 SAFE_HOLD = "safe_hold"
 HOLDING = "holding"  # the safe hold on request (`Runtime.hold`), not after a fault of the tick
 IDLE = "idle"
@@ -115,7 +118,12 @@ class Runtime:
         self.capabilities = capabilities_of(self.sim)
         # a plant that shapes its command (a torque-rate limit): the record keeps what it applied
         self._record_applied = self.capabilities.shapes_command
+        # DART in this process takes a command clamped and checked by the compiled core
+        # (`Simulation.step_clamped`): one call where its own `step` makes ~7 numpy calls
+        self._step_clamped = getattr(self.sim, "step_clamped", None) if _clamp_command is not None else None
         nv = self.model.nv
+        self._u_plant = np.zeros(nv)  # the command clamped for the plant (step_clamped's buffers)
+        self._u_mask = np.zeros(nv, dtype=bool)
         self.solver = GaussSolver(nv, self.config.metric, tau_max=self.model.tau_max)
         self.on_record = on_record
         self.on_event = on_event
@@ -401,13 +409,14 @@ class Runtime:
             self.held = False
             self.emit("fault", reason)
 
-    def _watch(self, q, qd, t) -> None:
-        """The measured state against the limits: a violation is a fault (safe hold from this
-        tick on); one that lasts ``brake_after`` inside the hold closes the brakes."""
-        violation = self.watch.check(q, qd)
-        if not violation:
+    def _watch(self, code: int, q, qd, t) -> None:
+        """The measured state against the limits (``code``: `LimitWatch.state` of it, >= 0): a
+        violation is a fault (safe hold from this tick on); one that lasts ``brake_after``
+        inside the hold closes the brakes."""
+        if not code:
             self._violation_run = 0
             return
+        violation = self.watch.message(code, q, qd)
         if not self.fault or self.held:
             self._enter_fault(f"limit violation at t={t:.4f} s: {violation}")
             self.watch.rebase(q, grace=False)  # inside the hold: a violation is one that does not come back
@@ -461,9 +470,14 @@ class Runtime:
         t = sim.t
         active: tuple = ()
         marking = None
-        state_ok = finite(q, qd)
-        if state_ok and self.watch is not None:
-            self._watch(q, qd, t)
+        watch = self.watch
+        if watch is not None:  # the finite check and the limit watch in one call
+            code = watch.state(q, qd)
+            state_ok = code >= 0
+            if state_ok:
+                self._watch(code, q, qd, t)
+        else:
+            state_ok = finite(q, qd)
         if self.fault or self.paused or self._active is None or not state_ok:
             if not state_ok:
                 self._enter_fault(f"non-finite state at t={t:.4f} s")
@@ -477,20 +491,33 @@ class Runtime:
                 self._enter_fault(f"{type(exc).__name__}: {exc}")
                 u = self._hold_torque(q, qd)
                 label, active, marking = SAFE_HOLD, (), None
-        try:
-            clamped = sim.step(u)  # the plant's finite check is the tick's one check of its command
-        except PlantFault as exc:
-            return self._plant_lost(exc, q, qd, u)
-        except RobotError:
-            if finite(u):  # not a NaN command: a fault of the plant itself, not the skill's
-                raise
-            self._enter_fault(f"non-finite torque at t={t:.4f} s")
-            u = self._hold_torque(q, qd)
-            label, active, marking = SAFE_HOLD, (), None
-            clamped = sim.step(u)
+        step_clamped = self._step_clamped
+        if step_clamped is not None:
+            # the plant's clamp and finite check of the command in one compiled call, then the
+            # plant steps with the clamped command as it is (`Simulation.step_clamped`)
+            n_clamped = _clamp_command(u, sim.tau_max, self._u_plant, self._u_mask)
+            if n_clamped >= 0:
+                step_clamped(self._u_plant, n_clamped)
+            else:
+                self._enter_fault(f"non-finite torque at t={t:.4f} s")
+                u = self._hold_torque(q, qd)
+                label, active, marking = SAFE_HOLD, (), None
+                n_clamped = int(np.count_nonzero(sim.step(u)))
+        else:
+            try:
+                clamped = sim.step(u)  # the plant's finite check is the tick's one check of its command
+            except PlantFault as exc:
+                return self._plant_lost(exc, q, qd, u)
+            except RobotError:
+                if finite(u):  # not a NaN command: a fault of the plant itself, not the skill's
+                    raise
+                self._enter_fault(f"non-finite torque at t={t:.4f} s")
+                u = self._hold_torque(q, qd)
+                label, active, marking = SAFE_HOLD, (), None
+                clamped = sim.step(u)
+            n_clamped = int(np.count_nonzero(clamped))
         if self._record_applied:
             u = sim.applied.copy()  # what the robot got (shaped), not what the solver asked for
-        n_clamped = int(np.count_nonzero(clamped))
         self._clamp_run = self._clamp_run + 1 if n_clamped else 0
         if self._clamp_run >= cfg.clamp_storm and not self.fault:
             self._enter_fault(f"torque clamp storm: {self._clamp_run} consecutive clamped ticks")
@@ -585,10 +612,10 @@ class Runtime:
             u = self._blend(u_old, u)
         limits = ()
         if cfg.limits:
-            skill_core = core.core
-            if skill_core.any_outside:
+            flags = core.flags  # of this tick (CompiledSkill.tick): outside its box, a bound held
+            if flags & 1:
                 self._report_outside(q, act.limits)
-            if skill_core.limited:
+            if flags & 2:
                 limits = self._limit_report(_CoreSolution(core), act.limits, core)
         phase = act.phase
         return u, tuple([(n, phase[n]) for n in active]), events, core.damping, limits

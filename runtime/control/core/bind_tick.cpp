@@ -30,6 +30,13 @@ Metric to_metric(const std::string& kind) {
   return Metric::Constant;
 }
 
+// what SkillCore.tick_flags answers: -status when the tick failed, else bit 0: a joint was
+// outside its position box (any_outside), bit 1: a bound held (limited)
+int tick_flags(const SkillCore& s, int status) {
+  if (status) return -status;
+  return (s.limits_on() && s.limits().outside.any() ? 1 : 0) | (s.result.limited ? 2 : 0);
+}
+
 template <typename T>
 py::array view(T& eigen, py::handle owner) {
   // a numpy array over the core's own buffer: the record/snapshot read it without a copy
@@ -224,6 +231,13 @@ void bind_tick(py::module_& m) {
            [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& qd) { return s.tick(active, q, qd); },
            py::arg("active"), py::arg("q"), py::arg("qd"))
+      .def("tick_flags",
+           [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
+              const Eigen::Ref<const Eigen::VectorXd>& qd) {
+             // tick() and what the loop reads after it, in one crossing (tick_flags above)
+             return tick_flags(s, s.tick(active, q, qd));
+           },
+           py::arg("active"), py::arg("q"), py::arg("qd"))
       .def("tick_counting_allocations",
            [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& qd) {
@@ -238,10 +252,10 @@ void bind_tick(py::module_& m) {
              start();
              const int status = s.tick(active, q, qd);
              const long n = stop();
-             return py::make_tuple(status, n);
+             return py::make_tuple(tick_flags(s, status), n);
            },
            py::arg("active"), py::arg("q"), py::arg("qd"),
-           "tick(), returning (status, heap allocations inside it) as counted by a preloaded probe (tests)")
+           "tick_flags(), returning (its value, heap allocations inside the tick) as counted by a preloaded probe (tests)")
       .def_property_readonly("message", &SkillCore::message)
       .def_property_readonly("u", [](py::object self) { return view(self.cast<SkillCore&>().u, self); })
       .def_property_readonly("phase", [](py::object self) { return view(self.cast<SkillCore&>().phase, self); })

@@ -14,4 +14,5 @@ PYBIND11_MODULE(_core, m) {
                                     std::to_string(EIGEN_MINOR_VERSION));
   motorik::bind_gauss(m);
   motorik::bind_tick(m);
+  motorik::bind_loop(m);
 }

@@ -58,6 +58,7 @@ class SkillCore {
   SolveResult result;
   Bounds bounds;
   const LimitsCore& limits() const { return limits_; }
+  bool limits_on() const { return limits_on_; }
   const std::string& message() const { return message_; }
 
  private:
