@@ -36,6 +36,10 @@ def _record_bytes(rec) -> bytes:
                  rec.fault, tuple(rec.events), bool(rec.done), tuple(rec.limits), float(rec.blend),
                  None if rec.marking is None else tuple(sorted(rec.marking.items()))))
     parts.append(text.encode())
+    for world in ("objects", "wrenches"):  # a world skill's record: object states, sensor readings
+        value = getattr(rec, world, None)
+        if value is not None:
+            parts.append(np.ascontiguousarray(value, dtype="<f8").tobytes())
     return b"".join(parts)
 
 

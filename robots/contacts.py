@@ -144,14 +144,17 @@ class ContactReader:
             return a in self.pairs
         return ((a, b) if a < b else (b, a)) in self.pairs
 
-    def wrench_on(self, names, about) -> np.ndarray:
+    def wrench_on(self, names, about, out: np.ndarray | None = None) -> np.ndarray:
         """Total contact wrench ``[F; τ]`` (6,) [N, N m] the rest of the world exerts on the set
-        ``names``, world axes, torque about the point ``about`` (3,) [m].
+        ``names``, world axes, torque about the point ``about`` (3,) [m]; written into ``out``
+        (6,) when given (a sensor's buffer), else into a new array.
 
         Contacts between two members of ``names`` cancel and are left out.
         """
-        out = np.zeros(6)
+        if out is None:
+            out = np.zeros(6)
         if not self.count:
+            out.fill(0.0)
             return out
         names = names if isinstance(names, (set, frozenset)) else frozenset(names)
         px, py, pz = float(about[0]), float(about[1]), float(about[2])

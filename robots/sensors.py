@@ -50,6 +50,9 @@ class ForceTorqueSensorSpec:
                 raise RobotError(f"sensor '{self.name}': {what} must be a number >= 0, got {v!r}")
 
 
+NOISE_BLOCK = 256  # steps of a sensor's noise drawn in one call
+
+
 class ForceTorqueSensor:
     """The live sensor in a simulation (`Simulation.sensors[name]`); updated after every step.
 
@@ -71,7 +74,12 @@ class ForceTorqueSensor:
         self.measured = frozenset(measured)
         self._sigma = np.array([spec.noise_force] * 3 + [spec.noise_torque] * 3)
         self._noisy = bool(self._sigma.any())
-        self._noise = np.zeros(6)  # this step's draw (a buffer: the update allocates nothing)
+        # the noise of NOISE_BLOCK steps, drawn and scaled by σ at once (the same draws, in the same
+        # order, as one standard_normal(6) per step: a block fill takes them one after another);
+        # rows handed out one per step (buffers: the update allocates nothing)
+        self._block = np.zeros((NOISE_BLOCK, 6))
+        self._rows = list(self._block)
+        self._next = NOISE_BLOCK
         self.true_wrench = np.zeros(6)
         self._wrench = np.zeros(6)
         self.wrench = self._wrench.view()
@@ -81,6 +89,7 @@ class ForceTorqueSensor:
     def reset(self) -> None:
         """Re-seed the noise and zero the reading (the world was reset)."""
         self._rng = np.random.default_rng(self.spec.seed)
+        self._next = NOISE_BLOCK  # the next step draws a fresh block from the new seed
         self.true_wrench[:] = 0.0
         self._wrench[:] = 0.0
         self._zero = True  # true_wrench is all zeros (no contact acted on the set at the last step)
@@ -103,15 +112,19 @@ class ForceTorqueSensor:
         ``getWorldTransform()`` gives it, whose binding costs 2.5x as much."""
         true = self.true_wrench
         if contacts.count and contacts.involves(self.measured):
-            np.copyto(true, contacts.wrench_on(self.measured, self.body.getTransform().translation()))
+            contacts.wrench_on(self.measured, self.body.getTransform().translation(), true)
             self._zero = False
         elif not self._zero:  # stays zero while nothing acts on the set
             true.fill(0.0)
             self._zero = True
         if self._noisy:  # wrench = true + σ z, z ~ N(0, 1) per axis
-            noise = self._noise
-            self._rng.standard_normal(out=noise)  # the same draws as standard_normal(6)
-            np.multiply(noise, self._sigma, out=noise)
-            np.add(true, noise, out=self._wrench)
+            k = self._next
+            if k == NOISE_BLOCK:
+                block = self._block
+                self._rng.standard_normal(out=block)
+                np.multiply(block, self._sigma, out=block)
+                k = 0
+            np.add(true, self._rows[k], out=self._wrench)
+            self._next = k + 1
         else:
             np.copyto(self._wrench, true)

@@ -100,6 +100,7 @@ def test_the_compiled_watch_follows_the_python_rules_tick_for_tick(panda):
     seen = set()
     for seed in range(3):
         compiled, python = LimitWatch(lim), LimitWatch(lim)
+        assert compiled._compiled is not None  # the compiled call is what state() makes
         walk = _walk(lim, seed)
         q, qd = next(walk)
         compiled.rebase(q)

@@ -29,6 +29,7 @@ from ..control import compiled as _compiled
 
 # the finite check and the watch in one compiled call (runtime/control/core/bind_loop.cpp), when built
 _watch_state = getattr(_compiled._core, "watch_state", None)
+_StateWatch = getattr(_compiled._core, "StateWatch", None)
 
 __all__ = ["finite", "LimitWatch", "GRACE", "Q_MARGIN", "QD_MARGIN"]
 
@@ -79,6 +80,10 @@ class LimitWatch:
         # outside the box [rad or m] and consecutive ticks beyond the velocity limit, per joint
         self._allowed = np.full(len(self.names), self.q_margin)
         self._over_n = np.zeros(len(self.names), dtype=np.int64)
+        # the compiled call with these arrays bound once (its two arguments are the state)
+        self._compiled = (_StateWatch(self.lo, self.hi, self.qd_limit, self.qd_max, self._allowed, self._over_n,
+                                      self.q_margin, self.grace).state
+                          if _StateWatch is not None and _watch_state is not None else None)
 
     def outside(self, q: np.ndarray) -> np.ndarray:
         """Distance of each joint outside its position box, (nv,) [rad or m], 0 inside."""
@@ -102,9 +107,9 @@ class LimitWatch:
         a violation code for `message`; the allowed distances are lowered (ratchet) and the
         ticks beyond the velocity limit counted. One compiled call (bind_loop.cpp) when the core
         is built, else the same rules on Python floats."""
-        if _watch_state is not None:
-            return _watch_state(q, qd, self.lo, self.hi, self.qd_limit, self.qd_max, self._allowed, self._over_n,
-                                self.q_margin, self.grace)
+        compiled = self._compiled
+        if compiled is not None and _watch_state is not None:
+            return compiled(q, qd)
         if not finite(q, qd):
             return -1
         return self._state_py(q, qd)

@@ -70,6 +70,33 @@ int watch_state(const In& q, const In& qd, const In& lo, const In& hi, const In&
   return 0;
 }
 
+// watch_state with the limits and the watch's state arrays bound once (LimitWatch holds one): the
+// tick's call converts two arguments, not ten. The arrays are kept alive here and updated in place.
+class StateWatch {
+ public:
+  StateWatch(In lo, In hi, In lim, In vmax, py::array_t<double, py::array::c_style> allowed,
+             py::array_t<std::int64_t, py::array::c_style> over, double margin, std::int64_t grace)
+      : lo_(lo), hi_(hi), lim_(lim), vmax_(vmax), allowed_(allowed), over_(over), margin_(margin), grace_(grace) {
+    const py::ssize_t n = lo_.size();
+    need(hi_, n, "hi");
+    need(lim_, n, "lim");
+    need(vmax_, n, "vmax");
+    need(allowed_, n, "allowed");
+    need(over_, n, "over");
+    if (!allowed_.writeable() || !over_.writeable()) throw std::invalid_argument("allowed, over: must be writeable");
+  }
+  int state(const In& q, const In& qd) {
+    return watch_state(q, qd, lo_, hi_, lim_, vmax_, allowed_, over_, margin_, grace_);
+  }
+
+ private:
+  In lo_, hi_, lim_, vmax_;
+  py::array_t<double, py::array::c_style> allowed_;
+  py::array_t<std::int64_t, py::array::c_style> over_;
+  double margin_;
+  std::int64_t grace_;
+};
+
 // out = clip(u, -tau, tau), mask = out != u; returns how many joints were clamped, or -1 (out
 // and mask untouched) when u is not finite
 int clamp_command(const In& u, const In& tau, py::array_t<double, py::array::c_style> out,
@@ -101,6 +128,12 @@ void bind_loop(py::module_& m) {
         py::arg("grace"),
         "The finite check and LimitWatch.check of a measured state in one call: -1 (not finite), 0 (inside), "
         "1 + i (joint i too fast), 1 + nv + i (joint i too far out); updates allowed and over in place");
+  py::class_<StateWatch>(m, "StateWatch")
+      .def(py::init<In, In, In, In, py::array_t<double, py::array::c_style>, py::array_t<std::int64_t, py::array::c_style>,
+                    double, std::int64_t>(),
+           py::arg("lo"), py::arg("hi"), py::arg("lim"), py::arg("vmax"), py::arg("allowed").noconvert(),
+           py::arg("over").noconvert(), py::arg("margin"), py::arg("grace"))
+      .def("state", &StateWatch::state, py::arg("q"), py::arg("qd"), "watch_state(q, qd, ...) with the bound arrays");
   m.def("clamp_command", &clamp_command, py::arg("u"), py::arg("tau"), py::arg("out").noconvert(),
         py::arg("mask").noconvert(),
         "out = clip(u, -tau, tau) and mask = out != u in one call: the number clamped, or -1 when u is not finite");
