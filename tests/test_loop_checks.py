@@ -183,3 +183,37 @@ def test_a_goal_set_between_ticks_reaches_the_core_through_the_dirty_list(panda)
         return np.array(us)
 
     np.testing.assert_allclose(run("compiled"), run("reference"), rtol=0, atol=1e-10 * 87.0)
+
+
+@needs_core
+def test_the_core_fills_the_guards_dicts_as_the_python_report_did(panda):
+    """travelling_salesman through the compiled path (its primitives start and stop): after every
+    tick the phases, done flags, errors and arrival the core wrote into the skill's and the
+    snapshot's dicts and onto the bound primitives are exactly what `CompiledSkill.report` and the
+    loop it replaced write from the core's arrays; a goal is a copy the next tick does not change."""
+    from motorik.runtime.learning.world_runtime import make_runtime
+
+    rt = make_runtime(load_skill(os.path.join(ROOT, "skills", "travelling_salesman.yaml")), panda,
+                      config=RuntimeConfig(realtime=False))
+    act = rt._active
+    core = act.compiled[1]
+    seen, kept = set(), None
+    for k in range(3000):
+        r = rt.tick()
+        S = act._snapshot
+        for n, _ in r.active:
+            i = core.index[n]
+            seen.add(n)
+            assert act.phase[n] == core.phase.tolist()[i] and act._done[n] == core.done.tolist()[i]
+            assert act.errors[n] == core.error.tolist()[i]
+            bp = act.bound[n]
+            assert np.array_equal(S.goals[n], core.goals[i]) and S.goals[n] is bp.goal
+            assert S.goal_dist[n] == bp.goal_dist == core.goal_dist.tolist()[i]
+            assert S.goal_angle[n] == bp.goal_angle == core.goal_angle.tolist()[i]
+            assert S.speeds[n] == bp.speed == core.speed.tolist()[i]
+            assert type(S.goal_dist[n]) is float and type(act._done[n]) is bool
+        if kept is None and r.active:
+            kept = (r.active[0][0], S.goals[r.active[0][0]], S.goals[r.active[0][0]].copy())
+    assert len(seen) >= 3, seen
+    name, goal, copy = kept
+    assert np.array_equal(goal, copy) and not np.shares_memory(goal, core.goals[core.index[name]])

@@ -313,7 +313,10 @@ class CompiledSkill:
         """Arrival of the primitives ``names`` (their core indices ``idx``) after this tick, as
         `ArrivalReport.report` writes it into a `motorik.tasks.Snapshot` (``goals``,
         ``goal_dist``, ``goal_angle``, ``speeds``), and onto the bound primitives (``goal``,
-        ``goal_dist``, ``goal_angle``, ``speed``): computed in the core (`PrimitiveCore::arrival`)."""
+        ``goal_dist``, ``goal_angle``, ``speed``): computed in the core (`PrimitiveCore::arrival`).
+
+        The tick makes the core's ``SkillCore.report`` instead (these and the phases, done flags
+        and errors in one call); this is its written-out form (tests/test_loop_checks.py)."""
         bound, goals = self.bound, self.goals
         dist, angle, speed = self.goal_dist.tolist(), self.goal_angle.tolist(), self.speed.tolist()
         Sg, Sd, Sa, Ss = S.goals, S.goal_dist, S.goal_angle, S.speeds

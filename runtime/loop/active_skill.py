@@ -385,23 +385,19 @@ class ActiveSkill:
         bound = self.bound
         active = step.active
         core.sync_changed(active)
-        idx = self._index_cache.get(active)
-        if idx is None:
+        cached = self._index_cache.get(active)
+        if cached is None:
             index = core.index
-            idx = self._index_cache[active] = [index[n] for n in active]
+            cached = self._index_cache[active] = ([index[n] for n in active], [bound[n] for n in active])
+        idx, bps = cached
         u = core.tick(idx, q, qd)
-        # Python floats/bools of every primitive at once: one call each, not two per active one
-        phase, err, done_flags = core.phase.tolist(), core.error.tolist(), core.done.tolist()
-        was, phases, errors = self._done, self.phase, self.errors
-        for n, i in zip(active, idx):
-            phases[n] = phase[i]
-            done = done_flags[i]
-            if done and not was[n]:  # its phase completed this tick: slowed by the limits on the way?
-                self.time_lost[n] = float(core.time_lost[i])
-                self._time_scaled(t, core.dt, n, emit)
-            was[n] = done
-            errors[n] = err[i]
-        core.report(active, idx, S)  # goal, goal distance/angle, speed: computed in the core
+        # the core fills what the guards and the record read (phases, done flags, errors; goal,
+        # goal distance/angle, speed: CompiledSkill.report's values) into their dicts in one call
+        completed = core.core.report(idx, active, bps, self.phase, self._done, self.errors, S.goals, S.goal_dist,
+                                     S.goal_angle, S.speeds)
+        for n in completed:  # its phase completed this tick: slowed by the limits on the way?
+            self.time_lost[n] = float(core.time_lost[core.index[n]])
+            self._time_scaled(t, core.dt, n, emit)
         self._track_progress(t, active, emit)
         for n in step.stopped:
             self.time_lost[n] = float(core.time_lost[core.index[n]])

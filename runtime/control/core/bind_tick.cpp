@@ -238,6 +238,52 @@ void bind_tick(py::module_& m) {
              return tick_flags(s, s.tick(active, q, qd));
            },
            py::arg("active"), py::arg("q"), py::arg("qd"))
+      .def("report",
+           [](SkillCore& s, const std::vector<int>& idx, const py::sequence& names, const py::list& bound, py::dict phase,
+              py::dict was_done, py::dict errors, py::dict goals, py::dict dist, py::dict angle, py::dict speeds) {
+             // after a tick, what ActiveSkill.control_compiled and CompiledSkill.report wrote in
+             // Python, one crossing: per active primitive (names[j], core index idx[j], its bound
+             // primitive bound[j]) its phase, done flag, error into the skill's dicts, its arrival
+             // (goal: a copy, distance, angle, speed) into the snapshot's dicts and onto the bound
+             // primitive. Returns the names whose phase completed this tick (for their events).
+             const size_t n = idx.size();
+             if (names.size() != n || bound.size() != n) throw std::invalid_argument("report: names, bound and idx differ in length");
+             // attribute names interned once and never freed (no destructor runs after the interpreter ends)
+             static PyObject* const a_goal = PyUnicode_InternFromString("goal");
+             static PyObject* const a_dist = PyUnicode_InternFromString("goal_dist");
+             static PyObject* const a_angle = PyUnicode_InternFromString("goal_angle");
+             static PyObject* const a_speed = PyUnicode_InternFromString("speed");
+             auto set = [](py::handle obj, PyObject* attr, const py::object& value) {
+               if (PyObject_SetAttr(obj.ptr(), attr, value.ptr()) != 0) throw py::error_already_set();
+             };
+             py::list completed;
+             for (size_t j = 0; j < n; ++j) {
+               const int i = idx[j];
+               if (i < 0 || i >= s.size()) throw std::out_of_range("report: primitive index");
+               py::handle name = names[j];
+               phase[name] = py::float_(s.phase(i));
+               const bool done = s.done(i);
+               if (done && !py::bool_(was_done[name])) completed.append(name);
+               was_done[name] = py::bool_(done);
+               errors[name] = py::float_(s.error(i));
+               const Eigen::VectorXd& g = s.primitive(i).goal;
+               py::array_t<double> goal(g.size());
+               std::copy(g.data(), g.data() + g.size(), goal.mutable_data());
+               py::float_ d(s.goal_dist(i)), a(s.goal_angle(i)), v(s.speed(i));
+               py::handle bp = bound[j];
+               set(bp, a_goal, goal);
+               set(bp, a_dist, d);
+               set(bp, a_angle, a);
+               set(bp, a_speed, v);
+               goals[name] = goal;
+               dist[name] = d;
+               angle[name] = a;
+               speeds[name] = v;
+             }
+             return completed;
+           },
+           py::arg("idx"), py::arg("names"), py::arg("bound"), py::arg("phase"), py::arg("was_done"), py::arg("errors"),
+           py::arg("goals"), py::arg("dist"), py::arg("angle"), py::arg("speeds"))
       .def("tick_counting_allocations",
            [](SkillCore& s, const std::vector<int>& active, const Eigen::Ref<const Eigen::VectorXd>& q,
               const Eigen::Ref<const Eigen::VectorXd>& qd) {
