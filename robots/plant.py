@@ -104,7 +104,9 @@ class Plant(Protocol):
 
     def step(self, u) -> np.ndarray:
         """Write torques ``u`` (nv,) [N m]; returns the mask (nv,) of joints whose command the
-        plant had to limit."""
+        plant had to limit. (Optional, beside it: ``step_clamped(v, n_clamped)``, for a command
+        the caller has already checked finite and clamped to the plant's ``tau_max``: the tick
+        does both in one compiled call where the plant offers it, `Simulation.step_clamped`.)"""
 
 
 def capabilities_of(plant) -> PlantCapabilities:

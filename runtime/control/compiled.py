@@ -8,6 +8,10 @@ One tick is then::
     CompiledModel.compute(q, qd)           Pinocchio: M, h, g, the frames' J, J̇q̇, poses
     (the task graph steps in Python, reading phases/errors/frame positions from the core)
     CompiledSkill.tick(active, q, qd)      DMP steps -> rows -> arrival -> limits -> null-space law -> solve -> u
+    SkillCore.report(...)                  phases, done flags, errors, arrival -> the guards' and the record's dicts
+
+and the loop's own checks are one call each (core/bind_loop.cpp: the measured state's finite
+check with the limit watch, the plant's torque clamp with the command's finite check).
 
 Every primitive kind is computed there: joint and frame (position / orientation / pose)
 attractors with their stiffness, damping and force channels, and the pressing primitives'
