@@ -171,12 +171,19 @@ class TransformationSystem:
             if len(live) != len(watchers):
                 self._watchers = live
 
+    def __getstate__(self) -> dict:
+        """Pickling and deep copies carry no watchers (weak references to another object's sets:
+        not picklable, and the copy's parameter sets are its own)."""
+        state = self.__dict__.copy()
+        state.pop("_watchers", None)
+        return state
+
     def watch_params(self, into, key) -> None:
         """From now on, every parameter set (g, y0, tau, period, theta, ...: whatever grows
         ``param_version``) adds ``key`` to ``into`` (a set-like object with ``add``, held by
         a weak reference: a watcher that is gone is forgotten). A copy of the parameters
         elsewhere (the compiled tick core) then looks only at the keys it was given, instead
-        of polling every DMP's ``param_version`` each tick. `copy` does not copy watchers."""
+        of polling every DMP's ``param_version`` each tick. `copy`, deep copies and pickles carry no watchers."""
         import weakref
 
         live = [(r, k) for r, k in (self._watchers or ()) if r() is not None]

@@ -10,8 +10,10 @@
 """
 from __future__ import annotations
 
+import copy
 import gc
 import os
+import pickle
 
 import numpy as np
 import pytest
@@ -153,6 +155,10 @@ def test_a_parameter_set_tells_its_watchers_and_a_copy_has_none():
     changed.clear()
     twin.g = [0.0, 0.0]
     assert changed == set()  # the copy's sets are its own
+    for twin in (pickle.loads(pickle.dumps(dmp)), copy.deepcopy(dmp)):  # a watched DMP still pickles
+        assert twin._watchers is None and np.array_equal(twin.g, dmp.g)
+        twin.g = [0.0, 0.0]
+        assert changed == set()
     other = set()
     dmp.watch_params(other, "again")
     del changed
