@@ -158,7 +158,9 @@ def stage_round(robot, skill_path, n):
         rt = _runtime(robot, skill, config=RuntimeConfig(realtime=False), on_record=io.record, on_event=io.event)
         rt.on_record = io.record
         timed(rt, "on_record", "push")
-        timed(rt.sim, "step", "sim")
+        timed(rt.sim, "step", "sim")  # a plant without step_clamped, and the safe hold's step
+        if getattr(rt, "_step_clamped", None) is not None:  # the DART path's step after the compiled clamp
+            timed(rt, "_step_clamped", "sim")
         timed(skill.graph, "step", "graph")
         act = rt._active
         if act.compiled is not None:
