@@ -18,26 +18,43 @@ class SampleRing:
     """The most recent `capacity` samples [s] in one preallocated float64 array.
 
     A deque of Python floats grew the loop's memory by ~24 MB (+12 % RSS in a 10-minute soak)
-    until it filled; this holds its 4.8 MB from the start and never allocates in ``append``.
+    until it filled; this holds its 4.8 MB from `reserve` on and never allocates in ``append``.
+    `reserve` is the pacer's, when a paced run begins: a runtime that only runs fast (every
+    learning rollout makes one) never pays the 4.8 MB and the ~2.7 ms of touching them.
     ``np.asarray(ring)`` gives the samples oldest first (a copy)."""
 
-    __slots__ = ("_buf", "_n")
+    __slots__ = ("_buf", "_n", "capacity")
 
     def __init__(self, capacity: int = SAMPLES):
-        self._buf = np.empty(int(capacity))
-        self._buf.fill(0.0)  # touch every page now (np.zeros' calloc would grow RSS as it fills)
+        self.capacity = int(capacity)
+        if self.capacity < 1:
+            raise ValueError(f"SampleRing: capacity must be at least 1, got {capacity!r}")
+        self._buf = None
         self._n = 0  # samples appended in all
+
+    def reserve(self) -> None:
+        """Allocate the samples' memory and touch every page of it (np.zeros' calloc would grow
+        the RSS as the ring fills), once; before a loop, not in it."""
+        if self._buf is None:
+            buf = np.empty(self.capacity)
+            buf.fill(0.0)
+            self._buf = buf
 
     def append(self, x: float) -> None:
         buf = self._buf
-        buf[self._n % buf.shape[0]] = x
+        if buf is None:  # appended to without a pacer's reserve (a caller's own use)
+            self.reserve()
+            buf = self._buf
+        buf[self._n % self.capacity] = x
         self._n += 1
 
     def __len__(self) -> int:
-        return min(self._n, self._buf.shape[0])
+        return min(self._n, self.capacity)
 
     def __array__(self, dtype=None, copy=None):
-        buf, n, cap = self._buf, self._n, self._buf.shape[0]
+        if self._buf is None:
+            return np.empty(0) if dtype is None else np.empty(0, dtype=dtype)
+        buf, n, cap = self._buf, self._n, self.capacity
         out = buf[:n].copy() if n <= cap else np.concatenate((buf[n % cap:], buf[:n % cap]))
         return out if dtype is None else out.astype(dtype)
 
@@ -53,6 +70,11 @@ class RealtimeStats:
     # running for days does not grow (both come from the clock reads pacing needs anyway)
     lateness: SampleRing = field(default_factory=SampleRing)
     compute: SampleRing = field(default_factory=SampleRing)
+
+    def reserve(self) -> None:
+        """The sample rings' memory, allocated and touched before a paced loop starts."""
+        self.lateness.reserve()
+        self.compute.reserve()
 
     def p99_jitter(self) -> float:
         return float(np.percentile(np.asarray(self.lateness), 99)) if len(self.lateness) else 0.0
@@ -92,6 +114,7 @@ class Pacer:
         self.dt = float(dt)
         self.stats = stats
         self.margin = float(margin)
+        stats.reserve()
         self.start = time.perf_counter()
         self._began = self.start
 
@@ -135,6 +158,7 @@ class PlantClock:
         self.plant = plant
         self.stats = stats
         self.dt = float(plant.dt)
+        stats.reserve()
         self._began = 0.0
         self._last = None
 
