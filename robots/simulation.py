@@ -20,6 +20,8 @@ switched off: a box at rest on a table still reports its weight.
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 
 import numpy as np
 import dartpy as dart
@@ -33,6 +35,47 @@ from .sensors import ForceTorqueSensor, ForceTorqueSensorSpec
 from .urdf_source import UrdfSource
 
 GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2]
+
+# DART's parse of a URDF (meshes read and converted) costs ~7 ms for the Panda with its
+# collision meshes, a clone of the parsed skeleton ~0.7 ms: a learning run builds a world per
+# rollout. Parsed once per loaded source (`UrdfSource`: a `load_robot` reads its files once),
+# kept for the last few sources; the template is never put in a world.
+_TEMPLATES: OrderedDict = OrderedDict()  # (id(source), collide) -> (source, skeleton)
+_TEMPLATES_KEPT = 8
+_templates_lock = threading.Lock()
+
+
+def _parse_skeleton(source: UrdfSource, collide: bool):
+    loader = dart.utils.DartLoader()
+    for package, directory in source.package_dirs.items():
+        loader.addPackageDirectory(package, directory)
+    options = dart.utils.DartLoader.Options()
+    options.mDefaultRootJointType = dart.utils.DartLoader.RootJointType.FIXED
+    loader.setOptions(options)
+    skel = loader.parseSkeletonString(source.collision_xml if collide else source.xml, dart.common.Uri(source.path))
+    if skel is None:
+        raise RobotError(f"{source.path}: DART could not build a skeleton from this URDF")
+    return skel
+
+
+def robot_skeleton(source: UrdfSource, collide: bool):
+    """A new DART skeleton of ``source``'s robot, with its collision geometry when ``collide``:
+    a clone of the one parse of that source (the source object is held with it, so its id is
+    not reused while cached). The clone is the parse's exact copy: a world built from it steps
+    bit for bit as one built from a fresh parse (tests/test_robot_skeleton.py)."""
+    key = (id(source), bool(collide))
+    with _templates_lock:
+        hit = _TEMPLATES.get(key)
+        if hit is not None and hit[0] is source:
+            _TEMPLATES.move_to_end(key)
+            return hit[1].clone()
+    template = _parse_skeleton(source, collide)
+    with _templates_lock:
+        _TEMPLATES[key] = (source, template)
+        _TEMPLATES.move_to_end(key)
+        while len(_TEMPLATES) > _TEMPLATES_KEPT:
+            _TEMPLATES.popitem(last=False)
+    return template.clone()
 
 
 class Simulation:
@@ -71,17 +114,9 @@ class Simulation:
                  self_collision: bool = False):
         if not (np.isfinite(dt) and dt > 0):
             raise RobotError(f"simulation time step dt must be positive, got {dt!r}")
-        loader = dart.utils.DartLoader()
-        for package, directory in source.package_dirs.items():
-            loader.addPackageDirectory(package, directory)
-        options = dart.utils.DartLoader.Options()
-        options.mDefaultRootJointType = dart.utils.DartLoader.RootJointType.FIXED
-        loader.setOptions(options)
         in_scene = bool(scene or sensors)
         collide = in_scene and robot_collision and bool(source.collision_xml)
-        skel = loader.parseSkeletonString(source.collision_xml if collide else source.xml, dart.common.Uri(source.path))
-        if skel is None:
-            raise RobotError(f"{source.path}: DART could not build a skeleton from this URDF")
+        skel = robot_skeleton(source, collide)
         self.skeleton = skel
         dofs = {skel.getDof(i).getName(): i for i in range(skel.getNumDofs())}
         missing = [n for n in joint_names if n not in dofs]
