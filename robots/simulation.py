@@ -138,6 +138,8 @@ class Simulation:
         self.world = dart.simulation.World()
         self.world.setGravity(GRAVITY)
         self.world.setTimeStep(dt)
+        if in_scene:  # the scene's detector before the robot: its meshes are made FCL objects once, not twice
+            self._set_detector()
         self.world.addSkeleton(skel)
         self.dt = float(dt)
         self.nv = len(joint_names)
@@ -163,9 +165,6 @@ class Simulation:
     # -- the scene -----------------------------------------------------------------------
     def _build_scene(self, scene: list, sensors: list) -> None:
         world = self.world
-        detector = dart.collision.FCLCollisionDetector()
-        detector.setPrimitiveShapeType(dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE)
-        world.getConstraintSolver().setCollisionDetector(detector)
         sleep = world.getDeactivationOptions()  # a copy: set it back
         sleep.mEnabled = False  # resting bodies keep reporting their contact forces
         world.setDeactivationOptions(sleep)
@@ -208,6 +207,12 @@ class Simulation:
             groups[spec.name] = measured
         self.contacts = ContactReader(world, {**self.robot_links, **builder.shape_owner}, groups)
         self._sensor_list = list(self.sensors.values())
+
+    def _set_detector(self) -> None:
+        """FCL on primitive shapes (boxes, spheres, cylinders as themselves, not as meshes)."""
+        detector = dart.collision.FCLCollisionDetector()
+        detector.setPrimitiveShapeType(dart.collision.FCLCollisionDetector.PrimitiveShape.PRIMITIVE)
+        self.world.getConstraintSolver().setCollisionDetector(detector)
 
     def _subtree_names(self, body) -> frozenset[str]:
         """Names of ``body`` and every body below it in the robot's tree (links and tools)."""
