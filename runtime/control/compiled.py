@@ -125,6 +125,34 @@ class CompiledModel:
         self.M, self.h, self.g = self.core.M, self.core.h, self.core.g
 
 
+class StartModel:
+    """`RobotModel`'s cached readers (``position``, ``rotation``, ``jacobian``, ``M``) over the
+    compiled model's compute of this tick: what a primitive's (re)start reads on the compiled
+    path (``BoundPrimitive.start``: where it starts, its velocity, a force law's contact
+    mass), instead of a second ``computeAllTerms`` in Python at every mode switch (cold by
+    then: ~80 µs of a switch's ~400 µs extra). The same numbers: `ModelCore` runs
+    `RobotModel.compute`'s algorithms in its order on a copy of the same model. Only the
+    compiled model's frames are known (every primitive's and guard's)."""
+
+    __slots__ = ("_core", "_slots", "_positions", "M")
+
+    def __init__(self, cmodel: CompiledModel):
+        self._core, self._slots, self._positions = cmodel.core, cmodel.slots, cmodel.positions
+        self.M = cmodel.M  # (nv, nv) view, as of the last compute
+
+    def position(self, frame: str) -> np.ndarray:
+        """World position (3,) [m] (a copy: the next compute overwrites the view)."""
+        return self._positions[frame].copy()
+
+    def rotation(self, frame: str) -> np.ndarray:
+        """World rotation (3, 3) (a copy)."""
+        return self._core.rotation(self._slots[frame])
+
+    def jacobian(self, frame: str) -> np.ndarray:
+        """World-aligned Jacobian (6, nv) at the frame's origin (a copy)."""
+        return self._core.jacobian(self._slots[frame])
+
+
 class CompiledSkill:
     """One running skill's primitives and solver in the core (lives in the tick).
 
@@ -177,6 +205,7 @@ class CompiledSkill:
             else:  # a DMP that cannot say when it changes is polled, as every one was before
                 self._changed.polled.add(name)
         self.names = list(bound)
+        self.start_model = StartModel(cmodel)  # what a primitive's start reads (ActiveSkill._graph)
         # views of the core's per-primitive outputs (updated in place by every tick; taken after
         # every primitive is added, as the core's storage is then fixed)
         self.phase = self.core.phase

@@ -202,8 +202,8 @@ class ActiveSkill:
             self.done = step.done and all(done_flags[index[n]] for n in step.active)
         resets = step.resets
         if step.started:
-            if core is not None:  # the compiled path computes the Python model only where a primitive starts
-                model.compute(q, qd)
+            if core is not None:  # the compiled model's terms of this tick (no second computeAllTerms)
+                model = core.start_model
             for name in step.started:
                 bound[name].start(model, q, qd, resets.get(name))
                 self._residual[name] = 0.0  # a start is on time: the phase stopping begins afresh
