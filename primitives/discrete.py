@@ -107,6 +107,12 @@ class DiscreteDMP(TransformationSystem):
 
     def _amplitude(self, g: np.ndarray) -> np.ndarray:
         """``a`` per dimension (..., n) for goals ``g`` (..., n)."""
+        if g.ndim == 1:  # one goal (every start, reset and set): floats, the same IEEE operations
+            try:
+                return np.array([(gi - y0i) / r if math.isfinite(r) else 1.0
+                                 for gi, y0i, r in zip(g.tolist(), self._y0.tolist(), self._ref.tolist())])
+            except ZeroDivisionError:  # a zero reference displacement: numpy's inf/nan, as below
+                pass
         scaled = np.isfinite(self._ref)
         ref = np.where(scaled, self._ref, 1.0)
         return np.where(scaled, (g - self._y0) / ref, 1.0)

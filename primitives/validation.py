@@ -28,9 +28,8 @@ def finite_array(value, name: str, shape: tuple | None = None) -> np.ndarray:
         if not ok:
             want = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
             raise PrimitiveError(f"{name}: expected shape {want}, got {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    if not np.isfinite(arr).all():  # one pass on the good path (every DMP set and start checks here)
+        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise PrimitiveError(f"{name}: non-finite value {arr[idx]} at index {idx}")
     return arr
 
