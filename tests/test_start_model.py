@@ -23,23 +23,21 @@ def panda():
     return load_robot("panda")
 
 
-def test_the_start_model_reads_what_the_python_model_computes(panda):
+def test_the_start_model_reads_the_compiled_terms_of_the_tick(panda):
+    """The view serves the compiled model's own terms (which equal RobotModel's:
+    tests/test_core_tick.py::test_model_terms_equal_robot_model), as copies of this tick's."""
     model = panda.model
-    frames = ["panda_hand", "panda_link4"]
-    cmodel = compiled_core.CompiledModel(model, frames)
+    cmodel = compiled_core.CompiledModel(model, ["panda_hand", "panda_link4"])
     view = compiled_core.StartModel(cmodel)
-    rng = np.random.default_rng(3)
-    for _ in range(20):
-        q = model.q_rest + rng.uniform(-0.8, 0.8, model.nv)
-        qd = rng.uniform(-1.5, 1.5, model.nv)
-        cmodel.compute(q, qd)
-        model.compute(q, qd)
-        for f in frames:
-            np.testing.assert_allclose(view.position(f), model.position(f), rtol=0, atol=1e-14)  # [m], ~1 m
-            np.testing.assert_allclose(view.rotation(f), model.rotation(f), rtol=0, atol=1e-14)
-            np.testing.assert_allclose(view.jacobian(f), model.jacobian(f), rtol=0, atol=1e-14)
-        scale = np.abs(model.M).max()
-        np.testing.assert_allclose(view.M, model.M, rtol=0, atol=1e-13 * scale)
+    q = model.q_rest + np.linspace(-0.5, 0.5, model.nv)
+    cmodel.compute(q, np.linspace(1.0, -1.0, model.nv))
+    model.compute(q, np.linspace(1.0, -1.0, model.nv))
+    for f, slot in cmodel.slots.items():
+        assert np.array_equal(view.position(f), cmodel.positions[f])
+        assert np.array_equal(view.rotation(f), cmodel.core.rotation(slot))
+        assert np.array_equal(view.jacobian(f), cmodel.core.jacobian(slot))
+        np.testing.assert_allclose(view.position(f), model.position(f), rtol=0, atol=1e-14)  # [m], ~1 m
+    assert view.M is cmodel.M
     p = view.position("panda_hand")
     kept = p.copy()
     cmodel.compute(model.q_rest, np.zeros(model.nv))  # the next tick's compute
