@@ -36,18 +36,24 @@ void need(const py::array& a, py::ssize_t n, const char* what) {
 // -1: q or qd not finite; 0: inside what is allowed; 1 + i: joint i too fast (the first one);
 // 1 + nv + i: joint i too far outside its box (the first one, when none is too fast). The
 // allowed distances are ratcheted down and the over-limit tick counts advanced as LimitWatch.check does.
-int watch_state(const In& q, const In& qd, const In& lo, const In& hi, const In& lim, const In& vmax,
-                py::array_t<double, py::array::c_style> allowed, py::array_t<std::int64_t, py::array::c_style> over,
-                double margin, std::int64_t grace) {
-  const py::ssize_t n = q.size();
-  need(q, n, "q");
-  need(qd, n, "qd");
+using Allowed = py::array_t<double, py::array::c_style>;
+using Over = py::array_t<std::int64_t, py::array::c_style>;
+
+// the shapes of the limits and the watch's state arrays: (nv,) each
+void need_watch(py::ssize_t n, const In& lo, const In& hi, const In& lim, const In& vmax, const Allowed& allowed,
+                const Over& over) {
   need(lo, n, "lo");
   need(hi, n, "hi");
   need(lim, n, "lim");
   need(vmax, n, "vmax");
   need(allowed, n, "allowed");
   need(over, n, "over");
+}
+
+// watch_state on arrays whose shapes were checked (q and qd of size n)
+int watch_checked(const In& q, const In& qd, const In& lo, const In& hi, const In& lim, const In& vmax,
+                  Allowed& allowed, Over& over, double margin, std::int64_t grace) {
+  const py::ssize_t n = q.size();
   const double *x = q.data(), *v = qd.data(), *l = lo.data(), *h = hi.data(), *vl = lim.data(), *vm = vmax.data();
   if (!finite_sq(x, n) || !finite_sq(v, n)) return -1;
   double* a = allowed.mutable_data();
@@ -70,29 +76,35 @@ int watch_state(const In& q, const In& qd, const In& lo, const In& hi, const In&
   return 0;
 }
 
+int watch_state(const In& q, const In& qd, const In& lo, const In& hi, const In& lim, const In& vmax, Allowed allowed,
+                Over over, double margin, std::int64_t grace) {
+  const py::ssize_t n = q.size();
+  need(q, n, "q");
+  need(qd, n, "qd");
+  need_watch(n, lo, hi, lim, vmax, allowed, over);
+  return watch_checked(q, qd, lo, hi, lim, vmax, allowed, over, margin, grace);
+}
+
 // watch_state with the limits and the watch's state arrays bound once (LimitWatch holds one): the
 // tick's call converts two arguments, not ten. The arrays are kept alive here and updated in place.
 class StateWatch {
  public:
-  StateWatch(In lo, In hi, In lim, In vmax, py::array_t<double, py::array::c_style> allowed,
-             py::array_t<std::int64_t, py::array::c_style> over, double margin, std::int64_t grace)
+  StateWatch(In lo, In hi, In lim, In vmax, Allowed allowed, Over over, double margin, std::int64_t grace)
       : lo_(lo), hi_(hi), lim_(lim), vmax_(vmax), allowed_(allowed), over_(over), margin_(margin), grace_(grace) {
-    const py::ssize_t n = lo_.size();
-    need(hi_, n, "hi");
-    need(lim_, n, "lim");
-    need(vmax_, n, "vmax");
-    need(allowed_, n, "allowed");
-    need(over_, n, "over");
+    need_watch(lo_.size(), lo_, hi_, lim_, vmax_, allowed_, over_);
     if (!allowed_.writeable() || !over_.writeable()) throw std::invalid_argument("allowed, over: must be writeable");
   }
-  int state(const In& q, const In& qd) {
-    return watch_state(q, qd, lo_, hi_, lim_, vmax_, allowed_, over_, margin_, grace_);
+  int state(const In& q, const In& qd) {  // the bound arrays were checked once, here only the state
+    const py::ssize_t n = lo_.size();
+    need(q, n, "q");
+    need(qd, n, "qd");
+    return watch_checked(q, qd, lo_, hi_, lim_, vmax_, allowed_, over_, margin_, grace_);
   }
 
  private:
   In lo_, hi_, lim_, vmax_;
-  py::array_t<double, py::array::c_style> allowed_;
-  py::array_t<std::int64_t, py::array::c_style> over_;
+  Allowed allowed_;
+  Over over_;
   double margin_;
   std::int64_t grace_;
 };
@@ -129,8 +141,7 @@ void bind_loop(py::module_& m) {
         "The finite check and LimitWatch.check of a measured state in one call: -1 (not finite), 0 (inside), "
         "1 + i (joint i too fast), 1 + nv + i (joint i too far out); updates allowed and over in place");
   py::class_<StateWatch>(m, "StateWatch")
-      .def(py::init<In, In, In, In, py::array_t<double, py::array::c_style>, py::array_t<std::int64_t, py::array::c_style>,
-                    double, std::int64_t>(),
+      .def(py::init<In, In, In, In, Allowed, Over, double, std::int64_t>(),
            py::arg("lo"), py::arg("hi"), py::arg("lim"), py::arg("vmax"), py::arg("allowed").noconvert(),
            py::arg("over").noconvert(), py::arg("margin"), py::arg("grace"))
       .def("state", &StateWatch::state, py::arg("q"), py::arg("qd"), "watch_state(q, qd, ...) with the bound arrays");
