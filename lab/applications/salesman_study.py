@@ -142,7 +142,7 @@ def learning_skill(path: str, out_path: str) -> str:
 
 def _trace(rollout, theta):
     hand = []
-    res = rollout.run(theta, on_tick=lambda rt, r: hand.append(rt.model.position("panda_hand").copy()))
+    res = rollout.run(theta, on_tick=lambda rt, r: hand.append(rt.model.frame_position(r.q, "panda_hand")))
     return res, np.array(hand)
 
 

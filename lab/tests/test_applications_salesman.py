@@ -47,3 +47,28 @@ def test_the_imitation_stops_and_cutting_corners_is_faster(rollout):
     # the price: a switch starts the next primitive from position and velocity, not from the
     # acceleration, so the jerk integral grows (the reward weighs it against the time saved)
     assert fast.terms["jerk"] > base.terms["jerk"]
+
+
+def test_the_tour_reward_measures_every_tick_not_only_the_starts(rollout):
+    """The closest approach of each point is the minimum over every tick's hand position,
+    here recomputed with Pinocchio on a data object of its own; corners cut (switch at phase
+    0.8, no rests) put it mid-stroke, where no primitive starts. (The reward once read the
+    Python model, which the compiled path computes at no tick.)"""
+    import pinocchio as pin
+
+    robot = load_robot("panda")
+    model = robot.model.pin_model
+    data, fid = model.createData(), model.getFrameId("panda_hand")
+    names = rollout.names
+    theta = rollout.theta0.copy()
+    for i, n in enumerate(names):
+        theta[i] = 0.8 if n.startswith("switch") else (0.0 if n.startswith("rest") else 0.8 * theta[i])
+    qs = []
+    res = rollout.run(theta, on_tick=lambda rt, r: qs.append(r.q.copy()))
+    hand = []
+    for q in qs:
+        pin.framesForwardKinematics(model, data, q)
+        hand.append(data.oMf[fid].translation.copy())
+    points = np.asarray(rollout.spec.reward["points"], float)
+    closest = np.sqrt(((np.array(hand)[:, None, :] - points[None]) ** 2).sum(-1).min(0))
+    np.testing.assert_allclose(res.terms["via"], closest, rtol=0, atol=1e-12)  # [m], values ~1e-2

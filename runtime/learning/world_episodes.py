@@ -207,7 +207,9 @@ class Tour(_Reward):
 
     def observe(self, rt, r) -> bool:
         self.common(rt, r)
-        x = rt.model.position(self.frame)  # the model holds this tick's state (the record's q)
+        # forward kinematics at the record's q: the compiled path never computes the Python model
+        # (it read that model's terms as of the last primitive start, where the strokes begin)
+        x = rt.model.frame_position(r.q, self.frame)
         d = self.points - x
         np.minimum(self.closest, np.einsum("ij,ij->i", d, d), out=self.closest)
         qd = r.qd
