@@ -60,13 +60,13 @@ def _parse_skeleton(source: UrdfSource, collide: bool):
 
 def robot_skeleton(source: UrdfSource, collide: bool):
     """A new DART skeleton of ``source``'s robot, with its collision geometry when ``collide``:
-    a clone of the one parse of that source (the source object is held with it, so its id is
-    not reused while cached). The clone is the parse's exact copy: a world built from it steps
+    a clone of the one parse of that source (the source object is held with its entry, so its
+    id names no other source while the entry exists). The clone is the parse's exact copy: a world built from it steps
     bit for bit as one built from a fresh parse (tests/test_robot_skeleton.py)."""
     key = (id(source), bool(collide))
     with _templates_lock:
         hit = _TEMPLATES.get(key)
-        if hit is not None and hit[0] is source:
+        if hit is not None:
             _TEMPLATES.move_to_end(key)
             return hit[1].clone()
     template = _parse_skeleton(source, collide)

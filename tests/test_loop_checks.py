@@ -126,7 +126,10 @@ def test_the_compiled_watch_follows_the_python_rules_tick_for_tick(panda):
 def test_without_the_core_the_watch_runs_its_python_rules(panda, monkeypatch):
     """The fallback when the core is not built: the same codes as the compiled call (or as itself)."""
     lim = Runtime(load_skill(os.path.join(ROOT, "skills", "reach.yaml")), panda).robot_limits
-    with_core, without = LimitWatch(lim), LimitWatch(lim)
+    with_core = LimitWatch(lim)
+    monkeypatch.setattr(safety, "_StateWatch", None)  # a watch made without the core
+    without = LimitWatch(lim)
+    assert with_core._compiled is not None and without._compiled is None
     walk = _walk(lim, 11, 500)
     q, qd = next(walk)
     with_core.rebase(q)
@@ -134,7 +137,6 @@ def test_without_the_core_the_watch_runs_its_python_rules(panda, monkeypatch):
     codes = []
     for q, qd in walk:
         codes.append(with_core.state(q, qd))
-    monkeypatch.setattr(safety, "_watch_state", None)
     walk = _walk(lim, 11, 500)
     next(walk)
     assert [without.state(q, qd) for q, qd in walk] == codes

@@ -202,10 +202,11 @@ class ActiveSkill:
             self.done = step.done and all(done_flags[index[n]] for n in step.active)
         resets = step.resets
         if step.started:
-            if core is not None:  # the compiled model's terms of this tick (no second computeAllTerms)
-                model = core.start_model
+            # where a primitive starts: on the compiled path the compiled model's terms of this
+            # tick (no second computeAllTerms), on the reference path the model this tick computed
+            terms = core.start_model if core is not None else model
             for name in step.started:
-                bound[name].start(model, q, qd, resets.get(name))
+                bound[name].start(terms, q, qd, resets.get(name))
                 self._residual[name] = 0.0  # a start is on time: the phase stopping begins afresh
                 self.time_lost[name] = 0.0
                 self._started_at[name] = t

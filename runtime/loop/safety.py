@@ -28,7 +28,6 @@ import numpy as np
 from ..control import compiled as _compiled
 
 # the finite check and the watch in one compiled call (runtime/control/core/bind_loop.cpp), when built
-_watch_state = getattr(_compiled._core, "watch_state", None)
 _StateWatch = getattr(_compiled._core, "StateWatch", None)
 
 __all__ = ["finite", "LimitWatch", "GRACE", "Q_MARGIN", "QD_MARGIN"]
@@ -83,7 +82,7 @@ class LimitWatch:
         # the compiled call with these arrays bound once (its two arguments are the state)
         self._compiled = (_StateWatch(self.lo, self.hi, self.qd_limit, self.qd_max, self._allowed, self._over_n,
                                       self.q_margin, self.grace).state
-                          if _StateWatch is not None and _watch_state is not None else None)
+                          if _StateWatch is not None else None)
 
     def outside(self, q: np.ndarray) -> np.ndarray:
         """Distance of each joint outside its position box, (nv,) [rad or m], 0 inside."""
@@ -108,7 +107,7 @@ class LimitWatch:
         ticks beyond the velocity limit counted. One compiled call (bind_loop.cpp) when the core
         is built, else the same rules on Python floats."""
         compiled = self._compiled
-        if compiled is not None and _watch_state is not None:
+        if compiled is not None:
             return compiled(q, qd)
         if not finite(q, qd):
             return -1

@@ -499,8 +499,7 @@ class Runtime:
             if n_clamped >= 0:
                 step_clamped(self._u_plant, n_clamped)
             else:
-                self._enter_fault(f"non-finite torque at t={t:.4f} s")
-                u = self._hold_torque(q, qd)
+                u = self._nonfinite_command(q, qd, t)
                 label, active, marking = SAFE_HOLD, (), None
                 n_clamped = int(np.count_nonzero(sim.step(u)))
         else:
@@ -511,8 +510,7 @@ class Runtime:
             except RobotError:
                 if finite(u):  # not a NaN command: a fault of the plant itself, not the skill's
                     raise
-                self._enter_fault(f"non-finite torque at t={t:.4f} s")
-                u = self._hold_torque(q, qd)
+                u = self._nonfinite_command(q, qd, t)
                 label, active, marking = SAFE_HOLD, (), None
                 clamped = sim.step(u)
             n_clamped = int(np.count_nonzero(clamped))
@@ -530,6 +528,11 @@ class Runtime:
         if self.on_record is not None:
             self.on_record(record)
         return record
+
+    def _nonfinite_command(self, q, qd, t: float) -> np.ndarray:
+        """The skill's command was not finite: a fault, and the safe hold's torque instead."""
+        self._enter_fault(f"non-finite torque at t={t:.4f} s")
+        return self._hold_torque(q, qd)
 
     def _plant_lost(self, exc: PlantFault, q=None, qd=None, u=None) -> TickRecord:
         """The plant failed (the robot reported an error, its connection was lost): a ``fault``
