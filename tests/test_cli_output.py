@@ -9,6 +9,7 @@ import sys
 import time
 
 from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session
+from test_daemon import wait_answering
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REACH = os.path.join(ROOT, "skills", "reach.yaml")
@@ -63,13 +64,7 @@ def test_the_daemon_prints_one_line_per_command():
     try:
         assert proc.stdout.readline().strip() == f"listening on {endpoint(port)}"
         with open_session(connect=endpoint(port)) as s:
-            deadline = time.monotonic() + 20
-            while True:
-                try:
-                    call(s, "panda", "status", timeout=1.0)
-                    break
-                except CommandError:
-                    assert time.monotonic() < deadline
+            wait_answering(s, "panda", proc, seconds=20)
             n_status = 1
             try:
                 call(s, "panda", "load", {"path": "nope.yaml"})

@@ -24,17 +24,25 @@ def start_daemon(tmp_path, *extra):
     first = proc.stdout.readline().strip()
     assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
     session = open_session(connect=endpoint(port))
-    deadline = time.monotonic() + 60
-    while True:  # wait until the command queryable answers
-        try:
-            call(session, "panda", "status", timeout=1.0)
-            break
-        except CommandError:
-            if time.monotonic() > deadline or proc.poll() is not None:
-                session.close()
-                stop(proc)
-                raise
+    try:
+        wait_answering(session, "panda", proc)
+    except CommandError:
+        session.close()
+        stop(proc)
+        raise
     return proc, session
+
+
+def wait_answering(session, robot: str = "panda", proc=None, seconds: float = 60.0) -> dict:
+    """The first status a daemon's command queryable answers (it declares it after its
+    "listening" line); CommandError after ``seconds``, or as soon as ``proc`` has exited."""
+    deadline = time.monotonic() + seconds
+    while True:
+        try:
+            return call(session, robot, "status", timeout=1.0)
+        except CommandError:
+            if time.monotonic() > deadline or (proc is not None and proc.poll() is not None):
+                raise
 
 
 def stop(proc, sig=signal.SIGTERM):

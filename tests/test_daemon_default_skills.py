@@ -13,7 +13,7 @@ import pytest
 from motorik.runtime.cli.daemon import default_skill_dirs
 from motorik.runtime.cli.shipped import shipped_dir
 from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session
-from test_daemon import LOAD_TIMEOUT, stop
+from test_daemon import LOAD_TIMEOUT, stop, wait_answering
 
 
 def test_the_default_is_the_local_skills_folder_else_the_shipped_one(tmp_path, monkeypatch):
@@ -32,13 +32,7 @@ def test_a_daemon_outside_a_checkout_loads_a_shipped_skill_by_its_file_name(tmp_
     try:
         assert proc.stdout.readline().strip() == f"listening on {endpoint(port)}", proc.stderr.read()
         session = open_session(connect=endpoint(port))
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                call(session, "panda", "status", timeout=1.0)
-                break
-            except CommandError:
-                assert time.monotonic() < deadline and proc.poll() is None
+        wait_answering(session, "panda", proc)
         assert call(session, "panda", "load", {"path": "reach.yaml"}, timeout=LOAD_TIMEOUT)["skill"] == "reach"
         with pytest.raises(CommandError, match="forbidden"):  # still confined to that folder
             call(session, "panda", "load", {"path": "../reach.yaml"}, timeout=LOAD_TIMEOUT)

@@ -15,6 +15,7 @@ from motorik.runtime.io import CommandError, Keys, call, endpoint, free_port, op
 from motorik.runtime.io.log.mcap_log import is_complete, read_messages
 from motorik.runtime.io.log.recover import recover
 from motorik.runtime.io.wire.schemas import decode_json
+from test_daemon import wait_answering
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 LOAD_TIMEOUT = 30.0  # a load is checked in a worker process at a lower priority: slow on a busy machine
@@ -30,14 +31,8 @@ def start_daemon(tmp_path, *extra, preexec=None, new_session=False):
     first = proc.stdout.readline().strip()
     assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
     session = open_session(connect=endpoint(port))
-    deadline = time.monotonic() + 20
-    while True:
-        try:
-            call(session, "panda", "status", timeout=1.0)
-            return proc, session
-        except CommandError:
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise
+    wait_answering(session, "panda", proc, seconds=20)
+    return proc, session
 
 
 def stop(proc):

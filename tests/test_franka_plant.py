@@ -239,6 +239,7 @@ def test_the_daemon_serves_the_fr3_through_franky_sim_and_exits_4_when_it_is_los
     import json
 
     from motorik.runtime.io import CommandError, call, endpoint, free_port, open_session
+    from test_daemon import wait_answering
 
     with FrankySim() as sim:
         port = free_port()
@@ -251,13 +252,7 @@ def test_the_daemon_serves_the_fr3_through_franky_sim_and_exits_4_when_it_is_los
             first = proc.stdout.readline().strip()
             assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
             session = open_session(connect=endpoint(port))
-            deadline = time.monotonic() + 60
-            while True:
-                try:
-                    call(session, "fr3", "status", timeout=1.0)
-                    break
-                except CommandError:
-                    assert time.monotonic() < deadline and proc.poll() is None
+            wait_answering(session, "fr3", proc)
             call(session, "fr3", "load", {"path": "reach_fr3.yaml"}, timeout=60.0)
             status = call(session, "fr3", "start", timeout=30.0)
             log = status["log"]
