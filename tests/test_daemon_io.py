@@ -28,10 +28,18 @@ def start_daemon(tmp_path, *extra, preexec=None, new_session=False):
          os.path.join(ROOT, "skills"), "--log-dir", str(tmp_path), *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, preexec_fn=preexec,
         start_new_session=new_session)
-    first = proc.stdout.readline().strip()
-    assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
-    session = open_session(connect=endpoint(port))
-    wait_answering(session, "panda", proc, seconds=20)
+    try:  # a daemon that never answers is not left running (it would load every later test)
+        first = proc.stdout.readline().strip()
+        assert first == f"listening on {endpoint(port)}", (first, proc.stderr.read() if proc.poll() is not None else "")
+        session = open_session(connect=endpoint(port))
+        try:
+            wait_answering(session, "panda", proc, seconds=20)
+        except BaseException:
+            session.close()
+            raise
+    except BaseException:
+        stop(proc)
+        raise
     return proc, session
 
 
